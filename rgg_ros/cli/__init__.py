@@ -1,0 +1,1 @@
+"""The ``rgg`` command line: one entry point, one module per subcommand."""

@@ -1,0 +1,1 @@
+"""Headless simulators, expert controllers and offline data collection. No torch, no rclpy here."""

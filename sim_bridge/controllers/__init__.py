@@ -1,0 +1,1 @@
+"""Controllers that turn a goal or a plan into Maze2D actions."""
