@@ -10,6 +10,7 @@ import sys
 SUBCOMMANDS = {
     "data": "rgg_ros.cli.data_cmd",
     "reference": "rgg_ros.cli.reference_cmd",
+    "train": "rgg_ros.cli.train_cmd",
     "demo": "rgg_ros.cli.demo_cmd",
 }
 

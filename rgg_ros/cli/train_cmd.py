@@ -1,0 +1,83 @@
+"""Train a model: ``rgg train diffuser --env maze2d-large ...``.
+
+Checkpoints atomically every --checkpoint-every steps into --run-dir; --resume continues exactly
+where a run stopped; --time-budget-min stops cleanly (checkpoint written) when time runs out, and a
+later --resume finishes the run. The bundle (EMA weights) is written when the run reaches --steps.
+"""
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+HELP = "train a Diffuser model (checkpointed, resumable)"
+
+# Diffuser's Maze2D planning horizons (simulator steps).
+DIFFUSER_HORIZON = {"maze2d-umaze": 128, "maze2d-medium": 256, "maze2d-large": 384}
+
+
+def add_arguments(p) -> None:
+    sub = p.add_subparsers(dest="what", required=True)
+    d = sub.add_parser("diffuser", help="the diffusion planner")
+    d.add_argument("--env", required=True)
+    d.add_argument("--data", help="dataset .npz (default data/<env>.npz, generated if absent)")
+    d.add_argument("--data-steps", type=int, default=1_000_000, help="steps when generating the dataset")
+    d.add_argument("--run-dir", help="checkpoint folder (default runs/<env>)")
+    d.add_argument("--bundle-out", help="bundle folder written at the end (default <run-dir>/bundle)")
+    d.add_argument("--steps", type=int, default=20_000)
+    d.add_argument("--batch-size", type=int, default=64)
+    d.add_argument("--lr", type=float, default=2e-4)
+    d.add_argument("--horizon", type=int, help="simulator steps per plan (default: Diffuser's)")
+    d.add_argument("--stride", type=int, default=4, help="plan every k-th state (1 = Diffuser)")
+    d.add_argument("--n-timesteps", type=int, default=64, help="diffusion steps T")
+    d.add_argument("--dim", type=int, default=32)
+    d.add_argument("--dim-mults", default="1,2,4")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--checkpoint-every", type=int, default=500)
+    d.add_argument("--time-budget-min", type=float, help="stop (checkpointed) after this many minutes")
+    d.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    d.add_argument("--resume", action="store_true")
+    d.add_argument("--no-progress", action="store_true")
+
+
+def run(args) -> int:
+    import torch
+
+    from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
+    from rgg_ros.diffusion.unet import UNetConfig
+    from rgg_ros.model_config import DiffuserConfig
+    from rgg_ros.training.train_diffuser import train_diffuser
+    from rgg_ros.training.trainer import TrainConfig
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    data = Path(args.data or f"data/{args.env}.npz")
+    if not data.exists():
+        if args.data:
+            raise FileNotFoundError(f"dataset {data} not found (make one with `rgg data {args.env}`)")
+        from rgg_ros.cli.main import main as rgg_main
+        print(f"{data} not found: generating it (rgg data {args.env} --steps {args.data_steps} --seed 0)")
+        rgg_main(["data", args.env, "--steps", str(args.data_steps), "--seed", "0", "--out", str(data.parent)])
+    horizon = args.horizon or DIFFUSER_HORIZON.get(args.env)
+    if horizon is None:
+        raise ValueError(f"no default horizon for {args.env}; pass --horizon")
+    model_cfg = DiffuserConfig(
+        env=args.env, horizon=horizon, stride=args.stride,
+        unet=UNetConfig(dim=args.dim, dim_mults=tuple(int(m) for m in args.dim_mults.split(","))),
+        diffusion=DiffusionConfig(n_timesteps=args.n_timesteps),
+    )
+    train_cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
+                            checkpoint_every=args.checkpoint_every, seed=args.seed)
+    run_dir = Path(args.run_dir or f"runs/{args.env}")
+    bundle_out = Path(args.bundle_out) if args.bundle_out else run_dir / "bundle"
+    command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
+    result, bundle = train_diffuser(
+        data, model_cfg, train_cfg, run_dir, bundle_out, resume=args.resume,
+        time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
+        progress=not args.no_progress, command=command)
+    print(f"step {result.step}/{train_cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min")
+    if bundle:
+        print(f"bundle written to {bundle}")
+    else:
+        print(f"stopped before the end: continue with the same command plus --resume ({run_dir})")
+    return 0

@@ -1,0 +1,164 @@
+"""The one planning facade: ``Planner.from_bundle(name).plan(start, goal) -> Plan``.
+
+Nodes, the CLI, evaluation and benchmarks all plan through this class, so input checks, samplers
+and timing are the same everywhere. Pure torch/numpy: no ROS here.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_config, resolve_bundle
+from rgg_ros.diffuser_model import build_diffusion
+from rgg_ros.diffusion.gaussian_diffusion import SAMPLERS
+from rgg_ros.diffusion.normalizers import normalizer_from_dict
+from rgg_ros.model_config import DiffuserConfig
+from rgg_ros.trajectory import controller_actions, interpolate_waypoints
+from sim_bridge.envs.geometry import MazeGeometry
+
+
+class PlanningInputError(ValueError):
+    """A start or goal the planner cannot plan for (NaN, wrong size, outside the map, in a wall)."""
+
+
+@dataclass
+class SamplerConfig:
+    """How plans are drawn: the paper's DDPM over all T steps, or DDIM over ``n_steps``."""
+
+    sampler: str = "ddpm"
+    n_steps: int | None = None   # ddim only; None = every step
+
+    def __post_init__(self):
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"unknown sampler {self.sampler!r}; expected one of {SAMPLERS}")
+
+
+@dataclass
+class Plan:
+    """One plan in world units. Knot h is the state planned for simulator step ``h * stride``."""
+
+    states: np.ndarray            # (K, 4) planned knots (x, y, vx, vy)
+    waypoints: np.ndarray         # (horizon - stride + 1, 4) per-step states the controller follows
+    actions: np.ndarray           # (len(waypoints) - 1, 2) Diffuser-controller actions along them
+    stride: int
+    method: str = "diffuser"
+    predicted_gap: float | None = None
+    attribution: np.ndarray | None = None   # (K - 1,) one value per transition, when available
+    wall_crossings: np.ndarray | None = None  # (K - 1,) transitions that cross a wall (evaluation)
+    timings: dict = field(default_factory=dict)  # milliseconds
+    candidates: np.ndarray | None = None  # (N, K, 4) all samples, when asked for
+
+    @property
+    def is_artifact(self) -> bool:
+        return bool(self.wall_crossings is not None and self.wall_crossings.any())
+
+
+class Planner:
+    """A Diffuser bundle ready to plan in its maze."""
+
+    def __init__(self, config: DiffuserConfig, diffusion, bundle_id: str = "",
+                 sampler: SamplerConfig = SamplerConfig()):
+        self.config = config
+        self.diffusion = diffusion.eval().requires_grad_(False)
+        self.normalizer = normalizer_from_dict(config.normalizer)
+        self.geometry = MazeGeometry(config.env)
+        self.bundle_id = bundle_id
+        self.sampler = sampler
+
+    @classmethod
+    def from_bundle(cls, name_or_path, sampler: SamplerConfig | None = None) -> "Planner":
+        path = resolve_bundle(name_or_path)
+        raw = read_config(path)
+        if raw["kind"] != "diffuser":
+            raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a diffuser bundle")
+        try:
+            config = DiffuserConfig.from_dict(raw["model"])
+        except (TypeError, ValueError) as e:
+            raise BundleError(f"{path}: invalid model config ({e})") from None
+        diffusion = build_diffusion(config)
+        load_weights_into(path, diffusion, raw)
+        return cls(config, diffusion, bundle_hash(path), sampler or SamplerConfig())
+
+    # ------------------------------------------------------------------ input checks
+    def check_start(self, start) -> np.ndarray:
+        s = np.asarray(start, dtype=np.float64).reshape(-1)
+        if s.shape != (self.config.observation_dim,):
+            raise PlanningInputError(f"start must have {self.config.observation_dim} values "
+                                     f"(x, y, vx, vy), got {s.size}")
+        if not np.all(np.isfinite(s)):
+            raise PlanningInputError(f"start contains NaN or inf: {s.tolist()}")
+        self._check_position("start", s[:2])
+        return s
+
+    def check_goal(self, goal) -> np.ndarray:
+        g = np.asarray(goal, dtype=np.float64).reshape(-1)
+        if g.shape not in ((2,), (self.config.observation_dim,)):
+            raise PlanningInputError(f"goal must have 2 values (x, y) or {self.config.observation_dim}, got {g.size}")
+        if not np.all(np.isfinite(g)):
+            raise PlanningInputError(f"goal contains NaN or inf: {g.tolist()}")
+        self._check_position("goal", g[:2])
+        return np.concatenate([g[:2], np.zeros(2)])  # Diffuser's goal condition: at rest
+
+    def _check_position(self, what: str, xy: np.ndarray) -> None:
+        if not self.geometry.in_map(xy):
+            xmin, xmax, ymin, ymax = self.geometry.bounds
+            raise PlanningInputError(f"{what} {xy.tolist()} is outside the map of {self.config.env} "
+                                     f"(x in ({xmin}, {xmax}), y in ({ymin}, {ymax}))")
+        if self.geometry.in_wall(xy, radius=0.0):
+            raise PlanningInputError(f"{what} {xy.tolist()} is inside a wall of {self.config.env} "
+                                     f"(cell {tuple(int(v) for v in self.geometry.world_to_cell(xy))})")
+
+    # ------------------------------------------------------------------ planning
+    def conditions(self, starts: np.ndarray, goals: np.ndarray) -> dict[int, torch.Tensor]:
+        s = torch.from_numpy(self.normalizer.normalize(starts.astype(np.float32)))
+        g = torch.from_numpy(self.normalizer.normalize(goals.astype(np.float32)))
+        return {0: s, self.config.knots - 1: g}
+
+    def sample_normalized(self, cond, batch_size: int, generator: torch.Generator, guide=None):
+        """Run the configured sampler; returns normalized plans (B, K, C) and the guide's values."""
+        return self.diffusion.sample(cond, batch_size, sampler=self.sampler.sampler,
+                                     n_steps=self.sampler.n_steps, generator=generator,
+                                     guide=guide, return_values=True)
+
+    def plan_batch(self, starts, goals, seed: int = 0, n_samples: int = 1,
+                   keep_candidates: bool = False) -> list[Plan]:
+        """One plan per (start, goal) pair; with n_samples > 1 the first sample is returned
+        (Diffuser has no criterion to choose among them; guided planners override ``select``)."""
+        t0 = time.perf_counter()
+        starts = np.stack([self.check_start(s) for s in np.atleast_2d(starts)])
+        goals = np.stack([self.check_goal(g) for g in np.atleast_2d(goals)])
+        if len(starts) != len(goals):
+            raise PlanningInputError(f"{len(starts)} starts but {len(goals)} goals")
+        n = len(starts)
+        cond = self.conditions(np.repeat(starts, n_samples, 0), np.repeat(goals, n_samples, 0))
+        gen = torch.Generator().manual_seed(int(seed))
+        t1 = time.perf_counter()
+        x, values = self.sample_normalized(cond, n * n_samples, gen)
+        t2 = time.perf_counter()
+        world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
+        world = world.astype(np.float64)
+        plans = []
+        for i in range(n):
+            k = self.select(world[i], None if values is None else values.reshape(n, n_samples)[i])
+            plans.append(self._make_plan(world[i, k], world[i] if keep_candidates else None, values, i, k, n_samples))
+        t3 = time.perf_counter()
+        for p in plans:
+            p.timings = {"total_ms": 1e3 * (t3 - t0), "sample_ms": 1e3 * (t2 - t1),
+                         "per_plan_ms": 1e3 * (t3 - t0) / n, "batch": n, "n_samples": n_samples}
+        return plans
+
+    def plan(self, start, goal, seed: int = 0, n_samples: int = 1, keep_candidates: bool = False) -> Plan:
+        return self.plan_batch(np.asarray(start)[None], np.asarray(goal)[None], seed, n_samples, keep_candidates)[0]
+
+    def select(self, candidates: np.ndarray, values) -> int:
+        return 0
+
+    def _make_plan(self, states, candidates, values, i, k, n_samples) -> Plan:
+        waypoints = interpolate_waypoints(states, self.config.stride)
+        crossings = self.geometry.segment_hits_wall(states[:-1, :2], states[1:, :2])
+        return Plan(states=states, waypoints=waypoints, actions=controller_actions(waypoints),
+                    stride=self.config.stride, method="diffuser", wall_crossings=crossings,
+                    candidates=candidates)

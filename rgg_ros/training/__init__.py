@@ -1,0 +1,1 @@
+"""Training loops with atomic checkpoints and exact resume."""

@@ -1,0 +1,69 @@
+"""Train a Diffuser model on a Maze2D dataset and write its bundle.
+
+Diffuser's recipe (x0-prediction, cosine schedule, clipping, start/goal inpainting, Adam 2e-4,
+EMA 0.995) on goal-conditioned strided windows; see DESIGN.md for the sizes we chose and why.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from rgg_ros.bundle import save_bundle
+from rgg_ros.data.windows import WindowSampler
+from rgg_ros.diffuser_model import build_diffusion, inpainting_conditions
+from rgg_ros.diffusion.normalizers import LimitsNormalizer, normalizer_from_dict
+from rgg_ros.model_config import DiffuserConfig
+from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
+from sim_bridge.data.dataset_io import load_dataset
+
+DIFFUSER_KIND = "diffuser"
+
+
+def make_window_sampler(data_path: str | Path, knots: int, stride: int):
+    arrays, meta = load_dataset(data_path)
+    sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], knots, stride)
+    return sampler, arrays, meta
+
+
+def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: TrainConfig,
+                   run_dir: str | Path, bundle_out: str | Path | None = None, resume: bool = False,
+                   stop_at: int | None = None, time_budget_s: float | None = None,
+                   progress: bool = True, command: str | None = None) -> tuple[TrainResult, Path | None]:
+    """Train (or resume) and, when the run finishes, write the bundle with the EMA weights."""
+    sampler, arrays, meta = make_window_sampler(data_path, model_cfg.knots, model_cfg.stride)
+    if meta["params"].get("env") not in (None, model_cfg.env):
+        raise ValueError(f"{data_path}: dataset is for {meta['params']['env']}, the model for {model_cfg.env}")
+    if not model_cfg.normalizer:
+        model_cfg.normalizer = LimitsNormalizer.fit(arrays["observations"]).to_dict()
+    normalizer = normalizer_from_dict(model_cfg.normalizer)
+    torch.manual_seed(train_cfg.seed)  # weight initialisation
+    diffusion = build_diffusion(model_cfg)
+
+    def sample_batch(batch_size: int, rng: np.random.Generator) -> torch.Tensor:
+        return torch.from_numpy(normalizer.normalize(sampler.sample(batch_size, rng)))
+
+    def loss_fn(model, x0: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        loss, _ = model.loss(x0, inpainting_conditions(x0), generator=gen)
+        return loss
+
+    trainer = Trainer(diffusion, loss_fn, sample_batch, train_cfg, run_dir, desc=f"diffuser {model_cfg.env}")
+    result = trainer.train(resume=resume, stop_at=stop_at, time_budget_s=time_budget_s, progress=progress)
+    if not result.finished or bundle_out is None:
+        return result, None
+    training = {
+        "command": command or " ".join(sys.argv),
+        "data": {"path": str(data_path), "content_sha256": meta["content_sha256"],
+                 "params": meta["params"], "windows": len(sampler)},
+        "train_config": asdict(train_cfg),
+        "steps": result.step,
+        "seconds": round(result.seconds, 1),
+        "final_loss": result.final_loss,
+        "loss_curve": result.losses[:: max(1, len(result.losses) // 50)],
+        "torch_threads": torch.get_num_threads(),
+    }
+    out = save_bundle(bundle_out, DIFFUSER_KIND, model_cfg.to_dict(), trainer.ema.state_dict(), training=training)
+    return result, out

@@ -1,0 +1,150 @@
+"""A small, exact-resume training loop shared by the diffusion model and the gap predictor.
+
+Adam, an EMA copy of the weights (Diffuser: decay 0.995, updated every 10 steps, copied outright
+before step 2000), a tqdm bar with the loss, an atomic checkpoint every ``checkpoint_every`` steps
+and at the end. Resuming restores weights, EMA, optimizer and both RNG streams (numpy for batch
+indices, torch for diffusion noise), so an interrupted run ends with the same weights as an
+uninterrupted one.
+"""
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from rgg_ros.training.checkpoint import (load_checkpoint, optimizer_from_tensors,
+                                         optimizer_to_tensors, save_checkpoint)
+
+CHECKPOINT_NAME = "checkpoint.safetensors"
+
+
+@dataclass
+class TrainConfig:
+    steps: int = 20_000
+    batch_size: int = 64
+    learning_rate: float = 2e-4
+    ema_decay: float = 0.995
+    ema_every: int = 10
+    ema_start: int = 2_000
+    checkpoint_every: int = 1_000
+    seed: int = 0
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        return cls(**d)
+
+
+@dataclass
+class TrainResult:
+    step: int
+    finished: bool
+    seconds: float                      # wall time of all sessions of this run together
+    losses: list[float] = field(default_factory=list)  # mean loss per logging window
+
+    @property
+    def final_loss(self) -> float:
+        return self.losses[-1] if self.losses else float("nan")
+
+
+SampleBatch = Callable[[int, np.random.Generator], object]
+LossFn = Callable[[torch.nn.Module, object, torch.Generator], torch.Tensor]
+
+
+class Trainer:
+    """Train ``model`` on ``loss_fn(model, sample_batch(batch_size, rng), gen)``."""
+
+    LOG_EVERY = 100
+
+    def __init__(self, model: torch.nn.Module, loss_fn: LossFn, sample_batch: SampleBatch,
+                 cfg: TrainConfig, run_dir: str | Path, desc: str = "train"):
+        self.model, self.loss_fn, self.sample_batch, self.cfg = model, loss_fn, sample_batch, cfg
+        self.run_dir = Path(run_dir)
+        self.desc = desc
+        self.params = [p for p in model.parameters() if p.requires_grad]
+        self.optimizer = torch.optim.Adam(self.params, lr=cfg.learning_rate)
+        self.ema = copy.deepcopy(model).requires_grad_(False)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.step = 0
+        self.seconds = 0.0
+        self.losses: list[float] = []
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.run_dir / CHECKPOINT_NAME
+
+    # ------------------------------------------------------------------ checkpoints
+    def save(self) -> None:
+        opt_tensors, opt_meta = optimizer_to_tensors(self.optimizer)
+        tensors = {f"model.{k}": v for k, v in self.model.state_dict().items()}
+        tensors |= {f"ema.{k}": v for k, v in self.ema.state_dict().items()}
+        tensors |= opt_tensors
+        tensors["torch_rng"] = self.gen.get_state()
+        meta = {"step": self.step, "seconds": self.seconds, "losses": self.losses,
+                "numpy_rng": self.rng.bit_generator.state, "optimizer": opt_meta,
+                "train_config": asdict(self.cfg)}
+        save_checkpoint(self.checkpoint_path, tensors, meta)
+
+    def load(self) -> None:
+        tensors, meta = load_checkpoint(self.checkpoint_path)
+        if meta["train_config"] != asdict(self.cfg):
+            raise ValueError(f"{self.checkpoint_path}: checkpoint was written with training config "
+                             f"{meta['train_config']}, not {asdict(self.cfg)}; resume with the same settings")
+        self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
+        self.ema.load_state_dict({k[4:]: v for k, v in tensors.items() if k.startswith("ema.")})
+        optimizer_from_tensors(self.optimizer, tensors, meta["optimizer"])
+        self.gen.set_state(tensors["torch_rng"])
+        self.rng.bit_generator.state = meta["numpy_rng"]
+        self.step, self.seconds, self.losses = meta["step"], meta["seconds"], meta["losses"]
+
+    # ------------------------------------------------------------------ the loop
+    def _update_ema(self) -> None:
+        if self.step < self.cfg.ema_start:
+            self.ema.load_state_dict(self.model.state_dict())
+            return
+        with torch.no_grad():
+            for e, p in zip(self.ema.parameters(), self.model.parameters()):
+                e.mul_(self.cfg.ema_decay).add_(p, alpha=1.0 - self.cfg.ema_decay)
+
+    def train(self, resume: bool = False, stop_at: int | None = None, time_budget_s: float | None = None,
+              progress: bool = True) -> TrainResult:
+        """Run to ``cfg.steps`` (or ``stop_at`` / the time budget, checkpointing there)."""
+        if resume and self.checkpoint_path.exists():
+            self.load()
+        target = self.cfg.steps if stop_at is None else min(stop_at, self.cfg.steps)
+        t0 = time.perf_counter()
+        seconds_at_start = self.seconds
+        window: list[float] = []
+        self.model.train()
+        bar = tqdm(total=self.cfg.steps, initial=self.step, desc=self.desc, disable=not progress,
+                   mininterval=1.0, unit="step")
+        while self.step < target:
+            batch = self.sample_batch(self.cfg.batch_size, self.rng)
+            loss = self.loss_fn(self.model, batch, self.gen)
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            self.optimizer.step()
+            self.step += 1
+            window.append(loss.item())
+            if self.step % self.cfg.ema_every == 0:
+                self._update_ema()
+            if self.step % self.LOG_EVERY == 0:
+                self.losses.append(float(np.mean(window)))
+                window = []
+                bar.set_postfix(loss=f"{self.losses[-1]:.4f}")
+            bar.update(1)
+            self.seconds = seconds_at_start + time.perf_counter() - t0
+            out_of_time = time_budget_s is not None and self.seconds >= time_budget_s
+            if self.step % self.cfg.checkpoint_every == 0 or self.step == target or out_of_time:
+                self.save()
+            if out_of_time:
+                break
+        bar.close()
+        self.model.eval()
+        return TrainResult(self.step, self.step >= self.cfg.steps, self.seconds, list(self.losses))
