@@ -59,6 +59,8 @@ class Plan:
 class Planner:
     """A Diffuser bundle ready to plan in its maze."""
 
+    method = "diffuser"
+
     def __init__(self, config: DiffuserConfig, diffusion, bundle_id: str = "",
                  sampler: SamplerConfig = SamplerConfig()):
         self.config = config

@@ -15,3 +15,36 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+def tiny_diffuser_config(env: str = "maze2d-umaze", horizon: int = 32, stride: int = 4):
+    """A Diffuser config small enough to build, train a few steps and sample in milliseconds."""
+    from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
+    from rgg_ros.diffusion.normalizers import LimitsNormalizer
+    from rgg_ros.diffusion.unet import UNetConfig
+    from rgg_ros.model_config import DiffuserConfig
+    from sim_bridge.envs.geometry import MazeGeometry
+
+    xmin, xmax, ymin, ymax = MazeGeometry(env).bounds
+    norm = LimitsNormalizer(mins=[xmin + 1, ymin + 1, -5, -5], maxs=[xmax - 1, ymax - 1, 5, 5])
+    return DiffuserConfig(env=env, horizon=horizon, stride=stride,
+                          unet=UNetConfig(dim=8, dim_mults=(1, 2)),
+                          diffusion=DiffusionConfig(n_timesteps=8), normalizer=norm.to_dict())
+
+
+@pytest.fixture(scope="session")
+def tiny_bundle(tmp_path_factory):
+    """A random-weight Diffuser bundle for U-Maze, written with the real bundle code."""
+    from rgg_ros.bundle import save_bundle
+    from rgg_ros.diffuser_model import build_diffusion
+
+    cfg = tiny_diffuser_config()
+    torch.manual_seed(0)
+    model = build_diffusion(cfg)
+    return save_bundle(tmp_path_factory.mktemp("bundles") / "tiny-umaze", "diffuser", cfg.to_dict(),
+                       model.state_dict(), training={"command": "test fixture"})
+
+
+@pytest.fixture(scope="session")
+def make_tiny_config():
+    return tiny_diffuser_config

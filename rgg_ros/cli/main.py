@@ -11,6 +11,8 @@ SUBCOMMANDS = {
     "data": "rgg_ros.cli.data_cmd",
     "reference": "rgg_ros.cli.reference_cmd",
     "train": "rgg_ros.cli.train_cmd",
+    "eval": "rgg_ros.cli.eval_cmd",
+    "bench": "rgg_ros.cli.bench_cmd",
     "demo": "rgg_ros.cli.demo_cmd",
 }
 

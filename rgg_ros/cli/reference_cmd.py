@@ -16,6 +16,8 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="first episode seed")
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
     p.add_argument("--out", help="write the table as JSON here")
+    p.add_argument("--update-package", action="store_true",
+                   help="also store it in sim_bridge/envs/reference_returns.json (used for own_score)")
 
 
 def run(args) -> int:
@@ -47,8 +49,18 @@ def run(args) -> int:
               f" (score {row['expert']['score']['mean']:.1f}, success {100 * row['expert']['success_rate']:.0f}%)"
               f"   D4RL refs {env.spec.d4rl_random_score} / {env.spec.d4rl_expert_score}")
         env.close()
+    record = {"episodes": args.episodes, "seed": args.seed, "multi_task": args.multi_task, "table": table}
     if args.out:
         with open(args.out, "w") as f:
-            json.dump({"episodes": args.episodes, "seed": args.seed, "multi_task": args.multi_task,
-                       "table": table}, f, indent=2)
+            json.dump(record, f, indent=2)
+    if args.update_package:
+        from rgg_ros.evaluation.maze2d_eval import REFERENCE_FILE
+
+        stored = json.loads(REFERENCE_FILE.read_text()) if REFERENCE_FILE.is_file() else {}
+        mode = stored.setdefault("multi2d" if args.multi_task else "single", {})
+        mode.update(table)
+        stored["command"] = "rgg reference --episodes N [--multi-task] --update-package"
+        stored.setdefault("episodes", {})["multi2d" if args.multi_task else "single"] = args.episodes
+        REFERENCE_FILE.write_text(json.dumps(stored, indent=2) + "\n")
+        print(f"updated {REFERENCE_FILE}")
     return 0

@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+from rgg_ros.planner import Planner, PlanningInputError, SamplerConfig
+
+
+@pytest.fixture(scope="module")
+def planner(tiny_bundle):
+    return Planner.from_bundle(tiny_bundle)
+
+
+START = np.array([-1.0, -1.0, 0.1, -0.2])  # cell (3, 1) of U-Maze
+GOAL = np.array([1.0, 1.0])                # cell (1, 3)
+
+
+@pytest.mark.parametrize("sampler", [SamplerConfig("ddpm"), SamplerConfig("ddim", 3)])
+def test_inpainting_is_exact_and_shapes_follow_the_config(planner, sampler):
+    planner.sampler = sampler
+    plan = planner.plan(START, GOAL, seed=0)
+    k = planner.config.knots
+    assert plan.states.shape == (k, 4)
+    np.testing.assert_allclose(plan.states[0], START, atol=1e-5)
+    np.testing.assert_allclose(plan.states[-1], [*GOAL, 0.0, 0.0], atol=1e-5)
+    assert plan.waypoints.shape == ((k - 1) * planner.config.stride + 1, 4)
+    np.testing.assert_allclose(plan.waypoints[:: planner.config.stride], plan.states)
+    assert plan.actions.shape == (len(plan.waypoints) - 1, 2)
+    assert plan.wall_crossings.shape == (k - 1,)
+    assert plan.timings["total_ms"] > 0
+
+
+def test_batch_planning_matches_pairs(planner):
+    starts = np.stack([START, START + [2.0, 0, 0, 0]])
+    goals = np.stack([GOAL, GOAL - [2.0, 0]])
+    plans = planner.plan_batch(starts, goals, seed=1)
+    for p, s, g in zip(plans, starts, goals):
+        np.testing.assert_allclose(p.states[0], s, atol=1e-5)
+        np.testing.assert_allclose(p.states[-1, :2], g, atol=1e-5)
+
+
+@pytest.mark.parametrize("start,goal,message", [
+    ([np.nan, -1.0, 0.0, 0.0], GOAL, "start contains NaN"),
+    ([-1.0, -1.0, 0.0], GOAL, "start must have 4 values"),
+    (START, [1.0, 1.0, 0.0], "goal must have 2 values"),
+    (START, [np.inf, 1.0], "goal contains NaN or inf"),
+    (START, [9.0, 1.0], "goal .* is outside the map"),
+    ([0.0, 0.0, 0.0, 0.0], GOAL, r"start .* is inside a wall of maze2d-umaze \(cell \(2, 2\)\)"),
+    (START, [0.0, 0.0], "goal .* is inside a wall"),
+])
+def test_bad_input_gets_a_clear_error(planner, start, goal, message):
+    with pytest.raises(PlanningInputError, match=message):
+        planner.plan(start, goal)
+
+
+def test_unknown_sampler_is_refused():
+    with pytest.raises(ValueError, match="unknown sampler"):
+        SamplerConfig("euler")
