@@ -16,8 +16,15 @@ from rgg_ros.diffuser_model import build_diffusion
 from rgg_ros.diffusion.gaussian_diffusion import SAMPLERS
 from rgg_ros.diffusion.normalizers import normalizer_from_dict
 from rgg_ros.model_config import DiffuserConfig
+from rgg_ros.guidance.attribution import attribution_map, per_transition
+from rgg_ros.guidance.rgg_guidance import RGGConfig, RGGGuide
 from rgg_ros.trajectory import controller_actions, interpolate_waypoints
 from sim_bridge.envs.geometry import MazeGeometry
+
+METHODS = ("diffuser", "rgg", "rgg+")
+
+
+RGG_PLUS_DEFAULT_LAMBDA = 3.0  # the paper's lambda for Maze2D Large and U-Maze
 
 
 class PlanningInputError(ValueError):
@@ -57,21 +64,53 @@ class Plan:
 
 
 class Planner:
-    """A Diffuser bundle ready to plan in its maze."""
+    """A Diffuser bundle ready to plan in its maze, optionally with a gap predictor.
 
-    method = "diffuser"
+    ``method`` "diffuser" samples without guidance and returns the first candidate; "rgg" guides
+    with the gap predictor (eq. rgg) and "rgg+" adds the attribution TV term (eq. rgg+); both
+    return the candidate with the lowest predicted gap. Whenever a gap predictor is loaded, every
+    plan carries its predicted gap and attribution map, whatever the method.
+    """
 
     def __init__(self, config: DiffuserConfig, diffusion, bundle_id: str = "",
-                 sampler: SamplerConfig = SamplerConfig()):
+                 sampler: SamplerConfig = SamplerConfig(), gap_predictor=None,
+                 guidance: RGGConfig | None = None, method: str = "diffuser", gap_bundle_id: str | None = None):
+        if method not in METHODS:
+            raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
+        if method != "diffuser" and gap_predictor is None:
+            raise ValueError(f"method {method!r} needs a gap predictor bundle")
+        guidance = guidance or RGGConfig(lam=RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
+        if method == "rgg+" and guidance.lam <= 0:
+            raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain RGG)")
+        if method == "rgg" and guidance.lam > 0:
+            raise ValueError(f"method 'rgg' has no attribution term; lambda={guidance.lam} means 'rgg+'")
         self.config = config
         self.diffusion = diffusion.eval().requires_grad_(False)
         self.normalizer = normalizer_from_dict(config.normalizer)
         self.geometry = MazeGeometry(config.env)
         self.bundle_id = bundle_id
         self.sampler = sampler
+        self.method = method
+        self.gap_predictor = gap_predictor
+        self.gap_bundle_id = gap_bundle_id
+        self.guidance = guidance
+        self.guide = RGGGuide(gap_predictor, guidance) if method != "diffuser" else None
 
     @classmethod
-    def from_bundle(cls, name_or_path, sampler: SamplerConfig | None = None) -> "Planner":
+    def from_bundle(cls, name_or_path, sampler: SamplerConfig | None = None, method: str = "diffuser",
+                    gap_bundle=None, guidance: RGGConfig | None = None) -> "Planner":
+        """Load a Diffuser bundle and, when given (or needed by the method), its gap predictor."""
+        base = cls._load_diffuser(name_or_path, sampler)
+        if gap_bundle is None and method == "diffuser":
+            return base
+        from rgg_ros.guidance.gap_bundle import default_gap_bundle, load_gap_predictor
+
+        gap_bundle = gap_bundle or default_gap_bundle(str(name_or_path))
+        predictor, gap_id = load_gap_predictor(gap_bundle, base)
+        return cls(base.config, base.diffusion, base.bundle_id, base.sampler, predictor, guidance, method, gap_id)
+
+    @classmethod
+    def _load_diffuser(cls, name_or_path, sampler: SamplerConfig | None) -> "Planner":
         path = resolve_bundle(name_or_path)
         raw = read_config(path)
         if raw["kind"] != "diffuser":
@@ -138,14 +177,20 @@ class Planner:
         cond = self.conditions(np.repeat(starts, n_samples, 0), np.repeat(goals, n_samples, 0))
         gen = torch.Generator().manual_seed(int(seed))
         t1 = time.perf_counter()
-        x, values = self.sample_normalized(cond, n * n_samples, gen)
+        x, _ = self.sample_normalized(cond, n * n_samples, gen, guide=self.guide)
         t2 = time.perf_counter()
+        gaps, attributions = self.score_candidates(x)
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []
         for i in range(n):
-            k = self.select(world[i], None if values is None else values.reshape(n, n_samples)[i])
-            plans.append(self._make_plan(world[i, k], world[i] if keep_candidates else None, values, i, k, n_samples))
+            rows = slice(i * n_samples, (i + 1) * n_samples)
+            k = self.select(None if gaps is None else gaps[rows])
+            plan = self._make_plan(world[i, k], world[i] if keep_candidates else None)
+            if gaps is not None:
+                plan.predicted_gap = float(gaps[rows][k])
+                plan.attribution = attributions[rows][k]
+            plans.append(plan)
         t3 = time.perf_counter()
         for p in plans:
             p.timings = {"total_ms": 1e3 * (t3 - t0), "sample_ms": 1e3 * (t2 - t1),
@@ -155,12 +200,26 @@ class Planner:
     def plan(self, start, goal, seed: int = 0, n_samples: int = 1, keep_candidates: bool = False) -> Plan:
         return self.plan_batch(np.asarray(start)[None], np.asarray(goal)[None], seed, n_samples, keep_candidates)[0]
 
-    def select(self, candidates: np.ndarray, values) -> int:
-        return 0
+    def score_candidates(self, x: torch.Tensor):
+        """Predicted gaps G(tau^0, 0) (N,) and per-transition attributions (N, K-1), if a gap
+        predictor is loaded; (None, None) otherwise."""
+        if self.gap_predictor is None:
+            return None, None
+        t0 = torch.zeros(len(x), dtype=torch.long)
+        with torch.enable_grad():
+            xg = x.detach().requires_grad_(True)
+            m, gaps = attribution_map(self.gap_predictor, xg, t0, self.guidance.attribution)
+        return gaps.detach().numpy().astype(np.float64), per_transition(m.detach()).numpy().astype(np.float64)
 
-    def _make_plan(self, states, candidates, values, i, k, n_samples) -> Plan:
+    def select(self, gaps) -> int:
+        """Diffuser has no criterion and keeps the first sample; RGG keeps the lowest predicted gap."""
+        if self.method == "diffuser" or gaps is None:
+            return 0
+        return int(np.argmin(gaps))
+
+    def _make_plan(self, states, candidates) -> Plan:
         waypoints = interpolate_waypoints(states, self.config.stride)
         crossings = self.geometry.segment_hits_wall(states[:-1, :2], states[1:, :2])
         return Plan(states=states, waypoints=waypoints, actions=controller_actions(waypoints),
-                    stride=self.config.stride, method="diffuser", wall_crossings=crossings,
+                    stride=self.config.stride, method=self.method, wall_crossings=crossings,
                     candidates=candidates)

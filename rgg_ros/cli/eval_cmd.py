@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 HELP = "closed-loop evaluation in the simulator (results JSON + PNG)"
-PLANNERS = ("diffuser", "expert")
+PLANNERS = ("diffuser", "rgg", "rgg+", "expert")
 
 
 def add_arguments(p) -> None:
@@ -24,6 +24,13 @@ def add_arguments(p) -> None:
     p.add_argument("--sampler", default="ddpm", choices=("ddpm", "ddim"))
     p.add_argument("--n-steps", type=int, help="ddim steps (default: all T)")
     p.add_argument("--batch-size", type=int, default=50)
+    p.add_argument("--gap-bundle", help="gap predictor bundle (default: <bundle>-gap)")
+    p.add_argument("--n-samples", type=int, help="candidates per plan (default 1 for diffuser, 8 for rgg/rgg+)")
+    p.add_argument("--alpha", type=float, default=0.05)
+    p.add_argument("--beta", type=float, default=1.0)
+    p.add_argument("--lambda", dest="lam", type=float, help="RGG+ lambda (default 3.0 for rgg+, 0 for rgg)")
+    p.add_argument("--attribution", default="gradcam", choices=("gradcam", "saliency", "deeplift"))
+    p.add_argument("--tv-mode", default="first_order", choices=("first_order", "exact"))
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--no-progress", action="store_true")
@@ -31,10 +38,16 @@ def add_arguments(p) -> None:
 
 def make_planner(args):
     from rgg_ros.evaluation.expert_planner import ExpertPlanner
-    from rgg_ros.planner import Planner, SamplerConfig
+    from rgg_ros.guidance.rgg_guidance import RGGConfig
+    from rgg_ros.planner import RGG_PLUS_DEFAULT_LAMBDA, Planner, SamplerConfig
 
     bundle = args.bundle or args.env
-    model = Planner.from_bundle(bundle, SamplerConfig(args.sampler, args.n_steps))
+    method = "diffuser" if args.planner == "expert" else args.planner
+    lam = args.lam if args.lam is not None else (RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
+    guidance = RGGConfig(alpha=args.alpha, beta=args.beta, lam=lam, attribution=args.attribution,
+                         tv_mode=args.tv_mode)
+    model = Planner.from_bundle(bundle, SamplerConfig(args.sampler, args.n_steps), method=method,
+                                gap_bundle=args.gap_bundle, guidance=guidance)
     if model.config.env != args.env:
         raise ValueError(f"bundle {bundle} was trained for {model.config.env}, not {args.env}")
     if args.planner == "expert":
@@ -50,8 +63,9 @@ def run(args) -> int:
 
     torch.set_num_threads(args.threads)
     planner = make_planner(args)
+    n_samples = args.n_samples or (8 if args.planner in ("rgg", "rgg+") else 1)
     cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
-                     strict_walls=args.strict_walls, batch_size=args.batch_size)
+                     strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=n_samples)
     results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=8)
     drawn = results.pop("_drawn")
     out = Path(args.out)

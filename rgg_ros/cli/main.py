@@ -12,6 +12,7 @@ SUBCOMMANDS = {
     "reference": "rgg_ros.cli.reference_cmd",
     "train": "rgg_ros.cli.train_cmd",
     "eval": "rgg_ros.cli.eval_cmd",
+    "label": "rgg_ros.cli.label_cmd",
     "bench": "rgg_ros.cli.bench_cmd",
     "demo": "rgg_ros.cli.demo_cmd",
 }

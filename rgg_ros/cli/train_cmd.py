@@ -39,8 +39,26 @@ def add_arguments(p) -> None:
     d.add_argument("--resume", action="store_true")
     d.add_argument("--no-progress", action="store_true")
 
+    g = sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle")
+    g.add_argument("--bundle", required=True, help="the diffusion bundle it belongs to")
+    g.add_argument("--labels", required=True, help="folder written by `rgg label`")
+    g.add_argument("--run-dir", help="checkpoint folder (default runs/<bundle>-gap)")
+    g.add_argument("--bundle-out", help="bundle folder written at the end (default <run-dir>/bundle)")
+    g.add_argument("--steps", type=int, default=10_000)
+    g.add_argument("--batch-size", type=int, default=32)
+    g.add_argument("--lr", type=float, default=2e-4)
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--no-balance", action="store_true", help="plain uniform batches (no low/high gap split)")
+    g.add_argument("--checkpoint-every", type=int, default=500)
+    g.add_argument("--time-budget-min", type=float)
+    g.add_argument("--threads", type=int, default=0)
+    g.add_argument("--resume", action="store_true")
+    g.add_argument("--no-progress", action="store_true")
+
 
 def run(args) -> int:
+    if args.what == "gap-predictor":
+        return run_gap_predictor(args)
     import torch
 
     from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
@@ -80,4 +98,29 @@ def run(args) -> int:
         print(f"bundle written to {bundle}")
     else:
         print(f"stopped before the end: continue with the same command plus --resume ({run_dir})")
+    return 0
+
+
+def run_gap_predictor(args) -> int:
+    import torch
+
+    from rgg_ros.planner import Planner
+    from rgg_ros.training.train_gap_predictor import train_gap_predictor
+    from rgg_ros.training.trainer import TrainConfig
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    planner = Planner.from_bundle(args.bundle)
+    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-gap")
+    bundle_out = Path(args.bundle_out) if args.bundle_out else run_dir / "bundle"
+    cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
+                      checkpoint_every=args.checkpoint_every, seed=args.seed)
+    command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
+    result, bundle, metrics = train_gap_predictor(
+        planner, args.labels, cfg, run_dir, bundle_out, balanced=not args.no_balance, resume=args.resume,
+        time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
+        progress=not args.no_progress, command=command)
+    print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
+          f"held-out fit {metrics}")
+    print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
     return 0

@@ -110,6 +110,8 @@ def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:
         "seed": cfg.seed, "multi_task": cfg.multi_task, "strict_walls": cfg.strict_walls,
         "bundle": getattr(planner, "bundle_id", None),
         "sampler": asdict(planner.sampler) if hasattr(planner, "sampler") else None,
+        "guidance": planner.guidance.to_dict() if getattr(planner, "guide", None) is not None else None,
+        "gap_bundle": getattr(planner, "gap_bundle_id", None),
         "score": {"mean": score_m, "se": score_se},
         "own_score": None,
         "success_rate": float(np.mean([e["success"] for e in episodes])),

@@ -1,0 +1,53 @@
+"""Label Diffuser plans with their restoration gap (synthetic data for the gap predictor).
+
+Chunks are written atomically into --out; re-running the same command skips finished chunks, so
+a killed run loses at most one chunk.
+"""
+from __future__ import annotations
+
+HELP = "label Diffuser plans with their restoration gap (chunked, resumable)"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--bundle", required=True, help="diffusion bundle (name or path)")
+    p.add_argument("--data", help="dataset .npz for start/goal pairs (default data/<env>.npz)")
+    p.add_argument("--plans", type=int, default=20_000)
+    p.add_argument("--chunk-size", type=int, default=500)
+    p.add_argument("--batch-size", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"), help="sampler of the labelled plans")
+    p.add_argument("--n-steps", type=int, default=8, help="ddim steps of the labelled plans")
+    p.add_argument("--restore-steps", type=int, help="steps of the restoration (default: GapConfig's)")
+    p.add_argument("--gap-samples", type=int, help="Monte Carlo samples per gap (default: GapConfig's)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--no-progress", action="store_true")
+
+
+def run(args) -> int:
+    from dataclasses import replace
+
+    import torch
+
+    from rgg_ros.guidance.labelling import LabelConfig, label_plans
+    from rgg_ros.guidance.restoration_gap import GapConfig
+    from rgg_ros.planner import Planner, SamplerConfig
+    from sim_bridge.data.dataset_io import load_dataset
+
+    torch.set_num_threads(args.threads)
+    planner = Planner.from_bundle(args.bundle, SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None))
+    arrays, meta = load_dataset(args.data or f"data/{planner.config.env}.npz")
+    gap_cfg = GapConfig()
+    if args.restore_steps:
+        gap_cfg = replace(gap_cfg, n_steps=args.restore_steps)
+    if args.gap_samples:
+        gap_cfg = replace(gap_cfg, n_samples=args.gap_samples)
+    cfg = LabelConfig(plans=args.plans, chunk_size=args.chunk_size, seed=args.seed, batch_size=args.batch_size)
+    manifest = label_plans(planner, arrays, meta["content_sha256"], args.out, cfg, gap_cfg,
+                           progress=not args.no_progress)
+    chunks = manifest["chunks"].values()
+    secs = sum(c["seconds"] for c in chunks)
+    done = len(manifest["chunks"]) * cfg.chunk_size
+    print(f"{done} plans labelled in {args.out} ({done / max(secs, 1e-9):.1f} plans/s while labelling), "
+          f"artifact rate {sum(c['artifact_rate'] for c in chunks) / max(len(chunks), 1):.3f}")
+    return 0

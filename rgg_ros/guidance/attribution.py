@@ -1,0 +1,121 @@
+"""Attribution maps M = E(G_psi(tau, t)) of the gap predictor and their total variation (RGG+).
+
+Each method returns a non-negative map with one value per plan knot, (B, K):
+- ``gradcam``: Grad-CAM on the last trainable mid block (the paper's choice for Maze2D);
+  channel weights are the time-averaged gradients, the ReLU'd weighted sum is upsampled to K;
+- ``saliency``: |dG / dtau| summed over the state channels;
+- ``deeplift``: DeepLIFT's rescale rule against an all-zeros reference plan, with the rescale
+  multiplier (f(x) - f(x_ref)) / (x - x_ref) on every Mish (the network's only nonlinearity),
+  times (tau - tau_ref), abs, summed over channels.
+
+``create_graph`` decides how the RGG+ term is differentiated: False is the official code's
+first-order variant (captum computes the inner gradients without a graph, so they act as
+constants); True differentiates through the attribution itself ("exact"). With False the saliency
+map does not depend on tau at all, so its TV gradient is zero: RGG+ with saliency is then RGG.
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+ATTRIBUTIONS = ("gradcam", "saliency", "deeplift")
+
+
+def gradcam(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
+    """Grad-CAM (Selvaraju et al. 2017) on the last mid block; returns (map (B, K), G (B,))."""
+    g = predictor(x, t)
+    a = predictor.last_features
+    (grads,) = torch.autograd.grad(g.sum(), a, create_graph=create_graph, retain_graph=True)
+    weights = grads.mean(dim=-1, keepdim=True)
+    cam = F.relu((weights * a).sum(dim=1))
+    return F.interpolate(cam[:, None], size=x.shape[1], mode="linear", align_corners=True)[:, 0], g
+
+
+def saliency(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
+    """Saliency (Simonyan et al. 2014): |dG/dtau| summed over channels; returns (map, G)."""
+    g = predictor(x, t)
+    (grads,) = torch.autograd.grad(g.sum(), x, create_graph=create_graph, retain_graph=True)
+    return grads.abs().sum(dim=-1), g
+
+
+class _RescaleMish(torch.autograd.Function):
+    """Mish whose backward is DeepLIFT's rescale multiplier instead of the derivative."""
+
+    @staticmethod
+    def forward(ctx, x, x_ref):
+        ctx.save_for_backward(x, x_ref)
+        return F.mish(x)
+
+    @staticmethod
+    def backward(ctx, grad_out):
+        x, x_ref = ctx.saved_tensors
+        delta = x - x_ref
+        # where x sits at its reference the multiplier's limit is Mish's derivative
+        sp = torch.tanh(F.softplus(x))
+        slope = sp + x * (1 - sp * sp) * torch.sigmoid(x)
+        safe = delta.abs() > 1e-6
+        multiplier = torch.where(safe, (F.mish(x) - F.mish(x_ref)) / torch.where(safe, delta, 1.0), slope)
+        return grad_out * multiplier, None
+
+
+@contextmanager
+def _rescale_rule(module: nn.Module, reference_inputs: list[torch.Tensor]):
+    """Swap every Mish for the rescale-rule Mish, fed the recorded reference input of that call."""
+    mishes = [m for m in module.modules() if isinstance(m, nn.Mish)]
+    calls = iter(reference_inputs)
+    hooks = [m.register_forward_hook(lambda _m, inp, _out: _RescaleMish.apply(inp[0], next(calls)))
+             for m in mishes]
+    try:
+        yield
+    finally:
+        for h in hooks:
+            h.remove()
+
+
+def _record_mish_inputs(module: nn.Module, x: torch.Tensor, t: torch.Tensor) -> list[torch.Tensor]:
+    recorded: list[torch.Tensor] = []
+    hooks = [m.register_forward_hook(lambda _m, inp, _out: recorded.append(inp[0].detach()))
+             for m in module.modules() if isinstance(m, nn.Mish)]
+    try:
+        with torch.no_grad():
+            module(x, t)
+    finally:
+        for h in hooks:
+            h.remove()
+    return recorded
+
+
+def deeplift(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
+    """DeepLIFT rescale rule (Shrikumar et al. 2017) against tau_ref = 0; returns (map, G)."""
+    reference = torch.zeros_like(x)
+    ref_inputs = _record_mish_inputs(predictor, reference, t)
+    with _rescale_rule(predictor, ref_inputs):
+        g = predictor(x, t)
+        (mult,) = torch.autograd.grad(g.sum(), x, create_graph=create_graph, retain_graph=True)
+    return ((x - reference) * mult).abs().sum(dim=-1), g
+
+
+METHODS = {"gradcam": gradcam, "saliency": saliency, "deeplift": deeplift}
+
+
+def attribution_map(predictor, x: torch.Tensor, t: torch.Tensor, method: str = "gradcam",
+                    create_graph: bool = False):
+    """M = E(G_psi(tau, t)) for the named method; returns (map (B, K), G (B,))."""
+    try:
+        fn = METHODS[method]
+    except KeyError:
+        raise ValueError(f"unknown attribution {method!r}; expected one of {ATTRIBUTIONS}") from None
+    return fn(predictor, x, t, create_graph=create_graph)
+
+
+def attribution_tv(m: torch.Tensor) -> torch.Tensor:
+    """||nabla M|| of eq. rgg+: total variation sum_h |M[h+1] - M[h]| per plan, (B,)."""
+    return (m[:, 1:] - m[:, :-1]).abs().sum(dim=-1)
+
+
+def per_transition(m: torch.Tensor) -> torch.Tensor:
+    """One attribution value per transition h -> h+1: the mean of its two knots, (B, K-1)."""
+    return 0.5 * (m[:, 1:] + m[:, :-1])

@@ -1,0 +1,39 @@
+"""Gap-predictor bundles: weights plus the hash of the diffusion bundle they belong to.
+
+A gap predictor is trained on one diffusion model's restoration gaps and carries a frozen copy of
+that model's down path, so beside any other diffusion model it is meaningless: loading refuses it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from rgg_ros.bundle import BundleError, load_weights_into, read_config, resolve_bundle, save_bundle
+from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
+
+GAP_KIND = "gap_predictor"
+
+
+def save_gap_bundle(out_dir, predictor: GapPredictor, diffusion_bundle_sha256: str, training: dict,
+                    metrics: dict | None = None) -> Path:
+    model = {"gap_predictor": predictor.cfg.to_dict(), "diffusion_bundle_sha256": diffusion_bundle_sha256}
+    return save_bundle(out_dir, GAP_KIND, model, predictor.state_dict(), training=training, metrics=metrics)
+
+
+def load_gap_predictor(name_or_path, planner) -> tuple[GapPredictor, str]:
+    """Load a gap predictor for ``planner``'s diffusion model; returns (predictor, its hash)."""
+    path = resolve_bundle(name_or_path)
+    raw = read_config(path)
+    if raw["kind"] != GAP_KIND:
+        raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a gap predictor")
+    belongs_to = raw["model"].get("diffusion_bundle_sha256")
+    if belongs_to != planner.bundle_id:
+        raise BundleError(f"{path}: this gap predictor belongs to diffusion bundle {str(belongs_to)[:12]}, "
+                          f"not to the loaded one ({planner.bundle_id[:12]}); train one for this model")
+    predictor = GapPredictor(planner.diffusion.model, GapPredictorConfig.from_dict(raw["model"]["gap_predictor"]))
+    load_weights_into(path, predictor, raw)
+    return predictor.eval().requires_grad_(False), raw["weights"]["sha256"]
+
+
+def default_gap_bundle(diffusion_bundle_name: str) -> str:
+    """Shipped naming: the gap predictor of ``maze2d-large`` is ``maze2d-large-gap``."""
+    return f"{diffusion_bundle_name}-gap"

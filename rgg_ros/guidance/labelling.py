@@ -1,0 +1,124 @@
+"""Synthetic training data for the gap predictor: Diffuser plans labelled with their restoration gap.
+
+Plans are drawn from dataset start/goal pairs: the start is a random recorded state, the goal a
+random recorded expert goal (at rest), so the pairs cover the situations the data covers. Each
+chunk is generated from its own seed and written atomically (temporary file, then rename), so a
+killed run loses at most the chunk in progress and a re-run skips every finished chunk; the same
+command always produces the same chunks.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
+
+MANIFEST = "labels.json"
+
+
+@dataclass
+class LabelConfig:
+    plans: int = 20_000
+    chunk_size: int = 500
+    seed: int = 0
+    batch_size: int = 100  # plans sampled together
+
+
+def chunk_path(out_dir: Path, index: int) -> Path:
+    return out_dir / f"chunk_{index:05d}.npz"
+
+
+def _write_atomic_npz(path: Path, **arrays) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        np.savez(f, **arrays)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def start_goal_pairs(arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    obs, goals = arrays["observations"], arrays["infos/goal"]
+    starts = obs[rng.integers(0, len(obs), n)].astype(np.float64)
+    ends = goals[rng.integers(0, len(goals), n)].astype(np.float64)
+    return starts, ends
+
+
+def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: GapConfig) -> dict:
+    """Plans of chunk ``index`` with their restoration gaps (normalized plans, as G sees them)."""
+    rng = np.random.default_rng([cfg.seed, index])
+    starts, goals = start_goal_pairs(arrays, cfg.chunk_size, rng)
+    gen = torch.Generator().manual_seed(int(rng.integers(2**31)))
+    plans, gaps, artifacts = [], [], []
+    for b in range(0, cfg.chunk_size, cfg.batch_size):
+        sl = slice(b, b + cfg.batch_size)
+        cond = planner.conditions(starts[sl], np.concatenate([goals[sl], np.zeros_like(goals[sl])], axis=1))
+        x, _ = planner.sample_normalized(cond, len(starts[sl]), gen)
+        gaps.append(restoration_gap(planner.diffusion, x, cond, gap_cfg, gen).numpy())
+        world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
+        artifacts.append(planner.geometry.segment_hits_wall(world[:, :-1, :2], world[:, 1:, :2]).any(axis=1))
+        plans.append(x.numpy())
+    return {"plans": np.concatenate(plans).astype(np.float32), "gaps": np.concatenate(gaps).astype(np.float32),
+            "artifacts": np.concatenate(artifacts), "starts": starts.astype(np.float32),
+            "goals": goals.astype(np.float32)}
+
+
+def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg: LabelConfig,
+                gap_cfg: GapConfig, progress: bool = True) -> dict:
+    """Write (or complete) the chunks of a labelling run; returns the manifest."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = {"bundle_sha256": planner.bundle_id, "data_sha256": data_hash, "label_config": asdict(cfg),
+                "gap_config": asdict(gap_cfg), "sampler": asdict(planner.sampler), "chunks": {}}
+    mpath = out / MANIFEST
+    if mpath.is_file():
+        old = json.loads(mpath.read_text())
+        for key in ("bundle_sha256", "data_sha256", "label_config", "gap_config", "sampler"):
+            if old[key] != manifest[key]:
+                raise ValueError(f"{out}: existing labels were made with another {key} "
+                                 f"({old[key]} vs {manifest[key]}); use a new folder")
+        manifest["chunks"] = old.get("chunks", {})
+    n_chunks = -(-cfg.plans // cfg.chunk_size)
+    todo = [i for i in range(n_chunks) if not chunk_path(out, i).is_file()]
+    bar = tqdm(total=n_chunks * cfg.chunk_size, initial=(n_chunks - len(todo)) * cfg.chunk_size,
+               desc="label", unit="plan", disable=not progress)
+    for i in todo:
+        t0 = time.perf_counter()
+        chunk = label_chunk(planner, arrays, i, cfg, gap_cfg)
+        _write_atomic_npz(chunk_path(out, i), **chunk)
+        manifest["chunks"][str(i)] = {"seconds": round(time.perf_counter() - t0, 2),
+                                      "artifact_rate": float(chunk["artifacts"].mean()),
+                                      "mean_gap": float(chunk["gaps"].mean())}
+        tmp = mpath.with_name(MANIFEST + ".tmp")
+        tmp.write_text(json.dumps(manifest, indent=1))
+        os.replace(tmp, mpath)
+        bar.update(cfg.chunk_size)
+    bar.close()
+    return manifest
+
+
+def load_labels(out_dir: str | Path) -> tuple[dict, dict]:
+    """All finished chunks concatenated, with the manifest; names a broken chunk."""
+    out = Path(out_dir)
+    mpath = out / MANIFEST
+    if not mpath.is_file():
+        raise FileNotFoundError(f"{out}: no {MANIFEST}: not a labelling folder (run `rgg label`)")
+    manifest = json.loads(mpath.read_text())
+    parts: dict[str, list] = {}
+    for path in sorted(out.glob("chunk_*.npz")):
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                for k in f.files:
+                    parts.setdefault(k, []).append(f[k])
+        except Exception as e:  # noqa: BLE001 - a damaged chunk must name itself
+            raise ValueError(f"{path}: unreadable label chunk ({e}); delete it and re-run `rgg label`") from None
+    if not parts:
+        raise ValueError(f"{out}: no finished chunks yet")
+    return {k: np.concatenate(v) for k, v in parts.items()}, manifest

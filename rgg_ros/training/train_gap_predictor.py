@@ -1,0 +1,92 @@
+"""Train the gap predictor (eq. "objective for gap predictor") and write its bundle.
+
+Loss: || gap(tau^0) - G(tau^t, t) ||^2 with tau^t ~ q(tau^t | tau^0) at t uniform in [0, T),
+start and goal re-inpainted into tau^t. Batches take half their plans from below the median gap
+and half from above (the official code's balanced split), so rare high-gap plans are seen often.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from rgg_ros.diffuser_model import inpainting_conditions
+from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
+from rgg_ros.guidance.gap_bundle import save_gap_bundle
+from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
+from rgg_ros.guidance.labelling import load_labels
+from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
+
+HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
+
+
+def balanced_indices(gaps: np.ndarray, batch_size: int, rng: np.random.Generator, low: np.ndarray,
+                     high: np.ndarray) -> np.ndarray:
+    half = batch_size // 2
+    return np.concatenate([low[rng.integers(0, len(low), half)], high[rng.integers(0, len(high), batch_size - half)]])
+
+
+def train_gap_predictor(planner, labels_dir: str | Path, train_cfg: TrainConfig, run_dir: str | Path,
+                        bundle_out: str | Path | None, cfg: GapPredictorConfig = GapPredictorConfig(),
+                        balanced: bool = True, resume: bool = False, time_budget_s: float | None = None,
+                        progress: bool = True, command: str | None = None) -> tuple[TrainResult, Path | None, dict]:
+    labels, manifest = load_labels(labels_dir)
+    if manifest["bundle_sha256"] != planner.bundle_id:
+        raise ValueError(f"{labels_dir}: labels were made with diffusion bundle {manifest['bundle_sha256'][:12]}, "
+                         f"not {planner.bundle_id[:12]}")
+    plans = torch.from_numpy(labels["plans"])
+    gaps = torch.from_numpy(labels["gaps"])
+    n = len(gaps)
+    order = np.random.default_rng(train_cfg.seed).permutation(n)
+    holdout, train = order[: int(n * HOLDOUT_FRACTION)], order[int(n * HOLDOUT_FRACTION):]
+    median = float(np.median(labels["gaps"][train]))
+    low, high = train[labels["gaps"][train] <= median], train[labels["gaps"][train] > median]
+    diffusion = planner.diffusion
+    torch.manual_seed(train_cfg.seed)
+    predictor = GapPredictor(diffusion.model, cfg)
+
+    def sample_batch(batch_size: int, rng: np.random.Generator):
+        idx = balanced_indices(labels["gaps"], batch_size, rng, low, high) if balanced else \
+            train[rng.integers(0, len(train), batch_size)]
+        return plans[idx], gaps[idx]
+
+    def loss_fn(model, batch, gen: torch.Generator) -> torch.Tensor:
+        x0, target = batch
+        t = uniform_timesteps(len(x0), diffusion.n_timesteps, x0.device, gen)
+        x_t = diffusion.schedule.q_sample(x0, t, standard_normal(x0.shape, x0, gen))
+        x_t = diffusion.apply_conditioning(x_t, inpainting_conditions(x0, diffusion.action_dim))
+        return torch.mean((model(x_t, t) - target) ** 2)
+
+    trainer = Trainer(predictor, loss_fn, sample_batch, train_cfg, run_dir, desc="gap predictor")
+    result = trainer.train(resume=resume, time_budget_s=time_budget_s, progress=progress)
+    metrics = holdout_metrics(trainer.ema, diffusion, plans[holdout], gaps[holdout], labels["artifacts"][holdout])
+    if not result.finished or bundle_out is None:
+        return result, None, metrics
+    training = {"command": command or " ".join(sys.argv), "labels": str(labels_dir),
+                "labels_manifest": {k: manifest[k] for k in ("bundle_sha256", "data_sha256", "gap_config", "sampler")},
+                "labelled_plans": n, "holdout": len(holdout), "balanced": balanced,
+                "train_config": asdict(train_cfg), "steps": result.step, "seconds": round(result.seconds, 1),
+                "final_loss": result.final_loss}
+    out = save_gap_bundle(bundle_out, trainer.ema, planner.bundle_id, training, metrics)
+    return result, out, metrics
+
+
+@torch.no_grad()
+def holdout_metrics(predictor, diffusion, plans, gaps, artifacts) -> dict:
+    """Fit of G(tau^0, 0) on held-out plans: MSE, Spearman rank correlation, artifact AUROC."""
+    if len(gaps) == 0:
+        return {}
+    pred = predictor(plans, torch.zeros(len(plans), dtype=torch.long)).numpy()
+    g = gaps.numpy()
+    rank = lambda v: np.argsort(np.argsort(v))  # noqa: E731
+    spearman = float(np.corrcoef(rank(pred), rank(g))[0, 1])
+    out = {"holdout_mse": float(np.mean((pred - g) ** 2)), "holdout_spearman": spearman,
+           "holdout_plans": int(len(g))}
+    if 0 < artifacts.sum() < len(artifacts):
+        pos, neg = pred[artifacts], pred[~artifacts]
+        out["holdout_artifact_auroc"] = float((pos[:, None] > neg[None, :]).mean()
+                                              + 0.5 * (pos[:, None] == neg[None, :]).mean())
+    return out

@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+import torch
+
+from rgg_ros.guidance.gap_predictor import GapPredictor
+from rgg_ros.guidance.rgg_guidance import RGGConfig, RGGGuide
+from rgg_ros.planner import Planner, SamplerConfig
+
+START = np.array([-1.0, -1.0, 0.0, 0.0])
+GOAL = np.array([1.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def base(tiny_bundle):
+    return Planner.from_bundle(tiny_bundle)
+
+
+def _planner(base, method, **guidance):
+    torch.manual_seed(0)
+    predictor = GapPredictor(base.diffusion.model).eval()
+    cfg = RGGConfig(**guidance)
+    return Planner(base.config, base.diffusion, base.bundle_id, SamplerConfig("ddpm"), predictor, cfg, method, "test")
+
+
+class LeftwardGap(torch.nn.Module):
+    """A stand-in gap predictor that does not depend on t: high when the plan's mean x is high.
+
+    With it, "lower predicted gap" has one meaning at every diffusion step, so the test checks
+    the guidance plumbing (sign, scale, conditioning), not how well a predictor was trained.
+    """
+
+    last_features = None
+
+    def forward(self, x, t):
+        self.last_features = x.transpose(1, 2)
+        return x[..., 0].mean(dim=1)
+
+
+def test_guidance_lowers_the_predicted_gap_at_the_same_seed():
+    from rgg_ros.bundle import shipped_bundles
+
+    if "maze2d-umaze" not in shipped_bundles():
+        pytest.skip("needs the shipped maze2d-umaze bundle (a trained denoiser)")
+    base = Planner.from_bundle("maze2d-umaze", SamplerConfig("ddim", 8))
+    predictor = LeftwardGap()
+    plain = Planner(base.config, base.diffusion, base.bundle_id, base.sampler, predictor, None, "diffuser")
+    guided = Planner(base.config, base.diffusion, base.bundle_id, base.sampler, predictor,
+                     RGGConfig(alpha=5.0), "rgg")
+    starts, goals = np.repeat(START[None], 4, 0), np.repeat(GOAL[None], 4, 0)
+    gaps_a = np.array([p.predicted_gap for p in plain.plan_batch(starts, goals, seed=3)])
+    b = guided.plan_batch(starts, goals, seed=3)
+    gaps_b = np.array([p.predicted_gap for p in b])
+    assert np.all(gaps_b < gaps_a)
+    for p in b:  # guidance never breaks the inpainted start and goal
+        np.testing.assert_allclose(p.states[0], START, atol=1e-5)
+        np.testing.assert_allclose(p.states[-1, :2], GOAL, atol=1e-5)
+
+
+def test_rgg_returns_the_lowest_predicted_gap_of_its_candidates(base):
+    guided = _planner(base, "rgg", alpha=1.0)
+    plan = guided.plan(START, GOAL, seed=0, n_samples=5, keep_candidates=True)
+    x = torch.from_numpy(guided.normalizer.normalize(plan.candidates.astype(np.float32)))
+    gaps = guided.gap_predictor(x, torch.zeros(5, dtype=torch.long)).detach().numpy()
+    assert plan.predicted_gap == pytest.approx(gaps.min(), abs=1e-4)
+    assert plan.attribution.shape == (guided.config.knots - 1,)
+
+
+def test_rgg_plus_changes_the_plan_and_lambda_zero_is_rgg(base):
+    rgg = _planner(base, "rgg", alpha=5.0).plan(START, GOAL, seed=1)
+    plus = _planner(base, "rgg+", alpha=5.0, lam=50.0).plan(START, GOAL, seed=1)
+    assert not np.allclose(rgg.states, plus.states)
+    with pytest.raises(ValueError, match="lambda > 0"):
+        _planner(base, "rgg+", lam=0.0)
+
+
+def test_guide_objective_is_minus_beta_gap_without_lambda(base):
+    predictor = GapPredictor(base.diffusion.model)
+    guide = RGGGuide(predictor, RGGConfig(beta=2.0))
+    x = torch.randn(2, base.config.knots, 4)
+    t = torch.full((2,), 3)
+    values, grad = guide.gradients(x, {}, t)
+    torch.testing.assert_close(values, -2.0 * predictor(x, t).detach())
+    assert grad.shape == x.shape and torch.count_nonzero(grad) > 0
+
+
+def test_rgg_without_a_gap_predictor_is_refused(base):
+    with pytest.raises(ValueError, match="needs a gap predictor"):
+        Planner(base.config, base.diffusion, base.bundle_id, method="rgg")
+    with pytest.raises(ValueError, match="unknown method"):
+        Planner(base.config, base.diffusion, base.bundle_id, method="rgg++")
