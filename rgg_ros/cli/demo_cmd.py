@@ -1,44 +1,104 @@
-"""The headless demo. For now: collect a small Maze2D-Large dataset and draw it over the maze.
+"""The headless closed loop, end to end: planner_node and sim_bridge_node as separate processes
+talking over DDS on their own ROS domain, the episodes' scores as they finish, a summary, a PNG
+of the executed trajectories with their plans coloured by attribution, and a rosbag2 bag of
+plan, plan_attribution, odom (every 10th message), goal_pose, /diagnostics and episode.
 
-(The closed-loop planner demo replaces this once the planner node exists.)
+The planner samples with DDIM in 8 steps by default, for speed on a CPU (DESIGN.md measured the
+same Maze2D-Large score as the paper's full DDPM); --sampler ddpm --n-steps 0 is the paper's.
 """
 from __future__ import annotations
 
+import statistics
+import time
 from pathlib import Path
 
-HELP = "run the headless demo"
+HELP = "run the headless closed loop (planner node + simulator node over DDS), record a bag"
+DEFAULT_ENV = "maze2d-large"
+DEFAULT_EPISODES = 3
+DEFAULT_SAMPLER, DEFAULT_STEPS = "ddim", 8
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--env", default="maze2d-large")
-    p.add_argument("--steps", type=int, default=20_000)
-    p.add_argument("--out", default="out/demo")
+    from rgg_ros.nodes.closed_loop import DEMO_DOMAIN_ID
+
+    p.add_argument("--env", default=DEFAULT_ENV)
+    p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle of --env)")
+    p.add_argument("--method", help="diffuser, rgg or rgg+ (default: the best the bundle supports)")
+    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES)
+    p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i, as rgg eval")
+    p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
+    p.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=("ddpm", "ddim"))
+    p.add_argument("--n-steps", type=int, default=DEFAULT_STEPS, help="ddim steps (0: all)")
+    p.add_argument("--domain-id", type=int, default=DEMO_DOMAIN_ID, help="ROS_DOMAIN_ID of the demo's nodes")
+    p.add_argument("--out", default="out/demo", help="folder for the bag, the PNG and the node logs")
 
 
 def run(args) -> int:
-    import numpy as np
+    from rgg_ros.bags.figures import draw_episodes
+    from rgg_ros.bags.reader import read_bag
+    from rgg_ros.bundle import bundle_hash
+    from rgg_ros.methods import available_methods, best_method, sampler_config
+    from rgg_ros.nodes.closed_loop import ClosedLoopConfig, run_closed_loop
+    from rgg_ros.nodes.interfaces import ODOM, ODOM_RECORD_EVERY, PlanKeys
+    from sim_bridge.controllers.rollout import mean_se
 
-    from sim_bridge.data.collect import collect_maze2d
-    from sim_bridge.data.dataset_io import load_dataset, save_dataset
-    from sim_bridge.envs.drawing import draw_maze, draw_trajectory, new_figure, save_figure
-    from sim_bridge.envs.geometry import MazeGeometry
+    if args.episodes < 1:
+        raise ValueError("--episodes must be at least 1")
+    bundle = args.bundle or args.env
+    methods = available_methods(bundle)            # BundleError (a ValueError) if it is missing
+    method = args.method or best_method(bundle)
+    if method not in methods:
+        raise ValueError(f"method {method!r} is not available for bundle {bundle}; available: {', '.join(methods)}")
+    sampler_config(args.sampler, args.n_steps)     # refuse a bad sampler here, not in the node
+    say(f"rgg demo: {args.env}{' Multi2D' if args.multi_task else ''}, bundle {bundle} "
+        f"(sha256 {bundle_hash(bundle)[:12]}), method {method} (available: {', '.join(methods)}), "
+        f"{args.episodes} episode(s), seed {args.seed}")
+    if args.sampler == "ddim" and args.n_steps:
+        say(f"sampler: DDIM with {args.n_steps} steps, for speed (the paper's DDPM walks every diffusion "
+            f"step; `rgg bench plan` compares the two)")
+    cfg = ClosedLoopConfig(env=args.env, bundle=bundle, method=method, episodes=args.episodes, seed=args.seed,
+                           multi_task=args.multi_task, sampler=args.sampler, n_steps=args.n_steps,
+                           domain_id=args.domain_id, out_dir=Path(args.out))
+    t0 = time.monotonic()
 
-    out = Path(args.out)
-    arrays, stats, params = collect_maze2d(args.env, args.steps, seed=0)
-    path = save_dataset(out, args.env, arrays, params)
-    arrays, _ = load_dataset(path)  # read back through the verifying loader
-    geometry = MazeGeometry(args.env)
-    fig, (ax,) = new_figure(1, size=6)
-    draw_maze(ax, geometry)
-    xy = arrays["observations"][:, :2]
-    cuts = np.flatnonzero(arrays["timeouts"]) + 1
-    for seg in np.split(xy, cuts):
-        if len(seg) > 1:
-            draw_trajectory(ax, seg, color="tab:blue", lw=0.6, alpha=0.5, start_goal=False)
-    ax.set_title(f"{args.env}: {stats.steps:,} expert steps, {stats.goals_reached} goals reached")
-    png = out / f"{args.env}-dataset.png"
-    save_figure(fig, png)
-    print(f"dataset {path}: {stats.steps:,} steps at {stats.steps_per_second:,.0f} steps/s, "
-          f"{stats.states_in_wall} states in walls")
-    print(f"picture {png}")
-    return 0
+    def on_episode(e: dict, plan: dict | None) -> None:
+        plan = plan or {}
+        say(f"episode {e['episode'] + 1}/{args.episodes} (seed {e['seed']}): score {e['normalized_score']:.1f} "
+            f"(return {e['episode_return']:.0f}), {'goal reached' if e['success'] else 'goal NOT reached'}, "
+            f"{'wall contact' if e['wall_contact'] else 'no wall contact'}; plan {plan.get(PlanKeys.LATENCY_MS, '?')} ms, "
+            f"predicted gap {plan.get(PlanKeys.PREDICTED_GAP, '?')} [{time.monotonic() - t0:.1f} s]")
+
+    result = run_closed_loop(cfg, say=say, on_episode=on_episode)
+    for failure in result.failures:
+        say(f"FAILED: {failure}")
+    episodes = result.episodes
+    if episodes:
+        m, se = mean_se([e["normalized_score"] for e in episodes])
+        latencies = sorted(float(s[PlanKeys.LATENCY_MS]) for s in result.plan_statuses if PlanKeys.LATENCY_MS in s)
+        say(f"summary: score {m:.1f} +- {se:.1f} over {len(episodes)} episode(s), success "
+            f"{sum(e['success'] for e in episodes)}/{len(episodes)}, wall contacts "
+            f"{sum(e['wall_contact'] for e in episodes)}/{len(episodes)}"
+            + (f", plan latency median {statistics.median(latencies):.1f} ms" if latencies else "")
+            + f" ({result.wall_s:.1f} s in all, planner start-up {result.planner_startup_s:.1f} s)")
+    failed = bool(result.failures) or len(episodes) < args.episodes
+    if result.bag_path is not None and (result.bag_path / "metadata.yaml").is_file():
+        contents = read_bag(result.bag_path)   # read back what was written: the bag must be usable
+        counts = ", ".join(f"{t} {n}" for t, n in contents.counts.items())
+        say(f"bag {result.bag_path}: {counts} (odom: every {ODOM_RECORD_EVERY}th of "
+            f"{result.received.get(ODOM.name, 0)} messages)")
+        if contents.episodes:
+            png = draw_episodes(contents, args.env, cfg.out_dir / f"{args.env}-demo.png",
+                                title=f"{method} on {args.env}: executed (grey), plans coloured by attribution"
+                                      + ("" if any(p.attribution is not None and p.attribution.any() for p in contents.plans)
+                                         else f" (unavailable for method {method}: plans in blue)"))
+            say(f"picture {png}")
+        say(f"report: rgg bag-report {result.bag_path}")
+    else:
+        failed = True
+        say("FAILED: no bag was written")
+    say(f"node logs: {cfg.out_dir}/planner_node.log, {cfg.out_dir}/sim_bridge_node.log")
+    return 1 if failed else 0
+
+
+def say(text: str) -> None:
+    print(text, flush=True)

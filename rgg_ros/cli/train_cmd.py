@@ -39,6 +39,10 @@ def add_arguments(p) -> None:
     d.add_argument("--resume", action="store_true")
     d.add_argument("--no-progress", action="store_true")
 
+    e = sub.add_parser("export", help="write a bundle from a diffuser run's latest checkpoint")
+    e.add_argument("--run-dir", required=True)
+    e.add_argument("--out", required=True)
+
     g = sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle")
     g.add_argument("--bundle", required=True, help="the diffusion bundle it belongs to")
     g.add_argument("--labels", required=True, help="folder written by `rgg label`")
@@ -59,6 +63,11 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     if args.what == "gap-predictor":
         return run_gap_predictor(args)
+    if args.what == "export":
+        from rgg_ros.training.train_diffuser import export_checkpoint_bundle
+
+        print(f"bundle written to {export_checkpoint_bundle(args.run_dir, args.out)}")
+        return 0
     import torch
 
     from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig

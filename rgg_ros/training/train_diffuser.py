@@ -5,6 +5,7 @@ EMA 0.995) on goal-conditioned strided windows; see DESIGN.md for the sizes we c
 """
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -21,6 +22,7 @@ from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 from sim_bridge.data.dataset_io import load_dataset
 
 DIFFUSER_KIND = "diffuser"
+MODEL_CONFIG_NAME = "model_config.json"
 
 
 def make_window_sampler(data_path: str | Path, knots: int, stride: int):
@@ -40,6 +42,9 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     if not model_cfg.normalizer:
         model_cfg.normalizer = LimitsNormalizer.fit(arrays["observations"]).to_dict()
     normalizer = normalizer_from_dict(model_cfg.normalizer)
+    Path(run_dir).mkdir(parents=True, exist_ok=True)
+    # beside the checkpoint, so an intermediate checkpoint can be exported as a bundle
+    (Path(run_dir) / MODEL_CONFIG_NAME).write_text(json.dumps(model_cfg.to_dict(), indent=2))
     torch.manual_seed(train_cfg.seed)  # weight initialisation
     diffusion = build_diffusion(model_cfg)
 
@@ -67,3 +72,21 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     }
     out = save_bundle(bundle_out, DIFFUSER_KIND, model_cfg.to_dict(), trainer.ema.state_dict(), training=training)
     return result, out
+
+
+def export_checkpoint_bundle(run_dir: str | Path, bundle_out: str | Path, command: str | None = None) -> Path:
+    """Write a bundle from a run's latest checkpoint (its EMA weights), e.g. an early "weak" model."""
+    from rgg_ros.training.checkpoint import load_checkpoint
+    from rgg_ros.training.trainer import CHECKPOINT_NAME
+
+    run_dir = Path(run_dir)
+    cfg_path = run_dir / MODEL_CONFIG_NAME
+    if not cfg_path.is_file():
+        raise FileNotFoundError(f"{run_dir}: no {MODEL_CONFIG_NAME} (not a diffuser run folder)")
+    tensors, meta = load_checkpoint(run_dir / CHECKPOINT_NAME)
+    ema = {k[4:]: v for k, v in tensors.items() if k.startswith("ema.")}
+    training = {"command": command or " ".join(sys.argv), "exported_from": str(run_dir),
+                "steps": meta["step"], "seconds": round(meta["seconds"], 1),
+                "final_loss": meta["losses"][-1] if meta["losses"] else None,
+                "train_config": meta["train_config"]}
+    return save_bundle(bundle_out, DIFFUSER_KIND, json.loads(cfg_path.read_text()), ema, training=training)
