@@ -13,6 +13,7 @@ SUBCOMMANDS = {
     "train": "rgg_ros.cli.train_cmd",
     "eval": "rgg_ros.cli.eval_cmd",
     "label": "rgg_ros.cli.label_cmd",
+    "sweep": "rgg_ros.cli.sweep_cmd",
     "gaps": "rgg_ros.cli.gaps_cmd",
     "bench": "rgg_ros.cli.bench_cmd",
     "demo": "rgg_ros.cli.demo_cmd",

@@ -1,0 +1,65 @@
+"""The paper's planning-budget figure: RGG+ score against the number of candidate plans, one
+line per lambda (lambda 0 is RGG). Every point is a full ``rgg eval`` on the same episode seeds.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HELP = "lambda x planning-budget sweep of RGG+ (results JSON per point + figure)"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--env", default="maze2d-large")
+    p.add_argument("--bundle", help="diffusion bundle (default: the shipped one of --env)")
+    p.add_argument("--gap-bundle", help="default: <bundle>-gap")
+    p.add_argument("--lambdas", default="0,0.5,1,3,5")
+    p.add_argument("--budgets", default="1,4,8", help="candidate plans per episode")
+    p.add_argument("--alpha", type=float, default=0.05)
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--seed", type=int, default=2000)
+    p.add_argument("--multi-task", action="store_true")
+    p.add_argument("--strict-walls", action="store_true")
+    p.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
+    p.add_argument("--n-steps", type=int, default=8)
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--threads", type=int, default=1)
+
+
+def run(args) -> int:
+    import torch
+
+    from rgg_ros.evaluation.maze2d_eval import EvalConfig, evaluate
+    from rgg_ros.evaluation.sweep_figure import plot_sweep
+    from rgg_ros.guidance.rgg_guidance import RGGConfig
+    from rgg_ros.planner import Planner, SamplerConfig
+
+    torch.set_num_threads(args.threads)
+    bundle = args.bundle or args.env
+    sampler = SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None)
+    base = Planner.from_bundle(bundle, sampler, method="rgg", gap_bundle=args.gap_bundle)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    points = []
+    for lam in (float(v) for v in args.lambdas.split(",")):
+        method = "rgg+" if lam > 0 else "rgg"
+        planner = Planner(base.config, base.diffusion, base.bundle_id, sampler, base.gap_predictor,
+                          RGGConfig(alpha=args.alpha, lam=lam), method, base.gap_bundle_id)
+        for budget in (int(v) for v in args.budgets.split(",")):
+            cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
+                             strict_walls=args.strict_walls, n_samples=budget)
+            res = evaluate(planner, cfg, progress=True)
+            (out / f"lambda{lam:g}-budget{budget}.json").write_text(json.dumps(res, indent=1))
+            points.append({"lambda": lam, "budget": budget, "score": res["score"],
+                           "artifact_rate": res["artifact_rate"], "collision_rate": res["collision_rate"],
+                           "latency_ms": res["latency_ms"]["p50"]})
+            print(f"lambda {lam:g} budget {budget}: score {res['score']['mean']:.1f} +- {res['score']['se']:.1f}, "
+                  f"artifacts {100 * res['artifact_rate']:.1f}%, collisions {100 * res['collision_rate']:.1f}%")
+    summary = {"env": args.env, "bundle": base.bundle_id, "gap_bundle": base.gap_bundle_id,
+               "episodes": args.episodes, "seed": args.seed, "multi_task": args.multi_task,
+               "strict_walls": args.strict_walls, "sampler": args.sampler, "n_steps": args.n_steps,
+               "alpha": args.alpha, "points": points}
+    (out / "sweep.json").write_text(json.dumps(summary, indent=1))
+    png = plot_sweep(summary, out / "sweep.png")
+    print(f"wrote {out / 'sweep.json'} and {png}")
+    return 0
