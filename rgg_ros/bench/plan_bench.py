@@ -37,14 +37,36 @@ def paper_planner(shipped: Planner) -> Planner:
 
 
 def time_plan(planner: Planner, batch: int, repeats: int, start, goal) -> float:
-    starts, goals = np.repeat(start[None], batch, 0), np.repeat(goal[None], batch, 0)
-    planner.plan_batch(starts, goals, seed=0)  # warm-up
+    """Median ms of one call that samples ``batch`` trajectories: ``batch`` Diffuser plans, or for
+    RGG / RGG+ one plan chosen among ``batch`` guided candidates (the same sampling work)."""
+    if planner.method == "diffuser":
+        def call(seed):
+            planner.plan_batch(np.repeat(start[None], batch, 0), np.repeat(goal[None], batch, 0), seed=seed)
+    else:
+        def call(seed):
+            planner.plan(start, goal, seed=seed, n_samples=batch)
+    call(0)  # warm-up
     times = []
     for r in range(repeats):
         t0 = time.perf_counter()
-        planner.plan_batch(starts, goals, seed=r)
+        call(r)
         times.append(1e3 * (time.perf_counter() - t0))
     return statistics.median(times)
+
+
+def guided_variants(shipped: Planner) -> list[tuple[str, Planner]]:
+    """RGG and RGG+ (paper defaults) sharing the shipped weights, when a gap predictor exists."""
+    from rgg_ros.guidance.gap_bundle import default_gap_bundle, load_gap_predictor
+    from rgg_ros.guidance.rgg_guidance import RGGConfig
+    from rgg_ros.planner import RGG_PLUS_DEFAULT_LAMBDA
+
+    try:
+        predictor, gap_id = load_gap_predictor(default_gap_bundle(shipped.config.env), shipped)
+    except ValueError:
+        return []
+    return [(method, Planner(shipped.config, shipped.diffusion, shipped.bundle_id, shipped.sampler, predictor,
+                             RGGConfig(lam=lam), method, gap_id))
+            for method, lam in (("rgg", 0.0), ("rgg+", RGG_PLUS_DEFAULT_LAMBDA))]
 
 
 def bench_plan(shipped: Planner, batches=(1, 8), repeats: int = 5, fast_steps: int = 8,
@@ -54,12 +76,15 @@ def bench_plan(shipped: Planner, batches=(1, 8), repeats: int = 5, fast_steps: i
     start = np.concatenate([g.cell_to_world(cells[0]), [0.0, 0.0]])
     goal = g.cell_to_world(cells[-1])
     rows = []
-    configs = [("shipped", shipped, SamplerConfig("ddpm"), repeats),
-               ("shipped", shipped, SamplerConfig("ddim", fast_steps), repeats)]
+    configs = [("shipped diffuser", shipped, SamplerConfig("ddpm"), repeats),
+               ("shipped diffuser", shipped, SamplerConfig("ddim", fast_steps), repeats)]
+    for method, planner in guided_variants(shipped):
+        configs += [(f"shipped {method}", planner, SamplerConfig("ddpm"), repeats),
+                    (f"shipped {method}", planner, SamplerConfig("ddim", fast_steps), repeats)]
     if include_paper:
         paper = paper_planner(shipped)
-        configs += [("paper (random weights)", paper, SamplerConfig("ddpm"), paper_repeats),
-                    ("paper (random weights)", paper, SamplerConfig("ddim", fast_steps), paper_repeats)]
+        configs += [("paper diffuser (random w.)", paper, SamplerConfig("ddpm"), paper_repeats),
+                    ("paper diffuser (random w.)", paper, SamplerConfig("ddim", fast_steps), paper_repeats)]
     for name, planner, sampler, reps in configs:
         planner.sampler = sampler
         label = sampler.sampler + (f"-{sampler.n_steps}" if sampler.n_steps else f"-{planner.diffusion.n_timesteps}")

@@ -2,6 +2,10 @@
 
 ``rgg bench plan --env maze2d-large``: latency of one plan (median of several runs) at batch 1
 and 8, for the shipped configuration and the paper's, with the ratio to the paper's DDPM.
+
+``rgg bench node --env maze2d-large``: a planner_node in its own process; GetPlan round trip and
+goal_pose -> plan latency (median, p95), beside the planner's own latency for the same plans, so
+the ROS overhead is visible.
 """
 from __future__ import annotations
 
@@ -17,9 +21,45 @@ def add_arguments(p) -> None:
     pl.add_argument("--fast-steps", type=int, default=8, help="steps of the fast (DDIM) sampler")
     pl.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     pl.add_argument("--no-paper", action="store_true", help="skip the paper's (slow) configuration")
+    nd = sub.add_parser("node", help="ROS overhead: get_plan and goal_pose -> plan vs the planner's own latency")
+    nd.add_argument("--env", default="maze2d-large")
+    nd.add_argument("--bundle", help="default: the shipped bundle of --env")
+    nd.add_argument("--method", help="default: the best the bundle supports")
+    nd.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
+    nd.add_argument("--n-steps", type=int, default=8, help="ddim steps (0: all)")
+    nd.add_argument("--repeats", type=int, default=20)
+    nd.add_argument("--warmup", type=int, default=3)
+    nd.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the benchmark's own)")
+    nd.add_argument("--out", default="out/bench-node", help="folder for the node's log")
 
 
 def run(args) -> int:
+    return run_node(args) if args.what == "node" else run_plan(args)
+
+
+def run_node(args) -> int:
+    from rgg_ros.bench.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
+    from rgg_ros.methods import best_method, sampler_config
+
+    bundle = args.bundle or args.env
+    method = args.method or best_method(bundle)
+    sampler_config(args.sampler, args.n_steps)
+    params = {"bundle": bundle, "method": method, "sampler": args.sampler, "n_steps": args.n_steps}
+    domain = BENCH_DOMAIN_ID if args.domain_id is None else args.domain_id
+    print(f"{args.env}: planner_node (bundle {bundle}, method {method}, sampler {args.sampler}"
+          f"{'-' + str(args.n_steps) if args.n_steps else ''}) in its own process, ROS domain {domain}", flush=True)
+    r = bench_node(args.env, params, args.repeats, args.warmup, domain, args.out)
+    print(f"{'path':24s} {'ROS median ms':>13s} {'p' + str(PERCENTILE) + ' ms':>8s}   "
+          f"{'planner median ms':>17s} {'p' + str(PERCENTILE) + ' ms':>8s}   {'ROS overhead (median)':>21s}")
+    for name, t in (("get_plan round trip", r.service), ("goal_pose -> plan", r.goal)):
+        (m, p), (pm, pp) = Timings.stats(t.round_trip_ms), Timings.stats(t.planner_ms)
+        print(f"{name:24s} {m:13.1f} {p:8.1f}   {pm:17.1f} {pp:8.1f}   {m - pm:+18.1f} ms")
+    print(f"({args.repeats} requests per path after {args.warmup} warm-up; the planner's own latency is what "
+          f"it reports on /diagnostics for the same plans)")
+    return 0
+
+
+def run_plan(args) -> int:
     import torch
 
     from rgg_ros.bench.plan_bench import bench_plan
@@ -34,8 +74,9 @@ def run(args) -> int:
           f"torch threads {torch.get_num_threads()}")
     rows = bench_plan(shipped, repeats=args.repeats, fast_steps=args.fast_steps, include_paper=not args.no_paper)
     base = next((r for r in rows if r.name.startswith("paper") and r.sampler.startswith("ddpm")), None)
-    print(f"{'configuration':24s} {'sampler':10s} {'batch 1 ms':>11s} {'batch 8 ms':>11s} {'x faster than paper (b1, b8)':>30s}")
+    print("batch b: b trajectories sampled in one call (Diffuser: b plans; RGG/RGG+: one plan chosen among b)")
+    print(f"{'configuration':28s} {'sampler':10s} {'batch 1 ms':>11s} {'batch 8 ms':>11s} {'x faster than paper (b1, b8)':>30s}")
     for r in rows:
         ratio = "" if base is None else f"{base.latency_ms[1] / r.latency_ms[1]:8.1f} {base.latency_ms[8] / r.latency_ms[8]:8.1f}"
-        print(f"{r.name:24s} {r.sampler:10s} {r.latency_ms[1]:11.1f} {r.latency_ms[8]:11.1f} {ratio:>30s}")
+        print(f"{r.name:28s} {r.sampler:10s} {r.latency_ms[1]:11.1f} {r.latency_ms[8]:11.1f} {ratio:>30s}")
     return 0

@@ -8,14 +8,20 @@ from sim_bridge.envs.geometry import MazeGeometry
 
 
 def plot_plans(env: str, drawn: list[dict], path: str | Path, title: str = "") -> Path:
-    """One panel per plan: the plan (blue), what the ball did (grey), wall crossings (red)."""
+    """One panel per plan: what the ball did (grey), the plan (blue, or coloured by its
+    per-transition attribution when the planner has a gap predictor: red = high), wall crossings
+    (thick red)."""
     geometry = MazeGeometry(env)
     fig, axes = new_figure(len(drawn), size=3.6)
     for ax, d in zip(axes, drawn):
         draw_maze(ax, geometry)
         draw_trajectory(ax, d["executed"], color="0.55", lw=1.0, start_goal=False)
-        draw_trajectory(ax, d["plan"], color="tab:blue", lw=1.6)
-        mark_segments(ax, d["plan"], d["crossings"])
+        attribution = d.get("attribution")
+        mark_segments(ax, d["plan"], d["crossings"], color="red", lw=4.0)
+        if attribution is None:
+            draw_trajectory(ax, d["plan"], color="tab:blue", lw=1.6)
+        else:
+            draw_trajectory(ax, d["plan"], values=attribution, cmap="viridis", lw=2.0)
         ax.set_title(d.get("label", ""), fontsize=8)
     for ax in axes[len(drawn):]:
         ax.axis("off")

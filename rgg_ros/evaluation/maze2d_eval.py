@@ -49,11 +49,20 @@ def episode_starts_goals(env: Maze2DEnv, cfg: EvalConfig):
     return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
 
-def run_plan(env: Maze2DEnv, start, goal, waypoints, strict_walls: bool):
-    """Execute one plan with Diffuser's controller; returns (return, contact step or -1, xy)."""
+@dataclass
+class Rollout:
+    episode_return: float   # the paper's protocol: run to the time limit
+    strict_return: float    # strict walls: the reward collected before the first wall contact
+    contact_step: int       # first step touching a wall, -1 if none
+    xy: np.ndarray          # executed positions
+
+
+def run_plan(env: Maze2DEnv, start, goal, waypoints, strict_walls: bool = False) -> Rollout:
+    """Execute one plan with Diffuser's controller. One rollout gives both protocols' returns;
+    ``strict_walls`` only stops the simulation at the first contact (nothing after it counts)."""
     obs = env.reset(start=start, goal=goal)
     xy = [obs[:2].copy()]
-    ret, contact_step = 0.0, -1
+    ret, strict_ret, contact_step = 0.0, 0.0, -1
     for t in range(env.episode_steps):
         r = env.step(diffuser_action(obs, waypoint_at(waypoints, t)))
         obs = r.observation
@@ -63,7 +72,8 @@ def run_plan(env: Maze2DEnv, start, goal, waypoints, strict_walls: bool):
             if strict_walls:
                 break
         ret += r.reward
-    return ret, contact_step, np.array(xy)
+        strict_ret += r.reward if contact_step < 0 else 0.0
+    return Rollout(ret, strict_ret, contact_step, np.array(xy))
 
 
 def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 0) -> dict:
@@ -78,7 +88,8 @@ def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 
         plans = planner.plan_batch(starts[sl], goals[sl], seed=cfg.seed * 1_000_003 + b, n_samples=cfg.n_samples)
         for j, plan in enumerate(plans):
             i = b + j
-            ret, contact_step, xy = run_plan(env, starts[i], goals[i], plan.waypoints, cfg.strict_walls)
+            roll = run_plan(env, starts[i], goals[i], plan.waypoints)
+            ret = roll.strict_return if cfg.strict_walls else roll.episode_return
             crossings = plan.wall_crossings
             inflated = env.geometry.segment_hits_wall(plan.states[:-1, :2], plan.states[1:, :2],
                                                       radius=env.geometry.ball_radius)
@@ -86,16 +97,19 @@ def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 
                 "episode": i, "seed": cfg.seed + i,
                 "start": starts[i].round(4).tolist(), "goal": goals[i].round(4).tolist(),
                 "return": ret, "score": env.normalized_score(ret),
+                "score_paper": env.normalized_score(roll.episode_return),
+                "score_strict": env.normalized_score(roll.strict_return),
                 "own_score": None if refs is None else 100 * (ret - refs["random"]) / (refs["expert"] - refs["random"]),
                 "success": ret > 0, "artifact": bool(crossings.any()), "wall_crossings": int(crossings.sum()),
                 "artifact_inflated": bool(inflated.any()),
-                "wall_contact": contact_step >= 0, "contact_step": contact_step,
+                "wall_contact": roll.contact_step >= 0, "contact_step": roll.contact_step,
                 "path_cells": env.geometry.path_length_cells(starts[i][:2], goals[i]),
                 "latency_ms": plan.timings.get("per_plan_ms"),
                 "predicted_gap": plan.predicted_gap,
             })
             if len(drawn) < keep_paths:
-                drawn.append({"plan": plan.states[:, :2], "crossings": crossings, "executed": xy})
+                drawn.append({"plan": plan.states[:, :2], "crossings": crossings, "executed": roll.xy,
+                              "attribution": plan.attribution})
             bar.update(1)
     bar.close()
     env.close()
@@ -104,6 +118,8 @@ def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 
 
 def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:
     score_m, score_se = mean_se([e["score"] for e in episodes])
+    paper_m, paper_se = mean_se([e["score_paper"] for e in episodes])
+    strict_m, strict_se = mean_se([e["score_strict"] for e in episodes])
     lat = np.array([e["latency_ms"] or 0.0 for e in episodes])
     out = {
         "env": cfg.env, "planner": getattr(planner, "method", "planner"), "episodes": len(episodes),
@@ -113,6 +129,8 @@ def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:
         "guidance": planner.guidance.to_dict() if getattr(planner, "guide", None) is not None else None,
         "gap_bundle": getattr(planner, "gap_bundle_id", None),
         "score": {"mean": score_m, "se": score_se},
+        "score_paper_protocol": {"mean": paper_m, "se": paper_se},
+        "score_strict_walls": {"mean": strict_m, "se": strict_se},
         "own_score": None,
         "success_rate": float(np.mean([e["success"] for e in episodes])),
         "artifact_rate": float(np.mean([e["artifact"] for e in episodes])),

@@ -25,8 +25,19 @@ def test_a_plan_through_a_wall_is_an_artifact_and_strict_walls_stops_at_contact(
     crossings = g.segment_hits_wall(knots[:-1, :2], knots[1:, :2])
     assert crossings.any()
     wp = interpolate_waypoints(knots, 4)
-    paper_ret, paper_contact, paper_xy = run_plan(env, start, goal, wp, strict_walls=False)
-    strict_ret, strict_contact, strict_xy = run_plan(env, start, goal, wp, strict_walls=True)
-    assert paper_contact >= 0 and strict_contact == paper_contact
-    assert len(strict_xy) < len(paper_xy) == env.episode_steps + 1
-    assert strict_ret == 0.0 == paper_ret  # the wall holds: the ball never reaches the goal
+    paper = run_plan(env, start, goal, wp, strict_walls=False)
+    strict = run_plan(env, start, goal, wp, strict_walls=True)
+    assert paper.contact_step >= 0 and strict.contact_step == paper.contact_step
+    assert len(strict.xy) < len(paper.xy) == env.episode_steps + 1
+    assert strict.episode_return == 0.0 == paper.episode_return  # the wall holds: no goal
+
+
+def test_strict_return_counts_only_reward_before_the_first_contact():
+    env = Maze2DEnv("maze2d-umaze")
+    g = env.geometry
+    goal = g.cell_to_world((1, 1))
+    start = np.array([*goal, 0.0, 0.0])  # at the goal, then pushed into the wall on its left
+    knots = np.array([[*goal, 0, 0], [goal[0] - 1.0, goal[1], 0, 0]])
+    roll = run_plan(env, start, goal, interpolate_waypoints(knots, 20))
+    assert roll.contact_step > 0
+    assert 0 < roll.strict_return <= roll.contact_step < roll.episode_return

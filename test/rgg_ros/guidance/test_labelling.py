@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+
+from rgg_ros.guidance.labelling import LabelConfig, chunk_path, label_plans, load_labels
+from rgg_ros.guidance.restoration_gap import GapConfig
+from rgg_ros.planner import Planner, SamplerConfig
+from sim_bridge.data.collect import collect_maze2d
+
+
+@pytest.fixture(scope="module")
+def setup(tiny_bundle):
+    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
+    return planner, arrays
+
+
+GAP = GapConfig(n_samples=2, n_steps=2)
+CFG = LabelConfig(plans=12, chunk_size=4, batch_size=4, seed=1)
+
+
+def test_labelling_writes_chunks_and_a_rerun_redoes_only_missing_ones(setup, tmp_path):
+    planner, arrays = setup
+    label_plans(planner, arrays, "hash", tmp_path, CFG, GAP, progress=False)
+    paths = [chunk_path(tmp_path, i) for i in range(3)]
+    assert all(p.is_file() for p in paths)
+    before = {p: p.read_bytes() for p in paths}
+    mtime0 = paths[0].stat().st_mtime_ns
+    paths[1].unlink()  # as if the run had been killed while writing chunk 1
+    (tmp_path / "chunk_00001.npz.tmp").write_bytes(b"half a chunk")
+    label_plans(planner, arrays, "hash", tmp_path, CFG, GAP, progress=False)
+    assert paths[0].stat().st_mtime_ns == mtime0          # finished chunks are skipped
+    assert paths[1].read_bytes() == before[paths[1]]        # the redone chunk is the same
+    labels, manifest = load_labels(tmp_path)
+    assert labels["plans"].shape == (12, planner.config.knots, 4)
+    assert labels["gaps"].shape == (12,) and np.all(labels["gaps"] > 0)
+    assert manifest["bundle_sha256"] == planner.bundle_id
+
+
+def test_labels_from_other_settings_are_refused(setup, tmp_path):
+    planner, arrays = setup
+    label_plans(planner, arrays, "hash", tmp_path, CFG, GAP, progress=False)
+    with pytest.raises(ValueError, match="another gap_config"):
+        label_plans(planner, arrays, "hash", tmp_path, CFG, GapConfig(n_samples=3, n_steps=2), progress=False)
+
+
+def test_a_damaged_chunk_is_named(setup, tmp_path):
+    planner, arrays = setup
+    label_plans(planner, arrays, "hash", tmp_path, LabelConfig(plans=4, chunk_size=4, batch_size=4), GAP,
+                progress=False)
+    chunk_path(tmp_path, 0).write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="chunk_00000.npz: unreadable label chunk"):
+        load_labels(tmp_path)

@@ -1,0 +1,53 @@
+"""Fixtures of the ROS tests: bundles with and without a gap predictor, an in-process planner node."""
+import shutil
+from contextlib import contextmanager
+
+import pytest
+import torch
+
+
+@pytest.fixture(scope="session")
+def tiny_bundle_with_gap(tiny_bundle, tmp_path_factory):
+    """The tiny Diffuser bundle with a random-weight gap predictor beside it (RGG, RGG+ available)."""
+    from rgg_ros.guidance.gap_bundle import default_gap_bundle, save_gap_bundle
+    from rgg_ros.guidance.gap_predictor import GapPredictor
+    from rgg_ros.planner import Planner
+
+    folder = tmp_path_factory.mktemp("gapped") / "tiny-umaze"
+    shutil.copytree(tiny_bundle, folder)
+    planner = Planner.from_bundle(folder)
+    torch.manual_seed(0)
+    save_gap_bundle(default_gap_bundle(str(folder)), GapPredictor(planner.diffusion.model), planner.bundle_id,
+                    {"command": "test fixture"})
+    return folder
+
+
+@pytest.fixture
+def planner_in_process():
+    """``with planner_in_process(domain_id, bundle=..., ...) as (ros, node, client):`` a PlannerNode
+    walked to active on its own domain, spun on a background executor with a client node beside it."""
+    from rclpy.parameter import Parameter
+
+    from rgg_ros.nodes.planner_node import PlannerNode
+    from rgg_ros.nodes.ros_context import spinning_context
+
+    @contextmanager
+    def run(domain_id: int, **params):
+        with spinning_context(domain_id) as ros:
+            node = PlannerNode(context=ros.context,
+                               parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+            try:
+                assert node.autostart(), "planner node did not reach active"
+                ros.add(node)
+                client = ros.add(ros_node("test_client", ros.context))
+                yield ros, node, client
+            finally:
+                node.release()
+
+    return run
+
+
+def ros_node(name, context):
+    import rclpy
+
+    return rclpy.create_node(name, context=context)

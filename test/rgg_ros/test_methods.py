@@ -1,0 +1,77 @@
+import shutil
+
+import pytest
+import torch
+
+from rgg_ros.methods import (MAX_SAMPLES, MethodParams, available_methods, best_method, make_planner,
+                             sampler_config)
+from rgg_ros.planner import SamplerConfig
+
+START, GOAL = [-1.0, -1.0, 0.0, 0.0], [1.0, 1.0]
+
+
+@pytest.fixture(scope="module")
+def gapped_bundle(tiny_bundle, tmp_path_factory):
+    from rgg_ros.guidance.gap_bundle import save_gap_bundle
+    from rgg_ros.guidance.gap_predictor import GapPredictor
+    from rgg_ros.planner import Planner
+
+    folder = tmp_path_factory.mktemp("methods") / "tiny"
+    shutil.copytree(tiny_bundle, folder)
+    planner = Planner.from_bundle(folder)
+    torch.manual_seed(0)
+    save_gap_bundle(folder.with_name("tiny-gap"), GapPredictor(planner.diffusion.model), planner.bundle_id, {})
+    return folder
+
+
+def test_only_diffuser_without_a_gap_predictor(tiny_bundle):
+    assert available_methods(tiny_bundle) == ["diffuser"]
+    assert best_method(tiny_bundle) == "diffuser"
+    planner = make_planner(tiny_bundle, "diffuser", SamplerConfig("ddim", 2), alpha=0.1, lambda_=1.0)
+    plan = planner.plan(START, GOAL)
+    assert plan.method == "diffuser" and plan.predicted_gap is None and plan.attribution is None
+
+
+def test_asking_for_a_missing_method_names_the_available_ones(tiny_bundle):
+    with pytest.raises(ValueError, match=r"'rgg\+' is not available .*available: diffuser$"):
+        make_planner(tiny_bundle, "rgg+")
+    with pytest.raises(ValueError, match="unknown method 'rrt'"):
+        make_planner(tiny_bundle, "rrt")
+
+
+def test_a_gap_predictor_beside_the_bundle_makes_rgg_available(gapped_bundle):
+    assert available_methods(gapped_bundle) == ["diffuser", "rgg", "rgg+"]
+    assert best_method(gapped_bundle) == "rgg+"
+    sampler = SamplerConfig("ddim", 2)
+    for method in ("diffuser", "rgg", "rgg+"):
+        plan = make_planner(gapped_bundle, method, sampler).plan(START, GOAL, n_samples=2)
+        assert plan.method == method
+        assert plan.predicted_gap is not None and plan.attribution.shape == (len(plan.states) - 1,)
+    with pytest.raises(ValueError, match="needs lambda > 0"):
+        make_planner(gapped_bundle, "rgg+", sampler, lambda_=0.0)
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"alpha": -1.0}, "alpha must be a finite number >= 0"),
+    ({"lambda_": float("nan")}, "lambda must be"),
+    ({"attribution": "lime"}, "unknown attribution 'lime'"),
+    ({"n_samples": MAX_SAMPLES + 1}, "n_samples must be an integer"),
+    ({"gap_threshold": 0.0}, "gap_threshold must be a finite number > 0"),
+])
+def test_method_parameters_are_validated(params, message):
+    with pytest.raises(ValueError, match=message):
+        MethodParams(**params)
+
+
+def test_samples_default_per_method():
+    assert MethodParams().samples_for("diffuser") == 1 and MethodParams().samples_for("rgg") == 8
+    assert MethodParams(n_samples=3).samples_for("rgg+") == 3
+
+
+def test_sampler_settings_as_nodes_spell_them(tiny_bundle):
+    assert sampler_config("ddim", 0) == SamplerConfig("ddim", None)
+    assert sampler_config("ddim", 8) == SamplerConfig("ddim", 8)
+    with pytest.raises(ValueError, match="needs sampler 'ddim'"):
+        sampler_config("ddpm", 8)
+    with pytest.raises(ValueError, match="has 8 diffusion steps"):
+        make_planner(tiny_bundle, "diffuser", sampler_config("ddim", 9))
