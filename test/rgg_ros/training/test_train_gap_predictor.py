@@ -13,9 +13,9 @@ from sim_bridge.data.collect import collect_maze2d
 def test_gap_predictor_training_fits_labels_and_writes_a_bundle_tied_to_its_model(tiny_bundle, tmp_path):
     planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
     arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
-    label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=32, chunk_size=16, batch_size=16),
+    label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=80, chunk_size=40, batch_size=40),
                 GapConfig(n_samples=2, n_steps=2), progress=False)
-    cfg = TrainConfig(steps=120, batch_size=16, learning_rate=3e-3, checkpoint_every=60, ema_start=1000)
+    cfg = TrainConfig(steps=300, batch_size=16, learning_rate=3e-3, checkpoint_every=150, ema_start=1000)
     result, bundle, metrics = train_gap_predictor(planner, tmp_path / "labels", cfg, tmp_path / "run",
                                                   tmp_path / "tiny-gap", progress=False)
     assert result.finished and bundle is not None

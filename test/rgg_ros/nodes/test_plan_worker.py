@@ -1,0 +1,91 @@
+import threading
+
+from rgg_ros.nodes.latest_state import LatestState, StampedState
+from rgg_ros.nodes.plan_worker import LatestWinsWorker
+
+WAIT_S = 5.0
+
+
+def blocking_worker(seen, gate, slots=("service", "goal"), **kw):
+    def handler(payload):
+        gate.wait(WAIT_S)
+        seen.append(payload)
+        return payload * 10
+    worker = LatestWinsWorker(handler, slots, **kw)
+    worker.start()
+    return worker
+
+
+def test_a_newer_job_supersedes_the_pending_one_and_nothing_queues():
+    seen, gate, superseded = [], threading.Event(), []
+    worker = blocking_worker(seen, gate, on_superseded=superseded.append)
+    try:
+        running = worker.submit("goal", 1)          # taken by the thread, blocks on the gate
+        while not worker.busy or worker._pending["goal"] is not None:
+            pass
+        pending = [worker.submit("goal", i) for i in (2, 3, 4)]
+        gate.set()
+        assert running.wait(WAIT_S) and pending[-1].wait(WAIT_S)
+        assert seen == [1, 4] and pending[-1].result == 40
+        assert [j.payload for j in superseded] == [2, 3] and all(j.superseded and j.done for j in pending[:2])
+    finally:
+        worker.stop()
+
+
+def test_service_slot_goes_before_goals_and_cancel_drops_a_pending_job():
+    seen, gate = [], threading.Event()
+    worker = blocking_worker(seen, gate)
+    try:
+        first = worker.submit("goal", 1)
+        while worker._pending["goal"] is not None:
+            pass
+        goal, service, dropped = worker.submit("goal", 2), worker.submit("service", 3), None
+        assert worker.cancel(goal) and goal.cancelled and goal.done
+        dropped = worker.submit("goal", 5)
+        gate.set()
+        assert first.wait(WAIT_S) and service.wait(WAIT_S) and dropped.wait(WAIT_S)
+        assert seen == [1, 3, 5]
+    finally:
+        worker.stop()
+
+
+def test_a_failing_job_is_reported_and_the_worker_keeps_going():
+    errors = []
+
+    def handler(payload):
+        if payload == "bad":
+            raise RuntimeError("boom")
+        return payload
+
+    worker = LatestWinsWorker(handler, ("goal",), on_error=lambda job, e: errors.append(str(e)))
+    worker.start()
+    try:
+        bad = worker.submit("goal", "bad")
+        assert bad.wait(WAIT_S) and isinstance(bad.error, RuntimeError) and errors == ["boom"]
+        good = worker.submit("goal", "good")
+        assert good.wait(WAIT_S) and good.result == "good"
+    finally:
+        assert worker.stop()
+
+
+def test_stop_cancels_pending_jobs_and_refuses_new_ones():
+    seen, gate = [], threading.Event()
+    worker = blocking_worker(seen, gate)
+    running = worker.submit("goal", 1)
+    while worker._pending["goal"] is not None:
+        pass
+    pending = worker.submit("goal", 2)
+    gate.set()
+    assert worker.stop()
+    assert running.done and pending.done and pending.cancelled and seen == [1]
+    late = worker.submit("goal", 3)
+    assert late.cancelled and late.done
+
+
+def test_latest_state_waits_for_one_at_least_as_new_as_asked():
+    states = LatestState()
+    assert states.wait_newer(0, 0.01) is None
+    states.update(StampedState([0, 0, 0, 0], "map", 10, "odom"))
+    assert states.wait_newer(20, 0.01).stamp_ns == 10           # timed out: the newest will do
+    threading.Timer(0.05, states.update, [StampedState([1, 0, 0, 0], "map", 20, "odom")]).start()
+    assert states.wait_newer(20, WAIT_S).stamp_ns == 20
