@@ -1,15 +1,18 @@
 """Which planning methods exist, which a bundle supports, and the one factory that builds them.
 
-Nodes, the demo and benchmarks build planners only through ``make_planner``, so RGG and RGG+
-slot in by registering a builder here, without touching any caller. Pure python: no ROS here.
+Nodes, the demo and benchmarks build planners only through ``make_planner``, so a method is added
+by registering a builder here, without touching any caller. RGG and RGG+ need a gap predictor
+bundle beside the diffusion bundle (``<bundle>-gap``); without one only Diffuser is available.
+Pure python: no ROS here.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
+from pathlib import Path
+from typing import Callable, Optional
 
-from rgg_ros.bundle import resolve_bundle
+from rgg_ros.bundle import BundleError, resolve_bundle
 from rgg_ros.planner import Planner, SamplerConfig
 
 METHODS = ("diffuser", "rgg", "rgg+")          # weakest to strongest: the best available is the last
@@ -58,33 +61,80 @@ class MethodParams:
         return self.n_samples or DEFAULT_SAMPLES[method]
 
 
-Builder = Callable[[str, SamplerConfig, MethodParams], Planner]
+# (bundle, sampler, params, gap bundle or None) -> planner
+Builder = Callable[[str, SamplerConfig, MethodParams, Optional[str]], Planner]
 
 
-def _build_diffuser(bundle, sampler: SamplerConfig, params: MethodParams) -> Planner:
-    # Diffuser has no guidance: alpha, beta, lambda and attribution do not apply to it.
-    return Planner.from_bundle(bundle, sampler)
+def gap_bundle_for(bundle) -> str | None:
+    """The gap predictor shipped beside ``bundle`` (``<bundle>-gap``), if there is one."""
+    from rgg_ros.guidance.gap_bundle import default_gap_bundle
+
+    name = default_gap_bundle(str(Path(bundle)))  # Path: no trailing slash on a folder path
+    try:
+        resolve_bundle(name)
+    except BundleError:
+        return None
+    return name
 
 
-# method -> builder. RGG and RGG+ register theirs here once their planners exist.
-BUILDERS: dict[str, Builder] = {"diffuser": _build_diffuser}
+def _guidance(params: MethodParams, lam: float):
+    from rgg_ros.guidance.rgg_guidance import RGGConfig
+
+    return RGGConfig(alpha=params.alpha, beta=params.beta, lam=lam, attribution=params.attribution)
+
+
+def _build_diffuser(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+    # No guidance. With a gap predictor beside the bundle, plans still carry its predicted gap and
+    # attribution, so diagnostics can flag artifacts of unguided plans too.
+    if gap_bundle is None:
+        return Planner.from_bundle(bundle, sampler)
+    return Planner.from_bundle(bundle, sampler, method="diffuser", gap_bundle=gap_bundle,
+                               guidance=_guidance(params, lam=0.0))
+
+
+def _build_rgg(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+    return Planner.from_bundle(bundle, sampler, method="rgg", gap_bundle=gap_bundle,
+                               guidance=_guidance(params, lam=0.0))
+
+
+def _build_rgg_plus(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+    if params.lambda_ <= 0:
+        raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain 'rgg')")
+    return Planner.from_bundle(bundle, sampler, method="rgg+", gap_bundle=gap_bundle,
+                               guidance=_guidance(params, lam=params.lambda_))
+
+
+# method -> builder; NEEDS_GAP_PREDICTOR: methods that are available only with a gap bundle.
+BUILDERS: dict[str, Builder] = {"diffuser": _build_diffuser, "rgg": _build_rgg, "rgg+": _build_rgg_plus}
+NEEDS_GAP_PREDICTOR = ("rgg", "rgg+")
 
 
 def available_methods(bundle) -> list[str]:
     """Methods this bundle can plan with, weakest first. Raises BundleError for a missing bundle."""
     resolve_bundle(bundle)
-    return [m for m in METHODS if m in BUILDERS]
+    has_gap = gap_bundle_for(bundle) is not None
+    return [m for m in METHODS if m in BUILDERS and (has_gap or m not in NEEDS_GAP_PREDICTOR)]
 
 
 def best_method(bundle) -> str:
     return available_methods(bundle)[-1]
 
 
+def sampler_config(sampler: str, n_steps: int = 0) -> SamplerConfig:
+    """The sampler settings as nodes and commands spell them: n_steps 0 walks every step."""
+    if not isinstance(n_steps, int) or n_steps < 0:
+        raise ValueError(f"n_steps must be an integer >= 0 (0: every diffusion step), got {n_steps!r}")
+    if sampler == "ddpm" and n_steps:
+        raise ValueError(f"n_steps={n_steps} needs sampler 'ddim'; ddpm walks every diffusion step (n_steps 0)")
+    return SamplerConfig(sampler, n_steps or None)
+
+
 def make_planner(bundle, method: str = "diffuser", sampler: SamplerConfig | None = None,
                  **params) -> Planner:
     """A planner for ``bundle`` with ``method``; ``params`` are MethodParams fields (``lambda_``).
 
-    Raises ValueError naming the available methods when ``method`` is not one of them.
+    Raises ValueError naming the available methods when ``method`` is not one of them, and when
+    the sampler asks for more steps than the bundle's diffusion has.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
@@ -92,4 +142,9 @@ def make_planner(bundle, method: str = "diffuser", sampler: SamplerConfig | None
     if method not in available:
         raise ValueError(f"method {method!r} is not available for bundle {bundle!s}; "
                          f"available: {', '.join(available)}")
-    return BUILDERS[method](bundle, sampler or SamplerConfig(), MethodParams(**params))
+    sampler = sampler or SamplerConfig()
+    planner = BUILDERS[method](bundle, sampler, MethodParams(**params), gap_bundle_for(bundle))
+    n_timesteps = planner.config.diffusion.n_timesteps
+    if sampler.n_steps is not None and not 1 <= sampler.n_steps <= n_timesteps:
+        raise ValueError(f"n_steps={sampler.n_steps}: bundle {bundle!s} has {n_timesteps} diffusion steps")
+    return planner

@@ -17,11 +17,12 @@ from rgg_ros.diffusion.gaussian_diffusion import SAMPLERS
 from rgg_ros.diffusion.normalizers import normalizer_from_dict
 from rgg_ros.model_config import DiffuserConfig
 from rgg_ros.guidance.attribution import attribution_map, per_transition
+from rgg_ros.guidance.discriminator_guidance import DiscriminatorGuide
 from rgg_ros.guidance.rgg_guidance import RGGConfig, RGGGuide
 from rgg_ros.trajectory import controller_actions, interpolate_waypoints
 from sim_bridge.envs.geometry import MazeGeometry
 
-METHODS = ("diffuser", "rgg", "rgg+")
+METHODS = ("diffuser", "rgg", "rgg+", "dg")  # dg: discriminator guidance, the appendix baseline
 
 
 RGG_PLUS_DEFAULT_LAMBDA = 3.0  # the paper's lambda for Maze2D Large and U-Maze
@@ -74,11 +75,14 @@ class Planner:
 
     def __init__(self, config: DiffuserConfig, diffusion, bundle_id: str = "",
                  sampler: SamplerConfig = SamplerConfig(), gap_predictor=None,
-                 guidance: RGGConfig | None = None, method: str = "diffuser", gap_bundle_id: str | None = None):
+                 guidance: RGGConfig | None = None, method: str = "diffuser", gap_bundle_id: str | None = None,
+                 discriminator=None):
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
-        if method != "diffuser" and gap_predictor is None:
+        if method in ("rgg", "rgg+") and gap_predictor is None:
             raise ValueError(f"method {method!r} needs a gap predictor bundle")
+        if method == "dg" and discriminator is None:
+            raise ValueError("method 'dg' needs a discriminator bundle")
         guidance = guidance or RGGConfig(lam=RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
         if method == "rgg+" and guidance.lam <= 0:
             raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain RGG)")
@@ -94,20 +98,29 @@ class Planner:
         self.gap_predictor = gap_predictor
         self.gap_bundle_id = gap_bundle_id
         self.guidance = guidance
-        self.guide = RGGGuide(gap_predictor, guidance) if method != "diffuser" else None
+        self.discriminator = discriminator
+        self.guide = (RGGGuide(gap_predictor, guidance) if method in ("rgg", "rgg+") else
+                      DiscriminatorGuide(discriminator, guidance.alpha, guidance.n_guide_steps, guidance.t_stopgrad)
+                      if method == "dg" else None)
 
     @classmethod
     def from_bundle(cls, name_or_path, sampler: SamplerConfig | None = None, method: str = "diffuser",
                     gap_bundle=None, guidance: RGGConfig | None = None) -> "Planner":
         """Load a Diffuser bundle and, when given (or needed by the method), its gap predictor."""
-        base = cls._load_diffuser(name_or_path, sampler)
-        if gap_bundle is None and method == "diffuser":
-            return base
-        from rgg_ros.guidance.gap_bundle import default_gap_bundle, load_gap_predictor
+        from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle,
+                                                 default_gap_bundle, load_gap_predictor)
 
-        gap_bundle = gap_bundle or default_gap_bundle(str(name_or_path))
-        predictor, gap_id = load_gap_predictor(gap_bundle, base)
-        return cls(base.config, base.diffusion, base.bundle_id, base.sampler, predictor, guidance, method, gap_id)
+        base = cls._load_diffuser(name_or_path, sampler)
+        predictor = gap_id = discriminator = None
+        if gap_bundle is not None or method in ("rgg", "rgg+"):
+            predictor, gap_id = load_gap_predictor(gap_bundle or default_gap_bundle(str(name_or_path)), base)
+        if method == "dg":
+            discriminator, _ = load_gap_predictor(default_discriminator_bundle(str(name_or_path)), base,
+                                                  kind=DISCRIMINATOR_KIND)
+        if predictor is None and discriminator is None:
+            return base
+        return cls(base.config, base.diffusion, base.bundle_id, base.sampler, predictor, guidance, method, gap_id,
+                   discriminator)
 
     @classmethod
     def _load_diffuser(cls, name_or_path, sampler: SamplerConfig | None) -> "Planner":
@@ -180,12 +193,13 @@ class Planner:
         x, _ = self.sample_normalized(cond, n * n_samples, gen, guide=self.guide)
         t2 = time.perf_counter()
         gaps, attributions = self.score_candidates(x)
+        realness = self.discriminator_logits(x)
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []
         for i in range(n):
             rows = slice(i * n_samples, (i + 1) * n_samples)
-            k = self.select(None if gaps is None else gaps[rows])
+            k = self.select(None if gaps is None else gaps[rows], None if realness is None else realness[rows])
             plan = self._make_plan(world[i, k], world[i] if keep_candidates else None)
             if gaps is not None:
                 plan.predicted_gap = float(gaps[rows][k])
@@ -211,11 +225,20 @@ class Planner:
             m, gaps = attribution_map(self.gap_predictor, xg, t0, self.guidance.attribution)
         return gaps.detach().numpy().astype(np.float64), per_transition(m.detach()).numpy().astype(np.float64)
 
-    def select(self, gaps) -> int:
-        """Diffuser has no criterion and keeps the first sample; RGG keeps the lowest predicted gap."""
-        if self.method == "diffuser" or gaps is None:
-            return 0
-        return int(np.argmin(gaps))
+    def discriminator_logits(self, x: torch.Tensor):
+        if self.discriminator is None:
+            return None
+        with torch.no_grad():
+            return self.discriminator(x, torch.zeros(len(x), dtype=torch.long)).numpy()
+
+    def select(self, gaps, realness=None) -> int:
+        """Diffuser has no criterion and keeps the first sample; RGG keeps the lowest predicted
+        gap; DG the sample its classifier finds most real."""
+        if self.method in ("rgg", "rgg+") and gaps is not None:
+            return int(np.argmin(gaps))
+        if self.method == "dg" and realness is not None:
+            return int(np.argmax(realness))
+        return 0
 
     def _make_plan(self, states, candidates) -> Plan:
         waypoints = interpolate_waypoints(states, self.config.stride)

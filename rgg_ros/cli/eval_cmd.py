@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 HELP = "closed-loop evaluation in the simulator (results JSON + PNG)"
-PLANNERS = ("diffuser", "rgg", "rgg+", "expert")
+PLANNERS = ("diffuser", "rgg", "rgg+", "dg", "expert")
 
 
 def add_arguments(p) -> None:
@@ -63,7 +63,7 @@ def run(args) -> int:
 
     torch.set_num_threads(args.threads)
     planner = make_planner(args)
-    n_samples = args.n_samples or (8 if args.planner in ("rgg", "rgg+") else 1)
+    n_samples = args.n_samples or (8 if args.planner in ("rgg", "rgg+", "dg") else 1)
     cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
                      strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=n_samples)
     results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=8)

@@ -43,6 +43,19 @@ def add_arguments(p) -> None:
     e.add_argument("--run-dir", required=True)
     e.add_argument("--out", required=True)
 
+    dg = sub.add_parser("discriminator", help="discriminator-guidance baseline (real windows vs plans)")
+    dg.add_argument("--bundle", required=True)
+    dg.add_argument("--labels", required=True, help="generated plans: a folder written by `rgg label`")
+    dg.add_argument("--data", help="dataset of real windows (default data/<env>.npz)")
+    dg.add_argument("--run-dir")
+    dg.add_argument("--bundle-out", help="default <bundle>-dg")
+    dg.add_argument("--steps", type=int, default=4_000)
+    dg.add_argument("--batch-size", type=int, default=32)
+    dg.add_argument("--seed", type=int, default=0)
+    dg.add_argument("--threads", type=int, default=1)
+    dg.add_argument("--resume", action="store_true")
+    dg.add_argument("--no-progress", action="store_true")
+
     g = sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle")
     g.add_argument("--bundle", required=True, help="the diffusion bundle it belongs to")
     g.add_argument("--labels", required=True, help="folder written by `rgg label`")
@@ -63,6 +76,8 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     if args.what == "gap-predictor":
         return run_gap_predictor(args)
+    if args.what == "discriminator":
+        return run_discriminator(args)
     if args.what == "export":
         from rgg_ros.training.train_diffuser import export_checkpoint_bundle
 
@@ -132,4 +147,23 @@ def run_gap_predictor(args) -> int:
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
     print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
+    return 0
+
+
+def run_discriminator(args) -> int:
+    import torch
+
+    from rgg_ros.guidance.discriminator_guidance import train_discriminator
+    from rgg_ros.planner import Planner
+    from rgg_ros.training.trainer import TrainConfig
+
+    torch.set_num_threads(args.threads)
+    planner = Planner.from_bundle(args.bundle)
+    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-dg")
+    out = Path(args.bundle_out or f"{str(args.bundle).rstrip('/')}-dg")
+    cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, seed=args.seed, checkpoint_every=500)
+    result, bundle = train_discriminator(planner, args.labels, args.data or f"data/{planner.config.env}.npz", cfg,
+                                         run_dir, out, progress=not args.no_progress, resume=args.resume)
+    print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.4f}; "
+          + (f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})"))
     return 0

@@ -11,20 +11,21 @@ from rgg_ros.bundle import BundleError, load_weights_into, read_config, resolve_
 from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
 
 GAP_KIND = "gap_predictor"
+DISCRIMINATOR_KIND = "discriminator"  # same network, trained as a real-vs-generated classifier
 
 
 def save_gap_bundle(out_dir, predictor: GapPredictor, diffusion_bundle_sha256: str, training: dict,
-                    metrics: dict | None = None) -> Path:
+                    metrics: dict | None = None, kind: str = GAP_KIND) -> Path:
     model = {"gap_predictor": predictor.cfg.to_dict(), "diffusion_bundle_sha256": diffusion_bundle_sha256}
-    return save_bundle(out_dir, GAP_KIND, model, predictor.state_dict(), training=training, metrics=metrics)
+    return save_bundle(out_dir, kind, model, predictor.state_dict(), training=training, metrics=metrics)
 
 
-def load_gap_predictor(name_or_path, planner) -> tuple[GapPredictor, str]:
-    """Load a gap predictor for ``planner``'s diffusion model; returns (predictor, its hash)."""
+def load_gap_predictor(name_or_path, planner, kind: str = GAP_KIND) -> tuple[GapPredictor, str]:
+    """Load a gap predictor (or a discriminator) for ``planner``'s diffusion model: (net, hash)."""
     path = resolve_bundle(name_or_path)
     raw = read_config(path)
-    if raw["kind"] != GAP_KIND:
-        raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a gap predictor")
+    if raw["kind"] != kind:
+        raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a {kind}")
     belongs_to = raw["model"].get("diffusion_bundle_sha256")
     if belongs_to != planner.bundle_id:
         raise BundleError(f"{path}: this gap predictor belongs to diffusion bundle {str(belongs_to)[:12]}, "
@@ -37,3 +38,7 @@ def load_gap_predictor(name_or_path, planner) -> tuple[GapPredictor, str]:
 def default_gap_bundle(diffusion_bundle_name: str) -> str:
     """Shipped naming: the gap predictor of ``maze2d-large`` is ``maze2d-large-gap``."""
     return f"{diffusion_bundle_name}-gap"
+
+
+def default_discriminator_bundle(diffusion_bundle_name: str) -> str:
+    return f"{diffusion_bundle_name}-dg"

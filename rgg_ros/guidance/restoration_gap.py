@@ -179,7 +179,8 @@ def _distance_view(x: torch.Tensor, cfg: GapConfig, action_dim: int, normalizer)
 def plan_distances(x0: torch.Tensor, restored: torch.Tensor, cfg: GapConfig, action_dim: int = 0,
                    normalizer=None) -> torch.Tensor:
     """||tau - restored||_2 per plan and sample, (B, S), over the whole plan or its worst transition."""
-    err = _distance_view(restored, cfg, action_dim, normalizer) - _distance_view(x0, cfg, action_dim, normalizer).unsqueeze(1)
+    view = _distance_view(x0, cfg, action_dim, normalizer).unsqueeze(1)
+    err = _distance_view(restored, cfg, action_dim, normalizer) - view
     per_knot = err.pow(2).sum(-1)  # (B, S, K)
     if cfg.distance == "whole":
         return per_knot.sum(-1).sqrt()

@@ -34,7 +34,8 @@ class QualityConfig:
         if self.features not in FEATURES:
             raise ValueError(f"QualityConfig.features={self.features!r}; expected one of {FEATURES}")
         if self.k < 1 or self.n_real <= self.k or self.chunk_size < 1:
-            raise ValueError(f"need k >= 1, n_real > k, chunk_size >= 1; got {self.k}, {self.n_real}, {self.chunk_size}")
+            raise ValueError(f"need k >= 1, n_real > k, chunk_size >= 1; "
+                             f"got {self.k}, {self.n_real}, {self.chunk_size}")
 
     def to_dict(self) -> dict:
         return asdict(self)

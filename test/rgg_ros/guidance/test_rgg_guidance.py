@@ -32,8 +32,8 @@ class LeftwardGap(torch.nn.Module):
     last_features = None
 
     def forward(self, x, t):
-        self.last_features = x.transpose(1, 2)
-        return x[..., 0].mean(dim=1)
+        self.last_features = x.transpose(1, 2)  # (B, C, K): Grad-CAM reads these
+        return self.last_features[:, 0].mean(dim=1)
 
 
 def test_guidance_lowers_the_predicted_gap_at_the_same_seed():

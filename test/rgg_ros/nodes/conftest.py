@@ -51,3 +51,45 @@ def ros_node(name, context):
     import rclpy
 
     return rclpy.create_node(name, context=context)
+
+
+class Inbox:
+    """Messages of one topic as they arrive; ``wait(predicate)`` blocks until one satisfies it."""
+
+    def __init__(self, node, msg_type, topic, qos):
+        import threading
+
+        self.messages = []
+        self._cond = threading.Condition()
+        node.create_subscription(msg_type, topic, self._on, qos)
+
+    def _on(self, msg):
+        with self._cond:
+            self.messages.append(msg)
+            self._cond.notify_all()
+
+    def wait(self, predicate=lambda msgs: bool(msgs), timeout_s=30.0):
+        with self._cond:
+            assert self._cond.wait_for(lambda: predicate(self.messages), timeout_s), "timed out waiting for messages"
+            return list(self.messages)
+
+
+@pytest.fixture
+def inbox():
+    """``inbox(node, topic)`` for one of our interface topics (its type and QoS)."""
+    from rgg_ros.nodes.bag_recorder import message_class
+    from rgg_ros.nodes.qos import qos_profile
+
+    return lambda node, topic: Inbox(node, message_class(topic.msgtype), topic.name, qos_profile(topic))
+
+
+def plan_statuses(diagnostics_msgs):
+    """The planner's per-plan statuses, in order, from a list of DiagnosticArray messages."""
+    from rgg_ros.nodes.interfaces import PLAN_STATUS_NAME
+
+    return [s for m in diagnostics_msgs for s in m.status if s.name == PLAN_STATUS_NAME]
+
+
+@pytest.fixture
+def statuses_of():
+    return plan_statuses

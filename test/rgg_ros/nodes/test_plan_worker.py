@@ -7,11 +7,17 @@ WAIT_S = 5.0
 
 
 def blocking_worker(seen, gate, slots=("service", "goal"), **kw):
+    """A worker whose handler records payloads but finishes only once ``gate`` is set;
+    ``worker.started`` is set when the first job is running."""
+    started = threading.Event()
+
     def handler(payload):
+        started.set()
         gate.wait(WAIT_S)
         seen.append(payload)
         return payload * 10
     worker = LatestWinsWorker(handler, slots, **kw)
+    worker.started = started
     worker.start()
     return worker
 
@@ -21,8 +27,7 @@ def test_a_newer_job_supersedes_the_pending_one_and_nothing_queues():
     worker = blocking_worker(seen, gate, on_superseded=superseded.append)
     try:
         running = worker.submit("goal", 1)          # taken by the thread, blocks on the gate
-        while not worker.busy or worker._pending["goal"] is not None:
-            pass
+        assert worker.started.wait(WAIT_S)
         pending = [worker.submit("goal", i) for i in (2, 3, 4)]
         gate.set()
         assert running.wait(WAIT_S) and pending[-1].wait(WAIT_S)
@@ -37,9 +42,8 @@ def test_service_slot_goes_before_goals_and_cancel_drops_a_pending_job():
     worker = blocking_worker(seen, gate)
     try:
         first = worker.submit("goal", 1)
-        while worker._pending["goal"] is not None:
-            pass
-        goal, service, dropped = worker.submit("goal", 2), worker.submit("service", 3), None
+        assert worker.started.wait(WAIT_S)
+        goal, service = worker.submit("goal", 2), worker.submit("service", 3)
         assert worker.cancel(goal) and goal.cancelled and goal.done
         dropped = worker.submit("goal", 5)
         gate.set()
@@ -72,8 +76,7 @@ def test_stop_cancels_pending_jobs_and_refuses_new_ones():
     seen, gate = [], threading.Event()
     worker = blocking_worker(seen, gate)
     running = worker.submit("goal", 1)
-    while worker._pending["goal"] is not None:
-        pass
+    assert worker.started.wait(WAIT_S)
     pending = worker.submit("goal", 2)
     gate.set()
     assert worker.stop()

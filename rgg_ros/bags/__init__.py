@@ -1,0 +1,1 @@
+"""Reading back what `rgg demo` records (rosbags only: no rclpy, no torch)."""

@@ -1,0 +1,187 @@
+"""The headless closed loop: planner_node and sim_bridge_node as separate processes over DDS on
+their own domain, watched (and optionally recorded to a bag) from this process.
+
+Order: recorder and monitor first (so nothing they should see is missed), then the planner,
+waited for until active, then the simulator, which runs the episodes. Every child process is
+stopped again whatever happens.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from rgg_ros.nodes import interfaces as itf
+from rgg_ros.nodes.bag_recorder import BagRecorder
+from rgg_ros.nodes.launcher import PLANNER_MODULE, SIM_BRIDGE_MODULE, NodeProcess
+from rgg_ros.nodes.ros_waits import trigger, wait_for_publishers, wait_until_active
+from rgg_ros.nodes.qos import qos_profile
+from rgg_ros.nodes.ros_context import spinning_context
+
+DEMO_DOMAIN_ID = 77            # the demo's own ROS domain (override with --domain-id)
+PLANNER_STARTUP_TIMEOUT_S = 180.0   # import torch, load and check the bundle: slow on a busy CPU
+# An episode is 300-800 simulated steps (well under a second when nothing else runs) plus one
+# plan; this bound only catches a stuck loop.
+EPISODE_TIMEOUT_S = 180.0
+SIM_STARTUP_TIMEOUT_S = 60.0   # MuJoCo model and discovery
+DRAIN_S = 1.0                  # after the last episode, time for its diagnostics to arrive
+# The simulator starts paused; the run begins (a reset call) once this process has discovered
+# its publishers, so the recorder misses nothing. /diagnostics has two: planner and simulator.
+SIM_PUBLISHERS = {itf.ODOM.name: 1, itf.GOAL_POSE.name: 1, itf.EPISODE.name: 1, itf.DIAGNOSTICS.name: 2}
+POLL_S = 0.1
+
+
+@dataclass
+class ClosedLoopConfig:
+    env: str
+    bundle: str
+    method: str
+    episodes: int = 3
+    seed: int = 0
+    multi_task: bool = False
+    sampler: str = "ddim"
+    n_steps: int = 8
+    domain_id: int = DEMO_DOMAIN_ID
+    out_dir: Path = Path("out/demo")
+    record: bool = True
+    planner_params: dict = field(default_factory=dict)   # more planner_node parameters
+
+    @property
+    def bag_path(self) -> Path:
+        return Path(self.out_dir) / "bag"
+
+
+@dataclass
+class ClosedLoopResult:
+    episodes: list[dict] = field(default_factory=list)
+    plan_statuses: list[dict] = field(default_factory=list)   # the planner's per-plan diagnostics
+    failures: list[str] = field(default_factory=list)
+    bag_path: Path | None = None
+    recorded: dict = field(default_factory=dict)   # topic -> messages written
+    received: dict = field(default_factory=dict)   # topic -> messages received
+    planner_startup_s: float = float("nan")
+    wall_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+EpisodeCallback = Callable[[dict, "dict | None"], None]   # (episode result, latest plan status)
+
+
+class LoopMonitor(Node):
+    """Collects episode results and the planner's per-plan diagnostics as they arrive."""
+
+    def __init__(self, on_episode: EpisodeCallback, **kwargs):
+        super().__init__("closed_loop_monitor", **kwargs)
+        self.episodes: list[dict] = []
+        self.plan_statuses: list[dict] = []
+        self._lock = threading.Lock()
+        self._on_episode = on_episode
+        self.create_subscription(String, itf.EPISODE.name, self._episode, qos_profile(itf.EPISODE))
+        self.create_subscription(DiagnosticArray, itf.DIAGNOSTICS.name, self._diagnostics, qos_profile(itf.DIAGNOSTICS))
+
+    def _episode(self, msg: String) -> None:
+        result = json.loads(msg.data)
+        with self._lock:
+            self.episodes.append(result)
+            latest_plan = self.plan_statuses[-1] if self.plan_statuses else None
+        self._on_episode(result, latest_plan)
+
+    def _diagnostics(self, msg: DiagnosticArray) -> None:
+        with self._lock:
+            for s in msg.status:
+                if s.name == itf.PLAN_STATUS_NAME:
+                    self.plan_statuses.append({"level": itf.level_name(s.level), "message": s.message,
+                                               **{kv.key: kv.value for kv in s.values}})
+
+    def count(self) -> int:
+        with self._lock:
+            return len(self.episodes)
+
+
+def planner_parameters(cfg: ClosedLoopConfig) -> dict:
+    return {"bundle": cfg.bundle, "method": cfg.method, "sampler": cfg.sampler, "n_steps": cfg.n_steps,
+            "seed": cfg.seed, **cfg.planner_params}
+
+
+def sim_parameters(cfg: ClosedLoopConfig) -> dict:
+    return {"env": cfg.env, "episodes": cfg.episodes, "seed": cfg.seed, "multi_task": cfg.multi_task,
+            "rate": 0.0, "wait_for_plan": True, "autostart": False}
+
+
+def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
+                    on_episode: EpisodeCallback = lambda episode, plan: None) -> ClosedLoopResult:
+    out = ClosedLoopResult()
+    out_dir = Path(cfg.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t_start = time.monotonic()
+    planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, planner_parameters(cfg), cfg.domain_id,
+                          out_dir / f"{itf.PLANNER_NODE_NAME}.log")
+    sim = NodeProcess(itf.SIM_BRIDGE_NODE_NAME, SIM_BRIDGE_MODULE, sim_parameters(cfg), cfg.domain_id,
+                      out_dir / f"{itf.SIM_BRIDGE_NODE_NAME}.log")
+    recorder = None
+    with spinning_context(cfg.domain_id) as ros:
+        monitor = ros.add(LoopMonitor(on_episode, context=ros.context))
+        if cfg.record:
+            if cfg.bag_path.exists():
+                shutil.rmtree(cfg.bag_path)   # rosbags never overwrites; the demo owns out_dir
+            recorder = ros.add(BagRecorder(cfg.bag_path, context=ros.context))
+            out.bag_path = cfg.bag_path
+        try:
+            say(f"starting {itf.PLANNER_NODE_NAME} (bundle {cfg.bundle}, method {cfg.method}, "
+                f"sampler {cfg.sampler}{'-' + str(cfg.n_steps) if cfg.n_steps else ''}) on ROS domain {cfg.domain_id}")
+            planner.start()
+            t0 = time.monotonic()
+            if not wait_until_active(monitor, itf.PLANNER_NODE_NAME, PLANNER_STARTUP_TIMEOUT_S, alive=lambda: planner.running):
+                out.failures.append(f"{itf.PLANNER_NODE_NAME} did not become active "
+                                    f"(exit code {planner.returncode}); its log ends:\n{planner.log_tail()}")
+                return out
+            out.planner_startup_s = time.monotonic() - t0
+            say(f"{itf.PLANNER_NODE_NAME} active after {out.planner_startup_s:.1f} s; starting "
+                f"{itf.SIM_BRIDGE_NODE_NAME} ({cfg.env}, {cfg.episodes} episode(s), seed {cfg.seed})")
+            sim.start()
+            if not (wait_for_publishers(monitor, SIM_PUBLISHERS, SIM_STARTUP_TIMEOUT_S, alive=lambda: sim.running)
+                    and trigger(monitor, itf.RESET_SERVICE, SIM_STARTUP_TIMEOUT_S) is not None):
+                out.failures.append(f"{itf.SIM_BRIDGE_NODE_NAME} did not come up (exit code {sim.returncode}); "
+                                    f"its log ends:\n{sim.log_tail()}")
+                return out
+            _wait_for_episodes(cfg, monitor, planner, sim, out)
+            time.sleep(DRAIN_S)
+        finally:
+            sim.stop()
+            planner.stop()
+            if recorder is not None:
+                recorder.close()
+                out.recorded, out.received = dict(recorder.written), dict(recorder.received)
+            out.episodes = sorted(monitor.episodes, key=lambda e: e["episode"])
+            out.plan_statuses = list(monitor.plan_statuses)
+            out.wall_s = time.monotonic() - t_start
+    return out
+
+
+def _wait_for_episodes(cfg, monitor: LoopMonitor, planner: NodeProcess, sim: NodeProcess,
+                       out: ClosedLoopResult) -> None:
+    seen, deadline = 0, time.monotonic() + EPISODE_TIMEOUT_S
+    while (n := monitor.count()) < cfg.episodes:
+        if n > seen:
+            seen, deadline = n, time.monotonic() + EPISODE_TIMEOUT_S
+        for proc in (planner, sim):
+            if not proc.running:
+                out.failures.append(f"{proc.name} exited with code {proc.returncode} after {n} of "
+                                    f"{cfg.episodes} episodes; its log ends:\n{proc.log_tail()}")
+                return
+        if time.monotonic() > deadline:
+            out.failures.append(f"no episode result within {EPISODE_TIMEOUT_S:.0f} s after {n} of {cfg.episodes}; "
+                                f"{sim.name}'s log ends:\n{sim.log_tail()}")
+            return
+        time.sleep(POLL_S)

@@ -1,0 +1,191 @@
+"""Plans, attributions and diagnostics to ROS messages and back (messages only: no node, no init).
+
+Plan -> nav_msgs/Path: one stamped pose per simulator step along the interpolated waypoints, the
+first at the start state's time, facing along the motion. Attribution -> Float32MultiArray with
+one value per transition of the planned knots and a labelled layout. Plan -> MarkerArray: one
+line strip through the knots, coloured by attribution. Readers here accept both rclpy messages
+and the ones rosbags deserializes (same field names; the level is bytes in one, int in the other).
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Path
+from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
+
+if TYPE_CHECKING:  # the simulator side imports this module too, and must not pay for torch
+    from rgg_ros.planner import Plan
+
+SIMULATOR_STEP_S = 0.01      # Maze2D (PointMaze) dt: one waypoint per simulator step
+NS_PER_S = 1_000_000_000
+MIN_HEADING_MOVE = 1e-9      # moves shorter than this keep the previous heading
+MARKER_LINE_WIDTH = 0.05     # world units (a cell is 1.0, the ball's radius 0.1)
+MARKER_NAMESPACE = "plan"
+# Colour ramp of the markers (matplotlib's coolwarm ends): low attribution blue, high red;
+# a plan without attribution is drawn in one neutral grey.
+LOW_COLOR = (0.23, 0.30, 0.75, 1.0)
+HIGH_COLOR = (0.71, 0.02, 0.15, 1.0)
+NO_ATTRIBUTION_COLOR = (0.5, 0.5, 0.5, 1.0)
+
+LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
+
+
+# ------------------------------------------------------------------ time
+def ns_to_stamp(ns: int) -> Time:
+    return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))
+
+
+def stamp_to_ns(stamp) -> int:
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def header(frame_id: str, stamp_ns: int) -> Header:
+    return Header(frame_id=frame_id, stamp=ns_to_stamp(stamp_ns))
+
+
+# ------------------------------------------------------------------ poses
+def quaternion_yaw(q) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def headings(xy: np.ndarray) -> np.ndarray:
+    """Yaw of the motion at each point: towards the next point; the last keeps the one before.
+
+    Where the path does not move (a rest at the goal), the previous heading is kept, so a pose
+    never spins to an arbitrary angle; points before the first move face where the path first
+    goes; a path that never moves faces along +x.
+    """
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if len(xy) < 2:
+        return np.zeros(len(xy))
+    steps = np.diff(xy, axis=0)
+    moving = np.hypot(steps[:, 0], steps[:, 1]) > MIN_HEADING_MOVE
+    if not moving.any():
+        return np.zeros(len(xy))
+    segment_yaw = np.arctan2(steps[:, 1], steps[:, 0])
+    # Index of the last moving segment at or before each segment (the first one for a lead-in).
+    last_moving = np.maximum.accumulate(np.where(moving, np.arange(len(steps)), -1))
+    last_moving[last_moving < 0] = np.flatnonzero(moving)[0]
+    yaw = segment_yaw[last_moving]
+    return np.append(yaw, yaw[-1])
+
+
+def plan_to_path(plan: Plan, frame_id: str, stamp_ns: int, step_s: float = SIMULATOR_STEP_S) -> Path:
+    """One pose per simulator step, stamped ``stamp_ns + i * step_s`` (the start state's time first)."""
+    xy = plan.waypoints[:, :2]
+    yaw = headings(xy)
+    stamps = stamp_ns + np.arange(len(xy), dtype=np.int64) * round(step_s * NS_PER_S)
+    # Filled in place field by field: about twice as fast as building the nested messages
+    # (a Maze2D-Large plan has 381 poses and goes out on every request).
+    columns = zip(xy[:, 0].tolist(), xy[:, 1].tolist(), np.sin(yaw / 2).tolist(), np.cos(yaw / 2).tolist(),
+                  (stamps // NS_PER_S).tolist(), (stamps % NS_PER_S).tolist())
+    poses = []
+    for x, y, qz, qw, sec, nanosec in columns:
+        pose = PoseStamped()
+        h = pose.header
+        h.frame_id, h.stamp.sec, h.stamp.nanosec = frame_id, sec, nanosec
+        p, q = pose.pose.position, pose.pose.orientation
+        p.x, p.y, q.z, q.w = x, y, qz, qw
+        poses.append(pose)
+    return Path(header=header(frame_id, stamp_ns), poses=poses)
+
+
+def empty_path(frame_id: str, stamp_ns: int) -> Path:
+    """What a request that cannot be planned gets: a Path without poses."""
+    return Path(header=header(frame_id, stamp_ns))
+
+
+def path_xy(path) -> np.ndarray:
+    """(N, 2) positions of a Path's poses."""
+    return np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses], dtype=np.float64).reshape(-1, 2)
+
+
+def path_times_ns(path) -> np.ndarray:
+    return np.array([stamp_to_ns(p.header.stamp) for p in path.poses], dtype=np.int64)
+
+
+def pose_xy(pose_stamped) -> np.ndarray:
+    p = pose_stamped.pose.position
+    return np.array([p.x, p.y], dtype=np.float64)
+
+
+def odometry_state(odom) -> np.ndarray:
+    """(x, y, vx, vy) from nav_msgs/Odometry. The twist is in the child frame; our bodies do not
+    rotate (identity orientation), so the child frame's axes are the map's."""
+    p, v = odom.pose.pose.position, odom.twist.twist.linear
+    return np.array([p.x, p.y, v.x, v.y], dtype=np.float64)
+
+
+# ------------------------------------------------------------------ attribution
+def attribution_label(method: str, attribution: str, stride: int, available: bool) -> str:
+    if not available:
+        return f"unavailable (method {method})"
+    return f"{attribution} attribution per transition knot h -> h+1 ({stride} steps each, method {method})"
+
+
+def plan_attribution(plan: Plan) -> tuple[np.ndarray, bool]:
+    """(one value per knot transition, whether the method produced them); zeros when it did not."""
+    n = len(plan.states) - 1
+    if plan.attribution is None:
+        return np.zeros(n, dtype=np.float32), False
+    values = np.asarray(plan.attribution, dtype=np.float32).reshape(-1)
+    if values.shape != (n,):
+        raise ValueError(f"attribution has {values.size} values for {n} transitions")
+    return values, True
+
+
+def attribution_to_msg(values: np.ndarray, label: str) -> Float32MultiArray:
+    values = np.asarray(values, dtype=np.float32).reshape(-1)
+    msg = Float32MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=len(values), stride=len(values))]
+    msg.layout.data_offset = 0
+    msg.data = values.tolist()
+    return msg
+
+
+def attribution_colors(values: np.ndarray, available: bool) -> list[tuple[float, float, float, float]]:
+    """One RGBA per knot: knot h takes the colour of transition h (the last knot, the last one's)."""
+    values = np.asarray(values, dtype=np.float64).reshape(-1)
+    if not available or values.size == 0:
+        return [NO_ATTRIBUTION_COLOR] * (values.size + 1)
+    span = float(values.max() - values.min())
+    u = (values - values.min()) / span if span > 0 else np.zeros_like(values)
+    u = np.append(u, u[-1])
+    low, high = np.array(LOW_COLOR), np.array(HIGH_COLOR)
+    return [tuple(float(c) for c in low + (high - low) * w) for w in u]
+
+
+def plan_markers(plan: Plan, values: np.ndarray, available: bool, frame_id: str, stamp_ns: int) -> MarkerArray:
+    """A LINE_STRIP through the knots, one colour per knot from the attribution."""
+    marker = Marker(header=header(frame_id, stamp_ns), ns=MARKER_NAMESPACE, id=0,
+                    type=Marker.LINE_STRIP, action=Marker.ADD)
+    marker.pose.orientation.w = 1.0
+    marker.scale.x = MARKER_LINE_WIDTH
+    marker.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in plan.states[:, :2]]
+    marker.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for r, g, b, a in attribution_colors(values, available)]
+    marker.color = marker.colors[0]
+    return MarkerArray(markers=[marker])
+
+
+def clear_markers(frame_id: str, stamp_ns: int) -> MarkerArray:
+    """Remove the previous plan's markers (for a request that produced no plan)."""
+    return MarkerArray(markers=[Marker(header=header(frame_id, stamp_ns), ns=MARKER_NAMESPACE,
+                                       action=Marker.DELETEALL)])
+
+
+# ------------------------------------------------------------------ diagnostics
+def diagnostics_msg(name: str, hardware_id: str, level: str, message: str, values: dict,
+                    stamp_ns: int) -> DiagnosticArray:
+    status = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id=hardware_id)
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    return DiagnosticArray(header=Header(stamp=ns_to_stamp(stamp_ns)), status=[status])
+
+
+def status_values(status) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}

@@ -1,0 +1,126 @@
+"""One planning thread fed through single-job slots: the newest job in a slot wins.
+
+Message callbacks only drop a job into a slot and return, so services and topics stay
+responsive while a plan is computed. Each slot holds at most one pending job; a newer one
+supersedes it (the superseded job is finished as such, never run), so nothing queues without
+bound. Slots are served in priority order (a waiting service caller before a topic goal).
+"""
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+THREAD_JOIN_TIMEOUT_S = 5.0   # how long stop() waits for a plan in progress to finish
+
+
+@dataclass
+class Job:
+    slot: str
+    payload: Any
+    result: Any = None
+    error: Exception | None = None
+    superseded: bool = False
+    cancelled: bool = False
+    _done: threading.Event = field(default_factory=threading.Event, repr=False)
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """True once the job was run, superseded or cancelled."""
+        return self._done.wait(timeout_s)
+
+    @property
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    def finish(self) -> None:
+        self._done.set()
+
+
+class LatestWinsWorker:
+    """Runs ``handler(job.payload)`` on one thread; ``slots`` lists slot names, highest priority first."""
+
+    def __init__(self, handler: Callable[[Any], Any], slots: tuple[str, ...],
+                 on_superseded: Callable[[Job], None] | None = None,
+                 on_error: Callable[[Job, Exception], None] | None = None, name: str = "planner"):
+        self._handler = handler
+        self._slots = tuple(slots)
+        self._pending: dict[str, Job | None] = {s: None for s in self._slots}
+        self._on_superseded = on_superseded
+        self._on_error = on_error
+        self._wake = threading.Condition()
+        self._stopping = False
+        self._running: Job | None = None
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def submit(self, slot: str, payload: Any) -> Job:
+        if slot not in self._pending:
+            raise KeyError(f"unknown slot {slot!r}; slots are {self._slots}")
+        job = Job(slot, payload)
+        with self._wake:
+            if self._stopping:
+                job.cancelled = True
+                job.finish()
+                return job
+            old, self._pending[slot] = self._pending[slot], job
+            self._wake.notify()
+        if old is not None:
+            old.superseded = True
+            old.finish()
+            if self._on_superseded:
+                self._on_superseded(old)
+        return job
+
+    def cancel(self, job: Job) -> bool:
+        """Drop a job that has not started (a caller that stopped waiting); True if it was dropped."""
+        with self._wake:
+            if self._pending.get(job.slot) is job:
+                self._pending[job.slot] = None
+                job.cancelled = True
+                job.finish()
+                return True
+        return False
+
+    @property
+    def busy(self) -> bool:
+        with self._wake:
+            return self._running is not None or any(self._pending.values())
+
+    def stop(self, timeout_s: float = THREAD_JOIN_TIMEOUT_S) -> bool:
+        """Cancel pending jobs, let a running one finish; True if the thread ended in time."""
+        with self._wake:
+            self._stopping = True
+            pending = [j for j in self._pending.values() if j is not None]
+            self._pending = {s: None for s in self._slots}
+            self._wake.notify_all()
+        for job in pending:
+            job.cancelled = True
+            job.finish()
+        if self._thread.is_alive():
+            self._thread.join(timeout_s)
+        return not self._thread.is_alive()
+
+    def _next_job(self) -> Job | None:
+        with self._wake:
+            self._wake.wait_for(lambda: self._stopping or any(self._pending.values()))
+            if self._stopping:
+                return None
+            slot = next(s for s in self._slots if self._pending[s] is not None)
+            job, self._pending[slot] = self._pending[slot], None
+            self._running = job
+            return job
+
+    def _loop(self) -> None:
+        while (job := self._next_job()) is not None:
+            try:
+                job.result = self._handler(job.payload)
+            except Exception as e:  # the worker must survive any bad job
+                job.error = e
+                if self._on_error:
+                    self._on_error(job, e)
+            finally:
+                with self._wake:
+                    self._running = None
+                job.finish()

@@ -1,0 +1,282 @@
+"""planner_node: diffusion plans over ROS 2, as a managed (lifecycle) node like Nav2's planner_server.
+
+configure loads and checks the bundle, activate starts serving (subscriptions, the get_plan
+service, a planning thread), deactivate and cleanup release them; ``autostart`` walks the node to
+active by itself. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``plan`` (latched),
+``plan_attribution``, ``plan_markers``, ``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan).
+
+The node only translates: requests go to a PlanningSession on the planning thread (newest goal
+wins a single slot), outcomes come back as messages (``conversions``).
+"""
+from __future__ import annotations
+
+import itertools
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from nav_msgs.srv import GetPlan
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from std_msgs.msg import Float32MultiArray
+from visualization_msgs.msg import MarkerArray
+
+from rgg_ros.methods import available_methods, make_planner, sampler_config
+from rgg_ros.nodes import conversions as cv
+from rgg_ros.nodes import interfaces as itf
+from rgg_ros.nodes.latest_state import LatestState, StampedState
+from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
+from rgg_ros.nodes.planner_parameters import PARAMETERS, method_params, refusal, runtime_settings
+from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest
+from rgg_ros.nodes.qos import qos_profile
+
+GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
+# A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes
+# about 4 s on 2 CPU cores; guidance multiplies that).
+PLAN_SERVICE_TIMEOUT_S = 60.0
+# Lifecycle services, topic callbacks and the (blocking) GetPlan callback each get a thread.
+EXECUTOR_THREADS = 3
+
+
+class PlannerNode(LifecycleNode):
+    def __init__(self, **kwargs):
+        super().__init__(itf.PLANNER_NODE_NAME, **kwargs)
+        for p in PARAMETERS:
+            self.declare_parameter(p.name, p.default, ParameterDescriptor(
+                description=p.description, read_only=p.read_only,
+                additional_constraints="read at configure" if p.configure_time else "read for every plan"))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        # A plain publisher, not a lifecycle one: configure failures must be reported too.
+        self._diagnostics = self.create_publisher(DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
+        self._states = LatestState()
+        self._plan_ids = itertools.count(1)
+        self._session: PlanningSession | None = None
+        self._worker: LatestWinsWorker | None = None
+        self._outputs = []      # lifecycle publishers, created at configure
+        self._inputs = []       # subscriptions and the service, created at activate
+        self._topic_group = MutuallyExclusiveCallbackGroup()
+        self._service_group = MutuallyExclusiveCallbackGroup()
+
+    # ------------------------------------------------------------------ parameters
+    def _values(self) -> dict:
+        return {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        configured = self._session is not None
+        for p in params:
+            reason = refusal(p.name, p.value, configured)
+            if reason:
+                self.get_logger().warning(f"parameter refused: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ lifecycle
+    def autostart(self) -> bool:
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            return False
+        return self.trigger_activate() == TransitionCallbackReturn.SUCCESS
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        values = self._values()
+        try:
+            params = method_params(values)
+            sampler = sampler_config(values["sampler"], values["n_steps"])
+            planner = make_planner(values["bundle"], values["method"], sampler, **vars(params))
+        except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
+            # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
+            reason = str(e) if isinstance(e, ValueError) else f"{type(e).__name__}: {e}"
+            self.get_logger().error(f"configure failed: {reason}")
+            self._lifecycle_status("ERROR", f"configure failed: {reason}")
+            return TransitionCallbackReturn.FAILURE
+        self._session = PlanningSession(planner, values["bundle"], values["method"], params)
+        self._plan_pub = self.create_lifecycle_publisher(Path, itf.PLAN.name, qos_profile(itf.PLAN))
+        self._attribution_pub = self.create_lifecycle_publisher(
+            Float32MultiArray, itf.PLAN_ATTRIBUTION.name, qos_profile(itf.PLAN_ATTRIBUTION))
+        self._markers_pub = self.create_lifecycle_publisher(
+            MarkerArray, itf.PLAN_MARKERS.name, qos_profile(itf.PLAN_MARKERS))
+        self._outputs = [self._plan_pub, self._attribution_pub, self._markers_pub]
+        c = planner.config
+        message = (f"configured: bundle {values['bundle']} ({c.env}, {c.knots} knots x stride {c.stride}, "
+                   f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
+                   f"{', '.join(available_methods(values['bundle']))}), sampler {sampler.sampler}"
+                   f"{'-' + str(sampler.n_steps) if sampler.n_steps else ''}")
+        self.get_logger().info(message)
+        self._lifecycle_status("OK", message)
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        result = super().on_activate(state)   # enables the lifecycle publishers first
+        self._worker = LatestWinsWorker(self._run_request, (GET_PLAN_SLOT, GOAL_SLOT),
+                                        on_superseded=self._on_superseded, on_error=self._on_worker_error)
+        self._worker.start()
+        self._inputs = [
+            # Only the newest state matters to a planner: depth 1 never makes it work through a backlog.
+            self.create_subscription(Odometry, itf.ODOM.name, self._on_odom,
+                                     qos_profile(replace(itf.ODOM.qos, depth=itf.LATCHED_DEPTH)),
+                                     callback_group=self._topic_group),
+            self.create_subscription(Float32MultiArray, itf.OBSERVATION.name, self._on_observation,
+                                     qos_profile(itf.OBSERVATION), callback_group=self._topic_group),
+            self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, qos_profile(itf.GOAL_POSE),
+                                     callback_group=self._topic_group),
+            self.create_service(GetPlan, itf.GET_PLAN_SERVICE, self._on_get_plan, callback_group=self._service_group),
+        ]
+        self.get_logger().info("active: planning on goal_pose and get_plan")
+        self._lifecycle_status("OK", "active")
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release_inputs()
+        self._lifecycle_status("OK", "inactive")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release_outputs()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release_inputs()
+        self._release_outputs()
+        return super().on_shutdown(state)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.release()
+        self._lifecycle_status("ERROR", f"error in state {state.label}: released the planner")
+        return TransitionCallbackReturn.SUCCESS
+
+    def release(self) -> None:
+        """Stop the planning thread and drop every entity (for main's finally and tests)."""
+        self._release_inputs()
+        self._release_outputs()
+
+    def _release_inputs(self) -> None:
+        for entity in self._inputs:
+            if isinstance(entity, rclpy.service.Service):
+                self.destroy_service(entity)
+            else:
+                self.destroy_subscription(entity)
+        self._inputs = []
+        if self._worker is not None:
+            if not self._worker.stop():
+                self.get_logger().warning("the planning thread did not finish its plan in time")
+            self._worker = None
+        self._states.clear()
+
+    def _release_outputs(self) -> None:
+        for pub in self._outputs:
+            self.destroy_lifecycle_publisher(pub)
+        self._outputs = []
+        self._session = None
+
+    # ------------------------------------------------------------------ inputs
+    def _on_odom(self, msg: Odometry) -> None:
+        self._states.update(StampedState(cv.odometry_state(msg), msg.header.frame_id,
+                                         cv.stamp_to_ns(msg.header.stamp), itf.ODOM.name))
+
+    def _on_observation(self, msg: Float32MultiArray) -> None:
+        # No header: the observation is taken to be in the planner's frame, measured now.
+        self._states.update(StampedState(np.asarray(msg.data, dtype=np.float64), self._settings().frame_id,
+                                         self.get_clock().now().nanoseconds, itf.OBSERVATION.name))
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        request = PlanRequest(source=GOAL_SLOT, goal=cv.pose_xy(msg), goal_frame=msg.header.frame_id,
+                              goal_stamp_ns=cv.stamp_to_ns(msg.header.stamp), received_s=time.perf_counter(),
+                              plan_id=next(self._plan_ids))
+        self.get_logger().info(f"goal {request.plan_id}: {cv.pose_xy(msg).round(3).tolist()} in {msg.header.frame_id!r}")
+        self._worker.submit(GOAL_SLOT, request)
+
+    def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
+        start_ns = cv.stamp_to_ns(request.start.header.stamp) or self.get_clock().now().nanoseconds
+        # A pose has no velocity: the start state is at rest.
+        start = np.concatenate([cv.pose_xy(request.start), np.zeros(2)])
+        plan_request = PlanRequest(
+            source=GET_PLAN_SLOT, goal=cv.pose_xy(request.goal), goal_frame=request.goal.header.frame_id,
+            goal_stamp_ns=cv.stamp_to_ns(request.goal.header.stamp), received_s=time.perf_counter(),
+            start=start, start_frame=request.start.header.frame_id, start_stamp_ns=start_ns,
+            plan_id=next(self._plan_ids))
+        worker = self._worker
+        job = worker.submit(GET_PLAN_SLOT, plan_request) if worker else None
+        if job is not None and not job.wait(PLAN_SERVICE_TIMEOUT_S):
+            worker.cancel(job)
+            self.get_logger().error(f"get_plan {plan_request.plan_id}: no plan within {PLAN_SERVICE_TIMEOUT_S} s")
+        path = job.result[1] if job is not None and job.result is not None else None
+        response.plan = path if path is not None else cv.empty_path(self._settings().frame_id, start_ns)
+        return response
+
+    # ------------------------------------------------------------------ planning thread
+    def _settings(self):
+        return runtime_settings(self._values())
+
+    def _run_request(self, request: PlanRequest) -> tuple[PlanOutcome, Path | None]:
+        """Plan and publish; returns the outcome and its Path (None when there is no plan)."""
+        session = self._session
+        outcome = session.solve(request, self._settings(), self._states)
+        return outcome, self._publish(session, outcome)
+
+    def _publish(self, session: PlanningSession, outcome: PlanOutcome) -> Path | None:
+        request, frame = outcome.request, outcome.settings.frame_id
+        assessment = session.assess(outcome)
+        stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
+        path = None
+        if outcome.ok:
+            plan = outcome.plan
+            values, available = cv.plan_attribution(plan)
+            label = cv.attribution_label(plan.method, session.params.attribution, plan.stride, available)
+            path = cv.plan_to_path(plan, frame, stamp)
+            self._plan_pub.publish(path)
+            self._attribution_pub.publish(cv.attribution_to_msg(values, label))
+            self._markers_pub.publish(cv.plan_markers(plan, values, available, frame, stamp))
+            self.get_logger().info(f"plan {request.plan_id} ({request.source}): {len(plan.waypoints)} poses in "
+                                   f"{plan.timings.get('total_ms', 0):.1f} ms; {assessment.message}")
+        else:
+            self.get_logger().error(f"plan {request.plan_id} ({request.source}): {assessment.message}")
+            if request.source == GOAL_SLOT:
+                # The goal cannot be planned: followers must stop following the previous goal's plan.
+                # (A bad get_plan call only answers its caller; it does not disturb followers.)
+                self._plan_pub.publish(cv.empty_path(frame, stamp))
+                self._attribution_pub.publish(cv.attribution_to_msg([], f"no plan: {outcome.error}"))
+                self._markers_pub.publish(cv.clear_markers(frame, stamp))
+        self._diagnostics.publish(cv.diagnostics_msg(
+            itf.PLAN_STATUS_NAME, session.bundle, assessment.level, assessment.message, assessment.values,
+            self.get_clock().now().nanoseconds))
+        return path
+
+    def _on_superseded(self, job: Job) -> None:
+        self.get_logger().info(f"goal {job.payload.plan_id} superseded by a newer goal before planning started")
+
+    def _on_worker_error(self, job: Job, error: Exception) -> None:
+        self.get_logger().error(f"plan {job.payload.plan_id}: publishing failed: {type(error).__name__}: {error}")
+
+    def _lifecycle_status(self, level: str, message: str) -> None:
+        values = {k: self.get_parameter(k).value for k in ("bundle", "method", "sampler", "n_steps")}
+        self._diagnostics.publish(cv.diagnostics_msg(itf.PLANNER_STATUS_NAME, str(values["bundle"]), level,
+                                                     message, values, self.get_clock().now().nanoseconds))
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = PlannerNode()
+    executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
+    executor.add_node(node)
+    try:
+        if node.get_parameter("autostart").value and not node.autostart():
+            node.get_logger().error("autostart: the node stays unconfigured; fix the parameters and configure it")
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.release()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""planner_node's parameters: defaults, descriptions, when they apply, and how each is checked.
+
+Plain python (no rclpy), so the checks are unit-tested without a node. Configure-time
+parameters choose and load the planner; the node refuses to change them while configured
+(deactivate and clean up first), rather than accept a value it would silently not use.
+Per-plan parameters are read for every plan and may change while active.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rgg_ros.diffusion.gaussian_diffusion import SAMPLERS
+from rgg_ros.methods import (ATTRIBUTIONS, DEFAULT_ALPHA, DEFAULT_ATTRIBUTION, DEFAULT_BETA,
+                             DEFAULT_GAP_THRESHOLD, DEFAULT_LAMBDA, MAX_SAMPLES, METHODS, MethodParams)
+from rgg_ros.nodes.planning_session import RuntimeSettings
+
+DEFAULT_BUNDLE = "maze2d-large"
+DEFAULT_FRAME = "map"
+MAX_SEED = 2**63 - 1           # torch.Generator.manual_seed takes a 64-bit seed
+
+Check = Callable[[Any], str | None]   # the reason a value is refused, or None
+
+
+def _one_of(choices) -> Check:
+    return lambda v: None if v in choices else f"must be one of {', '.join(choices)}, got {v!r}"
+
+
+def _non_empty(v) -> str | None:
+    return None if isinstance(v, str) and v.strip() else "must be a non-empty string"
+
+
+def _non_negative(v) -> str | None:
+    return None if math.isfinite(v) and v >= 0 else f"must be a finite number >= 0, got {v!r}"
+
+
+def _positive(v) -> str | None:
+    return None if math.isfinite(v) and v > 0 else f"must be a finite number > 0, got {v!r}"
+
+
+def _int_range(lo: int, hi: int) -> Check:
+    return lambda v: None if lo <= v <= hi else f"must be in [{lo}, {hi}], got {v!r}"
+
+
+@dataclass(frozen=True)
+class PlannerParameter:
+    name: str
+    default: Any                 # its type is the parameter's type
+    description: str
+    configure_time: bool         # read at configure; refused while configured
+    check: Check | None = None
+    read_only: bool = False      # read once at start-up
+
+
+PARAMETERS: tuple[PlannerParameter, ...] = (
+    PlannerParameter("bundle", DEFAULT_BUNDLE, "shipped bundle name (maze2d-large, ...) or bundle folder path",
+                     True, _non_empty),
+    PlannerParameter("method", "diffuser", f"planning method: {', '.join(METHODS)} (the bundle must support it)",
+                     True, _one_of(METHODS)),
+    PlannerParameter("sampler", "ddpm", f"denoising sampler: {', '.join(SAMPLERS)}", True, _one_of(SAMPLERS)),
+    PlannerParameter("n_steps", 0, "ddim steps (0: every diffusion step; ddpm needs 0)", True,
+                     _int_range(0, 1 << 20)),
+    PlannerParameter("alpha", DEFAULT_ALPHA, "RGG: overall guidance scale (paper alpha)", True, _non_negative),
+    PlannerParameter("beta", DEFAULT_BETA, "RGG: restoration gap guidance weight (paper beta)", True, _non_negative),
+    PlannerParameter("lambda", DEFAULT_LAMBDA, "RGG+: attribution map regularization weight (paper lambda)",
+                     True, _non_negative),
+    PlannerParameter("attribution", DEFAULT_ATTRIBUTION, f"RGG+: attribution method: {', '.join(ATTRIBUTIONS)}",
+                     True, _one_of(ATTRIBUTIONS)),
+    PlannerParameter("n_samples", 0, f"samples per plan (0: the method's default; at most {MAX_SAMPLES})",
+                     False, _int_range(0, MAX_SAMPLES)),
+    PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
+                     _int_range(0, MAX_SEED)),
+    PlannerParameter("frame_id", DEFAULT_FRAME, "frame of plans; goals and starts in another frame are refused",
+                     False, _non_empty),
+    PlannerParameter("gap_threshold", DEFAULT_GAP_THRESHOLD,
+                     "b: a plan whose predicted restoration gap exceeds it is flagged (WARN)", False, _positive),
+    PlannerParameter("autostart", True, "configure and activate at start-up (no lifecycle manager needed)",
+                     False, read_only=True),
+)
+BY_NAME = {p.name: p for p in PARAMETERS}
+
+
+def refusal(name: str, value, configured: bool) -> str | None:
+    """Why setting ``name`` to ``value`` is refused now, or None if it is accepted."""
+    spec = BY_NAME.get(name)
+    if spec is None:
+        return None  # not ours (e.g. use_sim_time): rclpy handles it
+    if spec.check and (reason := spec.check(value)):
+        return f"{name} {reason}"
+    if spec.configure_time and configured:
+        return (f"{name} is read when the node is configured; deactivate and clean up the node, "
+                f"set it, then configure again")
+    return None
+
+
+def method_params(values: dict) -> MethodParams:
+    return MethodParams(alpha=values["alpha"], beta=values["beta"], lambda_=values["lambda"],
+                        attribution=values["attribution"], n_samples=values["n_samples"],
+                        gap_threshold=values["gap_threshold"])
+
+
+def runtime_settings(values: dict) -> RuntimeSettings:
+    return RuntimeSettings(frame_id=values["frame_id"], seed=values["seed"], n_samples=values["n_samples"],
+                           gap_threshold=values["gap_threshold"])

@@ -1,0 +1,16 @@
+"""rclpy QoS profiles from the plain QosSpecs of ``rgg_ros.nodes.interfaces``."""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from rgg_ros.nodes.interfaces import QosSpec, Topic
+
+
+def qos_profile(spec: QosSpec | Topic) -> QoSProfile:
+    spec = spec.qos if isinstance(spec, Topic) else spec
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
+    )

@@ -1,0 +1,69 @@
+import time
+
+import numpy as np
+import pytest
+
+from rgg_ros.methods import MethodParams, make_planner, sampler_config
+from rgg_ros.nodes.interfaces import PlanKeys
+from rgg_ros.nodes.latest_state import LatestState, StampedState
+from rgg_ros.nodes.planning_session import PlanningSession, PlanRequest, RuntimeSettings
+
+START, GOAL = np.array([-1.0, -1.0, 0.0, 0.0]), np.array([1.0, 1.0])
+
+
+def session(bundle, method="diffuser"):
+    return PlanningSession(make_planner(bundle, method, sampler_config("ddim", 2)), "tiny", method, MethodParams())
+
+
+def request(**kw):
+    base = dict(source="get_plan", goal=GOAL, goal_frame="map", goal_stamp_ns=0, received_s=time.perf_counter(),
+                start=START, start_frame="map", start_stamp_ns=5, plan_id=1)
+    return PlanRequest(**(base | kw))
+
+
+@pytest.fixture(scope="module")
+def diffuser(tiny_bundle):
+    return session(tiny_bundle)
+
+
+def test_a_valid_request_is_planned_and_judged_ok_without_a_gap(diffuser):
+    outcome = diffuser.solve(request(), RuntimeSettings())
+    assert outcome.ok and outcome.stamp_ns == 5 and outcome.request_ms > 0
+    np.testing.assert_allclose(outcome.plan.states[0], START, atol=1e-5)
+    a = diffuser.assess(outcome)
+    assert a.level == "OK" and "unavailable (method diffuser)" in a.message
+    assert a.values[PlanKeys.PREDICTED_GAP] == a.values[PlanKeys.ARTIFACT_FLAG] == "unavailable (method diffuser)"
+    assert float(a.values[PlanKeys.LATENCY_MS]) > 0 and a.values[PlanKeys.METHOD] == "diffuser"
+
+
+@pytest.mark.parametrize("kw, reason", [
+    ({"goal_frame": "odom"}, "goal is in frame 'odom', the planner plans in 'map'"),
+    ({"start_frame": ""}, "start is in frame ''"),
+    ({"goal": np.array([np.nan, 1.0])}, "goal contains NaN"),
+    ({"start": np.array([9.0, 0.0, 0.0, 0.0])}, "outside the map"),
+    ({"goal": np.array([0.0, 0.0])}, "inside a wall"),
+])
+def test_bad_input_ends_as_an_error_outcome_judged_error(diffuser, kw, reason):
+    outcome = diffuser.solve(request(**kw), RuntimeSettings())
+    assert not outcome.ok and reason in outcome.error
+    a = diffuser.assess(outcome)
+    assert a.level == "ERROR" and reason in a.values[PlanKeys.REASON]
+
+
+def test_a_goal_without_start_plans_from_the_newest_state_or_says_there_is_none(diffuser):
+    states = LatestState()
+    no_state = diffuser.solve(request(start=None, start_frame="", start_stamp_ns=0), RuntimeSettings(), states)
+    assert "no start state" in no_state.error
+    states.update(StampedState(START, "map", 42, "odom"))
+    outcome = diffuser.solve(request(start=None, goal_stamp_ns=42), RuntimeSettings(), states)
+    assert outcome.ok and outcome.stamp_ns == 42 and outcome.request.start_frame == "map"
+
+
+def test_a_gap_above_the_threshold_is_flagged_warn(tiny_bundle_with_gap):
+    rgg = session(tiny_bundle_with_gap, "rgg")
+    outcome = rgg.solve(request(), RuntimeSettings(n_samples=2, gap_threshold=1e-9))
+    a = rgg.assess(outcome)
+    assert a.level == "WARN" and a.values[PlanKeys.ARTIFACT_FLAG] == "true"
+    assert float(a.values[PlanKeys.PREDICTED_GAP]) == pytest.approx(outcome.plan.predicted_gap, abs=1e-4)
+    outcome = rgg.solve(request(), RuntimeSettings(n_samples=2, gap_threshold=1e9))
+    assert rgg.assess(outcome).level == "OK" and rgg.assess(outcome).values[PlanKeys.ARTIFACT_FLAG] == "false"

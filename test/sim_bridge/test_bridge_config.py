@@ -1,0 +1,20 @@
+import pytest
+
+from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"env": "maze2d-huge"}, "env must be one of"),
+    ({"rate": -1.0}, "rate must be"),
+    ({"episodes": -1}, "episodes must be"),
+    ({"seed": -3}, "seed must be"),
+    ({"plan_timeout": 0.0}, "plan_timeout"),
+    ({"frame_id": ""}, "frame_id"),
+])
+def test_bad_settings_are_refused(kw, message):
+    with pytest.raises(ValueError, match=message):
+        BridgeConfig(**kw)
+
+
+def test_every_setting_is_described():
+    assert {name for name, _ in config_fields()} == set(DESCRIPTIONS)
