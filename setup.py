@@ -23,6 +23,8 @@ setup(
     entry_points={
         "console_scripts": [
             "rgg = rgg_ros.cli.main:main",
+            "planner_node = rgg_ros.nodes.planner_node:main",
+            "sim_bridge_node = sim_bridge.nodes.sim_bridge_node:main",
         ],
     },
 )

@@ -23,6 +23,11 @@ def draw_episodes(contents: BagContents, env: str, path: str | Path, title: str 
     episodes = contents.episodes
     fig, axes = new_figure(max(len(episodes), 1), size=PANEL_SIZE)
     colorbar = None
+    # One colour scale for all panels, so that the colour bar reads the same everywhere.
+    values_all = [p.attribution for e in episodes for p in contents.episode_plans(e)
+                  if p.attribution is not None and len(p.attribution)]
+    vmin = min((float(v.min()) for v in values_all), default=None)
+    vmax = max((float(v.max()) for v in values_all), default=None)
     for ax, episode in zip(axes, episodes):
         draw_maze(ax, geometry)
         executed = contents.episode_odom(episode)
@@ -32,7 +37,7 @@ def draw_episodes(contents: BagContents, env: str, path: str | Path, title: str 
             knots = plan.knots_xy
             values = plan.attribution
             if values is not None and len(values) == len(knots) - 1 and np.ptp(values) > 0:
-                colorbar = draw_trajectory(ax, knots, values=values, lw=2.0)
+                colorbar = draw_trajectory(ax, knots, values=values, vmin=vmin, vmax=vmax, lw=2.0)
             else:
                 draw_trajectory(ax, knots, color="tab:blue", lw=1.6)
         ax.plot(*episode["goal"], "*", color="tab:red", ms=9)
@@ -40,8 +45,8 @@ def draw_episodes(contents: BagContents, env: str, path: str | Path, title: str 
                      f"{'' if episode['success'] else ' (goal not reached)'}", fontsize=8)
     for ax in axes[len(episodes):]:
         ax.axis("off")
-    if colorbar is not None:
-        fig.colorbar(colorbar, ax=list(axes[:len(episodes)]), shrink=0.7, label="attribution per transition")
+    if colorbar is not None:   # beside the last episode (a bar spanning panels defeats tight_layout)
+        fig.colorbar(colorbar, ax=axes[len(episodes) - 1], shrink=0.7, label="attribution per transition")
     if title:
         fig.suptitle(title, fontsize=9)
     save_figure(fig, path)

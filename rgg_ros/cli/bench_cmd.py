@@ -38,7 +38,7 @@ def run(args) -> int:
 
 
 def run_node(args) -> int:
-    from rgg_ros.bench.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
+    from rgg_ros.nodes.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
     from rgg_ros.methods import best_method, sampler_config
 
     bundle = args.bundle or args.env

@@ -34,22 +34,18 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from rgg_ros.bags.figures import draw_episodes
-    from rgg_ros.bags.reader import read_bag
     from rgg_ros.bundle import bundle_hash
     from rgg_ros.methods import available_methods, best_method, sampler_config
     from rgg_ros.nodes.closed_loop import ClosedLoopConfig, run_closed_loop
-    from rgg_ros.nodes.interfaces import ODOM, ODOM_RECORD_EVERY, PlanKeys
-    from sim_bridge.controllers.rollout import mean_se
 
     if args.episodes < 1:
         raise ValueError("--episodes must be at least 1")
     bundle = args.bundle or args.env
     methods = available_methods(bundle)            # BundleError (a ValueError) if it is missing
     method = args.method or best_method(bundle)
-    if method not in methods:
+    if method not in methods:   # refused here, before any process starts
         raise ValueError(f"method {method!r} is not available for bundle {bundle}; available: {', '.join(methods)}")
-    sampler_config(args.sampler, args.n_steps)     # refuse a bad sampler here, not in the node
+    sampler_config(args.sampler, args.n_steps)
     say(f"rgg demo: {args.env}{' Multi2D' if args.multi_task else ''}, bundle {bundle} "
         f"(sha256 {bundle_hash(bundle)[:12]}), method {method} (available: {', '.join(methods)}), "
         f"{args.episodes} episode(s), seed {args.seed}")
@@ -59,46 +55,74 @@ def run(args) -> int:
     cfg = ClosedLoopConfig(env=args.env, bundle=bundle, method=method, episodes=args.episodes, seed=args.seed,
                            multi_task=args.multi_task, sampler=args.sampler, n_steps=args.n_steps,
                            domain_id=args.domain_id, out_dir=Path(args.out))
-    t0 = time.monotonic()
-
-    def on_episode(e: dict, plan: dict | None) -> None:
-        plan = plan or {}
-        say(f"episode {e['episode'] + 1}/{args.episodes} (seed {e['seed']}): score {e['normalized_score']:.1f} "
-            f"(return {e['episode_return']:.0f}), {'goal reached' if e['success'] else 'goal NOT reached'}, "
-            f"{'wall contact' if e['wall_contact'] else 'no wall contact'}; plan {plan.get(PlanKeys.LATENCY_MS, '?')} ms, "
-            f"predicted gap {plan.get(PlanKeys.PREDICTED_GAP, '?')} [{time.monotonic() - t0:.1f} s]")
-
-    result = run_closed_loop(cfg, say=say, on_episode=on_episode)
+    try:
+        result = run_closed_loop(cfg, say=say, on_episode=_episode_printer(args.episodes))
+    except KeyboardInterrupt:   # the nodes were stopped on the way out
+        say("interrupted")
+        return 130
     for failure in result.failures:
         say(f"FAILED: {failure}")
-    episodes = result.episodes
-    if episodes:
-        m, se = mean_se([e["normalized_score"] for e in episodes])
-        latencies = sorted(float(s[PlanKeys.LATENCY_MS]) for s in result.plan_statuses if PlanKeys.LATENCY_MS in s)
-        say(f"summary: score {m:.1f} +- {se:.1f} over {len(episodes)} episode(s), success "
-            f"{sum(e['success'] for e in episodes)}/{len(episodes)}, wall contacts "
-            f"{sum(e['wall_contact'] for e in episodes)}/{len(episodes)}"
-            + (f", plan latency median {statistics.median(latencies):.1f} ms" if latencies else "")
-            + f" ({result.wall_s:.1f} s in all, planner start-up {result.planner_startup_s:.1f} s)")
-    failed = bool(result.failures) or len(episodes) < args.episodes
-    if result.bag_path is not None and (result.bag_path / "metadata.yaml").is_file():
-        contents = read_bag(result.bag_path)   # read back what was written: the bag must be usable
-        counts = ", ".join(f"{t} {n}" for t, n in contents.counts.items())
-        say(f"bag {result.bag_path}: {counts} (odom: every {ODOM_RECORD_EVERY}th of "
-            f"{result.received.get(ODOM.name, 0)} messages)")
-        if contents.episodes:
-            png = draw_episodes(contents, args.env, cfg.out_dir / f"{args.env}-demo.png",
-                                title=f"{method} on {args.env}: executed (grey), plans coloured by attribution"
-                                      + ("" if any(p.attribution is not None and p.attribution.any() for p in contents.plans)
-                                         else f" (unavailable for method {method}: plans in blue)"))
-            say(f"picture {png}")
-        say(f"report: rgg bag-report {result.bag_path}")
-    else:
-        failed = True
-        say("FAILED: no bag was written")
+    _summarize(result)
+    bag_ok = _report_bag(result, cfg)
     say(f"node logs: {cfg.out_dir}/planner_node.log, {cfg.out_dir}/sim_bridge_node.log")
-    return 1 if failed else 0
+    return 0 if result.ok and len(result.episodes) == args.episodes and bag_ok else 1
 
 
 def say(text: str) -> None:
     print(text, flush=True)
+
+
+def _episode_printer(episodes: int):
+    from rgg_ros.nodes.interfaces import PlanKeys
+
+    t0 = time.monotonic()
+
+    def on_episode(e: dict, plan: dict | None) -> None:
+        plan = plan or {}
+        say(f"episode {e['episode'] + 1}/{episodes} (seed {e['seed']}): score {e['normalized_score']:.1f} "
+            f"(return {e['episode_return']:.0f}), {'goal reached' if e['success'] else 'goal NOT reached'}, "
+            f"{'wall contact' if e['wall_contact'] else 'no wall contact'}; plan {plan.get(PlanKeys.LATENCY_MS, '?')} ms, "
+            f"predicted gap {plan.get(PlanKeys.PREDICTED_GAP, '?')} [{time.monotonic() - t0:.1f} s]")
+    return on_episode
+
+
+def _summarize(result) -> None:
+    from rgg_ros.nodes.interfaces import PlanKeys
+    from sim_bridge.controllers.rollout import mean_se
+
+    episodes = result.episodes
+    if not episodes:
+        return
+    m, se = mean_se([e["normalized_score"] for e in episodes])
+    latencies = [float(s[PlanKeys.LATENCY_MS]) for s in result.plan_statuses if PlanKeys.LATENCY_MS in s]
+    say(f"summary: score {m:.1f} +- {se:.1f} over {len(episodes)} episode(s), success "
+        f"{sum(e['success'] for e in episodes)}/{len(episodes)}, wall contacts "
+        f"{sum(e['wall_contact'] for e in episodes)}/{len(episodes)}"
+        + (f", plan latency median {statistics.median(latencies):.1f} ms" if latencies else "")
+        + f" ({result.wall_s:.1f} s in all, planner start-up {result.planner_startup_s:.1f} s)")
+
+
+def _report_bag(result, cfg) -> bool:
+    """Read the bag back (it must be usable), say what it holds and draw the episodes from it."""
+    from rgg_ros.bags.figures import draw_episodes
+    from rgg_ros.bags.reader import read_bag
+    from rgg_ros.nodes.interfaces import ODOM, ODOM_RECORD_EVERY
+
+    if result.bag_path is None or not (result.bag_path / "metadata.yaml").is_file():
+        say("FAILED: no bag was written")
+        return False
+    try:
+        contents = read_bag(result.bag_path)
+    except Exception as e:  # a bag we cannot read back is a failed demo, whatever the reason
+        say(f"FAILED: the bag {result.bag_path} does not read back: {type(e).__name__}: {e}")
+        return False
+    counts = ", ".join(f"{t} {n}" for t, n in contents.counts.items())
+    say(f"bag {result.bag_path}: {counts} (odom: every {ODOM_RECORD_EVERY}th of "
+        f"{result.received.get(ODOM.name, 0)} messages)")
+    if contents.episodes:
+        colored = any(p.attribution is not None and p.attribution.any() for p in contents.plans)
+        title = (f"{cfg.method} on {cfg.env}: executed (grey), plans coloured by attribution"
+                 + ("" if colored else f" (unavailable for method {cfg.method}: plans in blue)"))
+        say(f"picture {draw_episodes(contents, cfg.env, cfg.out_dir / f'{cfg.env}-demo.png', title=title)}")
+    say(f"report: rgg bag-report {result.bag_path}")
+    return True

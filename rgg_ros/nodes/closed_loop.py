@@ -22,7 +22,7 @@ from std_msgs.msg import String
 from rgg_ros.nodes import interfaces as itf
 from rgg_ros.nodes.bag_recorder import BagRecorder
 from rgg_ros.nodes.launcher import PLANNER_MODULE, SIM_BRIDGE_MODULE, NodeProcess
-from rgg_ros.nodes.ros_waits import trigger, wait_for_publishers, wait_until_active
+from rgg_ros.nodes.ros_waits import wait_until_active
 from rgg_ros.nodes.qos import qos_profile
 from rgg_ros.nodes.ros_context import spinning_context
 
@@ -31,12 +31,9 @@ PLANNER_STARTUP_TIMEOUT_S = 180.0   # import torch, load and check the bundle: s
 # An episode is 300-800 simulated steps (well under a second when nothing else runs) plus one
 # plan; this bound only catches a stuck loop.
 EPISODE_TIMEOUT_S = 180.0
-SIM_STARTUP_TIMEOUT_S = 60.0   # MuJoCo model and discovery
 DRAIN_S = 1.0                  # after the last episode, time for its diagnostics to arrive
-# The simulator starts paused; the run begins (a reset call) once this process has discovered
-# its publishers, so the recorder misses nothing. /diagnostics has two: planner and simulator.
-SIM_PUBLISHERS = {itf.ODOM.name: 1, itf.GOAL_POSE.name: 1, itf.EPISODE.name: 1, itf.DIAGNOSTICS.name: 2}
 POLL_S = 0.1
+HEARTBEAT_S = 10.0             # how often a slow start-up says it is still going
 
 
 @dataclass
@@ -115,8 +112,11 @@ def planner_parameters(cfg: ClosedLoopConfig) -> dict:
 
 
 def sim_parameters(cfg: ClosedLoopConfig) -> dict:
+    # Each of the simulator's topics has two readers here (odom, goal_pose: the planner and the
+    # recorder; episode, /diagnostics: the monitor and the recorder), one without a recorder. The
+    # simulator starts an episode only once they are all matched, so nothing is missed.
     return {"env": cfg.env, "episodes": cfg.episodes, "seed": cfg.seed, "multi_task": cfg.multi_task,
-            "rate": 0.0, "wait_for_plan": True, "autostart": False}
+            "rate": 0.0, "wait_for_plan": True, "min_subscribers": 2 if cfg.record else 1}
 
 
 def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
@@ -142,7 +142,7 @@ def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
                 f"sampler {cfg.sampler}{'-' + str(cfg.n_steps) if cfg.n_steps else ''}) on ROS domain {cfg.domain_id}")
             planner.start()
             t0 = time.monotonic()
-            if not wait_until_active(monitor, itf.PLANNER_NODE_NAME, PLANNER_STARTUP_TIMEOUT_S, alive=lambda: planner.running):
+            if not _wait_active_saying(monitor, planner, say):
                 out.failures.append(f"{itf.PLANNER_NODE_NAME} did not become active "
                                     f"(exit code {planner.returncode}); its log ends:\n{planner.log_tail()}")
                 return out
@@ -150,16 +150,15 @@ def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
             say(f"{itf.PLANNER_NODE_NAME} active after {out.planner_startup_s:.1f} s; starting "
                 f"{itf.SIM_BRIDGE_NODE_NAME} ({cfg.env}, {cfg.episodes} episode(s), seed {cfg.seed})")
             sim.start()
-            if not (wait_for_publishers(monitor, SIM_PUBLISHERS, SIM_STARTUP_TIMEOUT_S, alive=lambda: sim.running)
-                    and trigger(monitor, itf.RESET_SERVICE, SIM_STARTUP_TIMEOUT_S) is not None):
-                out.failures.append(f"{itf.SIM_BRIDGE_NODE_NAME} did not come up (exit code {sim.returncode}); "
-                                    f"its log ends:\n{sim.log_tail()}")
-                return out
             _wait_for_episodes(cfg, monitor, planner, sim, out)
-            time.sleep(DRAIN_S)
+            if recorder is not None:
+                time.sleep(DRAIN_S)
         finally:
-            sim.stop()
-            planner.stop()
+            for proc in (sim, planner):
+                was_running = proc.running     # one that died already was reported above
+                code = proc.stop()
+                if was_running and code not in (None, 0):
+                    out.failures.append(f"{proc.name} exited with code {code}; its log ends:\n{proc.log_tail()}")
             if recorder is not None:
                 recorder.close()
                 out.recorded, out.received = dict(recorder.written), dict(recorder.received)
@@ -167,6 +166,18 @@ def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
             out.plan_statuses = list(monitor.plan_statuses)
             out.wall_s = time.monotonic() - t_start
     return out
+
+
+def _wait_active_saying(monitor: LoopMonitor, planner: NodeProcess, say) -> bool:
+    """Wait for the planner to become active, saying every HEARTBEAT_S that it is still loading."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < PLANNER_STARTUP_TIMEOUT_S:
+        if wait_until_active(monitor, itf.PLANNER_NODE_NAME, HEARTBEAT_S, alive=lambda: planner.running):
+            return True
+        if not planner.running:
+            return False
+        say(f"  ... {itf.PLANNER_NODE_NAME} still starting ({time.monotonic() - t0:.0f} s; log {planner.log_path})")
+    return False
 
 
 def _wait_for_episodes(cfg, monitor: LoopMonitor, planner: NodeProcess, sim: NodeProcess,

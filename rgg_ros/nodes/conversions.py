@@ -1,7 +1,8 @@
 """Plans, attributions and diagnostics to ROS messages and back (messages only: no node, no init).
 
 Plan -> nav_msgs/Path: one stamped pose per simulator step along the interpolated waypoints, the
-first at the start state's time, facing along the motion. Attribution -> Float32MultiArray with
+first at the start state's time, facing along the motion; Plan -> MultiDOFJointTrajectory: the
+same points with the planned velocities (which a Path cannot carry). Attribution -> Float32MultiArray with
 one value per transition of the planned knots and a labelled layout. Plan -> MarkerArray: one
 line strip through the knots, coloured by attribution. Readers here accept both rclpy messages
 and the ones rosbags deserializes (same field names; the level is bytes in one, int in the other).
@@ -9,14 +10,16 @@ and the ones rosbags deserializes (same field names; the level is bytes in one, 
 from __future__ import annotations
 
 import math
+import struct
 from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import Point, PoseStamped, Transform, Twist
 from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, MultiArrayDimension
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 if TYPE_CHECKING:  # the simulator side imports this module too, and must not pay for torch
@@ -43,6 +46,15 @@ def ns_to_stamp(ns: int) -> Time:
 
 def stamp_to_ns(stamp) -> int:
     return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def cdr_header_stamp_ns(raw: bytes) -> int:
+    """The header stamp of a serialized message that starts with a std_msgs/Header, read without
+    deserializing the rest (a 381-pose Path takes milliseconds to deserialize in Python).
+    CDR: a 4-byte encapsulation (byte 1: 1 little-, 0 big-endian), then int32 sec, uint32 nanosec."""
+    order = "<" if raw[1] == 1 else ">"
+    sec, nanosec = struct.unpack_from(order + "iI", raw, 4)
+    return sec * NS_PER_S + nanosec
 
 
 def header(frame_id: str, stamp_ns: int) -> Header:
@@ -94,6 +106,40 @@ def plan_to_path(plan: Plan, frame_id: str, stamp_ns: int, step_s: float = SIMUL
         p.x, p.y, q.z, q.w = x, y, qz, qw
         poses.append(pose)
     return Path(header=header(frame_id, stamp_ns), poses=poses)
+
+
+def plan_to_trajectory(plan: Plan, frame_id: str, stamp_ns: int, joint: str,
+                       step_s: float = SIMULATOR_STEP_S) -> MultiDOFJointTrajectory:
+    """The Path's waypoints with the planned velocities: one point per simulator step, at
+    ``i * step_s`` from the header stamp (the start state's time)."""
+    w = plan.waypoints
+    yaw = headings(w[:, :2])
+    step_ns = round(step_s * NS_PER_S)
+    msg = MultiDOFJointTrajectory(header=header(frame_id, stamp_ns), joint_names=[joint])
+    points = []
+    for i, (x, y, vx, vy, qz, qw) in enumerate(zip(*w[:, :4].T.tolist(), np.sin(yaw / 2).tolist(),
+                                                   np.cos(yaw / 2).tolist())):
+        point = MultiDOFJointTrajectoryPoint(transforms=[Transform()], velocities=[Twist()])
+        t, v = point.transforms[0], point.velocities[0]
+        t.translation.x, t.translation.y, t.rotation.z, t.rotation.w = x, y, qz, qw
+        v.linear.x, v.linear.y = vx, vy
+        point.time_from_start.sec, point.time_from_start.nanosec = divmod(i * step_ns, NS_PER_S)
+        points.append(point)
+    msg.points = points
+    return msg
+
+
+def empty_trajectory(frame_id: str, stamp_ns: int, joint: str) -> MultiDOFJointTrajectory:
+    return MultiDOFJointTrajectory(header=header(frame_id, stamp_ns), joint_names=[joint])
+
+
+def trajectory_arrays(msg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times_ns (N,), xy (N, 2), velocities (N, 2)) of a MultiDOFJointTrajectory's first joint."""
+    base = stamp_to_ns(msg.header.stamp)
+    times = np.array([base + stamp_to_ns(p.time_from_start) for p in msg.points], dtype=np.int64)
+    xy = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y] for p in msg.points]).reshape(-1, 2)
+    v = np.array([[p.velocities[0].linear.x, p.velocities[0].linear.y] for p in msg.points]).reshape(-1, 2)
+    return times, xy, v
 
 
 def empty_path(frame_id: str, stamp_ns: int) -> Path:

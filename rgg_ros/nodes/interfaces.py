@@ -37,6 +37,12 @@ ODOM = Topic("odom", "nav_msgs/msg/Odometry", QosSpec(ODOM_DEPTH, transient_loca
 GOAL_POSE = Topic("goal_pose", "geometry_msgs/msg/PoseStamped", QosSpec(GOAL_DEPTH, transient_local=True))
 OBSERVATION = Topic("observation", "std_msgs/msg/Float32MultiArray", QosSpec(LATCHED_DEPTH, transient_local=True))
 PLAN = Topic("plan", "nav_msgs/msg/Path", QosSpec(LATCHED_DEPTH, transient_local=True))
+# The same plan with its planned velocities: a Path has none, and Diffuser's controller tracks
+# planned positions and velocities. Velocities derived from the poses' timing instead cost the
+# shipped Maze2D-Large model 6.5 +- 3.2 points (paired, 60 episodes of rgg eval's protocol, DDIM-8).
+PLAN_TRAJECTORY = Topic("plan_trajectory", "trajectory_msgs/msg/MultiDOFJointTrajectory",
+                        QosSpec(LATCHED_DEPTH, transient_local=True))
+PLAN_TRAJECTORY_JOINT = "base"     # the one "joint" of a planned body moving in the plane
 PLAN_ATTRIBUTION = Topic("plan_attribution", "std_msgs/msg/Float32MultiArray",
                          QosSpec(LATCHED_DEPTH, transient_local=True))
 PLAN_MARKERS = Topic("plan_markers", "visualization_msgs/msg/MarkerArray",

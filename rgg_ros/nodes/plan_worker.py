@@ -4,6 +4,8 @@ Message callbacks only drop a job into a slot and return, so services and topics
 responsive while a plan is computed. Each slot holds at most one pending job; a newer one
 supersedes it (the superseded job is finished as such, never run), so nothing queues without
 bound. Slots are served in priority order (a waiting service caller before a topic goal).
+An optional ``after`` hook runs on the same thread once a job is finished, so a caller waiting
+for the result is answered before slower follow-up work (publishing it on topics) is done.
 """
 from __future__ import annotations
 
@@ -41,8 +43,10 @@ class LatestWinsWorker:
 
     def __init__(self, handler: Callable[[Any], Any], slots: tuple[str, ...],
                  on_superseded: Callable[[Job], None] | None = None,
-                 on_error: Callable[[Job, Exception], None] | None = None, name: str = "planner"):
+                 on_error: Callable[[Job, Exception], None] | None = None,
+                 after: Callable[[Job], None] | None = None, name: str = "planner"):
         self._handler = handler
+        self._after = after
         self._slots = tuple(slots)
         self._pending: dict[str, Job | None] = {s: None for s in self._slots}
         self._on_superseded = on_superseded
@@ -118,9 +122,13 @@ class LatestWinsWorker:
                 job.result = self._handler(job.payload)
             except Exception as e:  # the worker must survive any bad job
                 job.error = e
-                if self._on_error:
-                    self._on_error(job, e)
-            finally:
-                with self._wake:
-                    self._running = None
-                job.finish()
+            job.finish()
+            if job.error is None and self._after is not None:
+                try:
+                    self._after(job)
+                except Exception as e:
+                    job.error = e
+            if job.error is not None and self._on_error:
+                self._on_error(job, job.error)
+            with self._wake:
+                self._running = None

@@ -3,7 +3,8 @@
 configure loads and checks the bundle, activate starts serving (subscriptions, the get_plan
 service, a planning thread), deactivate and cleanup release them; ``autostart`` walks the node to
 active by itself. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``plan`` (latched),
-``plan_attribution``, ``plan_markers``, ``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan).
+``plan_trajectory`` (the plan with its planned velocities), ``plan_attribution``, ``plan_markers``,
+``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan).
 
 The node only translates: requests go to a PlanningSession on the planning thread (newest goal
 wins a single slot), outcomes come back as messages (``conversions``).
@@ -26,6 +27,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from std_msgs.msg import Float32MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from rgg_ros.methods import available_methods, make_planner, sampler_config
@@ -101,7 +103,9 @@ class PlannerNode(LifecycleNode):
             Float32MultiArray, itf.PLAN_ATTRIBUTION.name, qos_profile(itf.PLAN_ATTRIBUTION))
         self._markers_pub = self.create_lifecycle_publisher(
             MarkerArray, itf.PLAN_MARKERS.name, qos_profile(itf.PLAN_MARKERS))
-        self._outputs = [self._plan_pub, self._attribution_pub, self._markers_pub]
+        self._trajectory_pub = self.create_lifecycle_publisher(
+            MultiDOFJointTrajectory, itf.PLAN_TRAJECTORY.name, qos_profile(itf.PLAN_TRAJECTORY))
+        self._outputs = [self._plan_pub, self._attribution_pub, self._markers_pub, self._trajectory_pub]
         c = planner.config
         message = (f"configured: bundle {values['bundle']} ({c.env}, {c.knots} knots x stride {c.stride}, "
                    f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
@@ -113,7 +117,7 @@ class PlannerNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         result = super().on_activate(state)   # enables the lifecycle publishers first
-        self._worker = LatestWinsWorker(self._run_request, (GET_PLAN_SLOT, GOAL_SLOT),
+        self._worker = LatestWinsWorker(self._plan_request, (GET_PLAN_SLOT, GOAL_SLOT), after=self._publish,
                                         on_superseded=self._on_superseded, on_error=self._on_worker_error)
         self._worker.start()
         self._inputs = [
@@ -188,8 +192,11 @@ class PlannerNode(LifecycleNode):
         request = PlanRequest(source=GOAL_SLOT, goal=cv.pose_xy(msg), goal_frame=msg.header.frame_id,
                               goal_stamp_ns=cv.stamp_to_ns(msg.header.stamp), received_s=time.perf_counter(),
                               plan_id=next(self._plan_ids))
+        worker = self._worker   # None once deactivated: a callback may still be on its way
+        if worker is None:
+            return
         self.get_logger().info(f"goal {request.plan_id}: {cv.pose_xy(msg).round(3).tolist()} in {msg.header.frame_id!r}")
-        self._worker.submit(GOAL_SLOT, request)
+        worker.submit(GOAL_SLOT, request)
 
     def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
         start_ns = cv.stamp_to_ns(request.start.header.stamp) or self.get_clock().now().nanoseconds
@@ -205,7 +212,7 @@ class PlannerNode(LifecycleNode):
         if job is not None and not job.wait(PLAN_SERVICE_TIMEOUT_S):
             worker.cancel(job)
             self.get_logger().error(f"get_plan {plan_request.plan_id}: no plan within {PLAN_SERVICE_TIMEOUT_S} s")
-        path = job.result[1] if job is not None and job.result is not None else None
+        path = job.result[2] if job is not None and job.result is not None else None
         response.plan = path if path is not None else cv.empty_path(self._settings().frame_id, start_ns)
         return response
 
@@ -213,23 +220,26 @@ class PlannerNode(LifecycleNode):
     def _settings(self):
         return runtime_settings(self._values())
 
-    def _run_request(self, request: PlanRequest) -> tuple[PlanOutcome, Path | None]:
-        """Plan and publish; returns the outcome and its Path (None when there is no plan)."""
+    def _plan_request(self, request: PlanRequest) -> tuple[PlanningSession, PlanOutcome, Path | None]:
+        """Plan (on the planning thread); the Path is built here because a GetPlan caller gets it."""
         session = self._session
         outcome = session.solve(request, self._settings(), self._states)
-        return outcome, self._publish(session, outcome)
+        stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
+        path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp) if outcome.ok else None
+        return session, outcome, path
 
-    def _publish(self, session: PlanningSession, outcome: PlanOutcome) -> Path | None:
+    def _publish(self, job: Job) -> None:
+        """After the job is done (a GetPlan caller is already answered): topics and diagnostics."""
+        session, outcome, path = job.result
         request, frame = outcome.request, outcome.settings.frame_id
         assessment = session.assess(outcome)
         stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
-        path = None
         if outcome.ok:
             plan = outcome.plan
             values, available = cv.plan_attribution(plan)
             label = cv.attribution_label(plan.method, session.params.attribution, plan.stride, available)
-            path = cv.plan_to_path(plan, frame, stamp)
             self._plan_pub.publish(path)
+            self._trajectory_pub.publish(cv.plan_to_trajectory(plan, frame, stamp, itf.PLAN_TRAJECTORY_JOINT))
             self._attribution_pub.publish(cv.attribution_to_msg(values, label))
             self._markers_pub.publish(cv.plan_markers(plan, values, available, frame, stamp))
             self.get_logger().info(f"plan {request.plan_id} ({request.source}): {len(plan.waypoints)} poses in "
@@ -239,19 +249,19 @@ class PlannerNode(LifecycleNode):
             if request.source == GOAL_SLOT:
                 # The goal cannot be planned: followers must stop following the previous goal's plan.
                 # (A bad get_plan call only answers its caller; it does not disturb followers.)
+                self._trajectory_pub.publish(cv.empty_trajectory(frame, stamp, itf.PLAN_TRAJECTORY_JOINT))
                 self._plan_pub.publish(cv.empty_path(frame, stamp))
                 self._attribution_pub.publish(cv.attribution_to_msg([], f"no plan: {outcome.error}"))
                 self._markers_pub.publish(cv.clear_markers(frame, stamp))
         self._diagnostics.publish(cv.diagnostics_msg(
             itf.PLAN_STATUS_NAME, session.bundle, assessment.level, assessment.message, assessment.values,
             self.get_clock().now().nanoseconds))
-        return path
 
     def _on_superseded(self, job: Job) -> None:
-        self.get_logger().info(f"goal {job.payload.plan_id} superseded by a newer goal before planning started")
+        self.get_logger().info(f"{job.slot} request {job.payload.plan_id} superseded by a newer one before planning started")
 
     def _on_worker_error(self, job: Job, error: Exception) -> None:
-        self.get_logger().error(f"plan {job.payload.plan_id}: publishing failed: {type(error).__name__}: {error}")
+        self.get_logger().error(f"plan {job.payload.plan_id} failed: {type(error).__name__}: {error}")
 
     def _lifecycle_status(self, level: str, message: str) -> None:
         values = {k: self.get_parameter(k).value for k in ("bundle", "method", "sampler", "n_steps")}

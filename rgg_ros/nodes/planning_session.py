@@ -75,11 +75,13 @@ class Assessment:
 class PlanningSession:
     """A configured planner (bundle, method, guidance parameters) answering requests."""
 
-    def __init__(self, planner: Planner, bundle: str, method: str, params: MethodParams):
+    def __init__(self, planner: Planner, bundle: str, method: str, params: MethodParams,
+                 fresh_state_timeout_s: float = FRESH_STATE_TIMEOUT_S):
         self.planner = planner
         self.bundle = str(bundle)
         self.method = method
         self.params = params
+        self.fresh_state_timeout_s = fresh_state_timeout_s
 
     def samples(self, settings: RuntimeSettings) -> int:
         return settings.n_samples or DEFAULT_SAMPLES[self.method]
@@ -101,11 +103,10 @@ class PlanningSession:
         outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
         return outcome
 
-    @staticmethod
-    def _with_start(request: PlanRequest, states: LatestState | None) -> PlanRequest:
+    def _with_start(self, request: PlanRequest, states: LatestState | None) -> PlanRequest:
         if request.start is not None:
             return request
-        latest = states.wait_newer(request.goal_stamp_ns, FRESH_STATE_TIMEOUT_S) if states else None
+        latest = states.wait_newer(request.goal_stamp_ns, self.fresh_state_timeout_s) if states else None
         if latest is None:
             raise PlanningInputError("no start state: nothing received on 'odom' or 'observation' yet")
         return replace(request, start=latest.state, start_frame=latest.frame_id, start_stamp_ns=latest.stamp_ns)

@@ -11,7 +11,6 @@ from typing import Callable
 
 from lifecycle_msgs.srv import GetState
 from rclpy.node import Node
-from std_srvs.srv import Trigger
 
 ACTIVE_LABEL = "active"
 POLL_S = 0.1          # between polls while waiting
@@ -50,25 +49,3 @@ def wait_until_active(node: Node, target: str, timeout_s: float,
             return True
         time.sleep(POLL_S)
     return False
-
-
-def wait_for_publishers(node: Node, minimum: dict[str, int], timeout_s: float,
-                        alive: Callable[[], bool] = lambda: True) -> bool:
-    """Until ``node`` has discovered at least ``minimum[topic]`` publishers on every topic."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and alive():
-        if all(node.count_publishers(topic) >= n for topic, n in minimum.items()):
-            return True
-        time.sleep(POLL_S)
-    return False
-
-
-def trigger(node: Node, service: str, timeout_s: float) -> Trigger.Response | None:
-    """Call a std_srvs/Trigger service once it is available; None if it never answered."""
-    client = node.create_client(Trigger, service)
-    try:
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            return None
-        return call_service(client, Trigger.Request(), timeout_s)
-    finally:
-        node.destroy_client(client)

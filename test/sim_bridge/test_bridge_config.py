@@ -10,6 +10,8 @@ from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
     ({"seed": -3}, "seed must be"),
     ({"plan_timeout": 0.0}, "plan_timeout"),
     ({"frame_id": ""}, "frame_id"),
+    ({"follow": "cmd_vel"}, "follow must be one of plan_trajectory, plan"),
+    ({"min_subscribers": -1}, "min_subscribers"),
 ])
 def test_bad_settings_are_refused(kw, message):
     with pytest.raises(ValueError, match=message):

@@ -26,6 +26,12 @@ def test_poses_one_step_apart_become_the_same_positions_with_velocities_from_the
     np.testing.assert_allclose(w[-1, 2:], 0.0)                                              # ends at rest
 
 
+def test_planned_velocities_are_kept_when_the_plan_carries_them():
+    plan = timed(WAYPOINTS[:, :2])
+    w = waypoints_from_timed_poses(plan.times_ns, plan.xy, DT, velocities=WAYPOINTS[:, 2:])
+    np.testing.assert_allclose(w, WAYPOINTS)   # exactly the waypoints rgg eval follows
+
+
 def test_poses_at_another_spacing_are_resampled_onto_simulator_steps():
     coarse = timed(WAYPOINTS[::2, :2], step_ns=2 * STEP_NS)
     w = waypoints_from_timed_poses(coarse.times_ns, coarse.xy, DT)

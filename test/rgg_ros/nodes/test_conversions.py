@@ -36,6 +36,26 @@ def test_path_has_one_pose_per_simulator_step_from_the_start_stamp():
     assert all(p.header.frame_id == "map" for p in path.poses)
 
 
+def test_trajectory_carries_the_same_points_with_the_planned_velocities():
+    plan = make_plan(L_SHAPE)
+    plan.waypoints[:, 2:] = np.arange(2 * len(plan.waypoints)).reshape(-1, 2)   # recognisable velocities
+    stamp = 5 * cv.NS_PER_S
+    msg = cv.plan_to_trajectory(plan, "map", stamp, "base")
+    assert msg.header.frame_id == "map" and msg.joint_names == ["base"]
+    times, xy, velocities = cv.trajectory_arrays(msg)
+    np.testing.assert_array_equal(times, cv.path_times_ns(cv.plan_to_path(plan, "map", stamp)))
+    np.testing.assert_allclose(xy, plan.waypoints[:, :2])
+    np.testing.assert_allclose(velocities, plan.waypoints[:, 2:])
+    assert cv.trajectory_arrays(cv.empty_trajectory("map", stamp, "base"))[1].shape == (0, 2)
+
+
+def test_the_header_stamp_reads_straight_from_the_serialized_message():
+    from rclpy.serialization import serialize_message
+
+    stamp = 1_700_000_123 * cv.NS_PER_S + 456_789
+    assert cv.cdr_header_stamp_ns(serialize_message(cv.plan_to_path(make_plan(L_SHAPE), "map", stamp))) == stamp
+
+
 def test_poses_face_along_the_motion_and_keep_their_heading_at_rest():
     path = cv.plan_to_path(make_plan(L_SHAPE), "map", 0)
     yaw = np.array([cv.quaternion_yaw(p.pose.orientation) for p in path.poses])

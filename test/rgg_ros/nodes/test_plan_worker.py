@@ -72,6 +72,24 @@ def test_a_failing_job_is_reported_and_the_worker_keeps_going():
         assert worker.stop()
 
 
+def test_the_after_hook_runs_once_the_caller_has_its_result():
+    order = []
+    done_when_after_ran = []
+
+    def after(job):
+        done_when_after_ran.append(job.done)
+        order.append(("after", job.result))
+
+    worker = LatestWinsWorker(lambda p: order.append(("handler", p)) or p + 1, ("goal",), after=after)
+    worker.start()
+    try:
+        job = worker.submit("goal", 1)
+        assert job.wait(WAIT_S) and job.result == 2
+    finally:
+        assert worker.stop()
+    assert order == [("handler", 1), ("after", 2)] and done_when_after_ran == [True]
+
+
 def test_stop_cancels_pending_jobs_and_refuses_new_ones():
     seen, gate = [], threading.Event()
     worker = blocking_worker(seen, gate)

@@ -2,14 +2,17 @@
 import math
 
 import numpy as np
-import pytest
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from nav_msgs.srv import GetPlan
+from rclpy import create_node
 from rclpy.parameter import Parameter
 
 from rgg_ros.nodes import conversions as cv
 from rgg_ros.nodes import interfaces as itf
 from rgg_ros.nodes.interfaces import level_name
 from rgg_ros.nodes.launcher import PLANNER_MODULE, NodeProcess
+from rgg_ros.nodes.qos import qos_profile
 from rgg_ros.nodes.ros_context import spinning_context
 from rgg_ros.nodes.ros_waits import call_service, wait_until_active
 from sim_bridge.envs.maze2d import D4RL_GOAL_RADIUS
@@ -64,11 +67,6 @@ def test_a_goal_yields_a_plan_that_a_late_subscriber_still_receives(tiny_bundle,
     planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, {"bundle": str(tiny_bundle), **FAST},
                           LATE_SUBSCRIBER_DOMAIN, tmp_path / "planner_node.log")
     with spinning_context(LATE_SUBSCRIBER_DOMAIN) as ros, planner:
-        from rclpy import create_node
-        from rgg_ros.nodes.qos import qos_profile
-        from nav_msgs.msg import Odometry
-        from geometry_msgs.msg import PoseStamped
-
         robot = ros.add(create_node("robot", context=ros.context))
         diagnostics = inbox(robot, itf.DIAGNOSTICS)
         assert wait_until_active(robot, itf.PLANNER_NODE_NAME, STARTUP_TIMEOUT_S, alive=lambda: planner.running), \
@@ -118,8 +116,6 @@ def test_every_bad_input_gets_an_empty_plan_and_error_diagnostics_and_the_node_k
             assert level_name(statuses_of(diagnostics.wait(lambda m: len(statuses_of(m)) >= n))[-1].level) == "OK"
 
         # A goal on the topic in another frame: followers get an empty plan, the log and diagnostics say why.
-        from geometry_msgs.msg import PoseStamped
-        from rgg_ros.nodes.qos import qos_profile
         client.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE)).publish(
             goal_msg(GOAL, 0, "odom"))
         empty = plans.wait(lambda m: any(not p.poses for p in m))[-1]

@@ -12,7 +12,8 @@ START, GOAL = np.array([-1.0, -1.0, 0.0, 0.0]), np.array([1.0, 1.0])
 
 
 def session(bundle, method="diffuser"):
-    return PlanningSession(make_planner(bundle, method, sampler_config("ddim", 2)), "tiny", method, MethodParams())
+    return PlanningSession(make_planner(bundle, method, sampler_config("ddim", 2)), "tiny", method, MethodParams(),
+                           fresh_state_timeout_s=0.05)
 
 
 def request(**kw):

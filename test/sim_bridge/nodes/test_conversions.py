@@ -29,6 +29,18 @@ def test_a_path_becomes_a_timed_plan_named_by_its_start_stamp():
     assert cv.timed_plan(Path()).empty
 
 
+def test_a_trajectory_becomes_a_timed_plan_with_its_velocities():
+    from rgg_ros.nodes.conversions import plan_to_trajectory
+    from rgg_ros.planner import Plan
+
+    waypoints = np.array([[0.0, 0.0, 1.0, 0.0], [0.01, 0.0, 1.0, 0.5], [0.02, 0.0, 0.0, 0.0]])
+    plan = Plan(states=waypoints[[0, 2]], waypoints=waypoints, actions=np.zeros((2, 2)), stride=2)
+    timed = cv.timed_trajectory(plan_to_trajectory(plan, "map", 77, "base"))
+    assert timed.start_stamp_ns == 77 and timed.times_ns[0] == 77
+    np.testing.assert_allclose(timed.xy, waypoints[:, :2])
+    np.testing.assert_allclose(timed.velocities, waypoints[:, 2:])
+
+
 def test_episode_results_go_out_as_json_and_diagnostics():
     result = EpisodeResult(2, 2, "maze2d-umaze", [0, 0, 0, 0], [1, 1], episode_return=10.0, normalized_score=5.0,
                            success=True)

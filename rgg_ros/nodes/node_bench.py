@@ -61,13 +61,16 @@ class BenchClient(Node):
         self._cond = threading.Condition()
         self._plans: dict[int, float] = {}          # plan stamp -> perf_counter at receipt
         self._latencies: dict[str, list[float]] = {"get_plan": [], "goal_pose": []}
-        self.create_subscription(PathMsg, itf.PLAN.name, self._on_plan, qos_profile(itf.PLAN))
+        # Raw: the benchmark measures the node and the transport, not this client deserializing
+        # every 381-pose Path in Python; the stamp is all it needs.
+        self.create_subscription(PathMsg, itf.PLAN.name, self._on_plan, qos_profile(itf.PLAN), raw=True)
         self.create_subscription(DiagnosticArray, itf.DIAGNOSTICS.name, self._on_diagnostics,
                                  qos_profile(itf.DIAGNOSTICS))
 
-    def _on_plan(self, msg: PathMsg) -> None:
+    def _on_plan(self, raw: bytes) -> None:
+        received = time.perf_counter()
         with self._cond:
-            self._plans[cv.stamp_to_ns(msg.header.stamp)] = time.perf_counter()
+            self._plans[cv.cdr_header_stamp_ns(raw)] = received
             self._cond.notify_all()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:

@@ -1,0 +1,57 @@
+"""Simulator states, goals and episode results to ROS messages, and received plans back (no node)."""
+from __future__ import annotations
+
+import json
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from std_msgs.msg import String
+
+from rgg_ros.nodes.conversions import (diagnostics_msg, header, path_times_ns, path_xy, stamp_to_ns,
+                                       trajectory_arrays)
+from rgg_ros.nodes.interfaces import EPISODE_STATUS_NAME
+from sim_bridge.plan_follower import EpisodeResult, TimedPlan
+
+
+def odometry_msg(state, stamp_ns: int, frame_id: str, child_frame_id: str) -> Odometry:
+    """(x, y, vx, vy) as Odometry. The ball does not rotate: identity orientation, so the twist's
+    child frame has the map's axes."""
+    msg = Odometry(header=header(frame_id, stamp_ns), child_frame_id=child_frame_id)
+    msg.pose.pose.position.x, msg.pose.pose.position.y = float(state[0]), float(state[1])
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(state[2]), float(state[3])
+    return msg
+
+
+def goal_msg(goal_xy, stamp_ns: int, frame_id: str) -> PoseStamped:
+    msg = PoseStamped(header=header(frame_id, stamp_ns))
+    msg.pose.position.x, msg.pose.position.y = float(goal_xy[0]), float(goal_xy[1])
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+def timed_plan(path) -> TimedPlan:
+    """A nav_msgs/Path as the follower takes it; the header stamp names the plan's start state."""
+    return TimedPlan(stamp_to_ns(path.header.stamp), path_times_ns(path), path_xy(path))
+
+
+def timed_trajectory(msg) -> TimedPlan:
+    """A MultiDOFJointTrajectory (first joint) as the follower takes it, planned velocities included."""
+    times, xy, velocities = trajectory_arrays(msg)
+    return TimedPlan(stamp_to_ns(msg.header.stamp), times, xy, velocities)
+
+
+def episode_msg(result: EpisodeResult) -> String:
+    return String(data=json.dumps(result.to_dict()))
+
+
+def episode_from_msg(msg) -> dict:
+    return json.loads(msg.data)
+
+
+def episode_diagnostics(result: EpisodeResult, stamp_ns: int):
+    level = "OK" if result.success else "WARN"
+    message = (f"episode {result.episode}: score {result.normalized_score:.1f}, "
+               f"{'goal reached' if result.success else 'goal not reached'}")
+    values = {k: v for k, v in result.to_dict().items()}
+    return diagnostics_msg(EPISODE_STATUS_NAME, result.env, level, message, values, stamp_ns)

@@ -1,0 +1,221 @@
+"""sim_bridge_node: a headless Maze2D simulator on ROS 2 that follows the latest plan.
+
+Publishes ``odom`` every simulator step and ``goal_pose`` at each episode start; follows the
+newest plan with Diffuser's waypoint controller (``plan_trajectory`` by default: the plan with
+the planned velocities the controller uses; the ``plan`` Path with ``follow:=plan``); publishes
+each finished episode's return, normalized score and success on ``episode`` (JSON in
+std_msgs/String) and ``/diagnostics``; service ``reset`` (std_srvs/Trigger) abandons the current
+episode and starts the next.
+
+The simulator runs on its own thread (paced by ``rate``, or as fast as possible); the executor
+thread only hands plans to the follower. With ``wait_for_plan`` the simulated clock stands still
+at each episode start until the planner answers, as in the paper's protocol (plan at t = 0).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from rgg_ros.nodes import interfaces as itf
+from rgg_ros.nodes.qos import qos_profile
+from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
+from sim_bridge.nodes import conversions as cv
+from sim_bridge.plan_follower import EpisodeResult, EpisodeScore, PlanFollower, episode_start_goal
+
+IDLE_POLL_S = 0.1               # how often an idle simulator thread checks for reset or shutdown
+THREAD_JOIN_TIMEOUT_S = 5.0
+# Flow control at rate 0: every this many steps wait (at most ACK_TIMEOUT_S) until reliable
+# readers acknowledged the odometry; half the writer's depth, so none is overwritten unread.
+ACK_EVERY_STEPS = itf.ODOM_DEPTH // 2
+ACK_TIMEOUT_S = 1.0
+
+
+class SimBridgeNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__(itf.SIM_BRIDGE_NODE_NAME, **kwargs)
+        for name, default in config_fields():
+            self.declare_parameter(name, default, ParameterDescriptor(description=DESCRIPTIONS[name], read_only=True))
+        # Invalid settings end the node here, with the reason (ValueError from BridgeConfig).
+        self.config = BridgeConfig(**{name: self.get_parameter(name).value for name, _ in config_fields()})
+
+        from sim_bridge.envs.maze2d import Maze2DEnv  # MuJoCo: imported once the settings are known good
+        self.env = Maze2DEnv(self.config.env, multi_task=self.config.multi_task)
+        self.follower = PlanFollower(self.env.dt)
+
+        self._odom_pub = self.create_publisher(Odometry, itf.ODOM.name, qos_profile(itf.ODOM))
+        self._goal_pub = self.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
+        self._episode_pub = self.create_publisher(String, itf.EPISODE.name, qos_profile(itf.EPISODE))
+        self._diagnostics = self.create_publisher(DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
+        if self.config.follow == itf.PLAN_TRAJECTORY.name:
+            self.create_subscription(MultiDOFJointTrajectory, itf.PLAN_TRAJECTORY.name, self._on_trajectory,
+                                     qos_profile(itf.PLAN_TRAJECTORY))
+        else:
+            self.create_subscription(Path, itf.PLAN.name, self._on_plan, qos_profile(itf.PLAN))
+        self.create_service(Trigger, itf.RESET_SERVICE, self._on_reset)
+
+        self._stop = threading.Event()
+        self._reset = threading.Event()
+        self._episode = 0                   # index of the next episode to run
+        self._remaining = self.config.episodes or None   # None: no limit
+        self._thread = threading.Thread(target=self._simulate, name="simulator", daemon=True)
+        self.get_logger().info(
+            f"{self.config.env}{' multi-task' if self.config.multi_task else ''}, seed {self.config.seed}, "
+            f"{self.config.episodes or 'unlimited'} episode(s) of {self.env.episode_steps} steps, "
+            f"rate {self.config.rate or 'as fast as possible'}{' Hz' if self.config.rate else ''}")
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(THREAD_JOIN_TIMEOUT_S)
+        self.env.close()
+
+    # ------------------------------------------------------------------ callbacks (executor thread)
+    def _on_plan(self, msg: Path) -> None:
+        what = self.follower.offer(cv.timed_plan(msg))
+        self.get_logger().info(f"plan with {len(msg.poses)} poses: {what}")
+
+    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+        what = self.follower.offer(cv.timed_trajectory(msg))
+        self.get_logger().info(f"plan_trajectory with {len(msg.points)} points: {what}")
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._reset.set()
+        response.success = True
+        response.message = f"episode {self._episode} starts now (an unfinished episode is abandoned, not scored)"
+        self.get_logger().info(f"reset: {response.message}")
+        return response
+
+    # ------------------------------------------------------------------ simulator thread
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _simulate(self) -> None:
+        while not self._stop.is_set():
+            if self._reset.is_set():
+                self._reset.clear()
+                if self._remaining == 0:
+                    self._remaining = 1      # a reset after the last episode runs one more
+            if self._remaining == 0:
+                self._stop.wait(IDLE_POLL_S)
+                continue
+            result = self._run_episode(self._episode)
+            self._episode += 1
+            if result is not None:
+                if self._remaining is not None:
+                    self._remaining -= 1
+                self._report(result)
+                if self._remaining == 0:
+                    self.get_logger().info(f"all {self.config.episodes} episode(s) done; idle until reset")
+
+    def _publish_state(self, state, step: int) -> int:
+        stamp = self._now_ns()
+        self.follower.record_state(stamp, step, state)
+        self._odom_pub.publish(cv.odometry_msg(state, stamp, self.config.frame_id, self.config.child_frame_id))
+        return stamp
+
+    def _run_episode(self, index: int) -> EpisodeResult | None:
+        """One episode to the time limit; None if it was abandoned (reset or shutdown)."""
+        cfg, env = self.config, self.env
+        if cfg.min_subscribers and not self._wait_for_subscribers():
+            return None
+        start, goal = episode_start_goal(env.sample_start_goal, cfg.seed, index)
+        obs = env.reset(start=start, goal=goal)
+        self.follower.new_episode(obs)
+        stamp = self._publish_state(obs, 0)
+        # The goal carries the stamp of the episode's first state: the planner plans from that state.
+        self._goal_pub.publish(cv.goal_msg(goal, stamp, cfg.frame_id))
+        self.get_logger().info(f"episode {index}: start {obs[:2].round(3).tolist()}, goal {goal.round(3).tolist()}")
+        score = EpisodeScore(EpisodeResult(index, cfg.seed + index, cfg.env, obs.round(6).tolist(),
+                                           goal.round(6).tolist(), start_stamp_ns=stamp), env.normalized_score)
+        if cfg.wait_for_plan and not self._wait_for_plan():
+            return None
+        period = 1.0 / cfg.rate if cfg.rate else 0.0
+        next_tick = time.monotonic()
+        for t in range(env.episode_steps):
+            if self._stop.is_set() or self._reset.is_set():
+                return None
+            r = env.step(self.follower.action(obs, t))
+            score.add(r.reward, r.wall_contact)
+            obs = r.observation
+            self._publish_state(obs, t + 1)
+            if period:
+                next_tick += period
+                self._stop.wait(max(0.0, next_tick - time.monotonic()))
+            elif (t + 1) % ACK_EVERY_STEPS == 0:
+                # As fast as possible, but never faster than reliable readers take odometry: a
+                # keep-last writer would otherwise drop what a busy reader has not acknowledged.
+                self._odom_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        return score.finish(self.follower.plans_adopted)
+
+    def _wait_for_subscribers(self) -> bool:
+        """Until every topic of ours has ``min_subscribers`` matched readers (False if stopped)."""
+        publishers = (self._odom_pub, self._goal_pub, self._episode_pub, self._diagnostics)
+        said = False
+        while not self._stop.is_set():
+            if all(p.get_subscription_count() >= self.config.min_subscribers for p in publishers):
+                return True
+            if not said:
+                self.get_logger().info(f"waiting for {self.config.min_subscribers} subscriber(s) on each topic")
+                said = True
+            self._stop.wait(IDLE_POLL_S)
+        return False
+
+    def _wait_for_plan(self) -> bool:
+        """Wait (simulated clock stopped) for the planner's answer; False if abandoned meanwhile."""
+        deadline = time.monotonic() + self.config.plan_timeout
+        while not self.follower.wait_decision(IDLE_POLL_S):
+            if self._stop.is_set() or self._reset.is_set():
+                return False
+            if time.monotonic() > deadline:
+                self.get_logger().warning(f"no plan within {self.config.plan_timeout} s: the episode runs "
+                                          f"holding its start position")
+                return True
+        return True
+
+    def _report(self, result: EpisodeResult) -> None:
+        self._episode_pub.publish(cv.episode_msg(result))
+        self._diagnostics.publish(cv.episode_diagnostics(result, self._now_ns()))
+        self.get_logger().info(f"episode {result.episode} done: {json.dumps(result.to_dict())}")
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = SimBridgeNode()
+        executor.add_node(node)
+        node.start()
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as e:  # invalid parameters: one clear line, no traceback
+        rclpy.logging.get_logger(itf.SIM_BRIDGE_NODE_NAME).error(str(e))
+        return 2
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

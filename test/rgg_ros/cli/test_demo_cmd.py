@@ -1,0 +1,40 @@
+"""`rgg demo` end to end on a tiny random model, then its bag read back and reported."""
+import math
+
+from rgg_ros.bags.reader import read_bag
+from rgg_ros.cli.main import main
+from rgg_ros.nodes import interfaces as itf
+
+DEMO_DOMAIN = 176
+EPISODES = 2
+UMAZE_STEPS = 300
+
+
+def test_the_recorded_bag_reads_back_with_the_expected_topics_and_counts(tiny_bundle, tmp_path, capsys):
+    out = tmp_path / "demo"
+    code = main(["demo", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle), "--episodes", str(EPISODES),
+                 "--n-steps", "2", "--domain-id", str(DEMO_DOMAIN), "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    assert "episode 2/2 (seed 1): score" in printed and "summary: score" in printed
+    assert (out / "maze2d-umaze-demo.png").stat().st_size > 0
+
+    bag = read_bag(out / "bag")
+    assert set(bag.msgtypes) == {t.name for t in itf.RECORDED_TOPICS}
+    assert bag.msgtypes["plan"] == "nav_msgs/msg/Path"
+    odom_sent = EPISODES * (UMAZE_STEPS + 1)           # the first state of each episode, then one per step
+    assert {t: bag.counts[t] for t in ("plan", "plan_attribution", "goal_pose", "episode", "odom")} == {
+        "plan": EPISODES, "plan_attribution": EPISODES, "goal_pose": EPISODES, "episode": EPISODES,
+        "odom": math.ceil(odom_sent / itf.ODOM_RECORD_EVERY)}
+    assert len(bag.plan_statuses) == EPISODES
+    assert len([s for s in bag.statuses if s.name == itf.EPISODE_STATUS_NAME]) == EPISODES
+    for episode in bag.episodes:
+        (plan,) = bag.episode_plans(episode)
+        assert len(plan.attribution) == len(plan.knots_xy) - 1
+        assert plan.attribution_label == "unavailable (method diffuser)"
+        assert len(bag.episode_odom(episode)) > 0
+
+    assert main(["bag-report", str(out / "bag")]) == 0
+    report = capsys.readouterr().out
+    assert f"{EPISODES} plan requests: {EPISODES} planned" in report
+    assert (out / "bag-report.png").stat().st_size > 0
