@@ -23,9 +23,11 @@ DEFAULT_ALPHA = 0.05
 DEFAULT_BETA = 1.0
 DEFAULT_LAMBDA = 3.0
 DEFAULT_ATTRIBUTION = "gradcam"   # the paper's map for Maze2D and block stacking
-# Our threshold b on the predicted gap: halfway between the mean gap of clean (0.55) and artifact
-# (1.59) Maze2D-Large plans measured in DESIGN.md; the paper leaves b to the user (Prop. 1).
-DEFAULT_GAP_THRESHOLD = 1.0
+# The threshold b on the predicted gap (the paper leaves b to the user, Prop. 1). 0 means: the
+# gap bundle's calibrated b (95th percentile of its predictions on held-out plans that cross no
+# wall, recorded when it was trained), else FALLBACK_GAP_THRESHOLD.
+DEFAULT_GAP_THRESHOLD = 0.0
+FALLBACK_GAP_THRESHOLD = 1.0
 # Samples per plan when n_samples is 0: Diffuser has no criterion to choose among samples, RGG
 # keeps the one with the lowest predicted gap out of a batch of 8 (DESIGN.md, "RGG").
 DEFAULT_SAMPLES = {"diffuser": 1, "rgg": 8, "rgg+": 8}
@@ -54,8 +56,9 @@ class MethodParams:
             raise ValueError(f"n_samples must be an integer in [0, {MAX_SAMPLES}] (0: the method's "
                              f"default), got {self.n_samples!r}")
         g = self.gap_threshold
-        if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
-            raise ValueError(f"gap_threshold must be a finite number > 0, got {g!r}")
+        if not (isinstance(g, (int, float)) and math.isfinite(g) and g >= 0):
+            raise ValueError(f"gap_threshold must be a finite number >= 0 (0: the gap bundle's calibrated b), "
+                             f"got {g!r}")
 
     def samples_for(self, method: str) -> int:
         return self.n_samples or DEFAULT_SAMPLES[method]

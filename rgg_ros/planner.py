@@ -214,6 +214,11 @@ class Planner:
     def plan(self, start, goal, seed: int = 0, n_samples: int = 1, keep_candidates: bool = False) -> Plan:
         return self.plan_batch(np.asarray(start)[None], np.asarray(goal)[None], seed, n_samples, keep_candidates)[0]
 
+    @property
+    def gap_threshold(self) -> float | None:
+        """The calibrated b of the loaded gap predictor (from its bundle), if there is one."""
+        return getattr(self.gap_predictor, "calibrated_threshold", None)
+
     def score_candidates(self, x: torch.Tensor):
         """Predicted gaps G(tau^0, 0) (N,) and per-transition attributions (N, K-1), if a gap
         predictor is loaded; (None, None) otherwise."""

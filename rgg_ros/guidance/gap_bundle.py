@@ -32,6 +32,7 @@ def load_gap_predictor(name_or_path, planner, kind: str = GAP_KIND) -> tuple[Gap
                           f"not to the loaded one ({planner.bundle_id[:12]}); train one for this model")
     predictor = GapPredictor(planner.diffusion.model, GapPredictorConfig.from_dict(raw["model"]["gap_predictor"]))
     load_weights_into(path, predictor, raw)
+    predictor.calibrated_threshold = raw.get("metrics", {}).get("gap_threshold")
     return predictor.eval().requires_grad_(False), raw["weights"]["sha256"]
 
 

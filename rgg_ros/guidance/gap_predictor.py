@@ -64,6 +64,7 @@ class GapPredictor(nn.Module):
             nn.Linear(fc_dim // cfg.head_hidden_div, 1),
         )
         self.last_features: torch.Tensor | None = None  # mid activations of the last call (Grad-CAM)
+        self.calibrated_threshold: float | None = None   # b recorded in its bundle, if any
 
     def encode(self, x: torch.Tensor, t: torch.Tensor):
         """The frozen down path of the diffusion model: (features (B, C, L), time embedding)."""

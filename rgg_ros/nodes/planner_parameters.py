@@ -74,7 +74,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("frame_id", DEFAULT_FRAME, "frame of plans; goals and starts in another frame are refused",
                      False, _non_empty),
     PlannerParameter("gap_threshold", DEFAULT_GAP_THRESHOLD,
-                     "b: a plan whose predicted restoration gap exceeds it is flagged (WARN)", False, _positive),
+                     "b: a plan whose predicted restoration gap exceeds it is flagged (WARN); "
+                     "0: the gap bundle's calibrated b", False, _non_negative),
     PlannerParameter("autostart", True, "configure and activate at start-up (no lifecycle manager needed)",
                      False, read_only=True),
 )

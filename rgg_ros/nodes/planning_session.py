@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rgg_ros.methods import DEFAULT_GAP_THRESHOLD, DEFAULT_SAMPLES, MethodParams
+from rgg_ros.methods import DEFAULT_GAP_THRESHOLD, DEFAULT_SAMPLES, FALLBACK_GAP_THRESHOLD, MethodParams
 from rgg_ros.nodes.interfaces import PlanKeys
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.planner import Plan, Planner, PlanningInputError
@@ -111,8 +111,13 @@ class PlanningSession:
             raise PlanningInputError("no start state: nothing received on 'odom' or 'observation' yet")
         return replace(request, start=latest.state, start_frame=latest.frame_id, start_stamp_ns=latest.stamp_ns)
 
+    def gap_threshold(self, settings: RuntimeSettings) -> float:
+        """b: the parameter when set (> 0), else the gap bundle's calibrated one, else a fallback."""
+        return settings.gap_threshold or self.planner.gap_threshold or FALLBACK_GAP_THRESHOLD
+
     def assess(self, outcome: PlanOutcome) -> Assessment:
         settings, request = outcome.settings, outcome.request
+        b = self.gap_threshold(settings)
         values = {PlanKeys.METHOD: self.method, PlanKeys.BUNDLE: self.bundle,
                   PlanKeys.BUNDLE_HASH: self.planner.bundle_id, PlanKeys.SOURCE: request.source,
                   PlanKeys.PLAN_ID: request.plan_id, PlanKeys.GOAL: _fmt(request.goal)}
@@ -128,7 +133,7 @@ class PlanningSession:
         values |= {
             PlanKeys.SAMPLER: sampler.sampler + (f"-{sampler.n_steps}" if sampler.n_steps else "-all"),
             PlanKeys.N_SAMPLES: self.samples(settings),
-            PlanKeys.GAP_THRESHOLD: settings.gap_threshold,
+            PlanKeys.GAP_THRESHOLD: b,
             PlanKeys.ATTRIBUTION: self.params.attribution if plan.attribution is not None else unavailable,
             PlanKeys.LATENCY_MS: f"{plan.timings.get('total_ms', float('nan')):.2f}",
             PlanKeys.REQUEST_LATENCY_MS: f"{outcome.request_ms:.2f}",
@@ -139,14 +144,14 @@ class PlanningSession:
             values[PlanKeys.PREDICTED_GAP] = unavailable
             values[PlanKeys.ARTIFACT_FLAG] = unavailable
             return Assessment("OK", f"plan ready; restoration gap {unavailable}", values)
-        flagged = bool(gap > settings.gap_threshold)
+        flagged = bool(gap > b)
         values[PlanKeys.PREDICTED_GAP] = f"{gap:.{GAP_DECIMALS}f}"
         values[PlanKeys.ARTIFACT_FLAG] = str(flagged).lower()
         if flagged:
-            return Assessment("WARN", f"predicted restoration gap {gap:.3f} > threshold {settings.gap_threshold:g}: "
+            return Assessment("WARN", f"predicted restoration gap {gap:.3f} > threshold {b:g}: "
                                       f"the plan may be infeasible", values)
         return Assessment("OK", f"plan ready; predicted restoration gap {gap:.3f} <= threshold "
-                                f"{settings.gap_threshold:g}", values)
+                                f"{b:g}", values)
 
 
 def _check_frame(what: str, frame: str, expected: str) -> None:

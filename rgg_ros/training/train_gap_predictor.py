@@ -21,6 +21,7 @@ from rgg_ros.guidance.labelling import load_labels
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
+THRESHOLD_QUANTILE = 0.95  # calibrated b: this quantile of G on held-out plans that cross no wall
 
 
 def balanced_indices(gaps: np.ndarray, batch_size: int, rng: np.random.Generator, low: np.ndarray,
@@ -83,8 +84,11 @@ def holdout_metrics(predictor, diffusion, plans, gaps, artifacts) -> dict:
     g = gaps.numpy()
     rank = lambda v: np.argsort(np.argsort(v))  # noqa: E731
     spearman = float(np.corrcoef(rank(pred), rank(g))[0, 1])
+    clean = pred[~artifacts] if (~artifacts).any() else pred
     out = {"holdout_mse": float(np.mean((pred - g) ** 2)), "holdout_spearman": spearman,
-           "holdout_plans": int(len(g))}
+           "holdout_plans": int(len(g)),
+           # b for the node's artifact flag: few clean plans exceed it (the paper leaves b open)
+           "gap_threshold": float(np.quantile(clean, THRESHOLD_QUANTILE))}
     if 0 < artifacts.sum() < len(artifacts):
         pos, neg = pred[artifacts], pred[~artifacts]
         out["holdout_artifact_auroc"] = float((pos[:, None] > neg[None, :]).mean()

@@ -56,7 +56,7 @@ def test_a_gap_predictor_beside_the_bundle_makes_rgg_available(gapped_bundle):
     ({"lambda_": float("nan")}, "lambda must be"),
     ({"attribution": "lime"}, "unknown attribution 'lime'"),
     ({"n_samples": MAX_SAMPLES + 1}, "n_samples must be an integer"),
-    ({"gap_threshold": 0.0}, "gap_threshold must be a finite number > 0"),
+    ({"gap_threshold": -0.5}, "gap_threshold must be a finite number >= 0"),
 ])
 def test_method_parameters_are_validated(params, message):
     with pytest.raises(ValueError, match=message):

@@ -68,3 +68,12 @@ def test_a_gap_above_the_threshold_is_flagged_warn(tiny_bundle_with_gap):
     assert float(a.values[PlanKeys.PREDICTED_GAP]) == pytest.approx(outcome.plan.predicted_gap, abs=1e-4)
     outcome = rgg.solve(request(), RuntimeSettings(n_samples=2, gap_threshold=1e9))
     assert rgg.assess(outcome).level == "OK" and rgg.assess(outcome).values[PlanKeys.ARTIFACT_FLAG] == "false"
+
+
+def test_threshold_zero_uses_the_gap_bundles_calibrated_b(tiny_bundle_with_gap):
+    rgg = session(tiny_bundle_with_gap, "rgg")
+    rgg.planner.gap_predictor.calibrated_threshold = 1e9
+    outcome = rgg.solve(request(), RuntimeSettings(n_samples=2, gap_threshold=0.0))
+    assert rgg.gap_threshold(RuntimeSettings(gap_threshold=0.0)) == 1e9
+    assert rgg.assess(outcome).values[PlanKeys.GAP_THRESHOLD] == 1e9
+    assert rgg.gap_threshold(RuntimeSettings(gap_threshold=2.0)) == 2.0  # an explicit b wins
