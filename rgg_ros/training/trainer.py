@@ -93,9 +93,14 @@ class Trainer:
 
     def load(self) -> None:
         tensors, meta = load_checkpoint(self.checkpoint_path)
-        if meta["train_config"] != asdict(self.cfg):
+        # The step target may change (extend or shorten a run); everything else must match.
+        saved, now = dict(meta["train_config"]), asdict(self.cfg)
+        saved.pop("steps"), now.pop("steps")
+        if saved != now:
             raise ValueError(f"{self.checkpoint_path}: checkpoint was written with training config "
                              f"{meta['train_config']}, not {asdict(self.cfg)}; resume with the same settings")
+        if meta["step"] > self.cfg.steps:
+            raise ValueError(f"{self.checkpoint_path}: checkpoint is at step {meta['step']}, past --steps {self.cfg.steps}")
         self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
         self.ema.load_state_dict({k[4:]: v for k, v in tensors.items() if k.startswith("ema.")})
         optimizer_from_tensors(self.optimizer, tensors, meta["optimizer"])
