@@ -1,5 +1,6 @@
 """Shared fixtures. Everything here is small: the suite must stay fast on 2 cores."""
 import os
+import shutil
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -48,3 +49,19 @@ def tiny_bundle(tmp_path_factory):
 @pytest.fixture(scope="session")
 def make_tiny_config():
     return tiny_diffuser_config
+
+
+@pytest.fixture(scope="session")
+def tiny_bundle_with_gap(tiny_bundle, tmp_path_factory):
+    """The tiny Diffuser bundle with a random-weight gap predictor beside it (RGG, RGG+ available)."""
+    from rgg_ros.guidance.gap_bundle import default_gap_bundle, save_gap_bundle
+    from rgg_ros.guidance.gap_predictor import GapPredictor
+    from rgg_ros.planner import Planner
+
+    folder = tmp_path_factory.mktemp("gapped") / "tiny-umaze"
+    shutil.copytree(tiny_bundle, folder)
+    planner = Planner.from_bundle(folder)
+    torch.manual_seed(0)
+    save_gap_bundle(default_gap_bundle(str(folder)), GapPredictor(planner.diffusion.model), planner.bundle_id,
+                    {"command": "test fixture"})
+    return folder

@@ -11,17 +11,8 @@ START, GOAL = [-1.0, -1.0, 0.0, 0.0], [1.0, 1.0]
 
 
 @pytest.fixture(scope="module")
-def gapped_bundle(tiny_bundle, tmp_path_factory):
-    from rgg_ros.guidance.gap_bundle import save_gap_bundle
-    from rgg_ros.guidance.gap_predictor import GapPredictor
-    from rgg_ros.planner import Planner
-
-    folder = tmp_path_factory.mktemp("methods") / "tiny"
-    shutil.copytree(tiny_bundle, folder)
-    planner = Planner.from_bundle(folder)
-    torch.manual_seed(0)
-    save_gap_bundle(folder.with_name("tiny-gap"), GapPredictor(planner.diffusion.model), planner.bundle_id, {})
-    return folder
+def gapped_bundle(tiny_bundle_with_gap):
+    return tiny_bundle_with_gap
 
 
 def test_only_diffuser_without_a_gap_predictor(tiny_bundle):
