@@ -1,7 +1,5 @@
-import shutil
 
 import pytest
-import torch
 
 from rgg_ros.methods import (MAX_SAMPLES, MethodParams, available_methods, best_method, make_planner,
                              sampler_config)

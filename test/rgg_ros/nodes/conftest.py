@@ -1,9 +1,7 @@
 """Fixtures of the ROS tests: bundles with and without a gap predictor, an in-process planner node."""
-import shutil
 from contextlib import contextmanager
 
 import pytest
-import torch
 
 
 @pytest.fixture
