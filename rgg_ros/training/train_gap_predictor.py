@@ -18,6 +18,7 @@ from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
 from rgg_ros.guidance.gap_bundle import save_gap_bundle
 from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
 from rgg_ros.guidance.labelling import load_labels
+from rgg_ros.guidance.sample_quality import auroc, average_ranks
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
@@ -82,15 +83,12 @@ def holdout_metrics(predictor, diffusion, plans, gaps, artifacts) -> dict:
         return {}
     pred = predictor(plans, torch.zeros(len(plans), dtype=torch.long)).numpy()
     g = gaps.numpy()
-    rank = lambda v: np.argsort(np.argsort(v))  # noqa: E731
-    spearman = float(np.corrcoef(rank(pred), rank(g))[0, 1])
+    spearman = float(np.corrcoef(average_ranks(pred), average_ranks(g))[0, 1])
     clean = pred[~artifacts] if (~artifacts).any() else pred
     out = {"holdout_mse": float(np.mean((pred - g) ** 2)), "holdout_spearman": spearman,
            "holdout_plans": int(len(g)),
            # b for the node's artifact flag: few clean plans exceed it (the paper leaves b open)
            "gap_threshold": float(np.quantile(clean, THRESHOLD_QUANTILE))}
     if 0 < artifacts.sum() < len(artifacts):
-        pos, neg = pred[artifacts], pred[~artifacts]
-        out["holdout_artifact_auroc"] = float((pos[:, None] > neg[None, :]).mean()
-                                              + 0.5 * (pos[:, None] == neg[None, :]).mean())
+        out["holdout_artifact_auroc"] = auroc(pred, artifacts)
     return out
