@@ -195,6 +195,8 @@ def run_detect(args) -> int:
     }
     if executed is not None:
         results |= gd.execution_summary(executed, artifact, metrics)
+        # what a robot cares about: does following the plan touch a wall (many clean plans do)
+        results["auroc_wall_contact"] = gd.detection_aurocs(metrics, executed["wall_contact"], args.n_boot, args.seed)
     results["plans"] = [_plan_record(i, plans, metrics, quality, executed) for i in range(len(gaps))]
     out = Path(args.out)
     _write_json(out, results)

@@ -8,11 +8,16 @@ the VP sample x_t = alpha_t * tau + sqrt(1 - abar_t) * eps = alpha_t * (tau + si
 the VE noise scale sigma_t = sqrt(1 - abar_t) / alpha_t (``NoiseSchedule.sigma``). Restoration ends
 at t = 0 where alpha = 1, so the gap is measured in the data space in both views.
 
-Open choices of the paper, each a named field of ``GapConfig`` (the defaults are the ones we ship,
-chosen by ``rgg gaps select`` on seeds kept apart from the report; see results/gaps/README.md):
-which dimensions enter the distance, the whole plan or its worst transition, normalized or world
-units, the reduction over Monte Carlo samples (the paper's mean L2 or the official code's minimum
-squared distance), and the restoring sampler (the paper's DDPM or DDIM with fewer steps).
+Open choices of the paper, each a named field of ``GapConfig``: which dimensions enter the
+distance, the whole plan or its worst transition, normalized or world units, the reduction over
+Monte Carlo samples (the paper's mean L2 or the official code's minimum squared distance), and the
+restoring sampler (the paper's DDPM or DDIM with fewer steps). The defaults are the ones we ship,
+chosen by ``rgg gaps select`` on Maze2D-Large seeds kept apart from the report (results/gaps/README.md):
+the paper's t_hat, sample count and mean L2, read over positions at the worst transition, restored
+by 8 DDIM steps (AUROC 0.855 vs 0.821 for the paper's whole-plan reading and 0.806 for the DDPM
+restore on the selection set, at 8x the DDPM restore's speed). World units scored 0.01 higher,
+within the noise of the estimate; normalized units need no normalizer, so the
+``restoration_gap(diffusion, x0, cond, cfg, generator)`` call works for every caller.
 """
 from __future__ import annotations
 
@@ -44,9 +49,9 @@ class GapConfig:
     sampler: str = "ddim"         # restoring sampler: "ddpm" (the paper's reverse SDE) or "ddim"
     n_steps: int | None = 8       # ddim steps from t_hat to 0 (None: every step); ddpm takes all
     reduction: str = "mean_l2"    # "mean_l2": E||.||_2 (paper eq.); "min_sq": min ||.||^2 (code)
-    dims: str = "all"             # "all" observation dims or "positions" (x, y) only
-    distance: str = "whole"       # "whole" plan L2, or "worst_transition": max over h of the L2
-                                  # over knots (h, h+1)
+    dims: str = "positions"       # "positions" (x, y) only, or "all" observation dims (paper)
+    distance: str = "worst_transition"  # max over h of the L2 over knots (h, h+1), or "whole" plan
+                                        # (paper): wall jumps are local, the whole-plan sum dilutes them
     units: str = "normalized"     # "normalized" (the model's [-1, 1]) or "world" (needs normalizer)
     chunk_size: int = 512         # plans x samples restored per denoise call (bounds memory)
 

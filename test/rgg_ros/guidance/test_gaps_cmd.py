@@ -67,7 +67,7 @@ def mixed_plans(detected):
 def test_threshold_reports_proposition1_and_its_empirical_errors(tiny_bundle, tiny_dataset, mixed_plans, detected):
     out = detected / "threshold.json"
     argv = ["gaps", "threshold", *common(tiny_bundle, tiny_dataset), "--from-plans", str(mixed_plans),
-            "--n-samples", "2", "--delta", "0.1", "--out", str(out)]
+            "--n-samples", "2", "--delta", "0.1", "--dims", "all", "--out", str(out)]
     assert main(argv) == 0
     res = json.loads(out.read_text())
     assert res["b"] == pytest.approx(proposition1(res["d"], res["sigma_t_hat"], res["C"], 0.1)[0])

@@ -1,6 +1,7 @@
 """The restoration gap's equations, on a tiny random model and on a model whose answer is known."""
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from rgg_ros.guidance.restoration_gap import (
 )
 
 K, D = 8, 4  # knots and observation dims of the tiny config (horizon 32, stride 4)
+PAPER = GapConfig(dims="all", distance="whole")  # the paper's reading: every dim, the whole plan
 
 
 class ConstantX0(nn.Module):
@@ -112,7 +114,7 @@ def test_the_deterministic_restore_does_not_depend_on_the_chunk_size(tiny):
     torch.testing.assert_close(small, big, rtol=1e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("cfg", [GapConfig(sampler="ddpm", n_steps=None), GapConfig(n_steps=4)])
+@pytest.mark.parametrize("cfg", [replace(PAPER, sampler="ddpm", n_steps=None), replace(PAPER, n_steps=4)])
 def test_a_point_mass_model_restores_every_plan_to_its_point(point_mass, cfg):
     # whatever the noise, the restored free knots are mu: the gap is ||x0 - mu|| over the free
     # knots, the same for every sample, so the mean of L2 and the min of squares agree exactly
@@ -120,7 +122,7 @@ def test_a_point_mass_model_restores_every_plan_to_its_point(point_mass, cfg):
     x0, cond = plans(3)
     expected = (x0 - mu)[:, 1:-1].pow(2).sum((-1, -2)).sqrt()
     torch.testing.assert_close(restoration_gap(diffusion, x0, cond, cfg, gen()), expected, rtol=1e-4, atol=1e-5)
-    min_sq = GapConfig(**(cfg.to_dict() | {"reduction": "min_sq"}))
+    min_sq = replace(cfg, reduction="min_sq")
     torch.testing.assert_close(restoration_gap(diffusion, x0, cond, min_sq, gen()), expected ** 2, rtol=1e-4, atol=1e-5)
 
 
@@ -131,8 +133,8 @@ def test_whole_plan_and_worst_transition_distances_by_hand():
     restored[0, 0, 3, 0] = 2.0                      # one knot off by 2
     restored[0, 1, 3, 1] = restored[0, 1, 4, 1] = 1.0  # two neighbouring knots off by 1
     restored[0, 2, 1, 0] = restored[0, 2, 5, 0] = 1.0  # two distant knots off by 1
-    whole = plan_distances(x0, restored, GapConfig())
-    worst = plan_distances(x0, restored, GapConfig(distance="worst_transition"))
+    whole = plan_distances(x0, restored, PAPER)
+    worst = plan_distances(x0, restored, replace(PAPER, distance="worst_transition"))
     torch.testing.assert_close(whole, torch.tensor([[2.0, math.sqrt(2), math.sqrt(2)]]))
     torch.testing.assert_close(worst, torch.tensor([[2.0, math.sqrt(2), 1.0]]))
 
@@ -141,11 +143,11 @@ def test_positions_only_and_world_units():
     x0 = torch.zeros(1, 3, 4)
     restored = torch.zeros(1, 1, 3, 4)
     restored[0, 0, 1] = torch.tensor([0.3, 0.4, 1.0, 1.0])  # positions off by 0.5, velocities by sqrt(2)
-    assert plan_distances(x0, restored, GapConfig(dims="positions")).item() == pytest.approx(0.5)
-    assert plan_distances(x0, restored, GapConfig()).item() == pytest.approx(math.sqrt(0.25 + 2.0))
+    assert plan_distances(x0, restored, replace(PAPER, dims="positions")).item() == pytest.approx(0.5)
+    assert plan_distances(x0, restored, PAPER).item() == pytest.approx(math.sqrt(0.25 + 2.0))
     # world units: [-1, 1] spans 10 world units in x, y (half range 5) and 2 in velocity (half range 1)
     norm = LimitsNormalizer(mins=[-5, -5, -1, -1], maxs=[5, 5, 1, 1])
-    world = GapConfig(units="world", dims="positions")
+    world = replace(PAPER, units="world", dims="positions")
     assert plan_distances(x0, restored, world, normalizer=norm).item() == pytest.approx(2.5)
     with pytest.raises(ValueError, match="normalizer"):
         plan_distances(x0, restored, world)
@@ -156,7 +158,7 @@ def test_actions_are_left_out_of_the_distance():
     restored = torch.zeros(1, 1, 3, 6)
     restored[0, 0, 1, :2] = 10.0
     restored[0, 0, 1, 2] = 0.5
-    assert plan_distances(x0, restored, GapConfig(), action_dim=2).item() == pytest.approx(0.5)
+    assert plan_distances(x0, restored, PAPER, action_dim=2).item() == pytest.approx(0.5)
 
 
 def test_reductions_over_samples_by_hand():
@@ -191,8 +193,8 @@ def test_the_chi_tail_radius_bounds_the_noise_norm_with_probability_delta():
 def test_proposition1_dimension_counts_free_knots_and_used_dims():
     cond = {0: torch.zeros(1, 4), 7: torch.zeros(1, 4)}
     assert free_knots(8, cond).tolist() == [False] + [True] * 6 + [False]
-    assert proposition1_dimension(8, cond, GapConfig(), 4) == 24
-    assert proposition1_dimension(8, cond, GapConfig(dims="positions"), 4) == 12
+    assert proposition1_dimension(8, cond, PAPER, 4) == 24
+    assert proposition1_dimension(8, cond, replace(PAPER, dims="positions"), 4) == 12
 
 
 @pytest.mark.parametrize("at", ["clean", "perturbed"])
@@ -201,7 +203,7 @@ def test_score_norms_match_the_point_mass_score(point_mass, at):
     # tau~ is -(tau~ - mu) / sigma^2; at the clean plan tau~ = tau
     diffusion, mu = point_mass
     x0, cond = plans(3)
-    cfg = GapConfig(t_hat=0.5)
+    cfg = replace(PAPER, t_hat=0.5)
     step = t_hat_step(diffusion.n_timesteps, cfg.t_hat)
     sigma = diffusion.schedule.sigma(step)
     if at == "clean":
