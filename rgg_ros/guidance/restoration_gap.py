@@ -14,7 +14,7 @@ Monte Carlo samples (the paper's mean L2 or the official code's minimum squared 
 restoring sampler (the paper's DDPM or DDIM with fewer steps). The defaults are the ones we ship,
 chosen by ``rgg gaps select`` on Maze2D-Large seeds kept apart from the report (results/gaps/README.md):
 the paper's t_hat, sample count and mean L2, read over positions at the worst transition, restored
-by 8 DDIM steps (AUROC 0.855 vs 0.821 for the paper's whole-plan reading and 0.806 for the DDPM
+by 8 DDIM steps (AUROC 0.855 vs 0.821 for the paper's whole-plan reading and 0.795 for the DDPM
 restore on the selection set, at 8x the DDPM restore's speed). World units scored 0.01 higher,
 within the noise of the estimate; normalized units need no normalizer, so the
 ``restoration_gap(diffusion, x0, cond, cfg, generator)`` call works for every caller.
