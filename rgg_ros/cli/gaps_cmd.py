@@ -161,7 +161,6 @@ def _header(args, planner, data, seeds) -> dict:
 
 # ------------------------------------------------------------------------------ detect
 def run_detect(args) -> int:
-    import numpy as np
 
     from rgg_ros.evaluation import gap_detection as gd
     from rgg_ros.evaluation.gap_figures import plot_gap_examples, plot_score_densities, plot_top_k

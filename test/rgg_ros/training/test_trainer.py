@@ -1,4 +1,3 @@
-import numpy as np
 import torch
 
 from rgg_ros.diffuser_model import build_diffusion, inpainting_conditions
