@@ -22,7 +22,10 @@ from rgg_ros.guidance.rgg_guidance import RGGConfig, RGGGuide
 from rgg_ros.trajectory import controller_actions, interpolate_waypoints
 from sim_bridge.envs.geometry import MazeGeometry
 
-METHODS = ("diffuser", "rgg", "rgg+", "dg")  # dg: discriminator guidance, the appendix baseline
+# dg: discriminator guidance; realism / rarity: unguided samples ranked by that score of the real
+# data manifold (the appendix's selection baselines, they need the dataset at planning time)
+METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity")
+RANKING_METHODS = ("realism", "rarity")
 
 
 RGG_PLUS_DEFAULT_LAMBDA = 3.0  # the paper's lambda for Maze2D Large and U-Maze
@@ -76,13 +79,15 @@ class Planner:
     def __init__(self, config: DiffuserConfig, diffusion, bundle_id: str = "",
                  sampler: SamplerConfig = SamplerConfig(), gap_predictor=None,
                  guidance: RGGConfig | None = None, method: str = "diffuser", gap_bundle_id: str | None = None,
-                 discriminator=None):
+                 discriminator=None, ranker=None):
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
         if method in ("rgg", "rgg+") and gap_predictor is None:
             raise ValueError(f"method {method!r} needs a gap predictor bundle")
         if method == "dg" and discriminator is None:
             raise ValueError("method 'dg' needs a discriminator bundle")
+        if method in RANKING_METHODS and (ranker is None or ranker.score != method):
+            raise ValueError(f"method {method!r} needs a QualityRanker scoring {method!r}")
         guidance = guidance or RGGConfig(lam=RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
         if method == "rgg+" and guidance.lam <= 0:
             raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain RGG)")
@@ -99,14 +104,16 @@ class Planner:
         self.gap_bundle_id = gap_bundle_id
         self.guidance = guidance
         self.discriminator = discriminator
+        self.ranker = ranker
         self.guide = (RGGGuide(gap_predictor, guidance) if method in ("rgg", "rgg+") else
                       DiscriminatorGuide(discriminator, guidance.alpha, guidance.n_guide_steps, guidance.t_stopgrad)
                       if method == "dg" else None)
 
     @classmethod
     def from_bundle(cls, name_or_path, sampler: SamplerConfig | None = None, method: str = "diffuser",
-                    gap_bundle=None, guidance: RGGConfig | None = None) -> "Planner":
-        """Load a Diffuser bundle and, when given (or needed by the method), its gap predictor."""
+                    gap_bundle=None, guidance: RGGConfig | None = None, data=None) -> "Planner":
+        """Load a Diffuser bundle and, when given (or needed by the method), its gap predictor;
+        the ranking methods fit the real manifold of ``data`` (default data/<env>.npz)."""
         from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle,
                                                  default_gap_bundle, load_gap_predictor)
 
@@ -117,10 +124,20 @@ class Planner:
         if method == "dg":
             discriminator, _ = load_gap_predictor(default_discriminator_bundle(str(name_or_path)), base,
                                                   kind=DISCRIMINATOR_KIND)
-        if predictor is None and discriminator is None:
+        ranker = cls._fit_ranker(base, method, data) if method in RANKING_METHODS else None
+        if predictor is None and discriminator is None and ranker is None:
             return base
         return cls(base.config, base.diffusion, base.bundle_id, base.sampler, predictor, guidance, method, gap_id,
-                   discriminator)
+                   discriminator, ranker)
+
+    @staticmethod
+    def _fit_ranker(base: "Planner", method: str, data):
+        from rgg_ros.guidance.ranking import QualityRanker, fit_real_manifold
+        from sim_bridge.data.dataset_io import load_dataset
+
+        arrays, _ = load_dataset(data or f"data/{base.config.env}.npz")
+        manifold = fit_real_manifold(arrays, base.config.knots, base.config.stride, base.normalizer)
+        return QualityRanker(manifold, method, base.config.action_dim)
 
     @classmethod
     def _load_diffuser(cls, name_or_path, sampler: SamplerConfig | None) -> "Planner":
@@ -194,12 +211,14 @@ class Planner:
         t2 = time.perf_counter()
         gaps, attributions = self.score_candidates(x)
         realness = self.discriminator_logits(x)
+        badness = None if self.ranker is None else self.ranker.badness(x)
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []
         for i in range(n):
             rows = slice(i * n_samples, (i + 1) * n_samples)
-            k = self.select(None if gaps is None else gaps[rows], None if realness is None else realness[rows])
+            k = self.select(None if gaps is None else gaps[rows], None if realness is None else realness[rows],
+                            None if badness is None else badness[rows])
             plan = self._make_plan(world[i, k], world[i] if keep_candidates else None)
             if gaps is not None:
                 plan.predicted_gap = float(gaps[rows][k])
@@ -236,13 +255,15 @@ class Planner:
         with torch.no_grad():
             return self.discriminator(x, torch.zeros(len(x), dtype=torch.long)).numpy()
 
-    def select(self, gaps, realness=None) -> int:
+    def select(self, gaps, realness=None, badness=None) -> int:
         """Diffuser has no criterion and keeps the first sample; RGG keeps the lowest predicted
-        gap; DG the sample its classifier finds most real."""
+        gap; DG the sample its classifier finds most real; realism / rarity the best-ranked one."""
         if self.method in ("rgg", "rgg+") and gaps is not None:
             return int(np.argmin(gaps))
         if self.method == "dg" and realness is not None:
             return int(np.argmax(realness))
+        if self.method in RANKING_METHODS and badness is not None:
+            return int(np.argmin(badness))
         return 0
 
     def _make_plan(self, states, candidates) -> Plan:

@@ -10,7 +10,8 @@ import json
 from pathlib import Path
 
 HELP = "closed-loop evaluation in the simulator (results JSON + PNG)"
-PLANNERS = ("diffuser", "rgg", "rgg+", "dg", "expert")
+PLANNERS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "expert")
+SELECTING = ("rgg", "rgg+", "dg", "realism", "rarity")  # 8 candidates per plan by default
 
 
 def add_arguments(p) -> None:
@@ -25,7 +26,8 @@ def add_arguments(p) -> None:
     p.add_argument("--n-steps", type=int, help="ddim steps (default: all T)")
     p.add_argument("--batch-size", type=int, default=50)
     p.add_argument("--gap-bundle", help="gap predictor bundle (default: <bundle>-gap)")
-    p.add_argument("--n-samples", type=int, help="candidates per plan (default 1 for diffuser, 8 for rgg/rgg+)")
+    p.add_argument("--n-samples", type=int, help="candidates per plan (default 1 for diffuser, 8 for the others)")
+    p.add_argument("--data", help="dataset .npz of the realism / rarity rankings (default data/<env>.npz)")
     p.add_argument("--alpha", type=float, default=0.05)
     p.add_argument("--beta", type=float, default=1.0)
     p.add_argument("--lambda", dest="lam", type=float, help="RGG+ lambda (default 3.0 for rgg+, 0 for rgg)")
@@ -47,7 +49,7 @@ def make_planner(args):
     guidance = RGGConfig(alpha=args.alpha, beta=args.beta, lam=lam, attribution=args.attribution,
                          tv_mode=args.tv_mode)
     model = Planner.from_bundle(bundle, SamplerConfig(args.sampler, args.n_steps), method=method,
-                                gap_bundle=args.gap_bundle, guidance=guidance)
+                                gap_bundle=args.gap_bundle, guidance=guidance, data=args.data)
     if model.config.env != args.env:
         raise ValueError(f"bundle {bundle} was trained for {model.config.env}, not {args.env}")
     if args.planner == "expert":
@@ -63,7 +65,7 @@ def run(args) -> int:
 
     torch.set_num_threads(args.threads)
     planner = make_planner(args)
-    n_samples = args.n_samples or (8 if args.planner in ("rgg", "rgg+", "dg") else 1)
+    n_samples = args.n_samples or (8 if args.planner in SELECTING else 1)
     cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
                      strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=n_samples)
     results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=8)

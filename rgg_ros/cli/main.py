@@ -15,6 +15,7 @@ SUBCOMMANDS = {
     "label": "rgg_ros.cli.label_cmd",
     "sweep": "rgg_ros.cli.sweep_cmd",
     "gaps": "rgg_ros.cli.gaps_cmd",
+    "attribution": "rgg_ros.cli.attribution_cmd",
     "bench": "rgg_ros.cli.bench_cmd",
     "demo": "rgg_ros.cli.demo_cmd",
     "bag-report": "rgg_ros.cli.bag_report_cmd",

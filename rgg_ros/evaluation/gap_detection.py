@@ -15,10 +15,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rgg_ros.data.windows import WindowSampler
+from rgg_ros.guidance import ranking
 from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
-from rgg_ros.guidance.sample_quality import (QualityConfig, RealManifold, auroc_with_ci, real_windows,
-                                             window_features)
+from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, auroc_with_ci, window_features
 from rgg_ros.trajectory import interpolate_waypoints
 
 PLAN_BATCH = 250                    # plans sampled per denoise call (bounds memory at 96 knots)
@@ -112,9 +111,7 @@ def compute_gaps(planner, x: torch.Tensor, cfg: GapConfig, seed: int, progress: 
 def fit_real_manifold(planner, arrays: dict, cfg: QualityConfig, progress: bool = False) -> RealManifold:
     """k-NN hyperspheres of up to cfg.n_real real windows, shaped like the planner's plans."""
     c = planner.config
-    sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], c.knots, c.stride)
-    real = real_windows(sampler, planner.normalizer, cfg.n_real, cfg.real_seed)
-    return RealManifold(window_features(real, cfg.features), cfg, progress)
+    return ranking.fit_real_manifold(arrays, c.knots, c.stride, planner.normalizer, cfg, progress)
 
 
 def quality_scores(manifold: RealManifold, x: torch.Tensor, action_dim: int = 0):

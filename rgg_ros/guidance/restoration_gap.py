@@ -31,9 +31,9 @@ from tqdm import tqdm
 from rgg_ros.diffusion.conditioning import Conditions
 from rgg_ros.diffusion.noise import standard_normal
 
-REDUCTIONS = ("mean_l2", "min_sq")
+REDUCTIONS = ("mean_l2", "min_sq", "median_l2")
 DIMS = ("all", "positions")
-DISTANCES = ("whole", "worst_transition")
+DISTANCES = ("whole", "worst_transition", "worst_step")
 UNITS = ("normalized", "world")
 SAMPLERS = ("ddpm", "ddim")
 SCORE_AT = ("clean", "perturbed")
@@ -48,10 +48,13 @@ class GapConfig:
     n_samples: int = 10           # Monte Carlo samples of eps (paper: 10 for Maze2D, 64 locomotion)
     sampler: str = "ddim"         # restoring sampler: "ddpm" (the paper's reverse SDE) or "ddim"
     n_steps: int | None = 8       # ddim steps from t_hat to 0 (None: every step); ddpm takes all
-    reduction: str = "mean_l2"    # "mean_l2": E||.||_2 (paper eq.); "min_sq": min ||.||^2 (code)
+    reduction: str = "mean_l2"    # "mean_l2": E||.||_2 (paper eq.); "min_sq": min ||.||^2 (code);
+                                  # "median_l2": the median, robust to one odd restoration
     dims: str = "positions"       # "positions" (x, y) only, or "all" observation dims (paper)
     distance: str = "worst_transition"  # max over h of the L2 over knots (h, h+1), or "whole" plan
-                                        # (paper): wall jumps are local, the whole-plan sum dilutes them
+                                        # (paper): wall jumps are local, the whole-plan sum dilutes them;
+                                        # "worst_step": max over h of the error of the displacement
+                                        # tau_{h+1} - tau_h (a jump the restoration smooths away)
     units: str = "normalized"     # "normalized" (the model's [-1, 1]) or "world" (needs normalizer)
     chunk_size: int = 512         # plans x samples restored per denoise call (bounds memory)
 
@@ -189,6 +192,9 @@ def plan_distances(x0: torch.Tensor, restored: torch.Tensor, cfg: GapConfig, act
     per_knot = err.pow(2).sum(-1)  # (B, S, K)
     if cfg.distance == "whole":
         return per_knot.sum(-1).sqrt()
+    if cfg.distance == "worst_step":
+        step_err = err[..., 1:, :] - err[..., :-1, :]  # (restored - plan) displacement per transition
+        return step_err.pow(2).sum(-1).amax(-1).sqrt()
     # a transition h -> h+1 is wrong when either of its knots is: L2 over both, worst transition
     return (per_knot[..., 1:] + per_knot[..., :-1]).amax(-1).sqrt()
 
@@ -199,6 +205,8 @@ def reduce_samples(distances: torch.Tensor, reduction: str) -> torch.Tensor:
         return distances.mean(dim=1)
     if reduction == "min_sq":
         return distances.pow(2).amin(dim=1)
+    if reduction == "median_l2":
+        return distances.median(dim=1).values
     raise ValueError(f"unknown reduction {reduction!r}; expected one of {REDUCTIONS}")
 
 

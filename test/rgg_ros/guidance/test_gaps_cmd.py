@@ -88,7 +88,7 @@ def test_select_ranks_every_option_combination(tiny_bundle, tiny_dataset, mixed_
     with np.load(detected / "resaved.npz") as f, np.load(mixed_plans) as g:
         assert np.array_equal(f["normalized"], g["normalized"]) and f["artifact"].sum() == PLANS // 2
     # 2 samplers x (2 dims x 2 distances x 2 units) x 2 sample counts x 2 reductions
-    assert len(res["rows"]) == 2 * 8 * 2 * 2
+    assert len(res["rows"]) == 2 * 12 * 2 * 3
     values = [r["auroc"]["value"] for r in res["rows"]]
     assert values == sorted(values, reverse=True)
     for r in res["rows"]:

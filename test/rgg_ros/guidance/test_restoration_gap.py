@@ -137,6 +137,18 @@ def test_whole_plan_and_worst_transition_distances_by_hand():
     worst = plan_distances(x0, restored, replace(PAPER, distance="worst_transition"))
     torch.testing.assert_close(whole, torch.tensor([[2.0, math.sqrt(2), math.sqrt(2)]]))
     torch.testing.assert_close(worst, torch.tensor([[2.0, math.sqrt(2), 1.0]]))
+    step = plan_distances(x0, restored, replace(PAPER, distance="worst_step"))
+    torch.testing.assert_close(step, torch.tensor([[2.0, 1.0, 1.0]]))
+
+
+def test_worst_step_ignores_a_rigid_shift_and_median_reduction():
+    x0 = torch.zeros(1, 5, 4)
+    shifted = torch.full((1, 1, 5, 4), 0.7)  # the same path moved: no displacement differs
+    assert plan_distances(x0, shifted, replace(PAPER, distance="worst_step")).item() == pytest.approx(0.0)
+    assert plan_distances(x0, shifted, replace(PAPER, distance="worst_transition")).item() > 0.0
+    d = torch.tensor([[0.1, 5.0, 0.3]])
+    assert reduce_samples(d, "median_l2").item() == pytest.approx(0.3)
+    assert reduce_samples(d, "mean_l2").item() == pytest.approx(5.4 / 3)
 
 
 def test_positions_only_and_world_units():

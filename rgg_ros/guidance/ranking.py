@@ -1,0 +1,41 @@
+"""Selection by realism or rarity: the paper's appendix baselines that rank Diffuser's samples.
+
+Unlike RGG these need the real data at planning time: the k-NN hyperspheres of real dataset
+windows (``sample_quality.RealManifold``) score every candidate, and the planner keeps the most
+real (highest realism score) or the most common (lowest rarity score) one. No guidance.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from rgg_ros.data.windows import WindowSampler
+from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, real_windows, window_features
+
+RANKINGS = ("realism", "rarity")
+# badness = sign * score, lower is better: realism is the one score where higher means more real
+BADNESS_SIGN = {"realism": -1.0, "rarity": 1.0}
+
+
+def fit_real_manifold(arrays: dict, knots: int, stride: int, normalizer, cfg: QualityConfig = QualityConfig(),
+                      progress: bool = False) -> RealManifold:
+    """k-NN hyperspheres of up to cfg.n_real real dataset windows shaped like the plans."""
+    sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], knots, stride)
+    real = real_windows(sampler, normalizer, cfg.n_real, cfg.real_seed)
+    return RealManifold(window_features(real, cfg.features), cfg, progress)
+
+
+class QualityRanker:
+    """Ranks normalized candidate plans by one of the real-manifold scores (lower badness wins)."""
+
+    def __init__(self, manifold: RealManifold, score: str, action_dim: int = 0):
+        if score not in RANKINGS:
+            raise ValueError(f"unknown ranking score {score!r}; expected one of {RANKINGS}")
+        self.manifold = manifold
+        self.score = score
+        self.action_dim = action_dim
+
+    def badness(self, x: torch.Tensor) -> np.ndarray:
+        """(N,) sign * score of normalized plans (N, K, C); the planner keeps the argmin."""
+        feats = window_features(x[..., self.action_dim:].detach(), self.manifold.cfg.features)
+        return BADNESS_SIGN[self.score] * self.manifold.scores(feats)[self.score].astype(np.float64)

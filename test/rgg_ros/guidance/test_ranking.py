@@ -1,0 +1,52 @@
+"""Selection by realism / rarity: the appendix baselines that rank unguided samples."""
+import numpy as np
+import pytest
+import torch
+
+from rgg_ros.guidance.ranking import QualityRanker
+from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, window_features
+from rgg_ros.planner import Planner, SamplerConfig
+from sim_bridge.data.collect import collect_maze2d
+from sim_bridge.data.dataset_io import save_dataset
+
+
+def _manifold(n_real=200):
+    gen = torch.Generator().manual_seed(0)
+    real = 0.05 * torch.randn(n_real, 4, 2, generator=gen)  # a tight cluster around 0
+    cfg = QualityConfig(k=3, n_real=n_real, features="positions")
+    return RealManifold(window_features(torch.cat([real, torch.zeros(n_real, 4, 2)], -1), "positions"), cfg)
+
+
+@pytest.mark.parametrize("score", ["realism", "rarity"])
+def test_ranker_prefers_the_candidate_on_the_real_manifold(score):
+    ranker = QualityRanker(_manifold(), score)
+    candidates = torch.zeros(3, 4, 4)
+    candidates[0, :, :2] = 0.8   # far off the cluster
+    candidates[2, :, :2] = 0.3   # off too
+    badness = ranker.badness(candidates)
+    assert badness.shape == (3,)
+    assert int(np.argmin(badness)) == 1
+    assert badness[0] > badness[1]
+
+
+def test_unknown_ranking_score_is_refused():
+    with pytest.raises(ValueError, match="unknown ranking score"):
+        QualityRanker(_manifold(), "knn")
+
+
+def test_ranking_planner_keeps_the_best_ranked_candidate(tiny_bundle, tmp_path):
+    arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
+    data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
+    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2), method="rarity", data=data)
+    assert planner.method == "rarity" and planner.guide is None
+    plan = planner.plan([-1.0, 1.0, 0, 0], [1.0, -1.0], seed=3, n_samples=5, keep_candidates=True)
+    # the kept plan is the candidate with the lowest rarity among the five
+    norm = torch.from_numpy(planner.normalizer.normalize(plan.candidates.astype(np.float32)))
+    best = int(np.argmin(planner.ranker.badness(norm)))
+    np.testing.assert_allclose(plan.states, plan.candidates[best], atol=1e-5)
+
+
+def test_ranking_method_without_a_ranker_is_refused(tiny_bundle):
+    base = Planner.from_bundle(tiny_bundle)
+    with pytest.raises(ValueError, match="needs a QualityRanker"):
+        Planner(base.config, base.diffusion, method="realism")
