@@ -45,7 +45,8 @@ def _plans(args, planner):
 def run(args) -> int:
     import torch
 
-    from rgg_ros.evaluation.attribution_study import localization, plot_attribution_maps, transition_attributions
+    from rgg_ros.evaluation.attribution_study import (free_transitions, localization, plot_attribution_maps,
+                                                      transition_attributions)
     from rgg_ros.guidance.attribution import ATTRIBUTIONS
     from rgg_ros.guidance.gap_bundle import default_gap_bundle
     from rgg_ros.planner import Planner
@@ -67,15 +68,17 @@ def run(args) -> int:
               "artifact_plans": int(artifact.sum()), "methods": {}}
     for method in methods:
         maps, gaps = transition_attributions(planner.gap_predictor, plans.normalized, method)
-        result["methods"][method] = localization(maps, plans.crossings, args.tolerance)
+        result["methods"][method] = localization(maps, plans.crossings, args.tolerance) | {
+            "free_transitions": localization(free_transitions(maps), free_transitions(plans.crossings), args.tolerance)}
         pick = artifact.nonzero()[0][:args.figure_plans]
         png = out.with_name(f"{out.stem}_{method}.png")
         plot_attribution_maps(planner.config.env, plans.world[pick], maps[pick], plans.crossings[pick], gaps[pick],
                               png, title=f"{method} attribution of the gap predictor, {planner.config.env} artifacts")
-        r = result["methods"][method]
-        print(f"{method}: transition AUROC {r['transition_auroc']:.3f}, pointing game "
-              f"{r['pointing_hit_rate']:.2f} (chance {r['pointing_chance']:.2f}) over {r['artifact_plans']} "
-              f"artifact plans; figure {png}" if r["artifact_plans"] else f"{method}: no artifact plans")
+        for where, r in (("all", result["methods"][method]), ("free", result["methods"][method]["free_transitions"])):
+            print(f"{method} ({where} transitions): transition AUROC {r['transition_auroc']:.3f}, pointing game "
+                  f"{r['pointing_hit_rate']:.2f} (chance {r['pointing_chance']:.2f}) over {r['artifact_plans']} "
+                  f"artifact plans" if r["artifact_plans"] else f"{method} ({where}): no artifact plans")
+        print(f"  figure {png}")
     out.write_text(json.dumps(result, indent=1))
     print(f"wrote {out}")
     return 0

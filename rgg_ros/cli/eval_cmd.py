@@ -33,6 +33,8 @@ def add_arguments(p) -> None:
     p.add_argument("--lambda", dest="lam", type=float, help="RGG+ lambda (default 3.0 for rgg+, 0 for rgg)")
     p.add_argument("--attribution", default="gradcam", choices=("gradcam", "saliency", "deeplift"))
     p.add_argument("--tv-mode", default="first_order", choices=("first_order", "exact"))
+    p.add_argument("--tv-knots", default="all", choices=("all", "free"),
+                   help="TV of the attribution over all knots (paper) or the free (not inpainted) ones")
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--no-progress", action="store_true")
@@ -47,7 +49,7 @@ def make_planner(args):
     method = "diffuser" if args.planner == "expert" else args.planner
     lam = args.lam if args.lam is not None else (RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
     guidance = RGGConfig(alpha=args.alpha, beta=args.beta, lam=lam, attribution=args.attribution,
-                         tv_mode=args.tv_mode)
+                         tv_mode=args.tv_mode, tv_knots=args.tv_knots)
     model = Planner.from_bundle(bundle, SamplerConfig(args.sampler, args.n_steps), method=method,
                                 gap_bundle=args.gap_bundle, guidance=guidance, data=args.data)
     if model.config.env != args.env:

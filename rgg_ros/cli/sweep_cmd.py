@@ -22,6 +22,8 @@ def add_arguments(p) -> None:
     p.add_argument("--strict-walls", action="store_true")
     p.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
     p.add_argument("--n-steps", type=int, default=8)
+    p.add_argument("--attribution", default="gradcam", choices=("gradcam", "saliency", "deeplift"))
+    p.add_argument("--tv-knots", default="all", choices=("all", "free"))
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--threads", type=int, default=1)
 
@@ -44,7 +46,8 @@ def run(args) -> int:
     for lam in (float(v) for v in args.lambdas.split(",")):
         method = "rgg+" if lam > 0 else "rgg"
         planner = Planner(base.config, base.diffusion, base.bundle_id, sampler, base.gap_predictor,
-                          RGGConfig(alpha=args.alpha, lam=lam), method, base.gap_bundle_id)
+                          RGGConfig(alpha=args.alpha, lam=lam, attribution=args.attribution,
+                                    tv_knots=args.tv_knots), method, base.gap_bundle_id)
         for budget in (int(v) for v in args.budgets.split(",")):
             cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
                              strict_walls=args.strict_walls, n_samples=budget)
@@ -58,7 +61,8 @@ def run(args) -> int:
     summary = {"env": args.env, "bundle": base.bundle_id, "gap_bundle": base.gap_bundle_id,
                "episodes": args.episodes, "seed": args.seed, "multi_task": args.multi_task,
                "strict_walls": args.strict_walls, "sampler": args.sampler, "n_steps": args.n_steps,
-               "alpha": args.alpha, "points": points}
+               "alpha": args.alpha, "attribution": args.attribution, "tv_knots": args.tv_knots,
+               "points": points}
     (out / "sweep.json").write_text(json.dumps(summary, indent=1))
     png = plot_sweep(summary, out / "sweep.png")
     print(f"wrote {out / 'sweep.json'} and {png}")

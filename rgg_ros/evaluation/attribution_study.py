@@ -6,6 +6,10 @@ a wall, (1) the AUROC of the per-transition attribution for telling crossing tra
 other transitions of the same plans, (2) the pointing game: how often the transition of highest
 attribution lies within ``tolerance`` transitions of a crossing, beside the rate a uniformly
 random pick would reach. A figure draws artifact plans coloured by attribution, crossings marked.
+
+The maps of our predictors peak at the first and last transition, whose outer knots are the
+inpainted start and goal (no sampler step can change them), so both metrics are also reported
+over the free transitions only (``free_transitions``), and the figure's colours use those.
 """
 from __future__ import annotations
 
@@ -36,6 +40,11 @@ def near_crossing(crossings: np.ndarray, tolerance: int) -> np.ndarray:
         near[:, shift:] |= crossings[:, :-shift]
         near[:, :-shift] |= crossings[:, shift:]
     return near
+
+
+def free_transitions(a: np.ndarray) -> np.ndarray:
+    """(N, K-1) -> (N, K-3): the transitions that touch neither the start nor the goal knot."""
+    return a[:, 1:-1]
 
 
 def localization(maps: np.ndarray, crossings: np.ndarray, tolerance: int = 1) -> dict:
@@ -70,8 +79,9 @@ def plot_attribution_maps(env: str, world: np.ndarray, maps: np.ndarray, crossin
     fig, axes = new_figure(len(world), size=3.6)
     for ax, w, m, c, g in zip(axes, world, maps, crossings, gaps):
         draw_maze(ax, geometry)
-        mark_segments(ax, w[:, :2], c, color="red", lw=5.0)
-        draw_trajectory(ax, w[:, :2], values=m, cmap="viridis", lw=2.2)
+        mark_segments(ax, w[:, :2], c, color="#ff000070", lw=7.0)  # translucent: colours show through
+        inner = free_transitions(m[None])[0]
+        draw_trajectory(ax, w[:, :2], values=m, cmap="viridis", lw=2.2, vmin=inner.min(), vmax=inner.max())
         ax.set_title(f"predicted gap {g:.3f}, {int(c.sum())} crossing(s)", fontsize=8)
     for ax in axes[len(world):]:
         ax.axis("off")

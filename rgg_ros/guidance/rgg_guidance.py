@@ -11,8 +11,13 @@ from dataclasses import asdict, dataclass
 import torch
 
 from rgg_ros.guidance.attribution import ATTRIBUTIONS, attribution_map, attribution_tv
+from rgg_ros.guidance.restoration_gap import free_knots
 
 TV_MODES = ("first_order", "exact")
+# Which knots the TV of the attribution map runs over. "all" is the paper's ||nabla M||. The maps
+# of our gap predictors peak at the inpainted start and goal knots (results/attribution), which
+# inpainting overwrites after every step, so "free" leaves them out of the TV.
+TV_KNOTS = ("all", "free")
 
 
 @dataclass
@@ -24,6 +29,7 @@ class RGGConfig:
     lam: float = 0.0             # lambda of the attribution TV term; > 0 makes it RGG+
     attribution: str = "gradcam"
     tv_mode: str = "first_order"  # official code's first-order TV gradient, or "exact"
+    tv_knots: str = "all"        # TV over "all" knots (paper) or the "free" (not inpainted) ones
     n_guide_steps: int = 2       # Diffuser's value-guidance defaults
     t_stopgrad: int = 2
 
@@ -32,6 +38,8 @@ class RGGConfig:
             raise ValueError(f"unknown attribution {self.attribution!r}; expected one of {ATTRIBUTIONS}")
         if self.tv_mode not in TV_MODES:
             raise ValueError(f"unknown tv_mode {self.tv_mode!r}; expected one of {TV_MODES}")
+        if self.tv_knots not in TV_KNOTS:
+            raise ValueError(f"unknown tv_knots {self.tv_knots!r}; expected one of {TV_KNOTS}")
         for name in ("alpha", "beta", "lam"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -66,6 +74,8 @@ class RGGGuide:
         if self.cfg.lam > 0:
             m, gap = attribution_map(self.predictor, x, t, self.cfg.attribution,
                                      create_graph=self.cfg.tv_mode == "exact")
+            if self.cfg.tv_knots == "free":
+                m = m[:, free_knots(m.shape[1], cond).to(m.device)]
             objective = rgg_plus_objective(gap, attribution_tv(m), self.cfg.beta, self.cfg.lam)
         else:
             objective = rgg_objective(self.predictor(x, t), self.cfg.beta)

@@ -88,3 +88,21 @@ def test_rgg_without_a_gap_predictor_is_refused(base):
         Planner(base.config, base.diffusion, base.bundle_id, method="rgg")
     with pytest.raises(ValueError, match="unknown method"):
         Planner(base.config, base.diffusion, base.bundle_id, method="rgg++")
+
+
+def test_tv_over_free_knots_leaves_the_inpainted_knots_out(base):
+    from rgg_ros.guidance.attribution import attribution_map, attribution_tv
+
+    predictor = GapPredictor(base.diffusion.model)
+    x = torch.randn(2, base.config.knots, 4)
+    t = torch.full((2,), 3)
+    cond = {0: x[:, 0].clone(), base.config.knots - 1: x[:, -1].clone()}
+    values = {}
+    for knots in ("all", "free"):
+        guide = RGGGuide(predictor, RGGConfig(beta=1.0, lam=2.0, tv_knots=knots))
+        values[knots], _ = guide.gradients(x, cond, t)
+    m, gap = attribution_map(predictor, x.clone().requires_grad_(True), t, "gradcam")
+    torch.testing.assert_close(values["all"], (-gap - 2.0 * attribution_tv(m)).detach())
+    torch.testing.assert_close(values["free"], (-gap - 2.0 * attribution_tv(m[:, 1:-1])).detach())
+    with pytest.raises(ValueError, match="tv_knots"):
+        RGGConfig(tv_knots="ends")
