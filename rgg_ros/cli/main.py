@@ -16,6 +16,7 @@ SUBCOMMANDS = {
     "sweep": "rgg_ros.cli.sweep_cmd",
     "gaps": "rgg_ros.cli.gaps_cmd",
     "attribution": "rgg_ros.cli.attribution_cmd",
+    "selection": "rgg_ros.cli.selection_cmd",
     "bench": "rgg_ros.cli.bench_cmd",
     "demo": "rgg_ros.cli.demo_cmd",
     "bag-report": "rgg_ros.cli.bag_report_cmd",

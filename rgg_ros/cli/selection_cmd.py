@@ -1,0 +1,96 @@
+"""RGG's selection step, isolated: which criterion keeps a feasible plan among a task's candidates?
+
+rgg selection --env maze2d-large --bundle B --tasks 200 --candidates 8 --seed 3000 --out sel.json
+    Draws --candidates unguided Diffuser plans for each of --tasks evaluation tasks (the start and
+    goal of `rgg eval --seed S` episode i), scores every candidate by the predicted gap (needs a
+    gap bundle), the restoration gap, realism, rarity, the k-NN distance and, when a `-dg` bundle
+    exists, the discriminator; prints and writes the artifact rate of the candidate each criterion
+    keeps, its within-task AUROC and its pooled AUROC, beside the first candidate and the oracle.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HELP = "which criterion picks a feasible plan among one task's candidates (RGG's selection)"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--env", default="maze2d-large")
+    p.add_argument("--multi-task", action="store_true")
+    p.add_argument("--bundle", help="diffusion bundle (default: the shipped one of --env)")
+    p.add_argument("--gap-bundle", help="default <bundle>-gap")
+    p.add_argument("--data", help="dataset for realism / rarity (default data/<env>.npz)")
+    p.add_argument("--tasks", type=int, default=200)
+    p.add_argument("--candidates", type=int, default=8)
+    p.add_argument("--seed", type=int, default=3000)
+    p.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
+    p.add_argument("--n-steps", type=int, default=8)
+    p.add_argument("--no-restoration-gap", action="store_true", help="skip the (slow) true gap")
+    p.add_argument("--out", required=True)
+    p.add_argument("--threads", type=int, default=1)
+
+
+def run(args) -> int:
+    import numpy as np
+    import torch
+
+    from rgg_ros.bundle import BundleError
+    from rgg_ros.evaluation.gap_detection import conditions_of
+    from rgg_ros.evaluation.maze2d_eval import EvalConfig, episode_starts_goals
+    from rgg_ros.evaluation.selection_study import badness_of, candidates_for_tasks, selection_rates
+    from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle, default_gap_bundle,
+                                             load_gap_predictor)
+    from rgg_ros.guidance.ranking import fit_real_manifold
+    from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
+    from rgg_ros.guidance.sample_quality import window_features
+    from rgg_ros.planner import Planner, SamplerConfig
+    from sim_bridge.data.dataset_io import load_dataset
+    from sim_bridge.envs.maze2d import Maze2DEnv
+
+    torch.set_num_threads(args.threads)
+    bundle = args.bundle or args.env
+    sampler = SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None)
+    planner = Planner.from_bundle(bundle, sampler, gap_bundle=args.gap_bundle or default_gap_bundle(str(bundle)))
+    if planner.config.env != args.env:
+        raise ValueError(f"bundle {bundle} was trained for {planner.config.env}, not {args.env}")
+    env = Maze2DEnv(args.env, multi_task=args.multi_task)
+    starts, goals = episode_starts_goals(env, EvalConfig(env=args.env, episodes=args.tasks, seed=args.seed,
+                                                         multi_task=args.multi_task))
+    x, crossings = candidates_for_tasks(planner, starts, goals, args.candidates, args.seed)
+    artifact = crossings.any(axis=-1)
+    n, m = artifact.shape
+    flat = x.reshape(n * m, *x.shape[2:])
+    scores = {"predicted_gap": planner.score_candidates(flat)[0]}
+    if not args.no_restoration_gap:
+        scores["restoration_gap"] = restoration_gap(planner.diffusion, flat, conditions_of(flat), GapConfig(),
+                                                    torch.Generator().manual_seed(args.seed)).numpy()
+    arrays, _ = load_dataset(args.data or f"data/{args.env}.npz")
+    manifold = fit_real_manifold(arrays, planner.config.knots, planner.config.stride, planner.normalizer)
+    scores |= {k: v for k, v in manifold.scores(window_features(flat[..., planner.config.action_dim:])).items()
+               if k in ("realism", "rarity", "knn_distance")}
+    try:
+        disc, _ = load_gap_predictor(default_discriminator_bundle(str(bundle)), planner, kind=DISCRIMINATOR_KIND)
+        with torch.no_grad():
+            scores["discriminator"] = disc(flat, torch.zeros(len(flat), dtype=torch.long)).numpy()
+    except BundleError:
+        pass  # no discriminator trained for this bundle
+    criteria = {k: badness_of(k, v).reshape(n, m) for k, v in scores.items()}
+    result = {"env": args.env, "multi_task": args.multi_task, "bundle_sha256": planner.bundle_id,
+              "gap_bundle_sha256": planner.gap_bundle_id, "tasks": n, "candidates": m, "seed": args.seed,
+              "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact)}
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1))
+    tasks = result["criteria"]["_tasks"]
+    print(f"{args.env}{' multi2d' if args.multi_task else ''}: {n} tasks x {m} candidates; {tasks['mixed']} tasks "
+          f"mixed, {tasks['all_artifact']} all artifacts, {tasks['all_clean']} all clean")
+    for name, r in result["criteria"].items():
+        if name.startswith("_"):
+            continue
+        extra = "" if "within_task_auroc" not in r else (
+            f"   within-task AUROC {r['within_task_auroc'] if r['within_task_auroc'] is None else round(r['within_task_auroc'], 3)}"
+            f"   pooled AUROC {r['pooled_auroc'] if r['pooled_auroc'] is None else round(r['pooled_auroc'], 3)}")
+        print(f"  {name:16s} keeps {100 * r['artifact_rate']:5.1f}% artifacts{extra}")
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,45 @@
+"""RGG's selection step in isolation: hand-checked rates and AUROCs, and the command end to end."""
+import json
+
+import numpy as np
+import pytest
+
+from rgg_ros.cli.main import main
+from rgg_ros.evaluation.selection_study import badness_of, selection_rates, within_task_auroc
+from sim_bridge.data.collect import collect_maze2d
+from sim_bridge.data.dataset_io import save_dataset
+
+
+def test_within_task_auroc_only_compares_candidates_of_one_task():
+    artifact = np.array([[True, False, False], [True, True, True], [False, False, False]])
+    # task 0: the artifact beats one clean candidate, ties the other; tasks 1, 2 have no pairs
+    badness = np.array([[2.0, 1.0, 2.0], [9.0, 9.0, 9.0], [-5.0, 0.0, 5.0]])
+    assert within_task_auroc(badness, artifact) == pytest.approx(0.75)
+    assert within_task_auroc(badness[1:], artifact[1:]) is None
+
+
+def test_selection_rates_against_first_oracle_and_random():
+    artifact = np.array([[True, False], [True, True], [False, True], [False, False]])
+    # a criterion that always keeps the second candidate
+    keep_second = np.array([[1.0, 0.0]] * 4)
+    r = selection_rates({"c": keep_second}, artifact)
+    assert r["first"]["artifact_rate"] == pytest.approx(0.5)
+    assert r["oracle"]["artifact_rate"] == pytest.approx(0.25)
+    assert r["random"]["artifact_rate"] == pytest.approx(0.5)
+    assert r["c"]["artifact_rate"] == pytest.approx(0.5)   # tasks 1 and 2 keep an artifact
+    assert r["_tasks"] == {"n": 4, "mixed": 2, "all_artifact": 1, "all_clean": 1}
+    assert badness_of("realism", [1.0, 2.0]).tolist() == [-1.0, -2.0]
+
+
+def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path):
+    arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
+    data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
+    out = tmp_path / "sel.json"
+    assert main(["selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "6",
+                 "--candidates", "3", "--sampler", "ddim", "--n-steps", "2", "--data", str(data),
+                 "--out", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["tasks"] == 6 and res["candidates"] == 3
+    assert {"first", "oracle", "predicted_gap", "restoration_gap", "realism", "rarity"} <= set(res["criteria"])
+    assert main(["selection", "--env", "maze2d-large", "--bundle", str(tiny_bundle_with_gap), "--tasks", "2",
+                 "--data", str(data), "--out", str(out)]) == 2
