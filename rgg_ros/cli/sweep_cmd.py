@@ -1,9 +1,13 @@
 """The paper's planning-budget figure: RGG+ score against the number of candidate plans, one
-line per lambda (lambda 0 is RGG). Every point is a full ``rgg eval`` on the same episode seeds.
+line per lambda (lambda 0 is RGG). Every point is a full ``rgg eval`` on the same episode seeds,
+beside unguided Diffuser with one plan (``--no-baseline`` skips it). A point whose JSON already
+sits in --out with the same settings is read back, not rerun: a killed sweep resumes, and adding
+a lambda or a budget reruns only the new points.
 """
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 HELP = "lambda x planning-budget sweep of RGG+ (results JSON per point + figure)"
@@ -24,6 +28,7 @@ def add_arguments(p) -> None:
     p.add_argument("--n-steps", type=int, default=8)
     p.add_argument("--attribution", default="gradcam", choices=("gradcam", "saliency", "deeplift"))
     p.add_argument("--tv-knots", default="all", choices=("all", "free"))
+    p.add_argument("--no-baseline", action="store_true", help="skip unguided Diffuser (1 plan)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--threads", type=int, default=1)
 
@@ -43,16 +48,32 @@ def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     points = []
+
+    def point(planner, budget: int, name: str) -> dict:
+        cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
+                         strict_walls=args.strict_walls, n_samples=budget)
+        path = out / f"{name}.json"
+        if path.is_file():
+            res = json.loads(path.read_text())
+            if res.get("config") == asdict(cfg) and res.get("guidance") == (
+                    planner.guidance.to_dict() if planner.guide is not None else None):
+                return res
+        res = evaluate(planner, cfg, progress=True)
+        path.write_text(json.dumps(res, indent=1))
+        return res
+
+    baseline = None
+    if not args.no_baseline:
+        res = point(Planner(base.config, base.diffusion, base.bundle_id, sampler), 1, "diffuser-budget1")
+        baseline = {"score": res["score"], "artifact_rate": res["artifact_rate"],
+                    "collision_rate": res["collision_rate"], "latency_ms": res["latency_ms"]["p50"]}
     for lam in (float(v) for v in args.lambdas.split(",")):
         method = "rgg+" if lam > 0 else "rgg"
         planner = Planner(base.config, base.diffusion, base.bundle_id, sampler, base.gap_predictor,
                           RGGConfig(alpha=args.alpha, lam=lam, attribution=args.attribution,
                                     tv_knots=args.tv_knots), method, base.gap_bundle_id)
         for budget in (int(v) for v in args.budgets.split(",")):
-            cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
-                             strict_walls=args.strict_walls, n_samples=budget)
-            res = evaluate(planner, cfg, progress=True)
-            (out / f"lambda{lam:g}-budget{budget}.json").write_text(json.dumps(res, indent=1))
+            res = point(planner, budget, f"lambda{lam:g}-budget{budget}")
             points.append({"lambda": lam, "budget": budget, "score": res["score"],
                            "artifact_rate": res["artifact_rate"], "collision_rate": res["collision_rate"],
                            "latency_ms": res["latency_ms"]["p50"]})
@@ -62,7 +83,7 @@ def run(args) -> int:
                "episodes": args.episodes, "seed": args.seed, "multi_task": args.multi_task,
                "strict_walls": args.strict_walls, "sampler": args.sampler, "n_steps": args.n_steps,
                "alpha": args.alpha, "attribution": args.attribution, "tv_knots": args.tv_knots,
-               "points": points}
+               "baseline": baseline, "points": points}
     (out / "sweep.json").write_text(json.dumps(summary, indent=1))
     png = plot_sweep(summary, out / "sweep.png")
     print(f"wrote {out / 'sweep.json'} and {png}")
