@@ -23,9 +23,10 @@ from rgg_ros.trajectory import controller_actions, interpolate_waypoints
 from sim_bridge.envs.geometry import MazeGeometry
 
 # dg: discriminator guidance; realism / rarity: unguided samples ranked by that score of the real
-# data manifold (the appendix's selection baselines, they need the dataset at planning time)
-METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity")
-RANKING_METHODS = ("realism", "rarity")
+# data manifold (the appendix's selection baselines, they need the dataset at planning time);
+# gap-rank: unguided samples ranked by their measured restoration gap (no predictor, no data)
+METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "gap-rank")
+RANKING_METHODS = ("realism", "rarity", "gap-rank")
 
 
 RGG_PLUS_DEFAULT_LAMBDA = 3.0  # the paper's lambda for Maze2D Large and U-Maze
@@ -132,9 +133,11 @@ class Planner:
 
     @staticmethod
     def _fit_ranker(base: "Planner", method: str, data):
-        from rgg_ros.guidance.ranking import QualityRanker, fit_real_manifold
+        from rgg_ros.guidance.ranking import GAP_RANKING, GapRanker, QualityRanker, fit_real_manifold
         from sim_bridge.data.dataset_io import load_dataset
 
+        if method == GAP_RANKING:
+            return GapRanker(base.diffusion, normalizer=base.normalizer)
         arrays, _ = load_dataset(data or f"data/{base.config.env}.npz")
         manifold = fit_real_manifold(arrays, base.config.knots, base.config.stride, base.normalizer)
         return QualityRanker(manifold, method, base.config.action_dim)

@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from rgg_ros.diffuser_model import inpainting_conditions
 from rgg_ros.guidance import ranking
 from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
 from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, auroc_with_ci, window_features
@@ -61,7 +62,7 @@ def dataset_start_goal_pairs(arrays: dict, geometry, n: int, rng: np.random.Gene
 def conditions_of(x: torch.Tensor, action_dim: int = 0) -> dict[int, torch.Tensor]:
     """The inpainting conditions a plan was drawn with: the observations of its first and last
     knot (inpainting keeps them exactly)."""
-    return {0: x[:, 0, action_dim:].clone(), x.shape[1] - 1: x[:, -1, action_dim:].clone()}
+    return {k: v.clone() for k, v in inpainting_conditions(x, action_dim).items()}
 
 
 def generate_plans(planner, starts: np.ndarray, goals: np.ndarray, seed: int,

@@ -1,8 +1,12 @@
-"""Selection by realism or rarity: the paper's appendix baselines that rank Diffuser's samples.
+"""Selection among Diffuser's unguided samples: by realism or rarity (the paper's appendix
+baselines) or by the measured restoration gap.
 
-Unlike RGG these need the real data at planning time: the k-NN hyperspheres of real dataset
+Realism and rarity need the real data at planning time: the k-NN hyperspheres of real dataset
 windows (``sample_quality.RealManifold``) score every candidate, and the planner keeps the most
-real (highest realism score) or the most common (lowest rarity score) one. No guidance.
+real (highest realism score) or the most common (lowest rarity score) one. ``gap-rank`` keeps the
+candidate with the lowest restoration gap itself (eq. restoration gap, ``GapConfig``): no data
+and no gap predictor, at the price of restoring every candidate (about 0.6 s for 8 Large plans
+on one core). No guidance in any of them.
 """
 from __future__ import annotations
 
@@ -10,9 +14,12 @@ import numpy as np
 import torch
 
 from rgg_ros.data.windows import WindowSampler
+from rgg_ros.diffuser_model import inpainting_conditions
+from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
 from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, real_windows, window_features
 
 RANKINGS = ("realism", "rarity")
+GAP_RANKING = "gap-rank"
 # badness = sign * score, lower is better: realism is the one score where higher means more real
 BADNESS_SIGN = {"realism": -1.0, "rarity": 1.0}
 
@@ -39,3 +46,25 @@ class QualityRanker:
         """(N,) sign * score of normalized plans (N, K, C); the planner keeps the argmin."""
         feats = window_features(x[..., self.action_dim:].detach(), self.manifold.cfg.features)
         return BADNESS_SIGN[self.score] * self.manifold.scores(feats)[self.score].astype(np.float64)
+
+
+class GapRanker:
+    """Ranks normalized candidates by their measured restoration gap (lower wins).
+
+    The gap's noise is seeded the same way for every call, so a plan is ranked deterministically.
+    """
+
+    score = GAP_RANKING
+
+    def __init__(self, diffusion, cfg: GapConfig = GapConfig(), seed: int = 0, normalizer=None):
+        self.diffusion = diffusion
+        self.cfg = cfg
+        self.seed = seed
+        self.normalizer = normalizer
+
+    def badness(self, x: torch.Tensor) -> np.ndarray:
+        x = x.detach()
+        cond = inpainting_conditions(x, self.diffusion.action_dim)  # what the candidates were drawn with
+        gaps = restoration_gap(self.diffusion, x, cond, self.cfg, torch.Generator().manual_seed(self.seed),
+                               normalizer=self.normalizer)
+        return gaps.numpy().astype(np.float64)

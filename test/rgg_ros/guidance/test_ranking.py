@@ -50,3 +50,16 @@ def test_ranking_method_without_a_ranker_is_refused(tiny_bundle):
     base = Planner.from_bundle(tiny_bundle)
     with pytest.raises(ValueError, match="needs a QualityRanker"):
         Planner(base.config, base.diffusion, method="realism")
+
+
+def test_gap_rank_planner_keeps_the_lowest_measured_gap(tiny_bundle):
+    from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
+    from rgg_ros.diffuser_model import inpainting_conditions
+
+    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2), method="gap-rank")
+    assert planner.ranker.score == "gap-rank" and planner.guide is None
+    plan = planner.plan([-1.0, 1.0, 0, 0], [1.0, -1.0], seed=2, n_samples=4, keep_candidates=True)
+    x = torch.from_numpy(planner.normalizer.normalize(plan.candidates.astype(np.float32)))
+    gaps = restoration_gap(planner.diffusion, x, inpainting_conditions(x), GapConfig(), torch.Generator().manual_seed(0))
+    np.testing.assert_allclose(planner.ranker.badness(x), gaps.numpy(), rtol=1e-5)
+    np.testing.assert_allclose(plan.states, plan.candidates[int(gaps.argmin())], atol=1e-5)
