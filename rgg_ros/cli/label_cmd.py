@@ -19,6 +19,11 @@ def add_arguments(p) -> None:
     p.add_argument("--n-steps", type=int, default=8, help="ddim steps of the labelled plans")
     p.add_argument("--restore-steps", type=int, help="steps of the restoration (default: GapConfig's)")
     p.add_argument("--gap-samples", type=int, help="Monte Carlo samples per gap (default: GapConfig's)")
+    p.add_argument("--gap-dims", choices=("all", "positions"), help="dims of the gap (default: GapConfig's)")
+    p.add_argument("--gap-distance", choices=("whole", "worst_transition", "worst_step"),
+                   help="whole plan or worst transition (default: GapConfig's)")
+    p.add_argument("--candidates-per-task", type=int, default=1,
+                   help="plans per start/goal pair (1: the paper's; >1 for --target task_relative)")
     p.add_argument("--out", required=True)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--no-progress", action="store_true")
@@ -42,7 +47,12 @@ def run(args) -> int:
         gap_cfg = replace(gap_cfg, n_steps=args.restore_steps)
     if args.gap_samples:
         gap_cfg = replace(gap_cfg, n_samples=args.gap_samples)
-    cfg = LabelConfig(plans=args.plans, chunk_size=args.chunk_size, seed=args.seed, batch_size=args.batch_size)
+    if args.gap_dims:
+        gap_cfg = replace(gap_cfg, dims=args.gap_dims)
+    if args.gap_distance:
+        gap_cfg = replace(gap_cfg, distance=args.gap_distance)
+    cfg = LabelConfig(plans=args.plans, chunk_size=args.chunk_size, seed=args.seed, batch_size=args.batch_size,
+                      candidates_per_task=args.candidates_per_task)
     manifest = label_plans(planner, arrays, meta["content_sha256"], args.out, cfg, gap_cfg,
                            progress=not args.no_progress)
     chunks = manifest["chunks"].values()

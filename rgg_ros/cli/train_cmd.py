@@ -66,6 +66,8 @@ def add_arguments(p) -> None:
     g.add_argument("--lr", type=float, default=2e-4)
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--no-balance", action="store_true", help="plain uniform batches (no low/high gap split)")
+    g.add_argument("--target", default="gap", choices=("gap", "task_relative"),
+                   help="regress the gap (paper) or the gap minus its task's mean (needs --candidates-per-task > 1)")
     g.add_argument("--checkpoint-every", type=int, default=500)
     g.add_argument("--time-budget-min", type=float)
     g.add_argument("--threads", type=int, default=0)

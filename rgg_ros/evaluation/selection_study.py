@@ -15,23 +15,11 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from rgg_ros.guidance.sample_quality import auroc
+from rgg_ros.guidance.sample_quality import auroc, within_task_auroc
 
 # badness = sign * score (lower = kept); realism is the one score where higher means more real
 CRITERIA_SIGN = {"predicted_gap": 1.0, "restoration_gap": 1.0, "realism": -1.0, "rarity": 1.0,
                  "knn_distance": 1.0, "discriminator": -1.0}
-
-
-def within_task_auroc(badness: np.ndarray, artifact: np.ndarray) -> float | None:
-    """P(badness of an artifact > badness of a clean candidate of the same task) + 0.5 P(tie)."""
-    wins = pairs = 0.0
-    for b, a in zip(badness, artifact):
-        pos, neg = b[a], b[~a]
-        if len(pos) and len(neg):
-            diff = pos[:, None] - neg[None, :]
-            wins += float((diff > 0).sum() + 0.5 * (diff == 0).sum())
-            pairs += diff.size
-    return wins / pairs if pairs else None
 
 
 def selection_rates(criteria: dict[str, np.ndarray], artifact: np.ndarray) -> dict:

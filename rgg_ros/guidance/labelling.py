@@ -5,6 +5,10 @@ random recorded expert goal (at rest), so the pairs cover the situations the dat
 chunk is generated from its own seed and written atomically (temporary file, then rename), so a
 killed run loses at most the chunk in progress and a re-run skips every finished chunk; the same
 command always produces the same chunks.
+
+``candidates_per_task`` > 1 draws several plans for each start/goal pair (a "task", recorded per
+plan), so a gap predictor can be taught how plans *of one task* differ (``rgg train gap-predictor
+--target task_relative``), which is what RGG's selection and guidance need; the paper draws one.
 """
 from __future__ import annotations
 
@@ -29,6 +33,12 @@ class LabelConfig:
     chunk_size: int = 500
     seed: int = 0
     batch_size: int = 100  # plans sampled together
+    candidates_per_task: int = 1  # plans per start/goal pair (1: the paper's one plan per pair)
+
+    def __post_init__(self):
+        if self.candidates_per_task < 1 or self.chunk_size % self.candidates_per_task:
+            raise ValueError(f"candidates_per_task must be >= 1 and divide chunk_size {self.chunk_size}, "
+                             f"got {self.candidates_per_task}")
 
 
 def chunk_path(out_dir: Path, index: int) -> Path:
@@ -54,7 +64,11 @@ def start_goal_pairs(arrays: dict, n: int, rng: np.random.Generator) -> tuple[np
 def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: GapConfig) -> dict:
     """Plans of chunk ``index`` with their restoration gaps (normalized plans, as G sees them)."""
     rng = np.random.default_rng([cfg.seed, index])
-    starts, goals = start_goal_pairs(arrays, cfg.chunk_size, rng)
+    m = cfg.candidates_per_task
+    n_tasks = cfg.chunk_size // m
+    starts, goals = start_goal_pairs(arrays, n_tasks, rng)
+    starts, goals = np.repeat(starts, m, axis=0), np.repeat(goals, m, axis=0)
+    task = np.repeat(index * n_tasks + np.arange(n_tasks), m)
     gen = torch.Generator().manual_seed(int(rng.integers(2**31)))
     plans, gaps, artifacts = [], [], []
     for b in range(0, cfg.chunk_size, cfg.batch_size):
@@ -67,7 +81,7 @@ def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: Ga
         plans.append(x.numpy())
     return {"plans": np.concatenate(plans).astype(np.float32), "gaps": np.concatenate(gaps).astype(np.float32),
             "artifacts": np.concatenate(artifacts), "starts": starts.astype(np.float32),
-            "goals": goals.astype(np.float32)}
+            "goals": goals.astype(np.float32), "task": task.astype(np.int64)}
 
 
 def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg: LabelConfig,
@@ -80,6 +94,8 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
     mpath = out / MANIFEST
     if mpath.is_file():
         old = json.loads(mpath.read_text())
+        # fields added later take their defaults in folders written before them
+        old["label_config"] = asdict(LabelConfig()) | old["label_config"]
         for key in ("bundle_sha256", "data_sha256", "label_config", "gap_config", "sampler"):
             if old[key] != manifest[key]:
                 raise ValueError(f"{out}: existing labels were made with another {key} "
@@ -121,4 +137,6 @@ def load_labels(out_dir: str | Path) -> tuple[dict, dict]:
             raise ValueError(f"{path}: unreadable label chunk ({e}); delete it and re-run `rgg label`") from None
     if not parts:
         raise ValueError(f"{out}: no finished chunks yet")
-    return {k: np.concatenate(v) for k, v in parts.items()}, manifest
+    n_chunks = max(len(v) for v in parts.values())
+    # a key that older chunks lack ("task") is dropped rather than misaligned
+    return {k: np.concatenate(v) for k, v in parts.items() if len(v) == n_chunks}, manifest

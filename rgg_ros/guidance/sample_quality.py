@@ -189,3 +189,15 @@ def spearman(a, b) -> float:
     """Spearman's rank correlation (Pearson's r of the average ranks)."""
     ra, rb = average_ranks(a), average_ranks(b)
     return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def within_task_auroc(badness: np.ndarray, artifact: np.ndarray) -> float | None:
+    """P(badness of an artifact > badness of a clean candidate of the same task) + 0.5 P(tie)."""
+    wins = pairs = 0.0
+    for b, a in zip(badness, artifact):
+        pos, neg = b[a], b[~a]
+        if len(pos) and len(neg):
+            diff = pos[:, None] - neg[None, :]
+            wins += float((diff > 0).sum() + 0.5 * (diff == 0).sum())
+            pairs += diff.size
+    return wins / pairs if pairs else None

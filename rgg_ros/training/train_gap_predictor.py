@@ -3,6 +3,11 @@
 Loss: || gap(tau^0) - G(tau^t, t) ||^2 with tau^t ~ q(tau^t | tau^0) at t uniform in [0, T),
 start and goal re-inpainted into tau^t. Batches take half their plans from below the median gap
 and half from above (the official code's balanced split), so rare high-gap plans are seen often.
+
+``target="task_relative"`` (a deviation, for labels with several candidates per task) regresses
+the gap minus the mean gap of the plan's task: G then learns how plans of one start/goal pair
+differ, not how hard the pair is (which no sampler step can change). Its held-out plans are then
+whole tasks, and the within-task artifact AUROC is reported beside the pooled one.
 """
 from __future__ import annotations
 
@@ -18,10 +23,11 @@ from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
 from rgg_ros.guidance.gap_bundle import save_gap_bundle
 from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
 from rgg_ros.guidance.labelling import load_labels
-from rgg_ros.guidance.sample_quality import auroc, average_ranks
+from rgg_ros.guidance.sample_quality import auroc, average_ranks, within_task_auroc
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
+TARGETS = ("gap", "task_relative")
 THRESHOLD_QUANTILE = 0.95  # calibrated b: this quantile of G on held-out plans that cross no wall
 
 
@@ -34,16 +40,24 @@ def balanced_indices(gaps: np.ndarray, batch_size: int, rng: np.random.Generator
 def train_gap_predictor(planner, labels_dir: str | Path, train_cfg: TrainConfig, run_dir: str | Path,
                         bundle_out: str | Path | None, cfg: GapPredictorConfig = GapPredictorConfig(),
                         balanced: bool = True, resume: bool = False, time_budget_s: float | None = None,
-                        progress: bool = True, command: str | None = None) -> tuple[TrainResult, Path | None, dict]:
+                        progress: bool = True, command: str | None = None,
+                        target: str = "gap") -> tuple[TrainResult, Path | None, dict]:
+    if target not in TARGETS:
+        raise ValueError(f"unknown target {target!r}; expected one of {TARGETS}")
     labels, manifest = load_labels(labels_dir)
     if manifest["bundle_sha256"] != planner.bundle_id:
         raise ValueError(f"{labels_dir}: labels were made with diffusion bundle {manifest['bundle_sha256'][:12]}, "
                          f"not {planner.bundle_id[:12]}")
+    task = labels.get("task")
+    if target == "task_relative":
+        if task is None or manifest["label_config"].get("candidates_per_task", 1) < 2:
+            raise ValueError(f"{labels_dir}: target 'task_relative' needs labels with several candidates per task "
+                             f"(rgg label --candidates-per-task 4)")
+        labels["gaps"] = task_relative(labels["gaps"], task).astype(np.float32)
     plans = torch.from_numpy(labels["plans"])
     gaps = torch.from_numpy(labels["gaps"])
     n = len(gaps)
-    order = np.random.default_rng(train_cfg.seed).permutation(n)
-    holdout, train = order[: int(n * HOLDOUT_FRACTION)], order[int(n * HOLDOUT_FRACTION):]
+    holdout, train = holdout_split(n, task if target == "task_relative" else None, train_cfg.seed)
     median = float(np.median(labels["gaps"][train]))
     low, high = train[labels["gaps"][train] <= median], train[labels["gaps"][train] > median]
     diffusion = planner.diffusion
@@ -64,21 +78,48 @@ def train_gap_predictor(planner, labels_dir: str | Path, train_cfg: TrainConfig,
 
     trainer = Trainer(predictor, loss_fn, sample_batch, train_cfg, run_dir, desc="gap predictor")
     result = trainer.train(resume=resume, time_budget_s=time_budget_s, progress=progress)
-    metrics = holdout_metrics(trainer.ema, diffusion, plans[holdout], gaps[holdout], labels["artifacts"][holdout])
+    metrics = holdout_metrics(trainer.ema, diffusion, plans[holdout], gaps[holdout], labels["artifacts"][holdout],
+                              None if task is None else task[holdout])
     if not result.finished or bundle_out is None:
         return result, None, metrics
     training = {"command": command or " ".join(sys.argv), "labels": str(labels_dir),
-                "labels_manifest": {k: manifest[k] for k in ("bundle_sha256", "data_sha256", "gap_config", "sampler")},
-                "labelled_plans": n, "holdout": len(holdout), "balanced": balanced,
+                "labels_manifest": {k: manifest[k] for k in ("bundle_sha256", "data_sha256", "gap_config", "sampler",
+                                                             "label_config")},
+                "labelled_plans": n, "holdout": len(holdout), "balanced": balanced, "target": target,
                 "train_config": asdict(train_cfg), "steps": result.step, "seconds": round(result.seconds, 1),
                 "final_loss": result.final_loss}
     out = save_gap_bundle(bundle_out, trainer.ema, planner.bundle_id, training, metrics)
     return result, out, metrics
 
 
+def task_relative(gaps: np.ndarray, task: np.ndarray) -> np.ndarray:
+    """Each gap minus the mean gap of its task."""
+    _, inverse, counts = np.unique(task, return_inverse=True, return_counts=True)
+    means = np.bincount(inverse, weights=gaps) / counts
+    return gaps - means[inverse]
+
+
+def holdout_split(n: int, task: np.ndarray | None, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(holdout, train) plan indices: HOLDOUT_FRACTION of the plans, or of the tasks when given."""
+    rng = np.random.default_rng(seed)
+    if task is None:
+        order = rng.permutation(n)
+        return order[: int(n * HOLDOUT_FRACTION)], order[int(n * HOLDOUT_FRACTION):]
+    tasks = rng.permutation(np.unique(task))
+    held = np.isin(task, tasks[: int(len(tasks) * HOLDOUT_FRACTION)])
+    return np.flatnonzero(held), np.flatnonzero(~held)
+
+
+def within_task_auroc_of(pred: np.ndarray, artifacts: np.ndarray, task: np.ndarray) -> float | None:
+    """Within-task artifact AUROC of predictions grouped by task."""
+    groups = [np.flatnonzero(task == t) for t in np.unique(task)]
+    return within_task_auroc([pred[g] for g in groups], [artifacts[g] for g in groups])
+
+
 @torch.no_grad()
-def holdout_metrics(predictor, diffusion, plans, gaps, artifacts) -> dict:
-    """Fit of G(tau^0, 0) on held-out plans: MSE, Spearman rank correlation, artifact AUROC."""
+def holdout_metrics(predictor, diffusion, plans, gaps, artifacts, task=None) -> dict:
+    """Fit of G(tau^0, 0) on held-out plans: MSE, Spearman rank correlation, artifact AUROC
+    (pooled, and within tasks when the labels have several candidates per task)."""
     if len(gaps) == 0:
         return {}
     pred = predictor(plans, torch.zeros(len(plans), dtype=torch.long)).numpy()
@@ -91,4 +132,6 @@ def holdout_metrics(predictor, diffusion, plans, gaps, artifacts) -> dict:
            "gap_threshold": float(np.quantile(clean, THRESHOLD_QUANTILE))}
     if 0 < artifacts.sum() < len(artifacts):
         out["holdout_artifact_auroc"] = auroc(pred, artifacts)
+    if task is not None and len(np.unique(task)) < len(task):
+        out["holdout_within_task_auroc"] = within_task_auroc_of(pred, artifacts, task)
     return out

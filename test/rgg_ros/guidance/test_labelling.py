@@ -50,3 +50,28 @@ def test_a_damaged_chunk_is_named(setup, tmp_path):
     chunk_path(tmp_path, 0).write_bytes(b"garbage")
     with pytest.raises(ValueError, match="chunk_00000.npz: unreadable label chunk"):
         load_labels(tmp_path)
+
+
+def test_candidates_per_task_share_start_and_goal(setup, tmp_path):
+    planner, arrays = setup
+    cfg = LabelConfig(plans=12, chunk_size=6, batch_size=6, seed=1, candidates_per_task=3)
+    label_plans(planner, arrays, "hash", tmp_path, cfg, GAP, progress=False)
+    labels, manifest = load_labels(tmp_path)
+    assert labels["task"].tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3]
+    first = labels["task"] == 0
+    assert np.all(labels["starts"][first] == labels["starts"][0]) and np.all(labels["goals"][first] == labels["goals"][0])
+    assert not np.allclose(labels["plans"][0], labels["plans"][1])  # different samples of one task
+    assert manifest["label_config"]["candidates_per_task"] == 3
+    with pytest.raises(ValueError, match="divide chunk_size"):
+        LabelConfig(chunk_size=5, candidates_per_task=2)
+
+
+def test_one_candidate_per_task_reproduces_the_paper_pairs(setup, tmp_path):
+    # the task layout must not change how one-plan-per-pair chunks are drawn
+    planner, arrays = setup
+    label_plans(planner, arrays, "hash", tmp_path, CFG, GAP, progress=False)
+    labels, _ = load_labels(tmp_path)
+    assert len(np.unique(labels["task"])) == 12
+    rng = np.random.default_rng([CFG.seed, 0])
+    obs = arrays["observations"]
+    np.testing.assert_allclose(labels["starts"][:4], obs[rng.integers(0, len(obs), 4)], rtol=1e-6)

@@ -1,3 +1,4 @@
+import pytest
 import numpy as np
 import torch
 
@@ -26,3 +27,28 @@ def test_gap_predictor_training_fits_labels_and_writes_a_bundle_tied_to_its_mode
         torch.testing.assert_close(a, b)
     assert {"holdout_mse", "holdout_spearman"} <= set(metrics)
     assert np.isfinite(metrics["holdout_mse"])
+
+
+def test_task_relative_targets_and_task_holdout(tiny_bundle, tmp_path):
+    from rgg_ros.training.train_gap_predictor import holdout_split, task_relative
+
+    np.testing.assert_allclose(task_relative(np.array([1.0, 3.0, 5.0, 5.0]), np.array([0, 0, 1, 1])),
+                               [-1.0, 1.0, 0.0, 0.0])
+    task = np.repeat(np.arange(40), 4)
+    held, train = holdout_split(len(task), task, seed=0)
+    assert len(held) == 8 and not set(task[held]) & set(task[train])   # whole tasks held out
+
+    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
+    cfg = TrainConfig(steps=20, batch_size=8, checkpoint_every=20, ema_start=1000)
+    label_plans(planner, arrays, "hash", tmp_path / "one", LabelConfig(plans=40, chunk_size=40, batch_size=40),
+                GapConfig(n_samples=2, n_steps=2), progress=False)
+    with pytest.raises(ValueError, match="several candidates per task"):
+        train_gap_predictor(planner, tmp_path / "one", cfg, tmp_path / "r1", None, progress=False,
+                            target="task_relative")
+    label_plans(planner, arrays, "hash", tmp_path / "four",
+                LabelConfig(plans=160, chunk_size=80, batch_size=80, candidates_per_task=4),
+                GapConfig(n_samples=2, n_steps=2), progress=False)
+    result, bundle, metrics = train_gap_predictor(planner, tmp_path / "four", cfg, tmp_path / "r4",
+                                                  tmp_path / "rel-gap", progress=False, target="task_relative")
+    assert result.finished and bundle is not None and metrics["holdout_plans"] == 8
