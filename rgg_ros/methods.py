@@ -16,6 +16,10 @@ from rgg_ros.bundle import BundleError, resolve_bundle
 from rgg_ros.planner import Planner, SamplerConfig
 
 METHODS = ("diffuser", "rgg", "rgg+")          # weakest to strongest: the best available is the last
+# Available for every bundle but never picked as "best": gap-rank keeps, of n_samples unguided
+# candidates, the one with the lowest measured restoration gap (no predictor needed; ~0.1 s a
+# candidate on one core). With a gap predictor beside the bundle its plans still carry G.
+ON_REQUEST = ("gap-rank",)
 ATTRIBUTIONS = ("gradcam", "saliency", "deeplift")
 
 # Paper, Table "hyparam_maze" (Maze2D-Large bold values): alpha 0.05, beta 1.0, lambda 3.0.
@@ -30,7 +34,7 @@ DEFAULT_GAP_THRESHOLD = 0.0
 FALLBACK_GAP_THRESHOLD = 1.0
 # Samples per plan when n_samples is 0: Diffuser has no criterion to choose among samples, RGG
 # keeps the one with the lowest predicted gap out of a batch of 8 (DESIGN.md, "RGG").
-DEFAULT_SAMPLES = {"diffuser": 1, "rgg": 8, "rgg+": 8}
+DEFAULT_SAMPLES = {"diffuser": 1, "rgg": 8, "rgg+": 8, "gap-rank": 8}
 MAX_SAMPLES = 64                  # the largest candidate batch the references use (locomotion)
 
 
@@ -107,8 +111,14 @@ def _build_rgg_plus(bundle, sampler: SamplerConfig, params: MethodParams, gap_bu
                                guidance=_guidance(params, lam=params.lambda_))
 
 
+def _build_gap_rank(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+    return Planner.from_bundle(bundle, sampler, method="gap-rank", gap_bundle=gap_bundle,
+                               guidance=_guidance(params, lam=0.0))
+
+
 # method -> builder; NEEDS_GAP_PREDICTOR: methods that are available only with a gap bundle.
-BUILDERS: dict[str, Builder] = {"diffuser": _build_diffuser, "rgg": _build_rgg, "rgg+": _build_rgg_plus}
+BUILDERS: dict[str, Builder] = {"diffuser": _build_diffuser, "rgg": _build_rgg, "rgg+": _build_rgg_plus,
+                                "gap-rank": _build_gap_rank}
 NEEDS_GAP_PREDICTOR = ("rgg", "rgg+")
 
 
@@ -139,9 +149,9 @@ def make_planner(bundle, method: str = "diffuser", sampler: SamplerConfig | None
     Raises ValueError naming the available methods when ``method`` is not one of them, and when
     the sampler asks for more steps than the bundle's diffusion has.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
-    available = available_methods(bundle)
+    if method not in METHODS + ON_REQUEST:
+        raise ValueError(f"unknown method {method!r}; expected one of {METHODS + ON_REQUEST}")
+    available = available_methods(bundle) + list(ON_REQUEST)
     if method not in available:
         raise ValueError(f"method {method!r} is not available for bundle {bundle!s}; "
                          f"available: {', '.join(available)}")

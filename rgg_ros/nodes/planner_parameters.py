@@ -13,7 +13,7 @@ from typing import Any, Callable
 
 from rgg_ros.diffusion.gaussian_diffusion import SAMPLERS
 from rgg_ros.methods import (ATTRIBUTIONS, DEFAULT_ALPHA, DEFAULT_ATTRIBUTION, DEFAULT_BETA,
-                             DEFAULT_GAP_THRESHOLD, DEFAULT_LAMBDA, MAX_SAMPLES, METHODS, MethodParams)
+                             DEFAULT_GAP_THRESHOLD, DEFAULT_LAMBDA, MAX_SAMPLES, METHODS, ON_REQUEST, MethodParams)
 from rgg_ros.nodes.planning_session import RuntimeSettings
 
 DEFAULT_BUNDLE = "maze2d-large"
@@ -56,8 +56,8 @@ class PlannerParameter:
 PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("bundle", DEFAULT_BUNDLE, "shipped bundle name (maze2d-large, ...) or bundle folder path",
                      True, _non_empty),
-    PlannerParameter("method", "diffuser", f"planning method: {', '.join(METHODS)} (the bundle must support it)",
-                     True, _one_of(METHODS)),
+    PlannerParameter("method", "diffuser", f"planning method: {', '.join(METHODS + ON_REQUEST)} (the bundle "
+                     f"must support it)", True, _one_of(METHODS + ON_REQUEST)),
     PlannerParameter("sampler", "ddpm", f"denoising sampler: {', '.join(SAMPLERS)}", True, _one_of(SAMPLERS)),
     PlannerParameter("n_steps", 0, "ddim steps (0: every diffusion step; ddpm needs 0)", True,
                      _int_range(0, 1 << 20)),

@@ -22,7 +22,7 @@ def test_only_diffuser_without_a_gap_predictor(tiny_bundle):
 
 
 def test_asking_for_a_missing_method_names_the_available_ones(tiny_bundle):
-    with pytest.raises(ValueError, match=r"'rgg\+' is not available .*available: diffuser$"):
+    with pytest.raises(ValueError, match=r"'rgg\+' is not available .*available: diffuser, gap-rank$"):
         make_planner(tiny_bundle, "rgg+")
     with pytest.raises(ValueError, match="unknown method 'rrt'"):
         make_planner(tiny_bundle, "rrt")
@@ -38,6 +38,15 @@ def test_a_gap_predictor_beside_the_bundle_makes_rgg_available(gapped_bundle):
         assert plan.predicted_gap is not None and plan.attribution.shape == (len(plan.states) - 1,)
     with pytest.raises(ValueError, match="needs lambda > 0"):
         make_planner(gapped_bundle, "rgg+", sampler, lambda_=0.0)
+
+
+def test_gap_rank_is_available_on_request_for_any_bundle(tiny_bundle, gapped_bundle):
+    sampler = SamplerConfig("ddim", 2)
+    plain = make_planner(tiny_bundle, "gap-rank", sampler).plan(START, GOAL, n_samples=2)
+    assert plain.method == "gap-rank" and plain.predicted_gap is None
+    gapped = make_planner(gapped_bundle, "gap-rank", sampler).plan(START, GOAL, n_samples=2)
+    assert gapped.predicted_gap is not None          # a predictor beside the bundle still scores it
+    assert best_method(gapped_bundle) == "rgg+" and "gap-rank" not in available_methods(gapped_bundle)
 
 
 @pytest.mark.parametrize("params, message", [
