@@ -145,7 +145,7 @@ def run_gap_predictor(args) -> int:
     result, bundle, metrics = train_gap_predictor(
         planner, args.labels, cfg, run_dir, bundle_out, balanced=not args.no_balance, resume=args.resume,
         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
-        progress=not args.no_progress, command=command)
+        progress=not args.no_progress, command=command, target=args.target)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
     print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")

@@ -1,3 +1,4 @@
+import json
 import pytest
 import numpy as np
 import torch
@@ -52,3 +53,10 @@ def test_task_relative_targets_and_task_holdout(tiny_bundle, tmp_path):
     result, bundle, metrics = train_gap_predictor(planner, tmp_path / "four", cfg, tmp_path / "r4",
                                                   tmp_path / "rel-gap", progress=False, target="task_relative")
     assert result.finished and bundle is not None and metrics["holdout_plans"] == 8
+    # the command passes the target through and the bundle records it
+    from rgg_ros.cli.main import main
+
+    assert main(["train", "gap-predictor", "--bundle", str(tiny_bundle), "--labels", str(tmp_path / "four"),
+                 "--target", "task_relative", "--steps", "10", "--batch-size", "8", "--checkpoint-every", "10",
+                 "--run-dir", str(tmp_path / "r5"), "--bundle-out", str(tmp_path / "cli-gap"), "--no-progress"]) == 0
+    assert json.loads((tmp_path / "cli-gap" / "config.json").read_text())["training"]["target"] == "task_relative"
