@@ -88,7 +88,7 @@ class Planner:
         if method == "dg" and discriminator is None:
             raise ValueError("method 'dg' needs a discriminator bundle")
         if method in RANKING_METHODS and (ranker is None or ranker.score != method):
-            raise ValueError(f"method {method!r} needs a QualityRanker scoring {method!r}")
+            raise ValueError(f"method {method!r} needs a ranker scoring {method!r}")
         guidance = guidance or RGGConfig(lam=RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
         if method == "rgg+" and guidance.lam <= 0:
             raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain RGG)")
@@ -214,7 +214,8 @@ class Planner:
         t2 = time.perf_counter()
         gaps, attributions = self.score_candidates(x)
         realness = self.discriminator_logits(x)
-        badness = None if self.ranker is None else self.ranker.badness(x)
+        # one candidate needs no ranking (for gap-rank it would cost a whole restoration)
+        badness = None if self.ranker is None or n_samples == 1 else self.ranker.badness(x)
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []

@@ -48,7 +48,7 @@ def test_ranking_planner_keeps_the_best_ranked_candidate(tiny_bundle, tmp_path):
 
 def test_ranking_method_without_a_ranker_is_refused(tiny_bundle):
     base = Planner.from_bundle(tiny_bundle)
-    with pytest.raises(ValueError, match="needs a QualityRanker"):
+    with pytest.raises(ValueError, match="needs a ranker scoring"):
         Planner(base.config, base.diffusion, method="realism")
 
 
