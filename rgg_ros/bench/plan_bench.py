@@ -38,7 +38,7 @@ def paper_planner(shipped: Planner) -> Planner:
 
 def time_plan(planner: Planner, batch: int, repeats: int, start, goal) -> float:
     """Median ms of one call that samples ``batch`` trajectories: ``batch`` Diffuser plans, or for
-    RGG / RGG+ one plan chosen among ``batch`` guided candidates (the same sampling work)."""
+    RGG / RGG+ / gap-rank one plan chosen among ``batch`` candidates (the same sampling work)."""
     if planner.method == "diffuser":
         def call(seed):
             planner.plan_batch(np.repeat(start[None], batch, 0), np.repeat(goal[None], batch, 0), seed=seed)
@@ -69,6 +69,15 @@ def guided_variants(shipped: Planner) -> list[tuple[str, Planner]]:
             for method, lam in (("rgg", 0.0), ("rgg+", RGG_PLUS_DEFAULT_LAMBDA))]
 
 
+def ranking_variants(shipped: Planner) -> list[tuple[str, Planner]]:
+    """gap-rank: unguided candidates ranked by their measured restoration gap (needs nothing else)."""
+    from rgg_ros.guidance.ranking import GAP_RANKING, GapRanker
+
+    ranker = GapRanker(shipped.diffusion, normalizer=shipped.normalizer)
+    return [(GAP_RANKING, Planner(shipped.config, shipped.diffusion, shipped.bundle_id, shipped.sampler,
+                                  method=GAP_RANKING, ranker=ranker))]
+
+
 def bench_plan(shipped: Planner, batches=(1, 8), repeats: int = 5, fast_steps: int = 8,
                paper_repeats: int = 3, include_paper: bool = True) -> list[BenchRow]:
     g = shipped.geometry
@@ -78,7 +87,7 @@ def bench_plan(shipped: Planner, batches=(1, 8), repeats: int = 5, fast_steps: i
     rows = []
     configs = [("shipped diffuser", shipped, SamplerConfig("ddpm"), repeats),
                ("shipped diffuser", shipped, SamplerConfig("ddim", fast_steps), repeats)]
-    for method, planner in guided_variants(shipped):
+    for method, planner in guided_variants(shipped) + ranking_variants(shipped):
         configs += [(f"shipped {method}", planner, SamplerConfig("ddpm"), repeats),
                     (f"shipped {method}", planner, SamplerConfig("ddim", fast_steps), repeats)]
     if include_paper:
