@@ -129,6 +129,11 @@ def available_methods(bundle) -> list[str]:
     return [m for m in METHODS if m in BUILDERS and (has_gap or m not in NEEDS_GAP_PREDICTOR)]
 
 
+def requestable_methods(bundle) -> list[str]:
+    """Every method a caller may ask for: the available ones, then those on request."""
+    return available_methods(bundle) + list(ON_REQUEST)
+
+
 def best_method(bundle) -> str:
     return available_methods(bundle)[-1]
 
@@ -151,7 +156,7 @@ def make_planner(bundle, method: str = "diffuser", sampler: SamplerConfig | None
     """
     if method not in METHODS + ON_REQUEST:
         raise ValueError(f"unknown method {method!r}; expected one of {METHODS + ON_REQUEST}")
-    available = available_methods(bundle) + list(ON_REQUEST)
+    available = requestable_methods(bundle)
     if method not in available:
         raise ValueError(f"method {method!r} is not available for bundle {bundle!s}; "
                          f"available: {', '.join(available)}")

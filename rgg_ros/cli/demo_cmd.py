@@ -23,7 +23,7 @@ def add_arguments(p) -> None:
 
     p.add_argument("--env", default=DEFAULT_ENV)
     p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle of --env)")
-    p.add_argument("--method", help="diffuser, rgg or rgg+ (default: the best the bundle supports)")
+    p.add_argument("--method", help="diffuser, rgg, rgg+ or gap-rank (default: the best the bundle supports)")
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES)
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i, as rgg eval")
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
@@ -35,13 +35,13 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from rgg_ros.bundle import bundle_hash
-    from rgg_ros.methods import available_methods, best_method, sampler_config
+    from rgg_ros.methods import best_method, requestable_methods, sampler_config
     from rgg_ros.nodes.closed_loop import ClosedLoopConfig, run_closed_loop
 
     if args.episodes < 1:
         raise ValueError("--episodes must be at least 1")
     bundle = args.bundle or args.env
-    methods = available_methods(bundle)            # BundleError (a ValueError) if it is missing
+    methods = requestable_methods(bundle)          # BundleError (a ValueError) if it is missing
     method = args.method or best_method(bundle)
     if method not in methods:   # refused here, before any process starts
         raise ValueError(f"method {method!r} is not available for bundle {bundle}; available: {', '.join(methods)}")
