@@ -24,9 +24,10 @@ from sim_bridge.envs.geometry import MazeGeometry
 
 # dg: discriminator guidance; realism / rarity: unguided samples ranked by that score of the real
 # data manifold (the appendix's selection baselines, they need the dataset at planning time);
-# gap-rank: unguided samples ranked by their measured restoration gap (no predictor, no data)
-METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "gap-rank")
-RANKING_METHODS = ("realism", "rarity", "gap-rank")
+# knn: the same by the mean distance to the k nearest real windows; gap-rank: unguided samples
+# ranked by their measured restoration gap (no predictor, no data)
+METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank")
+RANKING_METHODS = ("realism", "rarity", "knn", "gap-rank")
 
 
 RGG_PLUS_DEFAULT_LAMBDA = 3.0  # the paper's lambda for Maze2D Large and U-Maze

@@ -10,8 +10,8 @@ import json
 from pathlib import Path
 
 HELP = "closed-loop evaluation in the simulator (results JSON + PNG)"
-PLANNERS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "gap-rank", "expert")
-SELECTING = ("rgg", "rgg+", "dg", "realism", "rarity", "gap-rank")  # 8 candidates per plan by default
+PLANNERS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank", "expert")
+SELECTING = ("rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank")  # 8 candidates per plan by default
 
 
 def add_arguments(p) -> None:
@@ -27,7 +27,7 @@ def add_arguments(p) -> None:
     p.add_argument("--batch-size", type=int, default=50)
     p.add_argument("--gap-bundle", help="gap predictor bundle (default: <bundle>-gap)")
     p.add_argument("--n-samples", type=int, help="candidates per plan (default 1 for diffuser, 8 for the others)")
-    p.add_argument("--data", help="dataset .npz of the realism / rarity rankings (default data/<env>.npz)")
+    p.add_argument("--data", help="dataset .npz of the realism / rarity / knn rankings (default data/<env>.npz)")
     p.add_argument("--alpha", type=float, default=0.05)
     p.add_argument("--beta", type=float, default=1.0)
     p.add_argument("--lambda", dest="lam", type=float, help="RGG+ lambda (default 3.0 for rgg+, 0 for rgg)")

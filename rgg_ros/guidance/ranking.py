@@ -3,7 +3,8 @@ baselines) or by the measured restoration gap.
 
 Realism and rarity need the real data at planning time: the k-NN hyperspheres of real dataset
 windows (``sample_quality.RealManifold``) score every candidate, and the planner keeps the most
-real (highest realism score) or the most common (lowest rarity score) one. ``gap-rank`` keeps the
+real (highest realism score), the most common (lowest rarity score) or the closest (lowest mean
+distance to its k nearest real windows, ``knn``: not in the paper) one. ``gap-rank`` keeps the
 candidate with the lowest restoration gap itself (eq. restoration gap, ``GapConfig``): no data
 and no gap predictor, at the price of restoring every candidate (about 0.6 s for 8 Large plans
 on one core). No guidance in any of them.
@@ -18,10 +19,11 @@ from rgg_ros.diffuser_model import inpainting_conditions
 from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
 from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, real_windows, window_features
 
-RANKINGS = ("realism", "rarity")
+RANKINGS = ("realism", "rarity", "knn")
+SCORE_KEY = {"realism": "realism", "rarity": "rarity", "knn": "knn_distance"}  # RealManifold.scores keys
 GAP_RANKING = "gap-rank"
 # badness = sign * score, lower is better: realism is the one score where higher means more real
-BADNESS_SIGN = {"realism": -1.0, "rarity": 1.0}
+BADNESS_SIGN = {"realism": -1.0, "rarity": 1.0, "knn": 1.0}
 
 
 def fit_real_manifold(arrays: dict, knots: int, stride: int, normalizer, cfg: QualityConfig = QualityConfig(),
@@ -45,7 +47,7 @@ class QualityRanker:
     def badness(self, x: torch.Tensor) -> np.ndarray:
         """(N,) sign * score of normalized plans (N, K, C); the planner keeps the argmin."""
         feats = window_features(x[..., self.action_dim:].detach(), self.manifold.cfg.features)
-        return BADNESS_SIGN[self.score] * self.manifold.scores(feats)[self.score].astype(np.float64)
+        return BADNESS_SIGN[self.score] * self.manifold.scores(feats)[SCORE_KEY[self.score]].astype(np.float64)
 
 
 class GapRanker:

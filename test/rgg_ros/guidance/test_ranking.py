@@ -17,7 +17,7 @@ def _manifold(n_real=200):
     return RealManifold(window_features(torch.cat([real, torch.zeros(n_real, 4, 2)], -1), "positions"), cfg)
 
 
-@pytest.mark.parametrize("score", ["realism", "rarity"])
+@pytest.mark.parametrize("score", ["realism", "rarity", "knn"])
 def test_ranker_prefers_the_candidate_on_the_real_manifold(score):
     ranker = QualityRanker(_manifold(), score)
     candidates = torch.zeros(3, 4, 4)
@@ -31,7 +31,7 @@ def test_ranker_prefers_the_candidate_on_the_real_manifold(score):
 
 def test_unknown_ranking_score_is_refused():
     with pytest.raises(ValueError, match="unknown ranking score"):
-        QualityRanker(_manifold(), "knn")
+        QualityRanker(_manifold(), "lof")
 
 
 def test_ranking_planner_keeps_the_best_ranked_candidate(tiny_bundle, tmp_path):
