@@ -6,8 +6,9 @@ and half from above (the official code's balanced split), so rare high-gap plans
 
 ``target="task_relative"`` (a deviation, for labels with several candidates per task) regresses
 the gap minus the mean gap of the plan's task: G then learns how plans of one start/goal pair
-differ, not how hard the pair is (which no sampler step can change). Its held-out plans are then
-whole tasks, and the within-task artifact AUROC is reported beside the pooled one.
+differ, not how hard the pair is (which no sampler step can change). With several candidates per
+task the held-out plans are whole tasks, and the within-task artifact AUROC is reported beside
+the pooled one.
 """
 from __future__ import annotations
 
@@ -57,7 +58,9 @@ def train_gap_predictor(planner, labels_dir: str | Path, train_cfg: TrainConfig,
     plans = torch.from_numpy(labels["plans"])
     gaps = torch.from_numpy(labels["gaps"])
     n = len(gaps)
-    holdout, train = holdout_split(n, task if target == "task_relative" else None, train_cfg.seed)
+    # several candidates per task: hold out whole tasks, so no held-out plan's task was trained on
+    several = manifest["label_config"].get("candidates_per_task", 1) > 1
+    holdout, train = holdout_split(n, task if several else None, train_cfg.seed)
     median = float(np.median(labels["gaps"][train]))
     low, high = train[labels["gaps"][train] <= median], train[labels["gaps"][train] > median]
     diffusion = planner.diffusion
