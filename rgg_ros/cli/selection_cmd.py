@@ -85,12 +85,14 @@ def run(args) -> int:
     tasks = result["criteria"]["_tasks"]
     print(f"{args.env}{' multi2d' if args.multi_task else ''}: {n} tasks x {m} candidates; {tasks['mixed']} tasks "
           f"mixed, {tasks['all_artifact']} all artifacts, {tasks['all_clean']} all clean")
+    def fmt(v):
+        return "n/a" if v is None else f"{v:.3f}"
+
     for name, r in result["criteria"].items():
         if name.startswith("_"):
             continue
         extra = "" if "within_task_auroc" not in r else (
-            f"   within-task AUROC {r['within_task_auroc'] if r['within_task_auroc'] is None else round(r['within_task_auroc'], 3)}"
-            f"   pooled AUROC {r['pooled_auroc'] if r['pooled_auroc'] is None else round(r['pooled_auroc'], 3)}")
+            f"   within-task AUROC {fmt(r['within_task_auroc'])}   pooled AUROC {fmt(r['pooled_auroc'])}")
         print(f"  {name:16s} keeps {100 * r['artifact_rate']:5.1f}% artifacts{extra}")
     print(f"wrote {out}")
     return 0
