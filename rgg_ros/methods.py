@@ -1,16 +1,17 @@
 """Which planning methods exist, which a bundle supports, and the one factory that builds them.
 
-Nodes, the demo and benchmarks build planners only through ``make_planner``, so a method is added
-by registering a builder here, without touching any caller. RGG and RGG+ need a gap predictor
-bundle beside the diffusion bundle (``<bundle>-gap``); without one only Diffuser is available.
-Pure python: no ROS here.
+Nodes, the demo, benchmarks and ``rgg eval`` build planners through ``make_planner``, so a method
+is added by registering a builder here, without touching any caller. RGG and RGG+ need a gap
+predictor bundle (``<bundle>-gap`` beside the diffusion bundle, or one named explicitly); without
+one only Diffuser and gap-rank are available. The commands' baselines (DG, the realism / rarity /
+knn rankings) are built here too but not offered by the nodes. Pure python: no ROS here.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable
 
 from rgg_ros.bundle import BundleError, resolve_bundle
 from rgg_ros.planner import Planner, SamplerConfig
@@ -46,6 +47,8 @@ class MethodParams:
     beta: float = DEFAULT_BETA
     lambda_: float = DEFAULT_LAMBDA
     attribution: str = DEFAULT_ATTRIBUTION
+    tv_mode: str = "first_order"  # RGG+: the official code's first-order TV gradient, or "exact"
+    tv_knots: str = "all"         # RGG+: TV over all knots (paper) or the free (not inpainted) ones
     n_samples: int = 0            # 0: the method's default (DEFAULT_SAMPLES)
     gap_threshold: float = DEFAULT_GAP_THRESHOLD
 
@@ -56,6 +59,11 @@ class MethodParams:
                 raise ValueError(f"{name.rstrip('_')} must be a finite number >= 0, got {value!r}")
         if self.attribution not in ATTRIBUTIONS:
             raise ValueError(f"unknown attribution {self.attribution!r}; expected one of {ATTRIBUTIONS}")
+        from rgg_ros.guidance.rgg_guidance import TV_KNOTS, TV_MODES
+
+        if self.tv_mode not in TV_MODES or self.tv_knots not in TV_KNOTS:
+            raise ValueError(f"tv_mode must be one of {TV_MODES} and tv_knots one of {TV_KNOTS}, "
+                             f"got {self.tv_mode!r}, {self.tv_knots!r}")
         if not (isinstance(self.n_samples, int) and 0 <= self.n_samples <= MAX_SAMPLES):
             raise ValueError(f"n_samples must be an integer in [0, {MAX_SAMPLES}] (0: the method's "
                              f"default), got {self.n_samples!r}")
@@ -68,8 +76,8 @@ class MethodParams:
         return self.n_samples or DEFAULT_SAMPLES[method]
 
 
-# (bundle, sampler, params, gap bundle or None) -> planner
-Builder = Callable[[str, SamplerConfig, MethodParams, Optional[str]], Planner]
+# (bundle, sampler, params, gap bundle or None, dataset path or None) -> planner
+Builder = Callable[..., Planner]
 
 
 def gap_bundle_for(bundle) -> str | None:
@@ -87,10 +95,11 @@ def gap_bundle_for(bundle) -> str | None:
 def _guidance(params: MethodParams, lam: float):
     from rgg_ros.guidance.rgg_guidance import RGGConfig
 
-    return RGGConfig(alpha=params.alpha, beta=params.beta, lam=lam, attribution=params.attribution)
+    return RGGConfig(alpha=params.alpha, beta=params.beta, lam=lam, attribution=params.attribution,
+                     tv_mode=params.tv_mode, tv_knots=params.tv_knots)
 
 
-def _build_diffuser(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+def _build_diffuser(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
     # No guidance. With a gap predictor beside the bundle, plans still carry its predicted gap and
     # attribution, so diagnostics can flag artifacts of unguided plans too.
     if gap_bundle is None:
@@ -99,26 +108,41 @@ def _build_diffuser(bundle, sampler: SamplerConfig, params: MethodParams, gap_bu
                                guidance=_guidance(params, lam=0.0))
 
 
-def _build_rgg(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+def _build_rgg(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
     return Planner.from_bundle(bundle, sampler, method="rgg", gap_bundle=gap_bundle,
                                guidance=_guidance(params, lam=0.0))
 
 
-def _build_rgg_plus(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+def _build_rgg_plus(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
     if params.lambda_ <= 0:
         raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain 'rgg')")
     return Planner.from_bundle(bundle, sampler, method="rgg+", gap_bundle=gap_bundle,
                                guidance=_guidance(params, lam=params.lambda_))
 
 
-def _build_gap_rank(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle) -> Planner:
+def _build_gap_rank(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
     return Planner.from_bundle(bundle, sampler, method="gap-rank", gap_bundle=gap_bundle,
                                guidance=_guidance(params, lam=0.0))
 
 
+def _build_dg(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
+    return Planner.from_bundle(bundle, sampler, method="dg", gap_bundle=gap_bundle, guidance=_guidance(params, 0.0))
+
+
+def _ranking_builder(method: str) -> Builder:
+    def build(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
+        return Planner.from_bundle(bundle, sampler, method=method, gap_bundle=gap_bundle,
+                                   guidance=_guidance(params, 0.0), data=data)
+    return build
+
+
 # method -> builder; NEEDS_GAP_PREDICTOR: methods that are available only with a gap bundle.
 BUILDERS: dict[str, Builder] = {"diffuser": _build_diffuser, "rgg": _build_rgg, "rgg+": _build_rgg_plus,
-                                "gap-rank": _build_gap_rank}
+                                "gap-rank": _build_gap_rank, "dg": _build_dg,
+                                **{m: _ranking_builder(m) for m in ("realism", "rarity", "knn")}}
+# Baselines for the evaluation commands, not offered by the nodes: DG needs a `<bundle>-dg`
+# discriminator, the rankings need the dataset (``data``) at planning time.
+COMMAND_ONLY = ("dg", "realism", "rarity", "knn")
 NEEDS_GAP_PREDICTOR = ("rgg", "rgg+")
 
 
@@ -147,21 +171,31 @@ def sampler_config(sampler: str, n_steps: int = 0) -> SamplerConfig:
     return SamplerConfig(sampler, n_steps or None)
 
 
+AUTO_GAP_BUNDLE = "auto"  # make_planner's default: the gap predictor beside the bundle, if any
+
+
 def make_planner(bundle, method: str = "diffuser", sampler: SamplerConfig | None = None,
-                 **params) -> Planner:
+                 gap_bundle=AUTO_GAP_BUNDLE, data=None, **params) -> Planner:
     """A planner for ``bundle`` with ``method``; ``params`` are MethodParams fields (``lambda_``).
 
-    Raises ValueError naming the available methods when ``method`` is not one of them, and when
-    the sampler asks for more steps than the bundle's diffusion has.
+    ``gap_bundle``: "auto" (the ``<bundle>-gap`` beside it, when there is one), None (no gap
+    predictor) or a bundle path; ``data``: the dataset of the realism / rarity / knn rankings
+    (default data/<env>.npz). Raises ValueError naming the available methods when ``method`` is
+    not one of them, and when the sampler asks for more steps than the bundle's diffusion has.
     """
-    if method not in METHODS + ON_REQUEST:
-        raise ValueError(f"unknown method {method!r}; expected one of {METHODS + ON_REQUEST}")
-    available = requestable_methods(bundle)
-    if method not in available:
-        raise ValueError(f"method {method!r} is not available for bundle {bundle!s}; "
-                         f"available: {', '.join(available)}")
+    known = METHODS + ON_REQUEST + COMMAND_ONLY
+    if method not in known:
+        raise ValueError(f"unknown method {method!r}; expected one of {known}")
+    gap = gap_bundle_for(bundle) if gap_bundle == AUTO_GAP_BUNDLE else gap_bundle
+    if gap_bundle == AUTO_GAP_BUNDLE:
+        available = requestable_methods(bundle)
+        if method not in available + list(COMMAND_ONLY):
+            raise ValueError(f"method {method!r} is not available for bundle {bundle!s}; "
+                             f"available: {', '.join(available)}")
+    elif method in NEEDS_GAP_PREDICTOR and gap is None:
+        raise ValueError(f"method {method!r} needs a gap predictor bundle")
     sampler = sampler or SamplerConfig()
-    planner = BUILDERS[method](bundle, sampler, MethodParams(**params), gap_bundle_for(bundle))
+    planner = BUILDERS[method](bundle, sampler, MethodParams(**params), gap, data)
     n_timesteps = planner.config.diffusion.n_timesteps
     if sampler.n_steps is not None and not 1 <= sampler.n_steps <= n_timesteps:
         raise ValueError(f"n_steps={sampler.n_steps}: bundle {bundle!s} has {n_timesteps} diffusion steps")

@@ -30,7 +30,7 @@ def add_arguments(p) -> None:
     p.add_argument("--data", help="dataset .npz of the realism / rarity / knn rankings (default data/<env>.npz)")
     p.add_argument("--alpha", type=float, default=0.05)
     p.add_argument("--beta", type=float, default=1.0)
-    p.add_argument("--lambda", dest="lam", type=float, help="RGG+ lambda (default 3.0 for rgg+, 0 for rgg)")
+    p.add_argument("--lambda", dest="lam", type=float, help="RGG+ lambda (default 3.0, the paper's)")
     p.add_argument("--attribution", default="gradcam", choices=("gradcam", "saliency", "deeplift"))
     p.add_argument("--tv-mode", default="first_order", choices=("first_order", "exact"))
     p.add_argument("--tv-knots", default="all", choices=("all", "free"),
@@ -41,17 +41,23 @@ def add_arguments(p) -> None:
 
 
 def make_planner(args):
+    """The planner of --planner through the one factory nodes use too (``rgg_ros.methods``).
+
+    Diffuser gets no gap predictor unless --gap-bundle names one, so its plans are timed alone.
+    """
     from rgg_ros.evaluation.expert_planner import ExpertPlanner
-    from rgg_ros.guidance.rgg_guidance import RGGConfig
-    from rgg_ros.planner import RGG_PLUS_DEFAULT_LAMBDA, Planner, SamplerConfig
+    from rgg_ros.methods import AUTO_GAP_BUNDLE, DEFAULT_LAMBDA, make_planner as build
+    from rgg_ros.planner import SamplerConfig
 
     bundle = args.bundle or args.env
     method = "diffuser" if args.planner == "expert" else args.planner
-    lam = args.lam if args.lam is not None else (RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
-    guidance = RGGConfig(alpha=args.alpha, beta=args.beta, lam=lam, attribution=args.attribution,
-                         tv_mode=args.tv_mode, tv_knots=args.tv_knots)
-    model = Planner.from_bundle(bundle, SamplerConfig(args.sampler, args.n_steps), method=method,
-                                gap_bundle=args.gap_bundle, guidance=guidance, data=args.data)
+    gap = args.gap_bundle or (None if method == "diffuser" else AUTO_GAP_BUNDLE)
+    lam = DEFAULT_LAMBDA if args.lam is None else args.lam
+    if method == "rgg" and args.lam:
+        raise ValueError(f"--planner rgg has no attribution term; --lambda {args.lam} means --planner rgg+")
+    model = build(bundle, method, SamplerConfig(args.sampler, args.n_steps), gap_bundle=gap, data=args.data,
+                  alpha=args.alpha, beta=args.beta, lambda_=lam, attribution=args.attribution,
+                  tv_mode=args.tv_mode, tv_knots=args.tv_knots)
     if model.config.env != args.env:
         raise ValueError(f"bundle {bundle} was trained for {model.config.env}, not {args.env}")
     if args.planner == "expert":

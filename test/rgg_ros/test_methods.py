@@ -73,3 +73,24 @@ def test_sampler_settings_as_nodes_spell_them(tiny_bundle):
         sampler_config("ddpm", 8)
     with pytest.raises(ValueError, match="has 8 diffusion steps"):
         make_planner(tiny_bundle, "diffuser", sampler_config("ddim", 9))
+
+
+def test_explicit_gap_bundle_none_and_command_only_methods(tiny_bundle, gapped_bundle, tmp_path):
+    from rgg_ros.guidance.gap_bundle import default_gap_bundle
+    from sim_bridge.data.collect import collect_maze2d
+    from sim_bridge.data.dataset_io import save_dataset
+
+    sampler = SamplerConfig("ddim", 2)
+    # a gap bundle named explicitly makes RGG available beside a bundle that has none of its own
+    plan = make_planner(tiny_bundle, "rgg", sampler, gap_bundle=default_gap_bundle(str(gapped_bundle)),
+                        tv_knots="free").plan(START, GOAL, n_samples=2)
+    assert plan.method == "rgg" and plan.predicted_gap is not None
+    assert make_planner(gapped_bundle, "diffuser", sampler, gap_bundle=None).gap_predictor is None
+    with pytest.raises(ValueError, match="needs a gap predictor bundle"):
+        make_planner(gapped_bundle, "rgg", sampler, gap_bundle=None)
+    arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
+    data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
+    ranked = make_planner(tiny_bundle, "knn", sampler, data=data)
+    assert ranked.method == "knn" and ranked.ranker.score == "knn"
+    with pytest.raises(ValueError, match="tv_mode must be one of"):
+        MethodParams(tv_mode="second_order")
