@@ -1,7 +1,7 @@
 """Which planning methods exist, which a bundle supports, and the one factory that builds them.
 
 Nodes, the demo, benchmarks and ``rgg eval`` build planners through ``make_planner``, so a method
-is added by registering a builder here, without touching any caller. RGG and RGG+ need a gap
+is added here, without touching any caller. RGG and RGG+ need a gap
 predictor bundle (``<bundle>-gap`` beside the diffusion bundle, or one named explicitly); without
 one only Diffuser and gap-rank are available. The commands' baselines (DG, the realism / rarity /
 knn rankings) are built here too but not offered by the nodes. Pure python: no ROS here.
@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from rgg_ros.bundle import BundleError, resolve_bundle
 from rgg_ros.planner import Planner, SamplerConfig
@@ -76,10 +75,6 @@ class MethodParams:
         return self.n_samples or DEFAULT_SAMPLES[method]
 
 
-# (bundle, sampler, params, gap bundle or None, dataset path or None) -> planner
-Builder = Callable[..., Planner]
-
-
 def gap_bundle_for(bundle) -> str | None:
     """The gap predictor shipped beside ``bundle`` (``<bundle>-gap``), if there is one."""
     from rgg_ros.guidance.gap_bundle import default_gap_bundle
@@ -99,58 +94,28 @@ def _guidance(params: MethodParams, lam: float):
                      tv_mode=params.tv_mode, tv_knots=params.tv_knots)
 
 
-def _build_diffuser(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
-    # No guidance. With a gap predictor beside the bundle, plans still carry its predicted gap and
-    # attribution, so diagnostics can flag artifacts of unguided plans too.
-    if gap_bundle is None:
-        return Planner.from_bundle(bundle, sampler)
-    return Planner.from_bundle(bundle, sampler, method="diffuser", gap_bundle=gap_bundle,
-                               guidance=_guidance(params, lam=0.0))
-
-
-def _build_rgg(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
-    return Planner.from_bundle(bundle, sampler, method="rgg", gap_bundle=gap_bundle,
-                               guidance=_guidance(params, lam=0.0))
-
-
-def _build_rgg_plus(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
-    if params.lambda_ <= 0:
+def _build(bundle, method: str, sampler: SamplerConfig, params: MethodParams, gap_bundle, data) -> Planner:
+    """Every method loads through Planner.from_bundle; only RGG+ takes lambda. With a gap predictor
+    (beside the bundle or named), plans of any method carry its predicted gap and attribution, so
+    diagnostics can flag artifacts of unguided plans too; without one Diffuser is the bare model."""
+    if method == "rgg+" and params.lambda_ <= 0:
         raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain 'rgg')")
-    return Planner.from_bundle(bundle, sampler, method="rgg+", gap_bundle=gap_bundle,
-                               guidance=_guidance(params, lam=params.lambda_))
+    lam = params.lambda_ if method == "rgg+" else 0.0
+    return Planner.from_bundle(bundle, sampler, method=method, gap_bundle=gap_bundle,
+                               guidance=_guidance(params, lam), data=data)
 
 
-def _build_gap_rank(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
-    return Planner.from_bundle(bundle, sampler, method="gap-rank", gap_bundle=gap_bundle,
-                               guidance=_guidance(params, lam=0.0))
-
-
-def _build_dg(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
-    return Planner.from_bundle(bundle, sampler, method="dg", gap_bundle=gap_bundle, guidance=_guidance(params, 0.0))
-
-
-def _ranking_builder(method: str) -> Builder:
-    def build(bundle, sampler: SamplerConfig, params: MethodParams, gap_bundle, data=None) -> Planner:
-        return Planner.from_bundle(bundle, sampler, method=method, gap_bundle=gap_bundle,
-                                   guidance=_guidance(params, 0.0), data=data)
-    return build
-
-
-# method -> builder; NEEDS_GAP_PREDICTOR: methods that are available only with a gap bundle.
-BUILDERS: dict[str, Builder] = {"diffuser": _build_diffuser, "rgg": _build_rgg, "rgg+": _build_rgg_plus,
-                                "gap-rank": _build_gap_rank, "dg": _build_dg,
-                                **{m: _ranking_builder(m) for m in ("realism", "rarity", "knn")}}
+NEEDS_GAP_PREDICTOR = ("rgg", "rgg+")
 # Baselines for the evaluation commands, not offered by the nodes: DG needs a `<bundle>-dg`
 # discriminator, the rankings need the dataset (``data``) at planning time.
 COMMAND_ONLY = ("dg", "realism", "rarity", "knn")
-NEEDS_GAP_PREDICTOR = ("rgg", "rgg+")
 
 
 def available_methods(bundle) -> list[str]:
     """Methods this bundle can plan with, weakest first. Raises BundleError for a missing bundle."""
     resolve_bundle(bundle)
     has_gap = gap_bundle_for(bundle) is not None
-    return [m for m in METHODS if m in BUILDERS and (has_gap or m not in NEEDS_GAP_PREDICTOR)]
+    return [m for m in METHODS if has_gap or m not in NEEDS_GAP_PREDICTOR]
 
 
 def requestable_methods(bundle) -> list[str]:
@@ -195,7 +160,7 @@ def make_planner(bundle, method: str = "diffuser", sampler: SamplerConfig | None
     elif method in NEEDS_GAP_PREDICTOR and gap is None:
         raise ValueError(f"method {method!r} needs a gap predictor bundle")
     sampler = sampler or SamplerConfig()
-    planner = BUILDERS[method](bundle, sampler, MethodParams(**params), gap, data)
+    planner = _build(bundle, method, sampler, MethodParams(**params), gap, data)
     n_timesteps = planner.config.diffusion.n_timesteps
     if sampler.n_steps is not None and not 1 <= sampler.n_steps <= n_timesteps:
         raise ValueError(f"n_steps={sampler.n_steps}: bundle {bundle!s} has {n_timesteps} diffusion steps")

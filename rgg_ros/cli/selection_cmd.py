@@ -38,12 +38,12 @@ def run(args) -> int:
     from rgg_ros.bundle import BundleError
     from rgg_ros.evaluation.gap_detection import conditions_of
     from rgg_ros.evaluation.maze2d_eval import EvalConfig, episode_starts_goals
-    from rgg_ros.evaluation.selection_study import badness_of, candidates_for_tasks, selection_rates
+    from rgg_ros.evaluation.selection_study import candidates_for_tasks, selection_rates
     from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle, default_gap_bundle,
                                              load_gap_predictor)
     from rgg_ros.guidance.ranking import fit_real_manifold
     from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
-    from rgg_ros.guidance.sample_quality import window_features
+    from rgg_ros.guidance.sample_quality import badness, window_features
     from rgg_ros.planner import Planner, SamplerConfig
     from sim_bridge.data.dataset_io import load_dataset
     from sim_bridge.envs.maze2d import Maze2DEnv
@@ -75,7 +75,7 @@ def run(args) -> int:
             scores["discriminator"] = disc(flat, torch.zeros(len(flat), dtype=torch.long)).numpy()
     except BundleError:
         pass  # no discriminator trained for this bundle
-    criteria = {k: badness_of(k, v).reshape(n, m) for k, v in scores.items()}
+    criteria = {k: badness(k, v).reshape(n, m) for k, v in scores.items()}
     result = {"env": args.env, "multi_task": args.multi_task, "bundle_sha256": planner.bundle_id,
               "gap_bundle_sha256": planner.gap_bundle_id, "tasks": n, "candidates": m, "seed": args.seed,
               "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact)}

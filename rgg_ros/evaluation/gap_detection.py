@@ -18,15 +18,14 @@ from tqdm import tqdm
 from rgg_ros.diffuser_model import inpainting_conditions
 from rgg_ros.guidance import ranking
 from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
-from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, auroc_with_ci, window_features
+from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, auroc_with_ci, badness, window_features
 from rgg_ros.trajectory import interpolate_waypoints
 
 PLAN_BATCH = 250                    # plans sampled per denoise call (bounds memory at 96 knots)
 TOP_K_PERCENTS = tuple(range(10, 101, 10))
-# badness = sign * score: realism is the one metric where higher means more real. path_cells
-# (grid shortest path from start to goal) is no detector: it shows how much of a metric's ranking
-# is just trip length, which the score of an executed plan depends on too
-BADNESS_SIGN = {"restoration_gap": 1.0, "realism": -1.0, "rarity": 1.0, "knn_distance": 1.0, "path_cells": 1.0}
+# Every metric enters as its badness (sample_quality.badness: realism negated). path_cells (grid
+# shortest path from start to goal) is no detector: it shows how much of a metric's ranking is
+# just trip length, which the score of an executed plan depends on too
 METRIC_LABELS = {"restoration_gap": "restoration gap", "realism": "negative realism",
                  "rarity": "rarity", "knn_distance": "k-NN distance", "path_cells": "path length (cells)"}
 
@@ -156,10 +155,6 @@ def execution_summary(executed: dict, artifact: np.ndarray, metrics: dict[str, n
             m: top_k_curve(badness(m, v), executed["score"]) for m, v in metrics.items()},
         "top_k_wall_contact": {m: top_k_curve(badness(m, v), contact) for m, v in metrics.items()},
     }
-
-
-def badness(metric: str, values: np.ndarray) -> np.ndarray:
-    return BADNESS_SIGN[metric] * np.asarray(values, dtype=np.float64)
 
 
 def detection_aurocs(metrics: dict[str, np.ndarray], artifact: np.ndarray, n_boot: int = 1000,

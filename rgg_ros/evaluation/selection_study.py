@@ -17,10 +17,6 @@ import torch
 
 from rgg_ros.guidance.sample_quality import auroc, within_task_auroc
 
-# badness = sign * score (lower = kept); realism is the one score where higher means more real
-CRITERIA_SIGN = {"predicted_gap": 1.0, "restoration_gap": 1.0, "realism": -1.0, "rarity": 1.0,
-                 "knn_distance": 1.0, "discriminator": -1.0}
-
 
 def selection_rates(criteria: dict[str, np.ndarray], artifact: np.ndarray) -> dict:
     """Per criterion: artifact rate of the kept candidate and both AUROCs; plus first and oracle."""
@@ -37,10 +33,6 @@ def selection_rates(criteria: dict[str, np.ndarray], artifact: np.ndarray) -> di
                      "pooled_auroc": auroc(badness.ravel(), artifact.ravel()) if pooled_ok else None}
     return out | {"_tasks": {"n": n, "mixed": int(mixed.sum()), "all_artifact": int(artifact.all(axis=1).sum()),
                              "all_clean": int((~artifact).all(axis=1).sum())}}
-
-
-def badness_of(name: str, scores: np.ndarray) -> np.ndarray:
-    return CRITERIA_SIGN[name] * np.asarray(scores, dtype=np.float64)
 
 
 def candidates_for_tasks(planner, starts: np.ndarray, goals: np.ndarray, n_candidates: int, seed: int,

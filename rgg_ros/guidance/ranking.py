@@ -17,13 +17,11 @@ import torch
 from rgg_ros.data.windows import WindowSampler
 from rgg_ros.diffuser_model import inpainting_conditions
 from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
-from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, real_windows, window_features
+from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, badness, real_windows, window_features
 
 RANKINGS = ("realism", "rarity", "knn")
 SCORE_KEY = {"realism": "realism", "rarity": "rarity", "knn": "knn_distance"}  # RealManifold.scores keys
 GAP_RANKING = "gap-rank"
-# badness = sign * score, lower is better: realism is the one score where higher means more real
-BADNESS_SIGN = {"realism": -1.0, "rarity": 1.0, "knn": 1.0}
 
 
 def fit_real_manifold(arrays: dict, knots: int, stride: int, normalizer, cfg: QualityConfig = QualityConfig(),
@@ -45,9 +43,10 @@ class QualityRanker:
         self.action_dim = action_dim
 
     def badness(self, x: torch.Tensor) -> np.ndarray:
-        """(N,) sign * score of normalized plans (N, K, C); the planner keeps the argmin."""
+        """(N,) badness of normalized plans (N, K, C); the planner keeps the argmin."""
         feats = window_features(x[..., self.action_dim:].detach(), self.manifold.cfg.features)
-        return BADNESS_SIGN[self.score] * self.manifold.scores(feats)[SCORE_KEY[self.score]].astype(np.float64)
+        key = SCORE_KEY[self.score]
+        return badness(key, self.manifold.scores(feats)[key])
 
 
 class GapRanker:

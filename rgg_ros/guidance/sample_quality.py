@@ -201,3 +201,14 @@ def within_task_auroc(badness: np.ndarray, artifact: np.ndarray) -> float | None
             wins += float((diff > 0).sum() + 0.5 * (diff == 0).sum())
             pairs += diff.size
     return wins / pairs if pairs else None
+
+
+# Scores where higher means more real (the realism score, a discriminator's log-odds); every other
+# score (gaps, rarity, distances) already grows with how likely a plan is an artifact.
+HIGHER_IS_REAL = ("realism", "discriminator")
+
+
+def badness(name: str, scores) -> np.ndarray:
+    """A score as a badness (higher = more likely an artifact; a selector keeps the lowest)."""
+    s = np.asarray(scores, dtype=np.float64)
+    return -s if name in HIGHER_IS_REAL else s

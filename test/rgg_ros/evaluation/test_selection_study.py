@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from rgg_ros.cli.main import main
-from rgg_ros.evaluation.selection_study import badness_of, selection_rates
+from rgg_ros.evaluation.selection_study import selection_rates
+from rgg_ros.guidance.sample_quality import badness as badness_of
 from rgg_ros.guidance.sample_quality import within_task_auroc
 from sim_bridge.data.collect import collect_maze2d
 from sim_bridge.data.dataset_io import save_dataset
