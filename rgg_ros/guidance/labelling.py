@@ -4,7 +4,7 @@ Plans are drawn from dataset start/goal pairs: the start is a random recorded st
 random recorded expert goal (at rest), so the pairs cover the situations the data covers. Each
 chunk is generated from its own seed and written atomically (temporary file, then rename), so a
 killed run loses at most the chunk in progress and a re-run skips every finished chunk; the same
-command always produces the same chunks.
+command always produces the same chunks, and a re-run with a larger ``plans`` extends the folder.
 
 ``candidates_per_task`` > 1 draws several plans for each start/goal pair (a "task", recorded per
 plan), so a gap predictor can be taught how plans *of one task* differ (``rgg train gap-predictor
@@ -96,6 +96,9 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
         old = json.loads(mpath.read_text())
         # fields added later take their defaults in folders written before them
         old["label_config"] = asdict(LabelConfig()) | old["label_config"]
+        # the plan count may grow: chunk i depends only on (seed, i), so a larger run extends a
+        # smaller one with exactly the chunks it would have written itself
+        old["label_config"]["plans"] = cfg.plans
         for key in ("bundle_sha256", "data_sha256", "label_config", "gap_config", "sampler"):
             if old[key] != manifest[key]:
                 raise ValueError(f"{out}: existing labels were made with another {key} "

@@ -36,6 +36,20 @@ def test_labelling_writes_chunks_and_a_rerun_redoes_only_missing_ones(setup, tmp
     assert manifest["bundle_sha256"] == planner.bundle_id
 
 
+def test_a_larger_run_extends_a_finished_one_with_the_same_chunks(setup, tmp_path):
+    planner, arrays = setup
+    small, large = LabelConfig(plans=4, chunk_size=4, batch_size=4, seed=1), CFG
+    label_plans(planner, arrays, "hash", tmp_path / "grown", small, GAP, progress=False)
+    first = chunk_path(tmp_path / "grown", 0).read_bytes()
+    manifest = label_plans(planner, arrays, "hash", tmp_path / "grown", large, GAP, progress=False)
+    label_plans(planner, arrays, "hash", tmp_path / "direct", large, GAP, progress=False)
+    assert chunk_path(tmp_path / "grown", 0).read_bytes() == first
+    assert manifest["label_config"]["plans"] == 12 and len(manifest["chunks"]) == 3
+    grown, _ = load_labels(tmp_path / "grown")
+    direct, _ = load_labels(tmp_path / "direct")
+    assert np.array_equal(grown["plans"], direct["plans"]) and np.array_equal(grown["gaps"], direct["gaps"])
+
+
 def test_labels_from_other_settings_are_refused(setup, tmp_path):
     planner, arrays = setup
     label_plans(planner, arrays, "hash", tmp_path, CFG, GAP, progress=False)
