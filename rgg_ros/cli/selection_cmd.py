@@ -6,6 +6,8 @@ rgg selection --env maze2d-large --bundle B --tasks 200 --candidates 8 --seed 30
     gap bundle), the restoration gap, realism, rarity, the k-NN distance and, when a `-dg` bundle
     exists, the discriminator; prints and writes the artifact rate of the candidate each criterion
     keeps, its within-task AUROC and its pooled AUROC, beside the first candidate and the oracle.
+    --guided-alpha A also draws the candidates with RGG guidance (alpha A, same noise) and reports
+    what the gradient alone does to them: artifact rate, predicted gap, length, flips.
 """
 from __future__ import annotations
 
@@ -27,6 +29,8 @@ def add_arguments(p) -> None:
     p.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
     p.add_argument("--n-steps", type=int, default=8)
     p.add_argument("--no-restoration-gap", action="store_true", help="skip the (slow) true gap")
+    p.add_argument("--guided-alpha", type=float, default=0.0,
+                   help="> 0: also draw RGG-guided candidates with this alpha (same noise) and compare")
     p.add_argument("--out", required=True)
     p.add_argument("--threads", type=int, default=1)
 
@@ -79,6 +83,9 @@ def run(args) -> int:
     result = {"env": args.env, "multi_task": args.multi_task, "bundle_sha256": planner.bundle_id,
               "gap_bundle_sha256": planner.gap_bundle_id, "tasks": n, "candidates": m, "seed": args.seed,
               "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact)}
+    if args.guided_alpha > 0:
+        result["guidance"] = _guidance_effect(args, planner, sampler, starts, goals, x, artifact,
+                                              scores["predicted_gap"].reshape(n, m))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))
@@ -94,5 +101,39 @@ def run(args) -> int:
         extra = "" if "within_task_auroc" not in r else (
             f"   within-task AUROC {fmt(r['within_task_auroc'])}   pooled AUROC {fmt(r['pooled_auroc'])}")
         print(f"  {name:16s} keeps {100 * r['artifact_rate']:5.1f}% artifacts{extra}")
+    if "guidance" in result:
+        _print_guidance(result["guidance"])
     print(f"wrote {out}")
     return 0
+
+
+def _guidance_effect(args, planner, sampler, starts, goals, x, artifact, predicted_gap) -> dict:
+    """Guided candidates from the same seed beside the unguided ones (selection_study.guidance_effect)."""
+    from rgg_ros.evaluation.selection_study import candidates_for_tasks, guidance_effect, path_lengths
+    from rgg_ros.methods import make_planner
+
+    guided = make_planner(args.bundle or args.env, "rgg", sampler, gap_bundle=args.gap_bundle or "auto",
+                          alpha=args.guided_alpha)
+    n, m = artifact.shape
+    xg, crossings = candidates_for_tasks(guided, starts, goals, m, args.seed, guide=guided.guide)
+
+    def side(xs, art, gap=None):
+        if gap is None:
+            gap = planner.score_candidates(xs.reshape(n * m, *xs.shape[2:]))[0].reshape(n, m)
+        world = planner.normalizer.unnormalize(xs.numpy()).astype(float)
+        return {"artifact": art, "length": path_lengths(world), "predicted_gap": gap}
+
+    effect = guidance_effect(side(x, artifact, predicted_gap), side(xg, crossings.any(axis=-1)))
+    return {"alpha": args.guided_alpha} | effect
+
+
+def _print_guidance(g: dict) -> None:
+    print(f"  RGG guidance, alpha {g['alpha']:g}, same noise:")
+    for name in ("unguided", "guided"):
+        r = g[name]
+        print(f"    {name:9s} candidates {100 * r['candidate_artifact_rate']:5.1f}% artifacts, predicted gap "
+              f"{r['mean_predicted_gap']:.3f}, length {r['mean_length']:.2f}; lowest predicted gap keeps "
+              f"{100 * r['kept_artifact_rate']:5.1f}% artifacts")
+    f = g["flips"]
+    print(f"    guidance turned {100 * f['clean_to_artifact']:.1f}% of candidates from clean into crossing, "
+          f"{100 * f['artifact_to_clean']:.1f}% from crossing into clean")

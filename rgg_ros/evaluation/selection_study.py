@@ -9,6 +9,8 @@ For the same unguided Diffuser candidates this scores every criterion by
 - the within-task AUROC: over pairs (artifact, clean) of candidates of one task, how often the
   artifact is ranked worse (ties count half),
 - the pooled AUROC over all candidates, as `rgg gaps` measures it.
+``guidance_effect`` then sets guided candidates (same tasks, same noise) beside the unguided
+ones, separating what RGG's gradient does to the candidates from what its selection does.
 """
 from __future__ import annotations
 
@@ -36,17 +38,43 @@ def selection_rates(criteria: dict[str, np.ndarray], artifact: np.ndarray) -> di
 
 
 def candidates_for_tasks(planner, starts: np.ndarray, goals: np.ndarray, n_candidates: int, seed: int,
-                         batch_tasks: int = 25) -> tuple[torch.Tensor, np.ndarray]:
-    """Unguided candidates (tasks, M, K, C) normalized and their wall crossings (tasks, M, K-1)."""
+                         batch_tasks: int = 25, guide=None) -> tuple[torch.Tensor, np.ndarray]:
+    """Candidates (tasks, M, K, C) normalized and their wall crossings (tasks, M, K-1); unguided
+    unless a ``guide`` (e.g. a guided planner's ``planner.guide``) is given."""
     xs = []
     gen = torch.Generator().manual_seed(int(seed))
     for s in range(0, len(starts), batch_tasks):
         st = np.stack([planner.check_start(v) for v in starts[s:s + batch_tasks]])
         gl = np.stack([planner.check_goal(v) for v in goals[s:s + batch_tasks]])
         cond = planner.conditions(np.repeat(st, n_candidates, 0), np.repeat(gl, n_candidates, 0))
-        x, _ = planner.sample_normalized(cond, len(st) * n_candidates, gen)
+        x, _ = planner.sample_normalized(cond, len(st) * n_candidates, gen, guide=guide)
         xs.append(x.reshape(len(st), n_candidates, *x.shape[1:]))
     x = torch.cat(xs)
     world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
     crossings = planner.geometry.segment_hits_wall(world[..., :-1, :2], world[..., 1:, :2])
     return x, crossings
+
+
+def path_lengths(world: np.ndarray) -> np.ndarray:
+    """Length of each plan's polyline in world units, (...,) for plans (..., K, >=2)."""
+    return np.linalg.norm(np.diff(world[..., :2], axis=-2), axis=-1).sum(-1)
+
+
+def guidance_effect(unguided: dict, guided: dict) -> dict:
+    """Candidates drawn with and without guidance from the same noise, side by side.
+
+    Each side: ``artifact`` (tasks, M) bool, ``predicted_gap`` (tasks, M), ``length`` (tasks, M).
+    Returns per side the candidates' artifact rate, mean predicted gap and mean length, the
+    artifact rate of the candidate with the lowest predicted gap (RGG's pick), and the flips:
+    candidates that guidance turned from clean into crossing and back.
+    """
+    out = {}
+    for name, side in (("unguided", unguided), ("guided", guided)):
+        n = len(side["artifact"])
+        kept = side["predicted_gap"].argmin(axis=1)
+        out[name] = {"candidate_artifact_rate": float(side["artifact"].mean()),
+                     "mean_predicted_gap": float(side["predicted_gap"].mean()),
+                     "mean_length": float(side["length"].mean()),
+                     "kept_artifact_rate": float(side["artifact"][np.arange(n), kept].mean())}
+    a, b = unguided["artifact"], guided["artifact"]
+    return out | {"flips": {"clean_to_artifact": float((~a & b).mean()), "artifact_to_clean": float((a & ~b).mean())}}

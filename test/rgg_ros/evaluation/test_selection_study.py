@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rgg_ros.cli.main import main
-from rgg_ros.evaluation.selection_study import selection_rates
+from rgg_ros.evaluation.selection_study import guidance_effect, path_lengths, selection_rates
 from rgg_ros.guidance.sample_quality import badness as badness_of
 from rgg_ros.guidance.sample_quality import within_task_auroc
 from sim_bridge.data.collect import collect_maze2d
@@ -33,6 +33,20 @@ def test_selection_rates_against_first_oracle_and_random():
     assert badness_of("realism", [1.0, 2.0]).tolist() == [-1.0, -2.0]
 
 
+def test_guidance_effect_counts_flips_and_rgg_pick():
+    unguided = {"artifact": np.array([[True, False], [False, False]]), "predicted_gap": np.array([[1.0, 2.0], [0.5, 0.1]]),
+                "length": np.array([[3.0, 5.0], [2.0, 2.0]])}
+    guided = {"artifact": np.array([[False, False], [True, False]]), "predicted_gap": np.array([[0.5, 1.0], [0.1, 0.4]]),
+              "length": np.array([[2.0, 4.0], [1.0, 1.0]])}
+    e = guidance_effect(unguided, guided)
+    assert e["unguided"]["kept_artifact_rate"] == pytest.approx(0.5)   # task 0 keeps the crossing
+    assert e["guided"]["kept_artifact_rate"] == pytest.approx(0.5)     # task 1 keeps the new crossing
+    assert e["guided"]["mean_length"] == pytest.approx(2.0) and e["unguided"]["candidate_artifact_rate"] == 0.25
+    assert e["flips"] == {"clean_to_artifact": 0.25, "artifact_to_clean": 0.25}
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    assert path_lengths(square[None]) == pytest.approx([2.0])
+
+
 def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path):
     arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
     data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
@@ -43,5 +57,13 @@ def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path
     res = json.loads(out.read_text())
     assert res["tasks"] == 6 and res["candidates"] == 3
     assert {"first", "oracle", "predicted_gap", "restoration_gap", "realism", "rarity"} <= set(res["criteria"])
+    assert "guidance" not in res
+    assert main(["selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "4",
+                 "--candidates", "2", "--sampler", "ddim", "--n-steps", "2", "--data", str(data),
+                 "--no-restoration-gap", "--guided-alpha", "50", "--out", str(out)]) == 0
+    g = json.loads(out.read_text())["guidance"]
+    assert g["alpha"] == 50 and set(g) == {"alpha", "unguided", "guided", "flips"}
+    # the same noise: only the gradient differs, and it lowers the predicted gap
+    assert g["guided"]["mean_predicted_gap"] < g["unguided"]["mean_predicted_gap"]
     assert main(["selection", "--env", "maze2d-large", "--bundle", str(tiny_bundle_with_gap), "--tasks", "2",
                  "--data", str(data), "--out", str(out)]) == 2
