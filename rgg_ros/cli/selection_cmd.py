@@ -42,7 +42,7 @@ def run(args) -> int:
     from rgg_ros.bundle import BundleError
     from rgg_ros.evaluation.gap_detection import conditions_of
     from rgg_ros.evaluation.maze2d_eval import EvalConfig, episode_starts_goals
-    from rgg_ros.evaluation.selection_study import candidates_for_tasks, selection_rates
+    from rgg_ros.evaluation.selection_study import arrival_fraction, candidates_for_tasks, selection_rates
     from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle, default_gap_bundle,
                                              load_gap_predictor)
     from rgg_ros.guidance.ranking import fit_real_manifold
@@ -80,9 +80,11 @@ def run(args) -> int:
     except BundleError:
         pass  # no discriminator trained for this bundle
     criteria = {k: badness(k, v).reshape(n, m) for k, v in scores.items()}
+    world = planner.normalizer.unnormalize(x.numpy()).astype(float)
+    arrival = arrival_fraction(world, np.asarray(goals, dtype=float)[:, None, :2], env.goal_radius)
     result = {"env": args.env, "multi_task": args.multi_task, "bundle_sha256": planner.bundle_id,
               "gap_bundle_sha256": planner.gap_bundle_id, "tasks": n, "candidates": m, "seed": args.seed,
-              "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact)}
+              "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact, arrival)}
     if args.guided_alpha > 0:
         result["guidance"] = _guidance_effect(args, planner, sampler, starts, goals, x, artifact,
                                               scores["predicted_gap"].reshape(n, m))
@@ -100,6 +102,8 @@ def run(args) -> int:
             continue
         extra = "" if "within_task_auroc" not in r else (
             f"   within-task AUROC {fmt(r['within_task_auroc'])}   pooled AUROC {fmt(r['pooled_auroc'])}")
+        if "kept_arrival" in r:
+            extra += f"   reaches the goal at {100 * r['kept_arrival']:.0f}% of the plan"
         print(f"  {name:16s} keeps {100 * r['artifact_rate']:5.1f}% artifacts{extra}")
     if "guidance" in result:
         _print_guidance(result["guidance"])

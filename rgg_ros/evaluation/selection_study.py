@@ -20,19 +20,31 @@ import torch
 from rgg_ros.guidance.sample_quality import auroc, within_task_auroc
 
 
-def selection_rates(criteria: dict[str, np.ndarray], artifact: np.ndarray) -> dict:
-    """Per criterion: artifact rate of the kept candidate and both AUROCs; plus first and oracle."""
+def selection_rates(criteria: dict[str, np.ndarray], artifact: np.ndarray,
+                    arrival: np.ndarray | None = None) -> dict:
+    """Per criterion: artifact rate of the kept candidate and both AUROCs; plus first and oracle.
+
+    ``arrival`` (tasks, M), optional: the fraction of each plan spent before it reaches the goal
+    (``arrival_fraction``); the mean over kept candidates is reported as ``kept_arrival``, a proxy
+    of the score a criterion gives away by preferring slow plans (the reward counts steps at the goal).
+    """
     n = len(artifact)
+    rows = np.arange(n)
     mixed = artifact.any(axis=1) & ~artifact.all(axis=1)
-    out = {"first": {"artifact_rate": float(artifact[:, 0].mean())},
+
+    def arrival_of(kept) -> dict:
+        return {} if arrival is None else {"kept_arrival": float(arrival[rows, kept].mean())}
+
+    out = {"first": {"artifact_rate": float(artifact[:, 0].mean())} | arrival_of(np.zeros(n, dtype=int)),
            "oracle": {"artifact_rate": float(artifact.all(axis=1).mean())},
-           "random": {"artifact_rate": float(artifact.mean())}}
+           "random": {"artifact_rate": float(artifact.mean())}
+           | ({} if arrival is None else {"kept_arrival": float(arrival.mean())})}
     pooled_ok = artifact.any() and not artifact.all()
     for name, badness in criteria.items():
         kept = badness.argmin(axis=1)
-        out[name] = {"artifact_rate": float(artifact[np.arange(n), kept].mean()),
+        out[name] = {"artifact_rate": float(artifact[rows, kept].mean()),
                      "within_task_auroc": within_task_auroc(badness, artifact),
-                     "pooled_auroc": auroc(badness.ravel(), artifact.ravel()) if pooled_ok else None}
+                     "pooled_auroc": auroc(badness.ravel(), artifact.ravel()) if pooled_ok else None} | arrival_of(kept)
     return out | {"_tasks": {"n": n, "mixed": int(mixed.sum()), "all_artifact": int(artifact.all(axis=1).sum()),
                              "all_clean": int((~artifact).all(axis=1).sum())}}
 
@@ -53,6 +65,16 @@ def candidates_for_tasks(planner, starts: np.ndarray, goals: np.ndarray, n_candi
     world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
     crossings = planner.geometry.segment_hits_wall(world[..., :-1, :2], world[..., 1:, :2])
     return x, crossings
+
+
+def arrival_fraction(world: np.ndarray, goals: np.ndarray, radius: float) -> np.ndarray:
+    """Index of the first knot within ``radius`` of the goal over the knot count (1: never), (...,).
+
+    world (..., K, >=2) plans, goals (..., 2) broadcast against them (e.g. (tasks, 1, 2)).
+    """
+    near = np.linalg.norm(world[..., :2] - goals[..., None, :2], axis=-1) <= radius
+    knots = world.shape[-2]
+    return np.where(near.any(-1), near.argmax(-1), knots) / knots
 
 
 def path_lengths(world: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rgg_ros.cli.main import main
-from rgg_ros.evaluation.selection_study import guidance_effect, path_lengths, selection_rates
+from rgg_ros.evaluation.selection_study import arrival_fraction, guidance_effect, path_lengths, selection_rates
 from rgg_ros.guidance.sample_quality import badness as badness_of
 from rgg_ros.guidance.sample_quality import within_task_auroc
 from sim_bridge.data.collect import collect_maze2d
@@ -31,6 +31,18 @@ def test_selection_rates_against_first_oracle_and_random():
     assert r["c"]["artifact_rate"] == pytest.approx(0.5)   # tasks 1 and 2 keep an artifact
     assert r["_tasks"] == {"n": 4, "mixed": 2, "all_artifact": 1, "all_clean": 1}
     assert badness_of("realism", [1.0, 2.0]).tolist() == [-1.0, -2.0]
+    arrival = np.array([[0.1, 0.9]] * 4)
+    r = selection_rates({"c": keep_second}, artifact, arrival)
+    assert r["c"]["kept_arrival"] == pytest.approx(0.9) and r["first"]["kept_arrival"] == pytest.approx(0.1)
+    assert r["random"]["kept_arrival"] == pytest.approx(0.5)
+
+
+def test_arrival_fraction_is_the_first_knot_at_the_goal():
+    line = np.stack([np.linspace(0, 3, 4), np.zeros(4)], axis=-1)   # knots at x = 0, 1, 2, 3
+    plans = np.stack([line, line[::-1]])[None]                       # (1 task, 2 plans, 4, 2)
+    goal = np.array([[[2.9, 0.0]]])
+    assert arrival_fraction(plans, goal, 0.5).tolist() == [[0.75, 0.0]]
+    assert arrival_fraction(plans, np.array([[[9.0, 9.0]]]), 0.5).tolist() == [[1.0, 1.0]]
 
 
 def test_guidance_effect_counts_flips_and_rgg_pick():
@@ -58,6 +70,7 @@ def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path
     assert res["tasks"] == 6 and res["candidates"] == 3
     assert {"first", "oracle", "predicted_gap", "restoration_gap", "realism", "rarity"} <= set(res["criteria"])
     assert "guidance" not in res
+    assert 0.0 <= res["criteria"]["predicted_gap"]["kept_arrival"] <= 1.0
     assert main(["selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "4",
                  "--candidates", "2", "--sampler", "ddim", "--n-steps", "2", "--data", str(data),
                  "--no-restoration-gap", "--guided-alpha", "50", "--out", str(out)]) == 0
