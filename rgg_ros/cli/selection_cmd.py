@@ -42,7 +42,8 @@ def run(args) -> int:
     from rgg_ros.bundle import BundleError
     from rgg_ros.evaluation.gap_detection import conditions_of
     from rgg_ros.evaluation.maze2d_eval import EvalConfig, episode_starts_goals
-    from rgg_ros.evaluation.selection_study import arrival_fraction, candidates_for_tasks, selection_rates
+    from rgg_ros.evaluation.selection_study import (arrival_fraction, candidates_for_tasks, path_lengths,
+                                                    selection_rates)
     from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle, default_gap_bundle,
                                              load_gap_predictor)
     from rgg_ros.guidance.ranking import fit_real_manifold
@@ -81,13 +82,17 @@ def run(args) -> int:
         pass  # no discriminator trained for this bundle
     criteria = {k: badness(k, v).reshape(n, m) for k, v in scores.items()}
     world = planner.normalizer.unnormalize(x.numpy()).astype(float)
-    arrival = arrival_fraction(world, np.asarray(goals, dtype=float)[:, None, :2], env.goal_radius)
+    measures = {"arrival": arrival_fraction(world, np.asarray(goals, dtype=float)[:, None, :2], env.goal_radius),
+                "length": path_lengths(world),
+                "inflated_artifact": env.geometry.segment_hits_wall(
+                    world[..., :-1, :2], world[..., 1:, :2], radius=env.geometry.ball_radius).any(-1)}
     result = {"env": args.env, "multi_task": args.multi_task, "bundle_sha256": planner.bundle_id,
               "gap_bundle_sha256": planner.gap_bundle_id, "tasks": n, "candidates": m, "seed": args.seed,
-              "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact, arrival)}
+              "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact, measures)}
     if args.guided_alpha > 0:
-        result["guidance"] = _guidance_effect(args, planner, sampler, starts, goals, x, artifact,
-                                              scores["predicted_gap"].reshape(n, m))
+        unguided = {"artifact": artifact, "predicted_gap": scores["predicted_gap"].reshape(n, m),
+                    "length": measures["length"]}
+        result["guidance"] = _guidance_effect(args, planner, sampler, starts, goals, unguided)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))
@@ -103,7 +108,8 @@ def run(args) -> int:
         extra = "" if "within_task_auroc" not in r else (
             f"   within-task AUROC {fmt(r['within_task_auroc'])}   pooled AUROC {fmt(r['pooled_auroc'])}")
         if "kept_arrival" in r:
-            extra += f"   reaches the goal at {100 * r['kept_arrival']:.0f}% of the plan"
+            extra += (f"   inflated {100 * r['kept_inflated_artifact']:4.1f}%   length {r['kept_length']:5.2f}"
+                      f"   at the goal after {100 * r['kept_arrival']:.0f}% of the plan")
         print(f"  {name:16s} keeps {100 * r['artifact_rate']:5.1f}% artifacts{extra}")
     if "guidance" in result:
         _print_guidance(result["guidance"])
@@ -111,24 +117,19 @@ def run(args) -> int:
     return 0
 
 
-def _guidance_effect(args, planner, sampler, starts, goals, x, artifact, predicted_gap) -> dict:
-    """Guided candidates from the same seed beside the unguided ones (selection_study.guidance_effect)."""
+def _guidance_effect(args, planner, sampler, starts, goals, unguided: dict) -> dict:
+    """RGG-guided candidates from the same seed beside the unguided ones (``guidance_effect``)."""
     from rgg_ros.evaluation.selection_study import candidates_for_tasks, guidance_effect, path_lengths
     from rgg_ros.methods import make_planner
 
     guided = make_planner(args.bundle or args.env, "rgg", sampler, gap_bundle=args.gap_bundle or "auto",
                           alpha=args.guided_alpha)
-    n, m = artifact.shape
-    xg, crossings = candidates_for_tasks(guided, starts, goals, m, args.seed, guide=guided.guide)
-
-    def side(xs, art, gap=None):
-        if gap is None:
-            gap = planner.score_candidates(xs.reshape(n * m, *xs.shape[2:]))[0].reshape(n, m)
-        world = planner.normalizer.unnormalize(xs.numpy()).astype(float)
-        return {"artifact": art, "length": path_lengths(world), "predicted_gap": gap}
-
-    effect = guidance_effect(side(x, artifact, predicted_gap), side(xg, crossings.any(axis=-1)))
-    return {"alpha": args.guided_alpha} | effect
+    n, m = unguided["artifact"].shape
+    x, crossings = candidates_for_tasks(guided, starts, goals, m, args.seed, guide=guided.guide)
+    world = planner.normalizer.unnormalize(x.numpy()).astype(float)
+    side = {"artifact": crossings.any(axis=-1), "length": path_lengths(world),
+            "predicted_gap": planner.score_candidates(x.reshape(n * m, *x.shape[2:]))[0].reshape(n, m)}
+    return {"alpha": args.guided_alpha} | guidance_effect(unguided, side)
 
 
 def _print_guidance(g: dict) -> None:

@@ -21,30 +21,32 @@ from rgg_ros.guidance.sample_quality import auroc, within_task_auroc
 
 
 def selection_rates(criteria: dict[str, np.ndarray], artifact: np.ndarray,
-                    arrival: np.ndarray | None = None) -> dict:
+                    measures: dict[str, np.ndarray] | None = None) -> dict:
     """Per criterion: artifact rate of the kept candidate and both AUROCs; plus first and oracle.
 
-    ``arrival`` (tasks, M), optional: the fraction of each plan spent before it reaches the goal
-    (``arrival_fraction``); the mean over kept candidates is reported as ``kept_arrival``, a proxy
-    of the score a criterion gives away by preferring slow plans (the reward counts steps at the goal).
+    ``measures``, optional: more per-candidate quantities (tasks, M), e.g. ``arrival``
+    (``arrival_fraction``: a criterion that prefers slow plans gives away score, as the reward
+    counts steps at the goal), ``length`` or a crossing with the ball's radius; the mean over
+    the kept candidates is reported as ``kept_<name>`` (for random: over all candidates).
     """
     n = len(artifact)
     rows = np.arange(n)
+    measures = measures or {}
     mixed = artifact.any(axis=1) & ~artifact.all(axis=1)
 
-    def arrival_of(kept) -> dict:
-        return {} if arrival is None else {"kept_arrival": float(arrival[rows, kept].mean())}
+    def kept_measures(kept) -> dict:
+        return {f"kept_{k}": float(v[rows, kept].mean()) for k, v in measures.items()}
 
-    out = {"first": {"artifact_rate": float(artifact[:, 0].mean())} | arrival_of(np.zeros(n, dtype=int)),
+    out = {"first": {"artifact_rate": float(artifact[:, 0].mean())} | kept_measures(np.zeros(n, dtype=int)),
            "oracle": {"artifact_rate": float(artifact.all(axis=1).mean())},
            "random": {"artifact_rate": float(artifact.mean())}
-           | ({} if arrival is None else {"kept_arrival": float(arrival.mean())})}
+           | {f"kept_{k}": float(v.mean()) for k, v in measures.items()}}
     pooled_ok = artifact.any() and not artifact.all()
     for name, badness in criteria.items():
         kept = badness.argmin(axis=1)
         out[name] = {"artifact_rate": float(artifact[rows, kept].mean()),
                      "within_task_auroc": within_task_auroc(badness, artifact),
-                     "pooled_auroc": auroc(badness.ravel(), artifact.ravel()) if pooled_ok else None} | arrival_of(kept)
+                     "pooled_auroc": auroc(badness.ravel(), artifact.ravel()) if pooled_ok else None} | kept_measures(kept)
     return out | {"_tasks": {"n": n, "mixed": int(mixed.sum()), "all_artifact": int(artifact.all(axis=1).sum()),
                              "all_clean": int((~artifact).all(axis=1).sum())}}
 

@@ -32,7 +32,7 @@ def test_selection_rates_against_first_oracle_and_random():
     assert r["_tasks"] == {"n": 4, "mixed": 2, "all_artifact": 1, "all_clean": 1}
     assert badness_of("realism", [1.0, 2.0]).tolist() == [-1.0, -2.0]
     arrival = np.array([[0.1, 0.9]] * 4)
-    r = selection_rates({"c": keep_second}, artifact, arrival)
+    r = selection_rates({"c": keep_second}, artifact, {"arrival": arrival})
     assert r["c"]["kept_arrival"] == pytest.approx(0.9) and r["first"]["kept_arrival"] == pytest.approx(0.1)
     assert r["random"]["kept_arrival"] == pytest.approx(0.5)
 
