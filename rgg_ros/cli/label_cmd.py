@@ -1,7 +1,8 @@
 """Label Diffuser plans with their restoration gap (synthetic data for the gap predictor).
 
 Chunks are written atomically into --out; re-running the same command skips finished chunks, so
-a killed run loses at most one chunk.
+a killed run loses at most one chunk. --guide-gap-bundle G --guide-alpha A labels the plans that
+RGG guidance with predictor G produces (a named deviation: data from where the guidance goes).
 """
 from __future__ import annotations
 
@@ -24,6 +25,8 @@ def add_arguments(p) -> None:
                    help="whole plan or worst transition (default: GapConfig's)")
     p.add_argument("--candidates-per-task", type=int, default=1,
                    help="plans per start/goal pair (1: the paper's; >1 for --target task_relative)")
+    p.add_argument("--guide-gap-bundle", help="label RGG-guided plans: the gap predictor that guides them")
+    p.add_argument("--guide-alpha", type=float, help="alpha of that guidance (needs --guide-gap-bundle)")
     p.add_argument("--out", required=True)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--no-progress", action="store_true")
@@ -40,7 +43,15 @@ def run(args) -> int:
     from sim_bridge.data.dataset_io import load_dataset
 
     torch.set_num_threads(args.threads)
-    planner = Planner.from_bundle(args.bundle, SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None))
+    sampler = SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None)
+    if (args.guide_gap_bundle is None) != (args.guide_alpha is None):
+        raise ValueError("--guide-gap-bundle and --guide-alpha go together (guided labels need both)")
+    if args.guide_gap_bundle:
+        from rgg_ros.methods import make_planner
+
+        planner = make_planner(args.bundle, "rgg", sampler, gap_bundle=args.guide_gap_bundle, alpha=args.guide_alpha)
+    else:
+        planner = Planner.from_bundle(args.bundle, sampler)
     arrays, meta = load_dataset(args.data or f"data/{planner.config.env}.npz")
     gap_cfg = GapConfig()
     if args.restore_steps:

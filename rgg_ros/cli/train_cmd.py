@@ -58,7 +58,8 @@ def add_arguments(p) -> None:
 
     g = sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle")
     g.add_argument("--bundle", required=True, help="the diffusion bundle it belongs to")
-    g.add_argument("--labels", required=True, help="folder written by `rgg label`")
+    g.add_argument("--labels", required=True, nargs="+",
+                   help="folder(s) written by `rgg label` (several: joined, e.g. unguided + guided plans)")
     g.add_argument("--run-dir", help="checkpoint folder (default runs/<bundle>-gap)")
     g.add_argument("--bundle-out", help="bundle folder written at the end (default <run-dir>/bundle)")
     g.add_argument("--steps", type=int, default=10_000)
@@ -143,7 +144,8 @@ def run_gap_predictor(args) -> int:
                       checkpoint_every=args.checkpoint_every, seed=args.seed)
     command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
     result, bundle, metrics = train_gap_predictor(
-        planner, args.labels, cfg, run_dir, bundle_out, balanced=not args.no_balance, resume=args.resume,
+        planner, args.labels[0] if len(args.labels) == 1 else args.labels, cfg, run_dir, bundle_out,
+        balanced=not args.no_balance, resume=args.resume,
         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
         progress=not args.no_progress, command=command, target=args.target)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "

@@ -9,6 +9,11 @@ command always produces the same chunks, and a re-run with a larger ``plans`` ex
 ``candidates_per_task`` > 1 draws several plans for each start/goal pair (a "task", recorded per
 plan), so a gap predictor can be taught how plans *of one task* differ (``rgg train gap-predictor
 --target task_relative``), which is what RGG's selection and guidance need; the paper draws one.
+
+A planner with RGG guidance labels the plans its guidance produces (a named deviation, not in
+the paper): a predictor trained only on unguided plans has never seen where its own gradient
+takes a plan, and there it can be wrong (``rgg selection --guided-alpha``). ``load_label_sets``
+joins such folders with unguided ones for training.
 """
 from __future__ import annotations
 
@@ -61,6 +66,13 @@ def start_goal_pairs(arrays: dict, n: int, rng: np.random.Generator) -> tuple[np
     return starts, ends
 
 
+def guidance_record(planner) -> dict | None:
+    """What guided the labelled plans (None: unguided, the paper's labels)."""
+    if planner.guide is None:
+        return None
+    return {"method": planner.method, "gap_bundle_sha256": planner.gap_bundle_id} | planner.guidance.to_dict()
+
+
 def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: GapConfig) -> dict:
     """Plans of chunk ``index`` with their restoration gaps (normalized plans, as G sees them)."""
     rng = np.random.default_rng([cfg.seed, index])
@@ -74,7 +86,7 @@ def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: Ga
     for b in range(0, cfg.chunk_size, cfg.batch_size):
         sl = slice(b, b + cfg.batch_size)
         cond = planner.conditions(starts[sl], np.concatenate([goals[sl], np.zeros_like(goals[sl])], axis=1))
-        x, _ = planner.sample_normalized(cond, len(starts[sl]), gen)
+        x, _ = planner.sample_normalized(cond, len(starts[sl]), gen, guide=planner.guide)
         gaps.append(restoration_gap(planner.diffusion, x, cond, gap_cfg, gen).numpy())
         world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
         artifacts.append(planner.geometry.segment_hits_wall(world[:, :-1, :2], world[:, 1:, :2]).any(axis=1))
@@ -90,7 +102,8 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     manifest = {"bundle_sha256": planner.bundle_id, "data_sha256": data_hash, "label_config": asdict(cfg),
-                "gap_config": asdict(gap_cfg), "sampler": asdict(planner.sampler), "chunks": {}}
+                "gap_config": asdict(gap_cfg), "sampler": asdict(planner.sampler),
+                "guidance": guidance_record(planner), "chunks": {}}
     mpath = out / MANIFEST
     if mpath.is_file():
         old = json.loads(mpath.read_text())
@@ -99,7 +112,8 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
         # the plan count may grow: chunk i depends only on (seed, i), so a larger run extends a
         # smaller one with exactly the chunks it would have written itself
         old["label_config"]["plans"] = cfg.plans
-        for key in ("bundle_sha256", "data_sha256", "label_config", "gap_config", "sampler"):
+        old.setdefault("guidance", None)  # folders written before guided labelling are unguided
+        for key in ("bundle_sha256", "data_sha256", "label_config", "gap_config", "sampler", "guidance"):
             if old[key] != manifest[key]:
                 raise ValueError(f"{out}: existing labels were made with another {key} "
                                  f"({old[key]} vs {manifest[key]}); use a new folder")
@@ -143,3 +157,29 @@ def load_labels(out_dir: str | Path) -> tuple[dict, dict]:
     n_chunks = max(len(v) for v in parts.values())
     # a key that older chunks lack ("task") is dropped rather than misaligned
     return {k: np.concatenate(v) for k, v in parts.items() if len(v) == n_chunks}, manifest
+
+
+# the settings every joined label set must share (the sampler and its guidance may differ)
+SHARED_LABEL_KEYS = ("bundle_sha256", "data_sha256", "gap_config")
+
+
+def load_label_sets(out_dirs) -> tuple[dict, list[dict]]:
+    """One or several labelling folders joined: (labels, manifests), labels with ``source`` (the
+    folder's index per plan) and task ids made distinct across folders."""
+    dirs = [out_dirs] if isinstance(out_dirs, (str, Path)) else list(out_dirs)
+    if not dirs:
+        raise ValueError("no labelling folder given")
+    sets = [load_labels(d) for d in dirs]
+    first = sets[0][1]
+    for d, (_, m) in zip(dirs[1:], sets[1:]):
+        for key in SHARED_LABEL_KEYS:
+            if m[key] != first[key]:
+                raise ValueError(f"{d}: labelled with another {key} than {dirs[0]} ({m[key]} vs {first[key]}); "
+                                 f"label sets can only be joined when they share {SHARED_LABEL_KEYS}")
+    keys = set.intersection(*(set(labels) for labels, _ in sets))
+    joined = {k: np.concatenate([labels[k] for labels, _ in sets]) for k in sorted(keys)}
+    joined["source"] = np.concatenate([np.full(len(labels["gaps"]), i) for i, (labels, _) in enumerate(sets)])
+    if "task" in joined:
+        offsets = np.cumsum([0] + [int(labels["task"].max()) + 1 for labels, _ in sets[:-1]])
+        joined["task"] = joined["task"] + offsets[joined["source"]]
+    return joined, [m for _, m in sets]

@@ -23,7 +23,7 @@ from rgg_ros.diffuser_model import inpainting_conditions
 from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
 from rgg_ros.guidance.gap_bundle import save_gap_bundle
 from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
-from rgg_ros.guidance.labelling import load_labels
+from rgg_ros.guidance.labelling import load_label_sets
 from rgg_ros.guidance.sample_quality import auroc, average_ranks, within_task_auroc
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
@@ -38,28 +38,29 @@ def balanced_indices(gaps: np.ndarray, batch_size: int, rng: np.random.Generator
     return np.concatenate([low[rng.integers(0, len(low), half)], high[rng.integers(0, len(high), batch_size - half)]])
 
 
-def train_gap_predictor(planner, labels_dir: str | Path, train_cfg: TrainConfig, run_dir: str | Path,
+def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: str | Path,
                         bundle_out: str | Path | None, cfg: GapPredictorConfig = GapPredictorConfig(),
                         balanced: bool = True, resume: bool = False, time_budget_s: float | None = None,
                         progress: bool = True, command: str | None = None,
                         target: str = "gap") -> tuple[TrainResult, Path | None, dict]:
     if target not in TARGETS:
         raise ValueError(f"unknown target {target!r}; expected one of {TARGETS}")
-    labels, manifest = load_labels(labels_dir)
+    labels, manifests = load_label_sets(labels_dir)
+    manifest = manifests[0]
     if manifest["bundle_sha256"] != planner.bundle_id:
         raise ValueError(f"{labels_dir}: labels were made with diffusion bundle {manifest['bundle_sha256'][:12]}, "
                          f"not {planner.bundle_id[:12]}")
     task = labels.get("task")
+    # several candidates per task: hold out whole tasks, so no held-out plan's task was trained on
+    several = any(m["label_config"].get("candidates_per_task", 1) > 1 for m in manifests)
     if target == "task_relative":
-        if task is None or manifest["label_config"].get("candidates_per_task", 1) < 2:
+        if task is None or not several:
             raise ValueError(f"{labels_dir}: target 'task_relative' needs labels with several candidates per task "
                              f"(rgg label --candidates-per-task 4)")
         labels["gaps"] = task_relative(labels["gaps"], task).astype(np.float32)
     plans = torch.from_numpy(labels["plans"])
     gaps = torch.from_numpy(labels["gaps"])
     n = len(gaps)
-    # several candidates per task: hold out whole tasks, so no held-out plan's task was trained on
-    several = manifest["label_config"].get("candidates_per_task", 1) > 1
     holdout, train = holdout_split(n, task if several else None, train_cfg.seed)
     median = float(np.median(labels["gaps"][train]))
     low, high = train[labels["gaps"][train] <= median], train[labels["gaps"][train] > median]
@@ -85,12 +86,17 @@ def train_gap_predictor(planner, labels_dir: str | Path, train_cfg: TrainConfig,
                               None if task is None else task[holdout])
     if not result.finished or bundle_out is None:
         return result, None, metrics
-    training = {"command": command or " ".join(sys.argv), "labels": str(labels_dir),
-                "labels_manifest": {k: manifest[k] for k in ("bundle_sha256", "data_sha256", "gap_config", "sampler",
-                                                             "label_config")},
+    recorded = ("bundle_sha256", "data_sha256", "gap_config", "sampler", "label_config", "guidance")
+    records = [{k: m.get(k) for k in recorded} for m in manifests]
+    several_sets = not isinstance(labels_dir, (str, Path))
+    training = {"command": command or " ".join(sys.argv),
+                "labels": [str(d) for d in labels_dir] if several_sets else str(labels_dir),
+                "labels_manifest": records[0],
                 "labelled_plans": n, "holdout": len(holdout), "balanced": balanced, "target": target,
                 "train_config": asdict(train_cfg), "steps": result.step, "seconds": round(result.seconds, 1),
                 "final_loss": result.final_loss}
+    if len(records) > 1:
+        training["more_labels_manifests"] = records[1:]
     out = save_gap_bundle(bundle_out, trainer.ema, planner.bundle_id, training, metrics)
     return result, out, metrics
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from rgg_ros.guidance.labelling import LabelConfig, chunk_path, label_plans, load_labels
+from rgg_ros.guidance.labelling import LabelConfig, chunk_path, label_plans, load_label_sets, load_labels
 from rgg_ros.guidance.restoration_gap import GapConfig
 from rgg_ros.planner import Planner, SamplerConfig
 from sim_bridge.data.collect import collect_maze2d
@@ -89,3 +89,28 @@ def test_one_candidate_per_task_reproduces_the_paper_pairs(setup, tmp_path):
     rng = np.random.default_rng([CFG.seed, 0])
     obs = arrays["observations"]
     np.testing.assert_allclose(labels["starts"][:4], obs[rng.integers(0, len(obs), 4)], rtol=1e-6)
+
+
+def test_guided_labels_record_their_guidance_and_join_unguided_ones(tiny_bundle_with_gap, setup, tmp_path):
+    from rgg_ros.methods import make_planner
+
+    _, arrays = setup
+    guided = make_planner(tiny_bundle_with_gap, "rgg", SamplerConfig("ddim", 2), alpha=50.0)
+    unguided = Planner.from_bundle(tiny_bundle_with_gap, SamplerConfig("ddim", 2))
+    cfg = LabelConfig(plans=4, chunk_size=4, batch_size=4, seed=1)
+    plain = label_plans(unguided, arrays, "hash", tmp_path / "plain", cfg, GAP, progress=False)
+    steered = label_plans(guided, arrays, "hash", tmp_path / "guided", cfg, GAP, progress=False)
+    assert plain["guidance"] is None
+    assert steered["guidance"]["alpha"] == 50.0 and steered["guidance"]["gap_bundle_sha256"] == guided.gap_bundle_id
+    a, _ = load_labels(tmp_path / "plain")
+    b, _ = load_labels(tmp_path / "guided")
+    assert not np.allclose(a["plans"], b["plans"])              # the same noise, steered elsewhere
+    assert np.array_equal(a["starts"], b["starts"])              # for the same tasks
+    joined, manifests = load_label_sets([tmp_path / "plain", tmp_path / "guided"])
+    assert joined["source"].tolist() == [0] * 4 + [1] * 4 and len(manifests) == 2
+    assert len(np.unique(joined["task"])) == 8                   # task ids kept apart across folders
+    with pytest.raises(ValueError, match="another guidance"):
+        label_plans(unguided, arrays, "hash", tmp_path / "guided", cfg, GAP, progress=False)
+    label_plans(unguided, arrays, "hash", tmp_path / "other", cfg, GapConfig(n_samples=3, n_steps=2), progress=False)
+    with pytest.raises(ValueError, match="another gap_config"):
+        load_label_sets([tmp_path / "plain", tmp_path / "other"])
