@@ -38,13 +38,13 @@ def run(args) -> int:
 
     from rgg_ros.evaluation.maze2d_eval import EvalConfig, evaluate
     from rgg_ros.evaluation.sweep_figure import plot_sweep
-    from rgg_ros.guidance.rgg_guidance import RGGConfig
-    from rgg_ros.planner import Planner, SamplerConfig
+    from rgg_ros.methods import make_planner
+    from rgg_ros.planner import SamplerConfig
 
     torch.set_num_threads(args.threads)
     bundle = args.bundle or args.env
     sampler = SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None)
-    base = Planner.from_bundle(bundle, sampler, method="rgg", gap_bundle=args.gap_bundle)
+    gap_bundle = args.gap_bundle or "auto"
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     points = []
@@ -64,14 +64,14 @@ def run(args) -> int:
 
     baseline = None
     if not args.no_baseline:
-        res = point(Planner(base.config, base.diffusion, base.bundle_id, sampler), 1, "diffuser-budget1")
+        res = point(make_planner(bundle, "diffuser", sampler, gap_bundle=None), 1, "diffuser-budget1")
         baseline = {"score": res["score"], "artifact_rate": res["artifact_rate"],
                     "collision_rate": res["collision_rate"], "latency_ms": res["latency_ms"]["p50"]}
-    for lam in (float(v) for v in args.lambdas.split(",")):
-        method = "rgg+" if lam > 0 else "rgg"
-        planner = Planner(base.config, base.diffusion, base.bundle_id, sampler, base.gap_predictor,
-                          RGGConfig(alpha=args.alpha, lam=lam, attribution=args.attribution,
-                                    tv_knots=args.tv_knots), method, base.gap_bundle_id)
+    # lambda 0 is RGG; every planner loads the bundle itself (small), so they share no state
+    planners = {lam: make_planner(bundle, "rgg+" if lam > 0 else "rgg", sampler, gap_bundle=gap_bundle,
+                                  alpha=args.alpha, lambda_=lam, attribution=args.attribution, tv_knots=args.tv_knots)
+                for lam in (float(v) for v in args.lambdas.split(","))}
+    for lam, planner in planners.items():
         for budget in (int(v) for v in args.budgets.split(",")):
             res = point(planner, budget, f"lambda{lam:g}-budget{budget}")
             points.append({"lambda": lam, "budget": budget, "score": res["score"],
@@ -79,7 +79,8 @@ def run(args) -> int:
                            "latency_ms": res["latency_ms"]["p50"]})
             print(f"lambda {lam:g} budget {budget}: score {res['score']['mean']:.1f} +- {res['score']['se']:.1f}, "
                   f"artifacts {100 * res['artifact_rate']:.1f}%, collisions {100 * res['collision_rate']:.1f}%")
-    summary = {"env": args.env, "bundle": base.bundle_id, "gap_bundle": base.gap_bundle_id,
+    any_planner = next(iter(planners.values()))
+    summary = {"env": args.env, "bundle": any_planner.bundle_id, "gap_bundle": any_planner.gap_bundle_id,
                "episodes": args.episodes, "seed": args.seed, "multi_task": args.multi_task,
                "strict_walls": args.strict_walls, "sampler": args.sampler, "n_steps": args.n_steps,
                "alpha": args.alpha, "attribution": args.attribution, "tv_knots": args.tv_knots,
