@@ -273,7 +273,7 @@ class Planner:
 
     def _make_plan(self, states, candidates) -> Plan:
         waypoints = interpolate_waypoints(states, self.config.stride)
-        crossings = self.geometry.segment_hits_wall(states[:-1, :2], states[1:, :2])
+        crossings = self.geometry.plan_crossings(states)
         return Plan(states=states, waypoints=waypoints, actions=controller_actions(waypoints),
                     stride=self.config.stride, method=self.method, wall_crossings=crossings,
                     candidates=candidates)

@@ -84,8 +84,7 @@ def run(args) -> int:
     world = planner.normalizer.unnormalize(x.numpy()).astype(float)
     measures = {"arrival": arrival_fraction(world, np.asarray(goals, dtype=float)[:, None, :2], env.goal_radius),
                 "length": path_lengths(world),
-                "inflated_artifact": env.geometry.segment_hits_wall(
-                    world[..., :-1, :2], world[..., 1:, :2], radius=env.geometry.ball_radius).any(-1)}
+                "inflated_artifact": env.geometry.plan_crossings(world, env.geometry.ball_radius).any(-1)}
     result = {"env": args.env, "multi_task": args.multi_task, "bundle_sha256": planner.bundle_id,
               "gap_bundle_sha256": planner.gap_bundle_id, "tasks": n, "candidates": m, "seed": args.seed,
               "sampler": args.sampler, "n_steps": args.n_steps, "criteria": selection_rates(criteria, artifact, measures)}

@@ -144,8 +144,7 @@ def run_gap_predictor(args) -> int:
                       checkpoint_every=args.checkpoint_every, seed=args.seed)
     command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
     result, bundle, metrics = train_gap_predictor(
-        planner, args.labels[0] if len(args.labels) == 1 else args.labels, cfg, run_dir, bundle_out,
-        balanced=not args.no_balance, resume=args.resume,
+        planner, args.labels, cfg, run_dir, bundle_out, balanced=not args.no_balance, resume=args.resume,
         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
         progress=not args.no_progress, command=command, target=args.target)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "

@@ -38,6 +38,6 @@ class ExpertPlanner:
             wp = interpolate_waypoints(knots, self.stride)
             plans.append(Plan(states=knots, waypoints=wp, actions=controller_actions(wp),
                               stride=self.stride, method="expert",
-                              wall_crossings=self.geometry.segment_hits_wall(knots[:-1, :2], knots[1:, :2]),
+                              wall_crossings=self.geometry.plan_crossings(knots),
                               timings={"per_plan_ms": 0.0}))
         return plans

@@ -79,7 +79,7 @@ def generate_plans(planner, starts: np.ndarray, goals: np.ndarray, seed: int,
     seconds = time.perf_counter() - t0
     x = torch.cat(out)
     world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
-    crossings = planner.geometry.segment_hits_wall(world[:, :-1, :2], world[:, 1:, :2])
+    crossings = planner.geometry.plan_crossings(world)
     return StudyPlans(starts, goals[:, :2], x, world, crossings, len(starts) / seconds)
 
 

@@ -91,8 +91,7 @@ def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 
             roll = run_plan(env, starts[i], goals[i], plan.waypoints)
             ret = roll.strict_return if cfg.strict_walls else roll.episode_return
             crossings = plan.wall_crossings
-            inflated = env.geometry.segment_hits_wall(plan.states[:-1, :2], plan.states[1:, :2],
-                                                      radius=env.geometry.ball_radius)
+            inflated = env.geometry.plan_crossings(plan.states, env.geometry.ball_radius)
             episodes.append({
                 "episode": i, "seed": cfg.seed + i,
                 "start": starts[i].round(4).tolist(), "goal": goals[i].round(4).tolist(),

@@ -45,17 +45,18 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
                         target: str = "gap") -> tuple[TrainResult, Path | None, dict]:
     if target not in TARGETS:
         raise ValueError(f"unknown target {target!r}; expected one of {TARGETS}")
-    labels, manifests = load_label_sets(labels_dir)
+    dirs = [labels_dir] if isinstance(labels_dir, (str, Path)) else list(labels_dir)
+    labels, manifests = load_label_sets(dirs)
     manifest = manifests[0]
     if manifest["bundle_sha256"] != planner.bundle_id:
-        raise ValueError(f"{labels_dir}: labels were made with diffusion bundle {manifest['bundle_sha256'][:12]}, "
+        raise ValueError(f"{dirs[0]}: labels were made with diffusion bundle {manifest['bundle_sha256'][:12]}, "
                          f"not {planner.bundle_id[:12]}")
     task = labels.get("task")
     # several candidates per task: hold out whole tasks, so no held-out plan's task was trained on
     several = any(m["label_config"].get("candidates_per_task", 1) > 1 for m in manifests)
     if target == "task_relative":
         if task is None or not several:
-            raise ValueError(f"{labels_dir}: target 'task_relative' needs labels with several candidates per task "
+            raise ValueError(f"{', '.join(map(str, dirs))}: target 'task_relative' needs labels with several candidates per task "
                              f"(rgg label --candidates-per-task 4)")
         labels["gaps"] = task_relative(labels["gaps"], task).astype(np.float32)
     plans = torch.from_numpy(labels["plans"])
@@ -88,9 +89,8 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
         return result, None, metrics
     recorded = ("bundle_sha256", "data_sha256", "gap_config", "sampler", "label_config", "guidance")
     records = [{k: m.get(k) for k in recorded} for m in manifests]
-    several_sets = not isinstance(labels_dir, (str, Path))
     training = {"command": command or " ".join(sys.argv),
-                "labels": [str(d) for d in labels_dir] if several_sets else str(labels_dir),
+                "labels": str(dirs[0]) if len(dirs) == 1 else [str(d) for d in dirs],
                 "labels_manifest": records[0],
                 "labelled_plans": n, "holdout": len(holdout), "balanced": balanced, "target": target,
                 "train_config": asdict(train_cfg), "steps": result.step, "seconds": round(result.seconds, 1),

@@ -99,6 +99,11 @@ class MazeGeometry:
                 hit |= wall & (_signed_box_distance(p, centre, half) < r)
         return hit
 
+    def plan_crossings(self, states, radius: float = 0.0) -> np.ndarray:
+        """``segment_hits_wall`` for every transition of plans (..., K, >=2): (..., K-1) bools."""
+        states = np.asarray(states)
+        return self.segment_hits_wall(states[..., :-1, :2], states[..., 1:, :2], radius)
+
     def segment_hits_wall(self, p, q, radius: float = 0.0) -> np.ndarray:
         """True where the straight move p -> q passes within ``radius`` of a wall (default: crosses one).
 

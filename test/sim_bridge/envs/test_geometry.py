@@ -97,3 +97,14 @@ def test_shortest_path_umaze():
     assert g.path_length_cells(g.cell_to_world((3, 1)), g.cell_to_world((1, 1))) == 6
     with pytest.raises(ValueError, match="not an open cell"):
         g.shortest_path((0, 0), (1, 1))
+
+
+def test_plan_crossings_checks_each_transition_of_batched_plans(large):
+    rng = np.random.default_rng(0)
+    plans = rng.uniform(-5, 5, size=(3, 2, 7, 4))  # (tasks, candidates, knots, x y vx vy)
+    got = large.plan_crossings(plans, radius=0.1)
+    assert got.shape == (3, 2, 6)
+    want = large.segment_hits_wall(plans[..., :-1, :2], plans[..., 1:, :2], radius=0.1)
+    assert np.array_equal(got, want) and got.any() and not got.all()
+    cell = large.cell_to_world((1, 1))
+    assert not large.plan_crossings(np.stack([cell, cell + 0.05]))[0]
