@@ -69,6 +69,10 @@ def add_arguments(p) -> None:
     g.add_argument("--no-balance", action="store_true", help="plain uniform batches (no low/high gap split)")
     g.add_argument("--target", default="gap", choices=("gap", "task_relative"),
                    help="regress the gap (paper) or the gap minus its task's mean (needs --candidates-per-task > 1)")
+    g.add_argument("--low-t-fraction", type=float, default=0.0,
+                   help="share of each batch drawn from t < T/8 (deviation; paper: 0, uniform t)")
+    g.add_argument("--train-backbone", action="store_true",
+                   help="fine-tune the copied down path too (deviation; paper: frozen)")
     g.add_argument("--checkpoint-every", type=int, default=500)
     g.add_argument("--time-budget-min", type=float)
     g.add_argument("--threads", type=int, default=0)
@@ -131,6 +135,7 @@ def run(args) -> int:
 def run_gap_predictor(args) -> int:
     import torch
 
+    from rgg_ros.guidance.gap_predictor import GapPredictorConfig
     from rgg_ros.planner import Planner
     from rgg_ros.training.train_gap_predictor import train_gap_predictor
     from rgg_ros.training.trainer import TrainConfig
@@ -146,7 +151,8 @@ def run_gap_predictor(args) -> int:
     result, bundle, metrics = train_gap_predictor(
         planner, args.labels, cfg, run_dir, bundle_out, balanced=not args.no_balance, resume=args.resume,
         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
-        progress=not args.no_progress, command=command, target=args.target)
+        progress=not args.no_progress, command=command, target=args.target,
+        cfg=GapPredictorConfig(train_backbone=args.train_backbone), low_t_fraction=args.low_t_fraction)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
     print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")

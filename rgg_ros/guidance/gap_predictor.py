@@ -1,7 +1,7 @@
 """The gap predictor G_psi(tau^t, t) of eq. "objective for gap predictor".
 
 As in the paper's appendix D and the official code: the diffusion model's time MLP and down path
-are copied from its bundle and frozen (feature extractor); a trainable mid part (two residual
+are copied from its bundle and frozen (feature extractor; ``train_backbone`` fine-tunes the copy); a trainable mid part (two residual
 temporal blocks, each followed by a down-sampling, channels halved each time, like Diffuser's
 ValueFunction) and an MLP head on [features, time embedding] predict the restoration gap.
 """
@@ -22,6 +22,8 @@ from rgg_ros.diffusion.unet_blocks import Downsample1d, ResidualTemporalBlock
 class GapPredictorConfig:
     mid_divisors: tuple = (2, 4)   # channels of the two trainable mid blocks: mid_dim / d
     head_hidden_div: int = 2       # MLP hidden width: fc_dim / head_hidden_div
+    train_backbone: bool = False   # a deviation: also fine-tune the copied time MLP and down path
+                                   # (paper: frozen); the planner's own weights never change
 
     def __post_init__(self):
         object.__setattr__(self, "mid_divisors", tuple(int(d) for d in self.mid_divisors))
@@ -42,9 +44,9 @@ class GapPredictor(nn.Module):
         self.cfg = cfg
         self.horizon = unet.horizon
         self.transition_dim = unet.transition_dim
-        # the frozen feature extractor: a copy, so training never touches the planner's weights
-        self.time_mlp = copy.deepcopy(unet.time_mlp).requires_grad_(False)
-        self.downs = copy.deepcopy(unet.downs).requires_grad_(False)
+        # the feature extractor: a copy, so training never touches the planner's weights
+        self.time_mlp = copy.deepcopy(unet.time_mlp).requires_grad_(cfg.train_backbone)
+        self.downs = copy.deepcopy(unet.downs).requires_grad_(cfg.train_backbone)
         ucfg = unet.cfg
         mid_dim = ucfg.dim * ucfg.dim_mults[-1]
         c1, c2 = (mid_dim // d for d in cfg.mid_divisors)

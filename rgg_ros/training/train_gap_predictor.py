@@ -4,6 +4,11 @@ Loss: || gap(tau^0) - G(tau^t, t) ||^2 with tau^t ~ q(tau^t | tau^0) at t unifor
 start and goal re-inpainted into tau^t. Batches take half their plans from below the median gap
 and half from above (the official code's balanced split), so rare high-gap plans are seen often.
 
+``low_t_fraction`` (a deviation, default 0 = the paper's uniform t) draws that fraction of each
+batch from the lowest eighth of the steps: RGG's selection and its last guided steps read G near
+t = 0, where a plan's wall crossing is still visible, while uniform t spends 7/8 of the batch at
+noise levels that hide it.
+
 ``target="task_relative"`` (a deviation, for labels with several candidates per task) regresses
 the gap minus the mean gap of the plan's task: G then learns how plans of one start/goal pair
 differ, not how hard the pair is (which no sampler step can change). With several candidates per
@@ -29,6 +34,7 @@ from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
 TARGETS = ("gap", "task_relative")
+LOW_T_DIVISOR = 8  # low_t_fraction's steps: t < T / LOW_T_DIVISOR
 THRESHOLD_QUANTILE = 0.95  # calibrated b: this quantile of G on held-out plans that cross no wall
 
 
@@ -42,9 +48,11 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
                         bundle_out: str | Path | None, cfg: GapPredictorConfig = GapPredictorConfig(),
                         balanced: bool = True, resume: bool = False, time_budget_s: float | None = None,
                         progress: bool = True, command: str | None = None,
-                        target: str = "gap") -> tuple[TrainResult, Path | None, dict]:
+                        target: str = "gap", low_t_fraction: float = 0.0) -> tuple[TrainResult, Path | None, dict]:
     if target not in TARGETS:
         raise ValueError(f"unknown target {target!r}; expected one of {TARGETS}")
+    if not 0.0 <= low_t_fraction <= 1.0:
+        raise ValueError(f"low_t_fraction must be in [0, 1], got {low_t_fraction}")
     dirs = [labels_dir] if isinstance(labels_dir, (str, Path)) else list(labels_dir)
     labels, manifests = load_label_sets(dirs)
     manifest = manifests[0]
@@ -76,7 +84,7 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
 
     def loss_fn(model, batch, gen: torch.Generator) -> torch.Tensor:
         x0, target = batch
-        t = uniform_timesteps(len(x0), diffusion.n_timesteps, x0.device, gen)
+        t = training_timesteps(len(x0), diffusion.n_timesteps, low_t_fraction, x0.device, gen)
         x_t = diffusion.schedule.q_sample(x0, t, standard_normal(x0.shape, x0, gen))
         x_t = diffusion.apply_conditioning(x_t, inpainting_conditions(x0, diffusion.action_dim))
         return torch.mean((model(x_t, t) - target) ** 2)
@@ -93,12 +101,23 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
                 "labels": str(dirs[0]) if len(dirs) == 1 else [str(d) for d in dirs],
                 "labels_manifest": records[0],
                 "labelled_plans": n, "holdout": len(holdout), "balanced": balanced, "target": target,
+                "low_t_fraction": low_t_fraction, "gap_predictor": cfg.to_dict(),
                 "train_config": asdict(train_cfg), "steps": result.step, "seconds": round(result.seconds, 1),
                 "final_loss": result.final_loss}
     if len(records) > 1:
         training["more_labels_manifests"] = records[1:]
     out = save_gap_bundle(bundle_out, trainer.ema, planner.bundle_id, training, metrics)
     return result, out, metrics
+
+
+def training_timesteps(batch_size: int, n_timesteps: int, low_t_fraction: float, device,
+                       gen: torch.Generator) -> torch.Tensor:
+    """t ~ U{0..T-1} (paper), with the first round(low_t_fraction * batch) drawn from t < T / 8."""
+    t = uniform_timesteps(batch_size, n_timesteps, device, gen)
+    n_low = int(round(low_t_fraction * batch_size))
+    if n_low:
+        t[:n_low] = uniform_timesteps(n_low, max(1, n_timesteps // LOW_T_DIVISOR), device, gen)
+    return t
 
 
 def task_relative(gaps: np.ndarray, task: np.ndarray) -> np.ndarray:

@@ -60,3 +60,34 @@ def test_task_relative_targets_and_task_holdout(tiny_bundle, tmp_path):
                  "--target", "task_relative", "--steps", "10", "--batch-size", "8", "--checkpoint-every", "10",
                  "--run-dir", str(tmp_path / "r5"), "--bundle-out", str(tmp_path / "cli-gap"), "--no-progress"]) == 0
     assert json.loads((tmp_path / "cli-gap" / "config.json").read_text())["training"]["target"] == "task_relative"
+
+
+def test_low_t_fraction_draws_that_share_of_the_batch_from_the_lowest_eighth():
+    from rgg_ros.training.train_gap_predictor import training_timesteps
+
+    gen = torch.Generator().manual_seed(0)
+    t = training_timesteps(4000, 64, 0.5, torch.device("cpu"), gen)
+    assert t[:2000].max() < 8 and t[2000:].max() > 8          # low half, then the paper's uniform t
+    assert training_timesteps(4000, 64, 0.0, torch.device("cpu"), gen).max() > 8
+    with pytest.raises(ValueError, match="low_t_fraction"):
+        train_gap_predictor(None, "unused", TrainConfig(steps=1), "unused", None, low_t_fraction=1.5)
+
+
+def test_train_backbone_fine_tunes_the_copied_down_path_only(tiny_bundle, tmp_path):
+    from rgg_ros.guidance.gap_predictor import GapPredictorConfig
+
+    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    before = [p.clone() for p in planner.diffusion.model.downs.parameters()]
+    arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
+    label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=40, chunk_size=40, batch_size=40),
+                GapConfig(n_samples=2, n_steps=2), progress=False)
+    cfg = TrainConfig(steps=20, batch_size=8, learning_rate=3e-3, checkpoint_every=20, ema_start=0, ema_every=1)
+    _, bundle, _ = train_gap_predictor(planner, tmp_path / "labels", cfg, tmp_path / "run", tmp_path / "bb-gap",
+                                       GapPredictorConfig(train_backbone=True), progress=False, low_t_fraction=0.5)
+    predictor, _ = load_gap_predictor(bundle, planner)
+    moved = [not torch.equal(a, b) for a, b in zip(predictor.downs.parameters(), planner.diffusion.model.downs.parameters())]
+    assert any(moved)                                          # the copy was trained and saved
+    for a, b in zip(planner.diffusion.model.downs.parameters(), before):
+        torch.testing.assert_close(a, b)                      # the planner's own weights never change
+    training = json.loads((tmp_path / "bb-gap" / "config.json").read_text())["training"]
+    assert training["low_t_fraction"] == 0.5 and training["gap_predictor"]["train_backbone"] is True
