@@ -19,7 +19,9 @@ METHODS = ("diffuser", "rgg", "rgg+")          # weakest to strongest: the best 
 # Available for every bundle but never picked as "best": gap-rank keeps, of n_samples unguided
 # candidates, the one with the lowest measured restoration gap (no predictor needed; ~0.1 s a
 # candidate on one core). With a gap predictor beside the bundle its plans still carry G.
-ON_REQUEST = ("gap-rank",)
+# batch-gap keeps the candidate closest to the others (the gap at t_hat = 1, read against the
+# other candidates of the call): free, no predictor and no data either.
+ON_REQUEST = ("gap-rank", "batch-gap")
 ATTRIBUTIONS = ("gradcam", "saliency", "deeplift")
 
 # Paper, Table "hyparam_maze" (Maze2D-Large bold values): alpha 0.05, beta 1.0, lambda 3.0.
@@ -34,7 +36,7 @@ DEFAULT_GAP_THRESHOLD = 0.0
 FALLBACK_GAP_THRESHOLD = 1.0
 # Samples per plan when n_samples is 0: Diffuser has no criterion to choose among samples, RGG
 # keeps the one with the lowest predicted gap out of a batch of 8 (DESIGN.md, "RGG").
-DEFAULT_SAMPLES = {"diffuser": 1, "rgg": 8, "rgg+": 8, "gap-rank": 8}
+DEFAULT_SAMPLES = {"diffuser": 1, "rgg": 8, "rgg+": 8, "gap-rank": 8, "batch-gap": 8}
 MAX_SAMPLES = 64                  # the largest candidate batch the references use (locomotion)
 
 

@@ -25,9 +25,10 @@ from sim_bridge.envs.geometry import MazeGeometry
 # dg: discriminator guidance; realism / rarity: unguided samples ranked by that score of the real
 # data manifold (the appendix's selection baselines, they need the dataset at planning time);
 # knn: the same by the mean distance to the k nearest real windows; gap-rank: unguided samples
-# ranked by their measured restoration gap (no predictor, no data)
-METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank")
-RANKING_METHODS = ("realism", "rarity", "knn", "gap-rank")
+# ranked by their measured restoration gap (no predictor, no data); batch-gap: ranked by the gap
+# at t_hat = 1 read against the other candidates (free: no network call)
+METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank", "batch-gap")
+RANKING_METHODS = ("realism", "rarity", "knn", "gap-rank", "batch-gap")
 
 
 RGG_PLUS_DEFAULT_LAMBDA = 3.0  # the paper's lambda for Maze2D Large and U-Maze
@@ -134,11 +135,14 @@ class Planner:
 
     @staticmethod
     def _fit_ranker(base: "Planner", method: str, data):
-        from rgg_ros.guidance.ranking import GAP_RANKING, GapRanker, QualityRanker, fit_real_manifold
+        from rgg_ros.guidance.ranking import (BATCH_GAP_RANKING, GAP_RANKING, BatchGapRanker, GapRanker,
+                                              QualityRanker, fit_real_manifold)
         from sim_bridge.data.dataset_io import load_dataset
 
         if method == GAP_RANKING:
             return GapRanker(base.diffusion, normalizer=base.normalizer)
+        if method == BATCH_GAP_RANKING:
+            return BatchGapRanker(action_dim=base.config.action_dim)
         arrays, _ = load_dataset(data or f"data/{base.config.env}.npz")
         manifold = fit_real_manifold(arrays, base.config.knots, base.config.stride, base.normalizer)
         return QualityRanker(manifold, method, base.config.action_dim)
@@ -216,7 +220,7 @@ class Planner:
         gaps, attributions = self.score_candidates(x)
         realness = self.discriminator_logits(x)
         # one candidate needs no ranking (for gap-rank it would cost a whole restoration)
-        badness = None if self.ranker is None or n_samples == 1 else self.ranker.badness(x)
+        badness = None if self.ranker is None or n_samples == 1 else self.ranker.badness(x, n_samples)
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []

@@ -23,7 +23,7 @@ def add_arguments(p) -> None:
 
     p.add_argument("--env", default=DEFAULT_ENV)
     p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle of --env)")
-    p.add_argument("--method", help="diffuser, rgg, rgg+ or gap-rank (default: the best the bundle supports)")
+    p.add_argument("--method", help="diffuser, rgg, rgg+, gap-rank or batch-gap (default: the best the bundle supports)")
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES)
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i, as rgg eval")
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")

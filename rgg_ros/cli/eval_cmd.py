@@ -10,8 +10,8 @@ import json
 from pathlib import Path
 
 HELP = "closed-loop evaluation in the simulator (results JSON + PNG)"
-PLANNERS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank", "expert")
-SELECTING = ("rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank")  # 8 candidates per plan by default
+PLANNERS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank", "batch-gap", "expert")
+SELECTING = ("rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank", "batch-gap")  # 8 candidates per plan by default
 
 
 def add_arguments(p) -> None:

@@ -132,6 +132,22 @@ def restoration_gap(diffusion, x0: torch.Tensor, cond: Conditions, cfg: GapConfi
     return reduce_samples(d, cfg.reduction)
 
 
+def batch_restoration_gap(x0: torch.Tensor, cfg: GapConfig = GapConfig(), action_dim: int = 0,
+                          normalizer=None) -> torch.Tensor:
+    """eq:restoration gap at t_hat = 1, the batch's other plans standing in for the restorations; (B,).
+
+    At t_hat = 1 the perturbation is pure noise, so restore(perturb(tau)) is a fresh sample for
+    tau's start and goal: exactly what the other candidates of one planning call are. Reading the
+    gap against them (B - 1 Monte Carlo samples) costs no network call. All plans of x0 must share
+    their start and goal (one task's candidates); cfg.t_hat, n_samples and sampler do not apply.
+    """
+    if x0.dim() != 3 or x0.shape[0] < 2:
+        raise ValueError(f"need (B >= 2, K, C) candidates of one task, got shape {tuple(x0.shape)}")
+    b = x0.shape[0]
+    others = torch.stack([x0[torch.arange(b) != i] for i in range(b)])  # (B, B - 1, K, C)
+    return reduce_samples(plan_distances(x0, others, cfg, action_dim, normalizer), cfg.reduction)
+
+
 # ------------------------------------------------------------------------------ the parts
 def _repeat_conditions(cond: Conditions, n_plans: int, n_samples: int) -> Conditions:
     """Conditions for plans repeated n_samples times each (row b * n_samples + s)."""

@@ -22,7 +22,7 @@ def test_only_diffuser_without_a_gap_predictor(tiny_bundle):
 
 
 def test_asking_for_a_missing_method_names_the_available_ones(tiny_bundle):
-    with pytest.raises(ValueError, match=r"'rgg\+' is not available .*available: diffuser, gap-rank$"):
+    with pytest.raises(ValueError, match=r"'rgg\+' is not available .*available: diffuser, gap-rank, batch-gap$"):
         make_planner(tiny_bundle, "rgg+")
     with pytest.raises(ValueError, match="unknown method 'rrt'"):
         make_planner(tiny_bundle, "rrt")

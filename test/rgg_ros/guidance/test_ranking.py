@@ -63,3 +63,16 @@ def test_gap_rank_planner_keeps_the_lowest_measured_gap(tiny_bundle):
     gaps = restoration_gap(planner.diffusion, x, inpainting_conditions(x), GapConfig(), torch.Generator().manual_seed(0))
     np.testing.assert_allclose(planner.ranker.badness(x), gaps.numpy(), rtol=1e-5)
     np.testing.assert_allclose(plan.states, plan.candidates[int(gaps.argmin())], atol=1e-5)
+
+
+def test_batch_gap_planner_keeps_the_candidate_closest_to_the_others(tiny_bundle):
+    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2), method="batch-gap")
+    assert planner.ranker.score == "batch-gap" and planner.guide is None
+    plans = planner.plan_batch([[-1.0, 1.0, 0, 0], [1.0, 1.0, 0, 0]], [[1.0, -1.0], [-1.0, -1.0]], seed=2,
+                               n_samples=4, keep_candidates=True)
+    for plan in plans:  # each task ranked among its own four candidates only
+        x = torch.from_numpy(planner.normalizer.normalize(plan.candidates.astype(np.float32)))
+        badness = planner.ranker.badness(x, 4)
+        np.testing.assert_allclose(plan.states, plan.candidates[int(np.argmin(badness))], atol=1e-5)
+    with pytest.raises(ValueError, match="groups of >= 2"):
+        planner.ranker.badness(x, 3)

@@ -243,3 +243,15 @@ def test_empirical_errors_of_the_threshold_test():
     # normal: 2.0 > 1 flagged -> type I 1/3; artifacts: 0.2 <= 1 missed -> type II 1/2
     assert e["type_I"] == pytest.approx(1 / 3) and e["type_II"] == pytest.approx(0.5)
     assert e["n_normal"] == 3 and e["n_artifact"] == 2
+
+
+def test_batch_restoration_gap_reads_each_plan_against_the_others():
+    from rgg_ros.guidance.restoration_gap import GapConfig, batch_restoration_gap
+
+    x = torch.zeros(3, 5, 4)
+    x[2, 2, :2] = torch.tensor([3.0, 4.0])   # one plan jumps off at knot 2 (distance 5 there)
+    gaps = batch_restoration_gap(x, GapConfig())
+    # worst transition over positions: knots (1, 2) or (2, 3) hold the jump, sqrt(0 + 25) = 5
+    torch.testing.assert_close(gaps, torch.tensor([2.5, 2.5, 5.0]))   # mean over the two others
+    with pytest.raises(ValueError, match="B >= 2"):
+        batch_restoration_gap(x[:1])
