@@ -38,7 +38,7 @@ def paper_planner(shipped: Planner) -> Planner:
 
 def time_plan(planner: Planner, batch: int, repeats: int, start, goal) -> float:
     """Median ms of one call that samples ``batch`` trajectories: ``batch`` Diffuser plans, or for
-    RGG / RGG+ / gap-rank one plan chosen among ``batch`` candidates (the same sampling work)."""
+    RGG / RGG+ / gap-rank / batch-gap one plan chosen among ``batch`` candidates (the same sampling work)."""
     if planner.method == "diffuser":
         def call(seed):
             planner.plan_batch(np.repeat(start[None], batch, 0), np.repeat(goal[None], batch, 0), seed=seed)
@@ -70,12 +70,14 @@ def guided_variants(shipped: Planner) -> list[tuple[str, Planner]]:
 
 
 def ranking_variants(shipped: Planner) -> list[tuple[str, Planner]]:
-    """gap-rank: unguided candidates ranked by their measured restoration gap (needs nothing else)."""
-    from rgg_ros.guidance.ranking import GAP_RANKING, GapRanker
+    """gap-rank (unguided candidates ranked by their measured restoration gap) and batch-gap (by
+    the gap read against the other candidates): neither needs anything beside the bundle."""
+    from rgg_ros.guidance.ranking import BATCH_GAP_RANKING, GAP_RANKING, BatchGapRanker, GapRanker
 
-    ranker = GapRanker(shipped.diffusion, normalizer=shipped.normalizer)
-    return [(GAP_RANKING, Planner(shipped.config, shipped.diffusion, shipped.bundle_id, shipped.sampler,
-                                  method=GAP_RANKING, ranker=ranker))]
+    rankers = ((GAP_RANKING, GapRanker(shipped.diffusion, normalizer=shipped.normalizer)),
+               (BATCH_GAP_RANKING, BatchGapRanker(action_dim=shipped.config.action_dim)))
+    return [(name, Planner(shipped.config, shipped.diffusion, shipped.bundle_id, shipped.sampler,
+                           method=name, ranker=ranker)) for name, ranker in rankers]
 
 
 def bench_plan(shipped: Planner, batches=(1, 8), repeats: int = 5, fast_steps: int = 8,

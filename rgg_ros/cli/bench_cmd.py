@@ -74,7 +74,7 @@ def run_plan(args) -> int:
           f"torch threads {torch.get_num_threads()}")
     rows = bench_plan(shipped, repeats=args.repeats, fast_steps=args.fast_steps, include_paper=not args.no_paper)
     base = next((r for r in rows if r.name.startswith("paper") and r.sampler.startswith("ddpm")), None)
-    print("batch b: b trajectories sampled in one call (Diffuser: b plans; RGG/RGG+/gap-rank: one plan chosen among b)")
+    print("batch b: b trajectories sampled in one call (Diffuser: b plans; RGG/RGG+/gap-rank/batch-gap: one plan chosen among b)")
     print(f"{'configuration':28s} {'sampler':10s} {'batch 1 ms':>11s} {'batch 8 ms':>11s} {'x faster than paper (b1, b8)':>30s}")
     for r in rows:
         ratio = "" if base is None else f"{base.latency_ms[1] / r.latency_ms[1]:8.1f} {base.latency_ms[8] / r.latency_ms[8]:8.1f}"

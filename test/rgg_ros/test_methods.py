@@ -2,7 +2,7 @@
 import pytest
 
 from rgg_ros.methods import (MAX_SAMPLES, MethodParams, available_methods, best_method, make_planner,
-                             sampler_config)
+                             requestable_methods, sampler_config)
 from rgg_ros.planner import SamplerConfig
 
 START, GOAL = [-1.0, -1.0, 0.0, 0.0], [1.0, 1.0]
@@ -94,3 +94,9 @@ def test_explicit_gap_bundle_none_and_command_only_methods(tiny_bundle, gapped_b
     assert ranked.method == "knn" and ranked.ranker.score == "knn"
     with pytest.raises(ValueError, match="tv_mode must be one of"):
         MethodParams(tv_mode="second_order")
+
+
+def test_batch_gap_is_available_on_request_and_never_picked_as_best(tiny_bundle, gapped_bundle):
+    plan = make_planner(tiny_bundle, "batch-gap", SamplerConfig("ddim", 2)).plan(START, GOAL, n_samples=3)
+    assert plan.method == "batch-gap" and plan.predicted_gap is None
+    assert "batch-gap" in requestable_methods(tiny_bundle) and best_method(gapped_bundle) == "rgg+"
