@@ -67,8 +67,9 @@ def add_arguments(p) -> None:
     g.add_argument("--lr", type=float, default=2e-4)
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--no-balance", action="store_true", help="plain uniform batches (no low/high gap split)")
-    g.add_argument("--target", default="gap", choices=("gap", "task_relative"),
-                   help="regress the gap (paper) or the gap minus its task's mean (needs --candidates-per-task > 1)")
+    g.add_argument("--target", default="gap", choices=("gap", "task_relative", "crossing"),
+                   help="regress the gap (paper), the gap minus its task's mean (needs --candidates-per-task > 1), "
+                        "or, as a diagnostic, the map's wall-crossing label")
     g.add_argument("--low-t-fraction", type=float, default=0.0,
                    help="share of each batch drawn from t < T/8 (deviation; paper: 0, uniform t)")
     g.add_argument("--train-backbone", action="store_true",

@@ -9,6 +9,10 @@ batch from the lowest eighth of the steps: RGG's selection and its last guided s
 t = 0, where a plan's wall crossing is still visible, while uniform t spends 7/8 of the batch at
 noise levels that hide it.
 
+``target="crossing"`` (a diagnostic, not RGG) regresses the map's answer instead of the gap: 1 for
+a labelled plan that crosses a wall, else 0. It asks what this network and this many plans can
+learn with a perfect label, and what its gradient then does to plans.
+
 ``target="task_relative"`` (a deviation, for labels with several candidates per task) regresses
 the gap minus the mean gap of the plan's task: G then learns how plans of one start/goal pair
 differ, not how hard the pair is (which no sampler step can change). With several candidates per
@@ -33,7 +37,7 @@ from rgg_ros.guidance.sample_quality import auroc, average_ranks, within_task_au
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
-TARGETS = ("gap", "task_relative")
+TARGETS = ("gap", "task_relative", "crossing")
 LOW_T_DIVISOR = 8  # low_t_fraction's steps: t < T / LOW_T_DIVISOR
 THRESHOLD_QUANTILE = 0.95  # calibrated b: this quantile of G on held-out plans that cross no wall
 
@@ -67,12 +71,15 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
             raise ValueError(f"{', '.join(map(str, dirs))}: target 'task_relative' needs labels with several candidates per task "
                              f"(rgg label --candidates-per-task 4)")
         labels["gaps"] = task_relative(labels["gaps"], task).astype(np.float32)
+    if target == "crossing":
+        labels["gaps"] = labels["artifacts"].astype(np.float32)
     plans = torch.from_numpy(labels["plans"])
     gaps = torch.from_numpy(labels["gaps"])
     n = len(gaps)
     holdout, train = holdout_split(n, task if several else None, train_cfg.seed)
     median = float(np.median(labels["gaps"][train]))
     low, high = train[labels["gaps"][train] <= median], train[labels["gaps"][train] > median]
+    balanced = balanced and len(low) > 0 and len(high) > 0  # e.g. a 0/1 target with mostly ones
     diffusion = planner.diffusion
     torch.manual_seed(train_cfg.seed)
     predictor = GapPredictor(diffusion.model, cfg)

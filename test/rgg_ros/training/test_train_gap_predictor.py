@@ -91,3 +91,25 @@ def test_train_backbone_fine_tunes_the_copied_down_path_only(tiny_bundle, tmp_pa
         torch.testing.assert_close(a, b)                      # the planner's own weights never change
     training = json.loads((tmp_path / "bb-gap" / "config.json").read_text())["training"]
     assert training["low_t_fraction"] == 0.5 and training["gap_predictor"]["train_backbone"] is True
+
+
+def test_crossing_target_regresses_the_wall_crossing_label(tiny_bundle, tmp_path, monkeypatch):
+    import rgg_ros.training.train_gap_predictor as tgp
+
+    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
+    label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=40, chunk_size=40, batch_size=40),
+                GapConfig(n_samples=2, n_steps=2), progress=False)
+    seen = {}
+    real_load = tgp.load_label_sets
+
+    def spy(dirs):
+        labels, manifests = real_load(dirs)
+        labels["artifacts"][:] = np.arange(len(labels["artifacts"])) < 7   # a known mix of crossings
+        seen["labels"] = labels
+        return labels, manifests
+
+    monkeypatch.setattr(tgp, "load_label_sets", spy)
+    cfg = TrainConfig(steps=4, batch_size=8, checkpoint_every=4, ema_start=1000)
+    tgp.train_gap_predictor(planner, tmp_path / "labels", cfg, tmp_path / "run", None, progress=False, target="crossing")
+    np.testing.assert_array_equal(seen["labels"]["gaps"], seen["labels"]["artifacts"].astype(np.float32))
