@@ -50,6 +50,7 @@ class MethodParams:
     attribution: str = DEFAULT_ATTRIBUTION
     tv_mode: str = "first_order"  # RGG+: the official code's first-order TV gradient, or "exact"
     tv_knots: str = "all"         # RGG+: TV over all knots (paper) or the free (not inpainted) ones
+    grad_at: str = "noisy"        # RGG: G read at the noisy plan (paper) or at the denoiser's x0 estimate
     n_samples: int = 0            # 0: the method's default (DEFAULT_SAMPLES)
     gap_threshold: float = DEFAULT_GAP_THRESHOLD
 
@@ -60,11 +61,13 @@ class MethodParams:
                 raise ValueError(f"{name.rstrip('_')} must be a finite number >= 0, got {value!r}")
         if self.attribution not in ATTRIBUTIONS:
             raise ValueError(f"unknown attribution {self.attribution!r}; expected one of {ATTRIBUTIONS}")
-        from rgg_ros.guidance.rgg_guidance import TV_KNOTS, TV_MODES
+        from rgg_ros.guidance.rgg_guidance import GRAD_AT, TV_KNOTS, TV_MODES
 
         if self.tv_mode not in TV_MODES or self.tv_knots not in TV_KNOTS:
             raise ValueError(f"tv_mode must be one of {TV_MODES} and tv_knots one of {TV_KNOTS}, "
                              f"got {self.tv_mode!r}, {self.tv_knots!r}")
+        if self.grad_at not in GRAD_AT:
+            raise ValueError(f"grad_at must be one of {GRAD_AT}, got {self.grad_at!r}")
         if not (isinstance(self.n_samples, int) and 0 <= self.n_samples <= MAX_SAMPLES):
             raise ValueError(f"n_samples must be an integer in [0, {MAX_SAMPLES}] (0: the method's "
                              f"default), got {self.n_samples!r}")
@@ -93,7 +96,7 @@ def _guidance(params: MethodParams, lam: float):
     from rgg_ros.guidance.rgg_guidance import RGGConfig
 
     return RGGConfig(alpha=params.alpha, beta=params.beta, lam=lam, attribution=params.attribution,
-                     tv_mode=params.tv_mode, tv_knots=params.tv_knots)
+                     tv_mode=params.tv_mode, tv_knots=params.tv_knots, grad_at=params.grad_at)
 
 
 def _build(bundle, method: str, sampler: SamplerConfig, params: MethodParams, gap_bundle, data) -> Planner:

@@ -108,7 +108,7 @@ class Planner:
         self.guidance = guidance
         self.discriminator = discriminator
         self.ranker = ranker
-        self.guide = (RGGGuide(gap_predictor, guidance) if method in ("rgg", "rgg+") else
+        self.guide = (RGGGuide(gap_predictor, guidance, self.diffusion) if method in ("rgg", "rgg+") else
                       DiscriminatorGuide(discriminator, guidance.alpha, guidance.n_guide_steps, guidance.t_stopgrad)
                       if method == "dg" else None)
 

@@ -31,6 +31,8 @@ def add_arguments(p) -> None:
     p.add_argument("--no-restoration-gap", action="store_true", help="skip the (slow) true gap")
     p.add_argument("--guided-alpha", type=float, default=0.0,
                    help="> 0: also draw RGG-guided candidates with this alpha (same noise) and compare")
+    p.add_argument("--guided-grad-at", default="noisy", choices=("noisy", "denoised"),
+                   help="with --guided-alpha: read G at the noisy plan (paper) or at the x0 estimate")
     p.add_argument("--out", required=True)
     p.add_argument("--threads", type=int, default=1)
 
@@ -124,13 +126,13 @@ def _guidance_effect(args, planner, sampler, starts, goals, unguided: dict) -> d
     from rgg_ros.methods import make_planner
 
     guided = make_planner(args.bundle or args.env, "rgg", sampler, gap_bundle=args.gap_bundle or "auto",
-                          alpha=args.guided_alpha)
+                          alpha=args.guided_alpha, grad_at=args.guided_grad_at)
     n, m = unguided["artifact"].shape
     x, crossings = candidates_for_tasks(guided, starts, goals, m, args.seed, guide=guided.guide)
     world = planner.normalizer.unnormalize(x.numpy()).astype(float)
     side = {"artifact": crossings.any(axis=-1), "length": path_lengths(world),
             "predicted_gap": planner.score_candidates(x.reshape(n * m, *x.shape[2:]))[0].reshape(n, m)}
-    return {"alpha": args.guided_alpha} | guidance_effect(unguided, side)
+    return {"alpha": args.guided_alpha, "grad_at": args.guided_grad_at} | guidance_effect(unguided, side)
 
 
 def _print_guidance(g: dict) -> None:

@@ -18,6 +18,11 @@ TV_MODES = ("first_order", "exact")
 # of our gap predictors peak at the inpainted start and goal knots (results/attribution), which
 # inpainting overwrites after every step, so "free" leaves them out of the TV.
 TV_KNOTS = ("all", "free")
+# Where G is read for the gradient. "noisy": G(tau^t, t), the paper's (trained on q(tau^t | tau^0)).
+# "denoised" (a deviation): G(x0_hat(tau^t), 0) with the gradient taken through the diffusion
+# model's own estimate of the clean plan (as universal / DPS guidance do), so the step follows
+# what the denoiser can turn into a plan rather than the predictor's own input space.
+GRAD_AT = ("noisy", "denoised")
 
 
 @dataclass
@@ -32,6 +37,7 @@ class RGGConfig:
     tv_knots: str = "all"        # TV over "all" knots (paper) or the "free" (not inpainted) ones
     n_guide_steps: int = 2       # Diffuser's value-guidance defaults
     t_stopgrad: int = 2
+    grad_at: str = "noisy"       # "noisy" (paper) or "denoised" (see GRAD_AT)
 
     def __post_init__(self):
         if self.attribution not in ATTRIBUTIONS:
@@ -40,6 +46,10 @@ class RGGConfig:
             raise ValueError(f"unknown tv_mode {self.tv_mode!r}; expected one of {TV_MODES}")
         if self.tv_knots not in TV_KNOTS:
             raise ValueError(f"unknown tv_knots {self.tv_knots!r}; expected one of {TV_KNOTS}")
+        if self.grad_at not in GRAD_AT:
+            raise ValueError(f"unknown grad_at {self.grad_at!r}; expected one of {GRAD_AT}")
+        if self.grad_at == "denoised" and self.lam > 0:
+            raise ValueError("grad_at='denoised' is implemented for RGG only (lam 0), not RGG+")
         for name in ("alpha", "beta", "lam"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -62,8 +72,11 @@ def rgg_plus_objective(gap: torch.Tensor, tv: torch.Tensor, beta: float, lam: fl
 class RGGGuide:
     """The guide object the sampler calls: objective values and their gradient w.r.t. the plan."""
 
-    def __init__(self, predictor, cfg: RGGConfig):
+    def __init__(self, predictor, cfg: RGGConfig, diffusion=None):
+        if cfg.grad_at == "denoised" and diffusion is None:
+            raise ValueError("grad_at='denoised' needs the diffusion model whose x0 estimate G reads")
         self.predictor = predictor
+        self.diffusion = diffusion
         self.cfg = cfg
         self.scale = cfg.alpha
         self.n_guide_steps = cfg.n_guide_steps
@@ -77,6 +90,9 @@ class RGGGuide:
             if self.cfg.tv_knots == "free":
                 m = m[:, free_knots(m.shape[1], cond).to(m.device)]
             objective = rgg_plus_objective(gap, attribution_tv(m), self.cfg.beta, self.cfg.lam)
+        elif self.cfg.grad_at == "denoised":
+            x0 = self.diffusion.apply_conditioning(self.diffusion.predict_start(x, t), cond)
+            objective = rgg_objective(self.predictor(x0, torch.zeros_like(t)), self.cfg.beta)
         else:
             objective = rgg_objective(self.predictor(x, t), self.cfg.beta)
         (grad,) = torch.autograd.grad(objective.sum(), x)

@@ -106,3 +106,23 @@ def test_tv_over_free_knots_leaves_the_inpainted_knots_out(base):
     torch.testing.assert_close(values["free"], (-gap - 2.0 * attribution_tv(m[:, 1:-1])).detach())
     with pytest.raises(ValueError, match="tv_knots"):
         RGGConfig(tv_knots="ends")
+
+
+def test_denoised_guidance_reads_g_at_the_x0_estimate_and_differentiates_through_it(base):
+    predictor = GapPredictor(base.diffusion.model)
+    x = torch.randn(2, base.config.knots, 4)
+    t = torch.full((2,), 3)
+    cond = {0: x[:, 0].clone(), base.config.knots - 1: x[:, -1].clone()}
+    guide = RGGGuide(predictor, RGGConfig(beta=1.0, grad_at="denoised"), base.diffusion)
+    values, grad = guide.gradients(x, cond, t)
+    with torch.no_grad():
+        x0 = base.diffusion.apply_conditioning(base.diffusion.predict_start(x, t), cond)
+        torch.testing.assert_close(values, -predictor(x0, torch.zeros_like(t)))
+    _, noisy_grad = RGGGuide(predictor, RGGConfig(beta=1.0)).gradients(x, cond, t)
+    assert grad.shape == x.shape and torch.count_nonzero(grad) > 0 and not torch.allclose(grad, noisy_grad)
+    with pytest.raises(ValueError, match="needs the diffusion model"):
+        RGGGuide(predictor, RGGConfig(grad_at="denoised"))
+    with pytest.raises(ValueError, match="RGG only"):
+        RGGConfig(grad_at="denoised", lam=3.0)
+    with pytest.raises(ValueError, match="unknown grad_at"):
+        RGGConfig(grad_at="clean")
