@@ -48,8 +48,8 @@ def run(args) -> int:
                                                     selection_rates)
     from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle, default_gap_bundle,
                                              load_gap_predictor)
-    from rgg_ros.guidance.ranking import fit_real_manifold
-    from rgg_ros.guidance.restoration_gap import GapConfig, batch_restoration_gap, restoration_gap
+    from rgg_ros.guidance.ranking import BatchGapRanker, fit_real_manifold
+    from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
     from rgg_ros.guidance.sample_quality import badness, window_features
     from rgg_ros.planner import Planner, SamplerConfig
     from sim_bridge.data.dataset_io import load_dataset
@@ -73,7 +73,7 @@ def run(args) -> int:
         scores["restoration_gap"] = restoration_gap(planner.diffusion, flat, conditions_of(flat), GapConfig(),
                                                     torch.Generator().manual_seed(args.seed)).numpy()
     # the gap at t_hat = 1 read against the task's other candidates (free: no network call)
-    scores["batch_gap"] = torch.stack([batch_restoration_gap(c) for c in x]).reshape(-1).numpy()
+    scores["batch_gap"] = BatchGapRanker(action_dim=planner.config.action_dim).badness(flat, m)
     arrays, _ = load_dataset(args.data or f"data/{args.env}.npz")
     manifold = fit_real_manifold(arrays, planner.config.knots, planner.config.stride, planner.normalizer)
     scores |= {k: v for k, v in manifold.scores(window_features(flat[..., planner.config.action_dim:])).items()

@@ -68,14 +68,14 @@ def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path
                  "--out", str(out)]) == 0
     res = json.loads(out.read_text())
     assert res["tasks"] == 6 and res["candidates"] == 3
-    assert {"first", "oracle", "predicted_gap", "restoration_gap", "realism", "rarity"} <= set(res["criteria"])
+    assert {"first", "oracle", "predicted_gap", "restoration_gap", "batch_gap", "realism", "rarity"} <= set(res["criteria"])
     assert "guidance" not in res
     assert 0.0 <= res["criteria"]["predicted_gap"]["kept_arrival"] <= 1.0
     assert main(["selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "4",
                  "--candidates", "2", "--sampler", "ddim", "--n-steps", "2", "--data", str(data),
                  "--no-restoration-gap", "--guided-alpha", "50", "--out", str(out)]) == 0
     g = json.loads(out.read_text())["guidance"]
-    assert g["alpha"] == 50 and set(g) == {"alpha", "unguided", "guided", "flips"}
+    assert g["alpha"] == 50 and g["grad_at"] == "noisy" and set(g) == {"alpha", "grad_at", "unguided", "guided", "flips"}
     # the same noise: only the gradient differs, and it lowers the predicted gap
     assert g["guided"]["mean_predicted_gap"] < g["unguided"]["mean_predicted_gap"]
     assert main(["selection", "--env", "maze2d-large", "--bundle", str(tiny_bundle_with_gap), "--tasks", "2",
