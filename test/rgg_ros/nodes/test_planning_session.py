@@ -79,9 +79,10 @@ def test_threshold_zero_uses_the_gap_bundles_calibrated_b(tiny_bundle_with_gap):
     assert rgg.gap_threshold(RuntimeSettings(gap_threshold=2.0)) == 2.0  # an explicit b wins
 
 
-def test_gap_rank_sessions_plan_with_eight_candidates_by_default(tiny_bundle_with_gap):
-    s = session(tiny_bundle_with_gap, "gap-rank")
+@pytest.mark.parametrize("method", ["gap-rank", "batch-gap"])
+def test_ranking_sessions_plan_with_eight_candidates_by_default(tiny_bundle_with_gap, method):
+    s = session(tiny_bundle_with_gap, method)
     outcome = s.solve(request(), RuntimeSettings())
-    assert outcome.ok and outcome.plan.method == "gap-rank"
+    assert outcome.ok and outcome.plan.method == method
     assert outcome.plan.timings["n_samples"] == 8 and outcome.plan.predicted_gap is not None
-    assert s.assess(outcome).values[PlanKeys.METHOD] == "gap-rank"
+    assert s.assess(outcome).values[PlanKeys.METHOD] == method
