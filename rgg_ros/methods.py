@@ -29,6 +29,7 @@ DEFAULT_ALPHA = 0.05
 DEFAULT_BETA = 1.0
 DEFAULT_LAMBDA = 3.0
 DEFAULT_ATTRIBUTION = "gradcam"   # the paper's map for Maze2D and block stacking
+DEFAULT_T_STOPGRAD = 2            # Diffuser's value guidance (the official RGG code keeps it)
 # The threshold b on the predicted gap (the paper leaves b to the user, Prop. 1). 0 means: the
 # gap bundle's calibrated b (95th percentile of its predictions on held-out plans that cross no
 # wall, recorded when it was trained), else FALLBACK_GAP_THRESHOLD.
@@ -51,6 +52,7 @@ class MethodParams:
     tv_mode: str = "first_order"  # RGG+: the official code's first-order TV gradient, or "exact"
     tv_knots: str = "all"         # RGG+: TV over all knots (paper) or the free (not inpainted) ones
     grad_at: str = "noisy"        # RGG: G read at the noisy plan (paper) or at the denoiser's x0 estimate
+    t_stopgrad: int = DEFAULT_T_STOPGRAD  # no guidance at steps t < t_stopgrad (Diffuser: 2; the paper is silent)
     n_samples: int = 0            # 0: the method's default (DEFAULT_SAMPLES)
     gap_threshold: float = DEFAULT_GAP_THRESHOLD
 
@@ -68,6 +70,8 @@ class MethodParams:
                              f"got {self.tv_mode!r}, {self.tv_knots!r}")
         if self.grad_at not in GRAD_AT:
             raise ValueError(f"grad_at must be one of {GRAD_AT}, got {self.grad_at!r}")
+        if not (isinstance(self.t_stopgrad, int) and self.t_stopgrad >= 0):
+            raise ValueError(f"t_stopgrad must be an integer >= 0, got {self.t_stopgrad!r}")
         if not (isinstance(self.n_samples, int) and 0 <= self.n_samples <= MAX_SAMPLES):
             raise ValueError(f"n_samples must be an integer in [0, {MAX_SAMPLES}] (0: the method's "
                              f"default), got {self.n_samples!r}")
@@ -96,7 +100,8 @@ def _guidance(params: MethodParams, lam: float):
     from rgg_ros.guidance.rgg_guidance import RGGConfig
 
     return RGGConfig(alpha=params.alpha, beta=params.beta, lam=lam, attribution=params.attribution,
-                     tv_mode=params.tv_mode, tv_knots=params.tv_knots, grad_at=params.grad_at)
+                     tv_mode=params.tv_mode, tv_knots=params.tv_knots, grad_at=params.grad_at,
+                     t_stopgrad=params.t_stopgrad)
 
 
 def _build(bundle, method: str, sampler: SamplerConfig, params: MethodParams, gap_bundle, data) -> Planner:

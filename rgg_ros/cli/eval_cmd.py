@@ -35,6 +35,8 @@ def add_arguments(p) -> None:
     p.add_argument("--tv-mode", default="first_order", choices=("first_order", "exact"))
     p.add_argument("--grad-at", default="noisy", choices=("noisy", "denoised"),
                    help="RGG: read G at the noisy plan (paper) or at the denoiser's x0 estimate (deviation)")
+    p.add_argument("--t-stopgrad", type=int, default=2,
+                   help="no guidance at diffusion steps below this (Diffuser's 2; e.g. 32: route-choosing steps only)")
     p.add_argument("--tv-knots", default="all", choices=("all", "free"),
                    help="TV of the attribution over all knots (paper) or the free (not inpainted) ones")
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
@@ -59,7 +61,8 @@ def make_planner(args):
         raise ValueError(f"--planner rgg has no attribution term; --lambda {args.lam} means --planner rgg+")
     model = build(bundle, method, SamplerConfig(args.sampler, args.n_steps), gap_bundle=gap, data=args.data,
                   alpha=args.alpha, beta=args.beta, lambda_=lam, attribution=args.attribution,
-                  tv_mode=args.tv_mode, tv_knots=args.tv_knots, grad_at=args.grad_at)
+                  tv_mode=args.tv_mode, tv_knots=args.tv_knots, grad_at=args.grad_at,
+                  t_stopgrad=args.t_stopgrad)
     if model.config.env != args.env:
         raise ValueError(f"bundle {bundle} was trained for {model.config.env}, not {args.env}")
     if args.planner == "expert":

@@ -33,6 +33,8 @@ def add_arguments(p) -> None:
                    help="> 0: also draw RGG-guided candidates with this alpha (same noise) and compare")
     p.add_argument("--guided-grad-at", default="noisy", choices=("noisy", "denoised"),
                    help="with --guided-alpha: read G at the noisy plan (paper) or at the x0 estimate")
+    p.add_argument("--guided-t-stopgrad", type=int, default=2,
+                   help="with --guided-alpha: no guidance at diffusion steps below this (Diffuser's 2)")
     p.add_argument("--out", required=True)
     p.add_argument("--threads", type=int, default=1)
 
@@ -126,13 +128,15 @@ def _guidance_effect(args, planner, sampler, starts, goals, unguided: dict) -> d
     from rgg_ros.methods import make_planner
 
     guided = make_planner(args.bundle or args.env, "rgg", sampler, gap_bundle=args.gap_bundle or "auto",
-                          alpha=args.guided_alpha, grad_at=args.guided_grad_at)
+                          alpha=args.guided_alpha, grad_at=args.guided_grad_at,
+                          t_stopgrad=args.guided_t_stopgrad)
     n, m = unguided["artifact"].shape
     x, crossings = candidates_for_tasks(guided, starts, goals, m, args.seed, guide=guided.guide)
     world = planner.normalizer.unnormalize(x.numpy()).astype(float)
     side = {"artifact": crossings.any(axis=-1), "length": path_lengths(world),
             "predicted_gap": planner.score_candidates(x.reshape(n * m, *x.shape[2:]))[0].reshape(n, m)}
-    return {"alpha": args.guided_alpha, "grad_at": args.guided_grad_at} | guidance_effect(unguided, side)
+    return {"alpha": args.guided_alpha, "grad_at": args.guided_grad_at, "t_stopgrad": args.guided_t_stopgrad} | \
+        guidance_effect(unguided, side)
 
 
 def _print_guidance(g: dict) -> None:

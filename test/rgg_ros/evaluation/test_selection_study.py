@@ -75,7 +75,7 @@ def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path
                  "--candidates", "2", "--sampler", "ddim", "--n-steps", "2", "--data", str(data),
                  "--no-restoration-gap", "--guided-alpha", "50", "--out", str(out)]) == 0
     g = json.loads(out.read_text())["guidance"]
-    assert g["alpha"] == 50 and g["grad_at"] == "noisy" and set(g) == {"alpha", "grad_at", "unguided", "guided", "flips"}
+    assert g["alpha"] == 50 and g["grad_at"] == "noisy" and set(g) == {"alpha", "grad_at", "t_stopgrad", "unguided", "guided", "flips"}
     # the same noise: only the gradient differs, and it lowers the predicted gap
     assert g["guided"]["mean_predicted_gap"] < g["unguided"]["mean_predicted_gap"]
     assert main(["selection", "--env", "maze2d-large", "--bundle", str(tiny_bundle_with_gap), "--tasks", "2",
