@@ -100,3 +100,10 @@ def test_batch_gap_is_available_on_request_and_never_picked_as_best(tiny_bundle,
     plan = make_planner(tiny_bundle, "batch-gap", SamplerConfig("ddim", 2)).plan(START, GOAL, n_samples=3)
     assert plan.method == "batch-gap" and plan.predicted_gap is None
     assert "batch-gap" in requestable_methods(tiny_bundle) and best_method(gapped_bundle) == "rgg+"
+
+
+def test_t_stopgrad_reaches_the_guide_and_is_checked(gapped_bundle):
+    planner = make_planner(gapped_bundle, "rgg", SamplerConfig("ddim", 2), t_stopgrad=40)
+    assert planner.guide.t_stopgrad == 40
+    with pytest.raises(ValueError, match="t_stopgrad must be an integer >= 0"):
+        MethodParams(t_stopgrad=-1)
