@@ -1,9 +1,10 @@
 """The gap predictor G_psi(tau^t, t) of eq. "objective for gap predictor".
 
 As in the paper's appendix D and the official code: the diffusion model's time MLP and down path
-are copied from its bundle and frozen (feature extractor; ``train_backbone`` fine-tunes the copy); a trainable mid part (two residual
-temporal blocks, each followed by a down-sampling, channels halved each time, like Diffuser's
-ValueFunction) and an MLP head on [features, time embedding] predict the restoration gap.
+are copied from its bundle and frozen (feature extractor; ``train_backbone``, a deviation,
+fine-tunes the copy); a trainable mid part (two residual temporal blocks, each followed by a
+down-sampling, channels halved each time, like Diffuser's ValueFunction) and an MLP head on
+[features, time embedding] predict the restoration gap.
 """
 from __future__ import annotations
 
