@@ -3,7 +3,7 @@
 Nodes, the demo, benchmarks and ``rgg eval`` build planners through ``make_planner``, so a method
 is added here, without touching any caller. RGG and RGG+ need a gap
 predictor bundle (``<bundle>-gap`` beside the diffusion bundle, or one named explicitly); without
-one only Diffuser and gap-rank are available. The commands' baselines (DG, the realism / rarity /
+one only Diffuser and the rankings that need no predictor (gap-rank, batch-gap) are available. The commands' baselines (DG, the realism / rarity /
 knn rankings) are built here too but not offered by the nodes. Pure python: no ROS here.
 """
 from __future__ import annotations

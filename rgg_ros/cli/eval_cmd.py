@@ -36,7 +36,7 @@ def add_arguments(p) -> None:
     p.add_argument("--grad-at", default="noisy", choices=("noisy", "denoised"),
                    help="RGG: read G at the noisy plan (paper) or at the denoiser's x0 estimate (deviation)")
     p.add_argument("--t-stopgrad", type=int, default=2,
-                   help="no guidance at diffusion steps below this (Diffuser's 2; e.g. 32: route-choosing steps only)")
+                   help="no guidance at diffusion steps below this (Diffuser's 2; e.g. 40: with DDIM-8 only the route-choosing steps 63, 54, 45)")
     p.add_argument("--tv-knots", default="all", choices=("all", "free"),
                    help="TV of the attribution over all knots (paper) or the free (not inpainted) ones")
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
