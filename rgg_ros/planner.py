@@ -19,7 +19,7 @@ from rgg_ros.model_config import DiffuserConfig
 from rgg_ros.guidance.attribution import attribution_map, per_transition
 from rgg_ros.guidance.discriminator_guidance import DiscriminatorGuide
 from rgg_ros.guidance.rgg_guidance import RGGConfig, RGGGuide
-from rgg_ros.trajectory import controller_actions, interpolate_waypoints
+from sim_bridge.controllers.waypoint_tracking import controller_actions, interpolate_waypoints
 from sim_bridge.envs.geometry import MazeGeometry
 
 # dg: discriminator guidance; realism / rarity: unguided samples ranked by that score of the real

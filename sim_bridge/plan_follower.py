@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from rgg_ros.trajectory import diffuser_action, waypoint_at
+from sim_bridge.controllers.waypoint_tracking import diffuser_action, waypoint_at
 
 NS_PER_S = 1_000_000_000
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from rgg_ros.planner import Plan, PlanningInputError
-from rgg_ros.trajectory import controller_actions, interpolate_waypoints
+from sim_bridge.controllers.waypoint_tracking import controller_actions, interpolate_waypoints
 from sim_bridge.controllers.expert import ExpertConfig, ShortestPathExpert
 from sim_bridge.envs.maze2d import Maze2DEnv
 

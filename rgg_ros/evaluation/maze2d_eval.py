@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from rgg_ros.trajectory import diffuser_action, waypoint_at
+from sim_bridge.controllers.waypoint_tracking import diffuser_action, waypoint_at
 from sim_bridge.controllers.rollout import mean_se
 from sim_bridge.envs.maze2d import Maze2DEnv
 

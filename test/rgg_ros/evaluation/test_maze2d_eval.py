@@ -2,7 +2,7 @@ import numpy as np
 
 from rgg_ros.evaluation.expert_planner import ExpertPlanner
 from rgg_ros.evaluation.maze2d_eval import EvalConfig, evaluate, run_plan
-from rgg_ros.trajectory import interpolate_waypoints
+from sim_bridge.controllers.waypoint_tracking import interpolate_waypoints
 from sim_bridge.envs.maze2d import Maze2DEnv
 
 

@@ -8,7 +8,7 @@ from visualization_msgs.msg import Marker
 from rgg_ros.nodes import conversions as cv
 from rgg_ros.nodes.interfaces import level_name
 from rgg_ros.planner import Plan
-from rgg_ros.trajectory import interpolate_waypoints
+from sim_bridge.controllers.waypoint_tracking import interpolate_waypoints
 
 STRIDE = 4
 

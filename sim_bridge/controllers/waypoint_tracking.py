@@ -1,4 +1,4 @@
-"""Plan geometry shared by the planner, the controllers and the evaluators (numpy only)."""
+"""Waypoint tracking: per-step waypoints between strided plan knots and Diffuser's maze2d controller (numpy only)."""
 from __future__ import annotations
 
 import numpy as np
