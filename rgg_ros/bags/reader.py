@@ -14,7 +14,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from rgg_ros.nodes import interfaces as itf
+from rgg_ros.interface import topics as itf
 
 NS_PER_S = 1_000_000_000
 

@@ -6,7 +6,7 @@ import statistics
 from dataclasses import dataclass
 
 from rgg_ros.bags.reader import BagContents, RecordedStatus
-from rgg_ros.nodes.interfaces import PlanKeys
+from rgg_ros.interface.topics import PlanKeys
 
 
 def _number(text: str | None) -> float | None:

@@ -73,7 +73,7 @@ def say(text: str) -> None:
 
 
 def _episode_printer(episodes: int):
-    from rgg_ros.nodes.interfaces import PlanKeys
+    from rgg_ros.interface.topics import PlanKeys
 
     t0 = time.monotonic()
 
@@ -87,7 +87,7 @@ def _episode_printer(episodes: int):
 
 
 def _summarize(result) -> None:
-    from rgg_ros.nodes.interfaces import PlanKeys
+    from rgg_ros.interface.topics import PlanKeys
     from sim_bridge.controllers.rollout import mean_se
 
     episodes = result.episodes
@@ -106,7 +106,7 @@ def _report_bag(result, cfg) -> bool:
     """Read the bag back (it must be usable), say what it holds and draw the episodes from it."""
     from rgg_ros.bags.figures import draw_episodes
     from rgg_ros.bags.reader import read_bag
-    from rgg_ros.nodes.interfaces import ODOM, ODOM_RECORD_EVERY
+    from rgg_ros.interface.topics import ODOM, ODOM_RECORD_EVERY
 
     if result.bag_path is None or not (result.bag_path / "metadata.yaml").is_file():
         say("FAILED: no bag was written")

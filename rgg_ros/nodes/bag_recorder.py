@@ -19,8 +19,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Writer
 from rosbags.typesys import Stores, get_typestore
 
-from rgg_ros.nodes.interfaces import ODOM, ODOM_RECORD_EVERY, RECORDED_TOPICS, RECORDER_DEPTH, Topic
-from rgg_ros.nodes.qos import qos_profile
+from rgg_ros.interface.topics import ODOM, ODOM_RECORD_EVERY, RECORDED_TOPICS, RECORDER_DEPTH, Topic
+from rgg_ros.interface.qos import qos_profile
 
 BAG_VERSION = 9                 # rosbag2's format in Jazzy
 TYPESTORE = Stores.ROS2_JAZZY

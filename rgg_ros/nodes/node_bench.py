@@ -18,10 +18,10 @@ from nav_msgs.msg import Odometry, Path as PathMsg
 from nav_msgs.srv import GetPlan
 from rclpy.node import Node
 
-from rgg_ros.nodes import conversions as cv
-from rgg_ros.nodes import interfaces as itf
+from rgg_ros.interface import messages as cv
+from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.launcher import PLANNER_MODULE, NodeProcess
-from rgg_ros.nodes.qos import qos_profile
+from rgg_ros.interface.qos import qos_profile
 from rgg_ros.nodes.ros_context import spinning_context
 from rgg_ros.nodes.ros_waits import call_service, wait_until_active
 from sim_bridge.envs.geometry import MazeGeometry

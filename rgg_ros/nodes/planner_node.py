@@ -31,13 +31,13 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from rgg_ros.methods import available_methods, make_planner, sampler_config
-from rgg_ros.nodes import conversions as cv
-from rgg_ros.nodes import interfaces as itf
+from rgg_ros.interface import messages as cv
+from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
 from rgg_ros.nodes.planner_parameters import PARAMETERS, method_params, refusal, runtime_settings
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest
-from rgg_ros.nodes.qos import qos_profile
+from rgg_ros.interface.qos import qos_profile
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
 # A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes

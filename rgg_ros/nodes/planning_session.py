@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rgg_ros.methods import DEFAULT_GAP_THRESHOLD, DEFAULT_SAMPLES, FALLBACK_GAP_THRESHOLD, MethodParams
-from rgg_ros.nodes.interfaces import PlanKeys
+from rgg_ros.interface.topics import PlanKeys
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.planner import Plan, Planner, PlanningInputError
 

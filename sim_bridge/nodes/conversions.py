@@ -7,9 +7,9 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
-from rgg_ros.nodes.conversions import (diagnostics_msg, header, path_times_ns, path_xy, stamp_to_ns,
+from rgg_ros.interface.messages import (diagnostics_msg, header, path_times_ns, path_xy, stamp_to_ns,
                                        trajectory_arrays)
-from rgg_ros.nodes.interfaces import EPISODE_STATUS_NAME
+from rgg_ros.interface.topics import EPISODE_STATUS_NAME
 from sim_bridge.plan_follower import EpisodeResult, TimedPlan
 
 

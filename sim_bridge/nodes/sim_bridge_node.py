@@ -30,8 +30,8 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from rgg_ros.nodes import interfaces as itf
-from rgg_ros.nodes.qos import qos_profile
+from rgg_ros.interface import topics as itf
+from rgg_ros.interface.qos import qos_profile
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import EpisodeResult, EpisodeScore, PlanFollower, episode_start_goal

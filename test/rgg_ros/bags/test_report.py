@@ -1,7 +1,7 @@
 from rgg_ros.bags.figures import draw_plan_diagnostics
 from rgg_ros.bags.reader import BagContents, RecordedStatus
 from rgg_ros.bags.report import format_report, plan_rows
-from rgg_ros.nodes.interfaces import EPISODE_STATUS_NAME, PLAN_STATUS_NAME, PlanKeys as K
+from rgg_ros.interface.topics import EPISODE_STATUS_NAME, PLAN_STATUS_NAME, PlanKeys as K
 
 
 def contents():

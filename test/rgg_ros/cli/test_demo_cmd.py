@@ -3,7 +3,7 @@ import math
 
 from rgg_ros.bags.reader import read_bag
 from rgg_ros.cli.main import main
-from rgg_ros.nodes import interfaces as itf
+from rgg_ros.interface import topics as itf
 
 DEMO_DOMAIN = 176
 EPISODES = 2

@@ -60,14 +60,14 @@ class Inbox:
 def inbox():
     """``inbox(node, topic)`` for one of our interface topics (its type and QoS)."""
     from rgg_ros.nodes.bag_recorder import message_class
-    from rgg_ros.nodes.qos import qos_profile
+    from rgg_ros.interface.qos import qos_profile
 
     return lambda node, topic: Inbox(node, message_class(topic.msgtype), topic.name, qos_profile(topic))
 
 
 def plan_statuses(diagnostics_msgs):
     """The planner's per-plan statuses, in order, from a list of DiagnosticArray messages."""
-    from rgg_ros.nodes.interfaces import PLAN_STATUS_NAME
+    from rgg_ros.interface.topics import PLAN_STATUS_NAME
 
     return [s for m in diagnostics_msgs for s in m.status if s.name == PLAN_STATUS_NAME]
 

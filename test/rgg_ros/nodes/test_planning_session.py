@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rgg_ros.methods import MethodParams, make_planner, sampler_config
-from rgg_ros.nodes.interfaces import PlanKeys
+from rgg_ros.interface.topics import PlanKeys
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.planning_session import PlanningSession, PlanRequest, RuntimeSettings
 

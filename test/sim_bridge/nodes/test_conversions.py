@@ -2,7 +2,7 @@ import numpy as np
 from nav_msgs.msg import Path
 from geometry_msgs.msg import PoseStamped
 
-from rgg_ros.nodes.conversions import odometry_state, stamp_to_ns
+from rgg_ros.interface.messages import odometry_state, stamp_to_ns
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import EpisodeResult
 
@@ -30,7 +30,7 @@ def test_a_path_becomes_a_timed_plan_named_by_its_start_stamp():
 
 
 def test_a_trajectory_becomes_a_timed_plan_with_its_velocities():
-    from rgg_ros.nodes.conversions import plan_to_trajectory
+    from rgg_ros.interface.messages import plan_to_trajectory
     from rgg_ros.planner import Plan
 
     waypoints = np.array([[0.0, 0.0, 1.0, 0.0], [0.01, 0.0, 1.0, 0.5], [0.02, 0.0, 0.0, 0.0]])

@@ -1,7 +1,7 @@
 """The ROS interface both nodes, the recorder and the tests agree on: names, types and QoS.
 
 Plain data (no rclpy), so the bag reader and the reports can use the same names without a ROS
-graph; ``rgg_ros.nodes.qos`` turns a QosSpec into an rclpy QoSProfile.
+graph; ``rgg_ros.interface.qos`` turns a QosSpec into an rclpy QoSProfile.
 """
 from __future__ import annotations
 

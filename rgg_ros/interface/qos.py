@@ -1,9 +1,9 @@
-"""rclpy QoS profiles from the plain QosSpecs of ``rgg_ros.nodes.interfaces``."""
+"""rclpy QoS profiles from the plain QosSpecs of ``rgg_ros.interface.topics``."""
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from rgg_ros.nodes.interfaces import QosSpec, Topic
+from rgg_ros.interface.topics import QosSpec, Topic
 
 
 def qos_profile(spec: QosSpec | Topic) -> QoSProfile:

@@ -5,8 +5,8 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from visualization_msgs.msg import Marker
 
-from rgg_ros.nodes import conversions as cv
-from rgg_ros.nodes.interfaces import level_name
+from rgg_ros.interface import messages as cv
+from rgg_ros.interface.topics import level_name
 from rgg_ros.planner import Plan
 from sim_bridge.controllers.waypoint_tracking import interpolate_waypoints
 
