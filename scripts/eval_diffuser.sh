@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 3's table: every shipped Diffuser bundle, single task and Multi2D, full (DDPM) and fast
+# The Diffuser table: every shipped Diffuser bundle, single task and Multi2D, full (DDPM) and fast
 # (DDIM, 8 steps) samplers, plus the expert's own plan under the same protocol; 200 episodes each.
 set -eu
 cd "$(dirname "$0")/.."

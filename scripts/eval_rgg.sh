@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 5's comparison: Diffuser / RGG / RGG+ / DG on the same episode seeds, single task and
+# The method comparison: Diffuser / RGG / RGG+ / DG on the same episode seeds, single task and
 # Multi2D; every result JSON carries both the paper-protocol and the strict-walls score.
 # usage: scripts/eval_rgg.sh BUNDLE NAME [METHODS]     env: EPISODES (200), SEED (3000), ALPHA, LAMBDA, TASKS
 set -eu

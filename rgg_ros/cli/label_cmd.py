@@ -6,12 +6,14 @@ RGG guidance with predictor G produces (a named deviation: data from where the g
 """
 from __future__ import annotations
 
+from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+
 HELP = "label Diffuser plans with their restoration gap (chunked, resumable)"
 
 
 def add_arguments(p) -> None:
     p.add_argument("--bundle", required=True, help="diffusion bundle (name or path)")
-    p.add_argument("--data", help="dataset .npz for start/goal pairs (default data/<env>.npz)")
+    add_dataset_arguments(p, "start/goal pairs")
     p.add_argument("--plans", type=int, default=20_000)
     p.add_argument("--chunk-size", type=int, default=500)
     p.add_argument("--batch-size", type=int, default=100)
@@ -52,7 +54,8 @@ def run(args) -> int:
         planner = make_planner(args.bundle, "rgg", sampler, gap_bundle=args.guide_gap_bundle, alpha=args.guide_alpha)
     else:
         planner = Planner.from_bundle(args.bundle, sampler)
-    arrays, meta = load_dataset(args.data or f"data/{planner.config.env}.npz")
+    arrays, meta = load_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps,
+                                                progress=not args.no_progress))
     gap_cfg = GapConfig()
     if args.restore_steps:
         gap_cfg = replace(gap_cfg, n_steps=args.restore_steps)

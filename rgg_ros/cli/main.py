@@ -1,5 +1,7 @@
-"""``rgg <subcommand>``: data, reference, demo, ... Each subcommand lives in its own module and
-imports its heavy dependencies (torch, MuJoCo) only when it runs."""
+"""``rgg <subcommand>``: data, reference, train, label, eval, gaps, demo, bench, bag-report. Each
+subcommand lives in its own module and imports its heavy dependencies (torch, MuJoCo) only when it
+runs. ``rgg research <study>`` holds the studies apart from the product; its package is imported
+only when that group runs."""
 from __future__ import annotations
 
 import argparse
@@ -11,15 +13,18 @@ SUBCOMMANDS = {
     "data": "rgg_ros.cli.data_cmd",
     "reference": "rgg_ros.cli.reference_cmd",
     "train": "rgg_ros.cli.train_cmd",
-    "eval": "rgg_ros.cli.eval_cmd",
     "label": "rgg_ros.cli.label_cmd",
-    "sweep": "rgg_ros.cli.sweep_cmd",
+    "eval": "rgg_ros.cli.eval_cmd",
     "gaps": "rgg_ros.cli.gaps_cmd",
-    "attribution": "rgg_ros.cli.attribution_cmd",
-    "selection": "rgg_ros.cli.selection_cmd",
     "bench": "rgg_ros.cli.bench_cmd",
     "demo": "rgg_ros.cli.demo_cmd",
     "bag-report": "rgg_ros.cli.bag_report_cmd",
+}
+
+# command groups parsed by their own package (imported only when the group runs): name -> (module, help)
+GROUPS = {
+    "research": ("rgg_ros.research.cli",
+                 "studies apart from the product: selection, attribution, sweep, gap options, ..."),
 }
 
 
@@ -31,16 +36,26 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=module.HELP, description=module.__doc__)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
+    for name, (_, help_text) in GROUPS.items():  # listed in `rgg --help`; main() hands them their argv
+        sub.add_parser(name, help=help_text, add_help=False)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def run_guarded(command: str, run, args) -> int:
+    """Run a parsed subcommand; bad input gives one clear line and exit code 2, no traceback."""
     try:
-        return int(args._run(args) or 0)
-    except (ValueError, FileNotFoundError) as e:  # bad input: one clear line, no traceback
-        print(f"rgg {args.command}: error: {e}", file=sys.stderr)
+        return int(run(args) or 0)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"rgg {command}: error: {e}", file=sys.stderr)
         return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in GROUPS:
+        return importlib.import_module(GROUPS[argv[0]][0]).main(argv[1:])
+    args = build_parser().parse_args(argv)
+    return run_guarded(args.command, args._run, args)
 
 
 if __name__ == "__main__":

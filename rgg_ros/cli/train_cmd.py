@@ -10,6 +10,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+
 HELP = "train a Diffuser model (checkpointed, resumable)"
 
 # Diffuser's Maze2D planning horizons (simulator steps).
@@ -20,8 +22,7 @@ def add_arguments(p) -> None:
     sub = p.add_subparsers(dest="what", required=True)
     d = sub.add_parser("diffuser", help="the diffusion planner")
     d.add_argument("--env", required=True)
-    d.add_argument("--data", help="dataset .npz (default data/<env>.npz, generated if absent)")
-    d.add_argument("--data-steps", type=int, default=1_000_000, help="steps when generating the dataset")
+    add_dataset_arguments(d, "training windows")
     d.add_argument("--run-dir", help="checkpoint folder (default runs/<env>)")
     d.add_argument("--bundle-out", help="bundle folder written at the end (default <run-dir>/bundle)")
     d.add_argument("--steps", type=int, default=20_000)
@@ -43,20 +44,14 @@ def add_arguments(p) -> None:
     e.add_argument("--run-dir", required=True)
     e.add_argument("--out", required=True)
 
-    dg = sub.add_parser("discriminator", help="discriminator-guidance baseline (real windows vs plans)")
-    dg.add_argument("--bundle", required=True)
-    dg.add_argument("--labels", required=True, help="generated plans: a folder written by `rgg label`")
-    dg.add_argument("--data", help="dataset of real windows (default data/<env>.npz)")
-    dg.add_argument("--run-dir")
-    dg.add_argument("--bundle-out", help="default <bundle>-dg")
-    dg.add_argument("--steps", type=int, default=4_000)
-    dg.add_argument("--batch-size", type=int, default=32)
-    dg.add_argument("--seed", type=int, default=0)
-    dg.add_argument("--threads", type=int, default=1)
-    dg.add_argument("--resume", action="store_true")
-    dg.add_argument("--no-progress", action="store_true")
+    add_gap_predictor_arguments(sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle"))
 
-    g = sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle")
+
+# the product's gap-predictor targets; `rgg research train-gap-predictor` adds the study's
+GAP_TARGETS = ("gap", "task_relative")
+
+
+def add_gap_predictor_arguments(g, targets: tuple[str, ...] = GAP_TARGETS) -> None:
     g.add_argument("--bundle", required=True, help="the diffusion bundle it belongs to")
     g.add_argument("--labels", required=True, nargs="+",
                    help="folder(s) written by `rgg label` (several: joined, e.g. unguided + guided plans)")
@@ -67,25 +62,17 @@ def add_arguments(p) -> None:
     g.add_argument("--lr", type=float, default=2e-4)
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--no-balance", action="store_true", help="plain uniform batches (no low/high gap split)")
-    g.add_argument("--target", default="gap", choices=("gap", "task_relative", "crossing"),
-                   help="regress the gap (paper), the gap minus its task's mean (needs --candidates-per-task > 1), "
-                        "or, as a diagnostic, the map's wall-crossing label")
-    g.add_argument("--low-t-fraction", type=float, default=0.0,
-                   help="share of each batch drawn from t < T/8 (deviation; paper: 0, uniform t)")
-    g.add_argument("--train-backbone", action="store_true",
-                   help="fine-tune the copied down path too (deviation; paper: frozen)")
+    g.add_argument("--target", default="gap", choices=targets,
+                   help="regress the gap (paper) or the gap minus its task's mean (needs --candidates-per-task > 1)")
     g.add_argument("--checkpoint-every", type=int, default=500)
     g.add_argument("--time-budget-min", type=float)
     g.add_argument("--threads", type=int, default=0)
     g.add_argument("--resume", action="store_true")
     g.add_argument("--no-progress", action="store_true")
 
-
 def run(args) -> int:
     if args.what == "gap-predictor":
         return run_gap_predictor(args)
-    if args.what == "discriminator":
-        return run_discriminator(args)
     if args.what == "export":
         from rgg_ros.training.train_diffuser import export_checkpoint_bundle
 
@@ -101,13 +88,7 @@ def run(args) -> int:
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    data = Path(args.data or f"data/{args.env}.npz")
-    if not data.exists():
-        if args.data:
-            raise FileNotFoundError(f"dataset {data} not found (make one with `rgg data {args.env}`)")
-        from rgg_ros.cli.main import main as rgg_main
-        print(f"{data} not found: generating it (rgg data {args.env} --steps {args.data_steps} --seed 0)")
-        rgg_main(["data", args.env, "--steps", str(args.data_steps), "--seed", "0", "--out", str(data.parent)])
+    data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
     horizon = args.horizon or DIFFUSER_HORIZON.get(args.env)
     if horizon is None:
         raise ValueError(f"no default horizon for {args.env}; pass --horizon")
@@ -133,7 +114,8 @@ def run(args) -> int:
     return 0
 
 
-def run_gap_predictor(args) -> int:
+def run_gap_predictor(args, low_t_fraction: float = 0.0, train_backbone: bool = False) -> int:
+    """Train a gap predictor; the keyword arguments are the study's deviations (paper: 0, frozen)."""
     import torch
 
     from rgg_ros.guidance.gap_predictor import GapPredictorConfig
@@ -153,27 +135,9 @@ def run_gap_predictor(args) -> int:
         planner, args.labels, cfg, run_dir, bundle_out, balanced=not args.no_balance, resume=args.resume,
         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
         progress=not args.no_progress, command=command, target=args.target,
-        cfg=GapPredictorConfig(train_backbone=args.train_backbone), low_t_fraction=args.low_t_fraction)
+        cfg=GapPredictorConfig(train_backbone=train_backbone), low_t_fraction=low_t_fraction)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
     print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
     return 0
 
-
-def run_discriminator(args) -> int:
-    import torch
-
-    from rgg_ros.guidance.discriminator_guidance import train_discriminator
-    from rgg_ros.planner import Planner
-    from rgg_ros.training.trainer import TrainConfig
-
-    torch.set_num_threads(args.threads)
-    planner = Planner.from_bundle(args.bundle)
-    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-dg")
-    out = Path(args.bundle_out or f"{str(args.bundle).rstrip('/')}-dg")
-    cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, seed=args.seed, checkpoint_every=500)
-    result, bundle = train_discriminator(planner, args.labels, args.data or f"data/{planner.config.env}.npz", cfg,
-                                         run_dir, out, progress=not args.no_progress, resume=args.resume)
-    print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.4f}; "
-          + (f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})"))
-    return 0

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rgg_ros.cli.main import main
-from rgg_ros.evaluation.selection_study import arrival_fraction, guidance_effect, path_lengths, selection_rates
+from rgg_ros.research.selection_study import arrival_fraction, guidance_effect, path_lengths, selection_rates
 from rgg_ros.guidance.sample_quality import badness as badness_of
 from rgg_ros.guidance.sample_quality import within_task_auroc
 from sim_bridge.data.collect import collect_maze2d
@@ -63,7 +63,7 @@ def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path
     arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
     data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
     out = tmp_path / "sel.json"
-    assert main(["selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "6",
+    assert main(["research", "selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "6",
                  "--candidates", "3", "--sampler", "ddim", "--n-steps", "2", "--data", str(data),
                  "--out", str(out)]) == 0
     res = json.loads(out.read_text())
@@ -71,12 +71,12 @@ def test_selection_command_writes_every_criterion(tiny_bundle_with_gap, tmp_path
     assert {"first", "oracle", "predicted_gap", "restoration_gap", "batch_gap", "realism", "rarity"} <= set(res["criteria"])
     assert "guidance" not in res
     assert 0.0 <= res["criteria"]["predicted_gap"]["kept_arrival"] <= 1.0
-    assert main(["selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "4",
+    assert main(["research", "selection", "--env", "maze2d-umaze", "--bundle", str(tiny_bundle_with_gap), "--tasks", "4",
                  "--candidates", "2", "--sampler", "ddim", "--n-steps", "2", "--data", str(data),
                  "--no-restoration-gap", "--guided-alpha", "50", "--out", str(out)]) == 0
     g = json.loads(out.read_text())["guidance"]
     assert g["alpha"] == 50 and g["grad_at"] == "noisy" and set(g) == {"alpha", "grad_at", "t_stopgrad", "unguided", "guided", "flips"}
     # the same noise: only the gradient differs, and it lowers the predicted gap
     assert g["guided"]["mean_predicted_gap"] < g["unguided"]["mean_predicted_gap"]
-    assert main(["selection", "--env", "maze2d-large", "--bundle", str(tiny_bundle_with_gap), "--tasks", "2",
+    assert main(["research", "selection", "--env", "maze2d-large", "--bundle", str(tiny_bundle_with_gap), "--tasks", "2",
                  "--data", str(data), "--out", str(out)]) == 2

@@ -1,6 +1,6 @@
 """Attribution maps of a gap predictor against the wall crossings of labelled plans.
 
-rgg attribution --bundle maze2d-large --from-plans plans.npz --out results/attribution/large.json
+rgg research attribution --bundle maze2d-large --from-plans plans.npz --out results/attribution/large.json
     For each attribution method (Grad-CAM, saliency, DeepLIFT): the transition-level AUROC of the
     map for crossing transitions within artifact plans, the pointing-game hit rate against chance,
     and a PNG of the first --figure-plans artifact plans coloured by attribution, crossings marked.
@@ -12,6 +12,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+
 HELP = "do attribution maps point at the wall crossings? (AUROC, pointing game, figure)"
 
 
@@ -21,7 +23,7 @@ def add_arguments(p) -> None:
     p.add_argument("--from-plans", help="plans .npz written by `rgg gaps --save-plans`")
     p.add_argument("--plans", type=int, default=1000, help="plans to draw without --from-plans")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--data", help="dataset for start/goal pairs (default data/<env>.npz)")
+    add_dataset_arguments(p, "start/goal pairs")
     p.add_argument("--methods", default="gradcam,saliency,deeplift")
     p.add_argument("--tolerance", type=int, default=1, help="pointing game: transitions either side")
     p.add_argument("--figure-plans", type=int, default=8)
@@ -37,7 +39,7 @@ def _plans(args, planner):
 
     if args.from_plans:
         return load_plans(args.from_plans)
-    arrays, _ = load_dataset(args.data or f"data/{planner.config.env}.npz")
+    arrays, _ = load_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps))
     starts, goals = dataset_start_goal_pairs(arrays, planner.geometry, args.plans, np.random.default_rng(args.seed))
     return generate_plans(planner, starts, goals, args.seed)
 
@@ -45,7 +47,7 @@ def _plans(args, planner):
 def run(args) -> int:
     import torch
 
-    from rgg_ros.evaluation.attribution_study import (free_transitions, localization, plot_attribution_maps,
+    from rgg_ros.research.attribution_study import (free_transitions, localization, plot_attribution_maps,
                                                       transition_attributions)
     from rgg_ros.guidance.attribution import ATTRIBUTIONS
     from rgg_ros.guidance.gap_bundle import default_gap_bundle

@@ -1,4 +1,4 @@
-"""``rgg gaps threshold``: Proposition 1 measured on labelled plans.
+"""``rgg research gap-threshold``: Proposition 1 measured on labelled plans.
 
 C is estimated on a calibration part of the normal plans (max, or a quantile, of the VE score norm
 at t_hat); b and min Delta follow from Proposition 1; the test gap > b is then scored on the

@@ -1,5 +1,5 @@
-"""The paper's planning-budget figure: RGG+ score against the number of candidate plans, one
-line per lambda (lambda 0 is RGG). Every point is a full ``rgg eval`` on the same episode seeds,
+"""``rgg research sweep``: the paper's planning-budget figure, RGG+ score against the number of
+candidate plans, one line per lambda (lambda 0 is RGG). Every point is a full ``rgg eval`` on the same episode seeds,
 beside unguided Diffuser with one plan (``--no-baseline`` skips it). A point whose JSON already
 sits in --out with the same settings is read back, not rerun: a killed sweep resumes, and adding
 a lambda or a budget reruns only the new points.
@@ -37,7 +37,7 @@ def run(args) -> int:
     import torch
 
     from rgg_ros.evaluation.maze2d_eval import EvalConfig, evaluate
-    from rgg_ros.evaluation.sweep_figure import plot_sweep
+    from rgg_ros.research.sweep_figure import plot_sweep
     from rgg_ros.methods import make_planner
     from rgg_ros.planner import SamplerConfig
 

@@ -1,6 +1,6 @@
 """RGG's selection step, isolated: which criterion keeps a feasible plan among a task's candidates?
 
-rgg selection --env maze2d-large --bundle B --tasks 200 --candidates 8 --seed 3000 --out sel.json
+rgg research selection --env maze2d-large --bundle B --tasks 200 --candidates 8 --seed 3000 --out sel.json
     Draws --candidates unguided Diffuser plans for each of --tasks evaluation tasks (the start and
     goal of `rgg eval --seed S` episode i), scores every candidate by the predicted gap (needs a
     gap bundle), the restoration gap, realism, rarity, the k-NN distance and, when a `-dg` bundle
@@ -14,6 +14,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+
 HELP = "which criterion picks a feasible plan among one task's candidates (RGG's selection)"
 
 
@@ -22,7 +24,7 @@ def add_arguments(p) -> None:
     p.add_argument("--multi-task", action="store_true")
     p.add_argument("--bundle", help="diffusion bundle (default: the shipped one of --env)")
     p.add_argument("--gap-bundle", help="default <bundle>-gap")
-    p.add_argument("--data", help="dataset for realism / rarity (default data/<env>.npz)")
+    add_dataset_arguments(p, "realism / rarity")
     p.add_argument("--tasks", type=int, default=200)
     p.add_argument("--candidates", type=int, default=8)
     p.add_argument("--seed", type=int, default=3000)
@@ -46,7 +48,7 @@ def run(args) -> int:
     from rgg_ros.bundle import BundleError
     from rgg_ros.evaluation.gap_detection import conditions_of
     from rgg_ros.evaluation.maze2d_eval import EvalConfig, episode_starts_goals
-    from rgg_ros.evaluation.selection_study import (arrival_fraction, candidates_for_tasks, path_lengths,
+    from rgg_ros.research.selection_study import (arrival_fraction, candidates_for_tasks, path_lengths,
                                                     selection_rates)
     from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle, default_gap_bundle,
                                              load_gap_predictor)
@@ -76,7 +78,7 @@ def run(args) -> int:
                                                     torch.Generator().manual_seed(args.seed)).numpy()
     # the gap at t_hat = 1 read against the task's other candidates (free: no network call)
     scores["batch_gap"] = BatchGapRanker(action_dim=planner.config.action_dim).badness(flat, m)
-    arrays, _ = load_dataset(args.data or f"data/{args.env}.npz")
+    arrays, _ = load_dataset(ensure_dataset(args.env, args.data, args.data_steps))
     manifold = fit_real_manifold(arrays, planner.config.knots, planner.config.stride, planner.normalizer)
     scores |= {k: v for k, v in manifold.scores(window_features(flat[..., planner.config.action_dim:])).items()
                if k in ("realism", "rarity", "knn_distance")}
@@ -124,7 +126,7 @@ def run(args) -> int:
 
 def _guidance_effect(args, planner, sampler, starts, goals, unguided: dict) -> dict:
     """RGG-guided candidates from the same seed beside the unguided ones (``guidance_effect``)."""
-    from rgg_ros.evaluation.selection_study import candidates_for_tasks, guidance_effect, path_lengths
+    from rgg_ros.research.selection_study import candidates_for_tasks, guidance_effect, path_lengths
     from rgg_ros.methods import make_planner
 
     guided = make_planner(args.bundle or args.env, "rgg", sampler, gap_bundle=args.gap_bundle or "auto",

@@ -1,11 +1,11 @@
-"""Attribution localization: hand-checked metrics and the `rgg attribution` command end to end."""
+"""Attribution localization: hand-checked metrics and the `rgg research attribution` command end to end."""
 import json
 
 import numpy as np
 import pytest
 
 from rgg_ros.cli.main import main
-from rgg_ros.evaluation.attribution_study import localization, near_crossing
+from rgg_ros.research.attribution_study import localization, near_crossing
 from sim_bridge.data.collect import collect_maze2d
 from sim_bridge.data.dataset_io import save_dataset
 
@@ -38,10 +38,10 @@ def test_attribution_command_writes_json_and_figures(tiny_bundle_with_gap, tmp_p
     arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
     data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
     out = tmp_path / "attr" / "umaze.json"
-    assert main(["attribution", "--bundle", str(tiny_bundle_with_gap), "--plans", "40", "--seed", "1",
+    assert main(["research", "attribution", "--bundle", str(tiny_bundle_with_gap), "--plans", "40", "--seed", "1",
                  "--data", str(data), "--methods", "gradcam,saliency", "--out", str(out)]) == 0
     res = json.loads(out.read_text())
     assert res["plans"] == 40 and set(res["methods"]) == {"gradcam", "saliency"}
     assert (tmp_path / "attr" / "umaze_gradcam.png").is_file()
-    assert main(["attribution", "--bundle", str(tiny_bundle_with_gap), "--plans", "4", "--methods", "cam",
+    assert main(["research", "attribution", "--bundle", str(tiny_bundle_with_gap), "--plans", "4", "--methods", "cam",
                  "--data", str(data), "--out", str(out)]) == 2

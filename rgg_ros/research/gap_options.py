@@ -1,4 +1,4 @@
-"""``rgg gaps select``: every combination of the restoration gap's open options, scored by AUROC.
+"""``rgg research gap-options``: every combination of the restoration gap's open options, scored by AUROC.
 
 One restore per (t_hat, restoring sampler) with the largest sample count; every other option (the
 first n samples, dims, distance, units, reduction) is a different reading of the same restored
