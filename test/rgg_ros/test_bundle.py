@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from safetensors.torch import load_file, save_file
 
-from rgg_ros.bundle import BundleError, resolve_bundle, save_bundle
+from rgg_ros.bundle import BundleError, resolve_bundle, save_bundle, sign_bundle
 from rgg_ros.planner import Planner
 
 
@@ -27,6 +27,7 @@ def test_weights_that_disagree_with_the_config_are_refused(tiny_bundle, tmp_path
     cfg = json.loads((b / "config.json").read_text())
     cfg["model"]["unet"]["dim"] = 16  # the config now describes a wider network
     (b / "config.json").write_text(json.dumps(cfg))
+    sign_bundle(b)  # a consistent, signed config that still does not describe these weights
     with pytest.raises(BundleError, match="config and weights disagree: shape mismatch"):
         Planner.from_bundle(b)
 

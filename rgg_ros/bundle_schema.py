@@ -1,0 +1,220 @@
+"""What a valid bundle ``config.json`` holds: every field's type and range, checked before use.
+
+A bundle's config rebuilds a network and sets how plans are scaled into the world, so a value out
+of range does not fail loudly later: a NaN normalizer bound plans NaN, an unknown env has no walls
+to check. Each check raises :class:`FieldError` naming the field by its path in the config
+(``model.normalizer.mins[2]``); the loader adds the file name.
+"""
+from __future__ import annotations
+
+import math
+import re
+
+from sim_bridge.envs.maze_maps import MAZE_SPECS
+
+DIFFUSER_KIND = "diffuser"
+GAP_KIND = "gap_predictor"
+DISCRIMINATOR_KIND = "discriminator"  # a gap-predictor network trained as a real-vs-generated classifier
+KINDS = (DIFFUSER_KIND, GAP_KIND, DISCRIMINATOR_KIND)
+WEIGHT_DTYPES = ("float32", "float16", "bfloat16", "float64")
+NORMALIZER_KINDS = ("limits", "gaussian")
+GAP_MID_BLOCKS = 2  # the gap predictor's two trainable mid blocks, one divisor each
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+class FieldError(ValueError):
+    """One config field is missing, of the wrong type or out of range."""
+
+    def __init__(self, field: str, problem: str):
+        super().__init__(f"{field or 'the config'}: {problem}")
+        self.field, self.problem = field, problem
+
+
+# ---------------------------------------------------------------------- scalar checks
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def int_at_least(v, minimum: int, field: str) -> int:
+    if not _is_int(v) or v < minimum:
+        raise FieldError(field, f"must be an integer >= {minimum}, got {v!r}")
+    return v
+
+
+def finite_number(v, field: str, minimum: float | None = None, positive: bool = False) -> float:
+    if not _is_number(v) or not math.isfinite(v):
+        raise FieldError(field, f"must be a finite number, got {v!r}")
+    if positive and v <= 0:
+        raise FieldError(field, f"must be > 0, got {v!r}")
+    if minimum is not None and v < minimum:
+        raise FieldError(field, f"must be >= {minimum}, got {v!r}")
+    return float(v)
+
+
+def boolean(v, field: str) -> bool:
+    if not isinstance(v, bool):
+        raise FieldError(field, f"must be true or false, got {v!r}")
+    return v
+
+
+def sha256_hex(v, field: str) -> str:
+    if not isinstance(v, str) or not _SHA256.fullmatch(v):
+        raise FieldError(field, f"must be a sha256 (64 lowercase hex digits), got {v!r}")
+    return v
+
+
+def _child(field: str, key: str) -> str:
+    return f"{field}.{key}" if field else key
+
+
+def fields(d, field: str, required: set[str], optional: set[str] = frozenset()) -> dict:
+    """``d`` as a dict holding every required key and no key outside required | optional."""
+    if not isinstance(d, dict):
+        raise FieldError(field, f"must be an object, got {type(d).__name__}")
+    missing = sorted(required - set(d))
+    if missing:
+        raise FieldError(_child(field, missing[0]), "is missing")
+    unknown = sorted(set(d) - required - set(optional))
+    if unknown:
+        raise FieldError(_child(field, unknown[0]), f"is not a known field (known: {', '.join(sorted(required | set(optional)))})")
+    return d
+
+
+def number_list(v, length: int, field: str) -> list[float]:
+    if not isinstance(v, list) or len(v) != length:
+        raise FieldError(field, f"must be a list of {length} numbers, got {v!r}")
+    return [finite_number(x, f"{field}[{i}]") for i, x in enumerate(v)]
+
+
+def first_non_finite(obj, field: str = "") -> str | None:
+    """Path of the first NaN or infinite number anywhere in a parsed JSON value, else None."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return field or "the config"
+    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    for k, v in items:
+        found = first_non_finite(v, f"{field}[{k}]" if isinstance(k, int) else _child(field, str(k)))
+        if found:
+            return found
+    return None
+
+
+# ---------------------------------------------------------------------- the model sections
+def check_normalizer(norm: dict, dims: int, field: str) -> None:
+    kind = norm.get("kind") if isinstance(norm, dict) else None
+    if kind not in NORMALIZER_KINDS:
+        raise FieldError(f"{field}.kind", f"must be one of {NORMALIZER_KINDS}, got {kind!r}")
+    if kind == "limits":
+        fields(norm, field, {"kind", "mins", "maxs"})
+        lo = number_list(norm["mins"], dims, f"{field}.mins")
+        hi = number_list(norm["maxs"], dims, f"{field}.maxs")
+        for i, (a, b) in enumerate(zip(lo, hi)):
+            if not a < b:  # an empty range maps every value of the dimension to one point
+                raise FieldError(f"{field}.mins[{i}]", f"must be < maxs[{i}], got {a!r} >= {b!r}")
+    else:
+        fields(norm, field, {"kind", "mean", "std"})
+        number_list(norm["mean"], dims, f"{field}.mean")
+        for i, s in enumerate(number_list(norm["std"], dims, f"{field}.std")):
+            if s <= 0:
+                raise FieldError(f"{field}.std[{i}]", f"must be > 0, got {s!r}")
+
+
+def check_diffuser_model(model: dict, field: str = "model") -> None:
+    """The fields of a DiffuserConfig.to_dict(), as a bundle or a training run holds them."""
+    m = fields(model, field, {"env", "horizon", "stride", "observation_dim", "action_dim",
+                                           "unet", "diffusion", "normalizer"})
+    if m["env"] not in MAZE_SPECS:
+        raise FieldError(f"{field}.env", f"must be a known maze ({', '.join(MAZE_SPECS)}), got {m['env']!r}")
+    horizon = int_at_least(m["horizon"], 1, f"{field}.horizon")
+    stride = int_at_least(m["stride"], 1, f"{field}.stride")
+    if horizon % stride:
+        raise FieldError(f"{field}.horizon", f"{horizon} is not a multiple of stride {stride}")
+    obs = int_at_least(m["observation_dim"], 1, f"{field}.observation_dim")
+    act = int_at_least(m["action_dim"], 0, f"{field}.action_dim")
+
+    u = fields(m.get("unet"), f"{field}.unet", {"dim", "dim_mults", "kernel_size", "groups"})
+    dim = int_at_least(u["dim"], 1, f"{field}.unet.dim")
+    mults = u["dim_mults"]
+    if not isinstance(mults, list) or not mults:
+        raise FieldError(f"{field}.unet.dim_mults", f"must be a non-empty list of integers, got {mults!r}")
+    for i, x in enumerate(mults):
+        int_at_least(x, 1, f"{field}.unet.dim_mults[{i}]")
+    kernel = int_at_least(u["kernel_size"], 1, f"{field}.unet.kernel_size")
+    if kernel % 2 != 1:
+        raise FieldError(f"{field}.unet.kernel_size", f"must be odd to keep the horizon, got {kernel}")
+    groups = int_at_least(u["groups"], 1, f"{field}.unet.groups")
+    for i, x in enumerate(mults):
+        if (dim * x) % groups:
+            raise FieldError(f"{field}.unet.groups", f"{groups} does not divide level {i}'s {dim * x} channels")
+    factor = 2 ** (len(mults) - 1)
+    if (horizon // stride) % factor:
+        raise FieldError(f"{field}.horizon", f"{horizon // stride} planned states (horizon / stride) are not "
+                                             f"divisible by {factor}, the U-Net's downsampling")
+
+    d = fields(m.get("diffusion"), f"{field}.diffusion",
+                {"n_timesteps", "predict_epsilon", "clip_denoised", "action_weight", "loss_discount"})
+    int_at_least(d["n_timesteps"], 1, f"{field}.diffusion.n_timesteps")
+    boolean(d["predict_epsilon"], f"{field}.diffusion.predict_epsilon")
+    boolean(d["clip_denoised"], f"{field}.diffusion.clip_denoised")
+    finite_number(d["action_weight"], f"{field}.diffusion.action_weight", minimum=0.0)
+    finite_number(d["loss_discount"], f"{field}.diffusion.loss_discount", positive=True)
+
+    check_normalizer(m["normalizer"], obs + act, f"{field}.normalizer")
+
+
+def check_gap_model(model: dict, field: str = "model") -> None:
+    m = fields(model, field, {"gap_predictor", "diffusion_bundle_sha256"})
+    g = fields(m.get("gap_predictor"), f"{field}.gap_predictor", {"mid_divisors", "head_hidden_div"}, {"train_backbone"})
+    divs = g["mid_divisors"]
+    if not isinstance(divs, list) or len(divs) != GAP_MID_BLOCKS:
+        raise FieldError(f"{field}.gap_predictor.mid_divisors", f"must be a list of {GAP_MID_BLOCKS} integers, got {divs!r}")
+    for i, x in enumerate(divs):
+        int_at_least(x, 1, f"{field}.gap_predictor.mid_divisors[{i}]")
+    int_at_least(g["head_hidden_div"], 1, f"{field}.gap_predictor.head_hidden_div")
+    if "train_backbone" in g:
+        boolean(g["train_backbone"], f"{field}.gap_predictor.train_backbone")
+    sha256_hex(m["diffusion_bundle_sha256"], f"{field}.diffusion_bundle_sha256")
+
+
+MODEL_CHECKS = {DIFFUSER_KIND: check_diffuser_model, GAP_KIND: check_gap_model, DISCRIMINATOR_KIND: check_gap_model}
+
+
+# ---------------------------------------------------------------------- the whole config
+def check_weights_entry(w: dict) -> None:
+    w = fields(w, "weights", {"file", "dtype", "sha256"})
+    name = w["file"]
+    # a bare file name: the weights live in the bundle's own folder, nowhere else
+    if not isinstance(name, str) or not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name:
+        raise FieldError("weights.file", f"must be a file name inside the bundle folder, got {name!r}")
+    if w["dtype"] not in WEIGHT_DTYPES:
+        raise FieldError("weights.dtype", f"must be one of {WEIGHT_DTYPES}, got {w['dtype']!r}")
+    sha256_hex(w["sha256"], "weights.sha256")
+
+
+def check_bundle_config(config: dict, format_name: str, hash_field: str, signed: bool = True) -> None:
+    """Every field of a parsed ``config.json`` (``signed=False``: one about to be signed, without
+    ``hash_field`` yet); raises FieldError naming the first bad one."""
+    if not isinstance(config, dict):
+        raise FieldError("", f"must be an object, got {type(config).__name__}")
+    bad = first_non_finite(config)
+    if bad:
+        raise FieldError(bad, "is NaN or infinite")
+    fields(config, "", {"format", "kind", "model", "weights"} | ({hash_field} if signed else set()),
+           {"training", "metrics"})
+    if config["format"] != format_name:
+        raise FieldError("format", f"is {config['format']!r}, expected {format_name!r}")
+    if config["kind"] not in KINDS:
+        raise FieldError("kind", f"must be one of {KINDS}, got {config['kind']!r}")
+    check_weights_entry(config["weights"])
+    MODEL_CHECKS[config["kind"]](config["model"])
+    for key in ("training", "metrics"):
+        if key in config and not isinstance(config[key], dict):
+            raise FieldError(key, f"must be an object, got {type(config[key]).__name__}")
+    threshold = config.get("metrics", {}).get("gap_threshold")
+    if threshold is not None:
+        finite_number(threshold, "metrics.gap_threshold")
+    if signed:
+        sha256_hex(config[hash_field], hash_field)
