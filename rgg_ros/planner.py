@@ -1,7 +1,9 @@
-"""The one planning facade: ``Planner.from_bundle(name).plan(start, goal) -> Plan``.
+"""The one planning facade: ``make_planner(bundle, PlannerConfig(...)).plan(start, goal) -> Plan``.
 
 Nodes, the CLI, evaluation and benchmarks all plan through this class, so input checks, samplers
-and timing are the same everywhere. Pure torch/numpy: no ROS here.
+and timing are the same everywhere. What a task is comes from the injected domain (checks,
+conditioning, feasibility, execution); how candidates are guided and chosen from the method
+(``rgg_ros.methods``). Pure torch/numpy: no ROS, no simulator.
 """
 from __future__ import annotations
 
@@ -11,206 +13,142 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_config, resolve_bundle
-from rgg_ros.diffuser_model import build_diffusion
-from rgg_ros.diffusion.gaussian_diffusion import SAMPLERS
-from rgg_ros.diffusion.normalizers import normalizer_from_dict
-from rgg_ros.model_config import DiffuserConfig
+from rgg_ros.domains.base import INVALID_INPUT, Domain, PlanningInputError
 from rgg_ros.guidance.attribution import attribution_map, per_transition
-from rgg_ros.guidance.discriminator_guidance import DiscriminatorGuide
-from rgg_ros.guidance.rgg_guidance import RGGConfig, RGGGuide
-from sim_bridge.controllers.waypoint_tracking import controller_actions, interpolate_waypoints
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.methods.registry import candidates_for
+from rgg_ros.methods.selection import CandidateScores, Selection
+from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig
 
-# dg: discriminator guidance; realism / rarity: unguided samples ranked by that score of the real
-# data manifold (the appendix's selection baselines, they need the dataset at planning time);
-# knn: the same by the mean distance to the k nearest real windows; gap-rank: unguided samples
-# ranked by their measured restoration gap (no predictor, no data); batch-gap: ranked by the gap
-# at t_hat = 1 read against the other candidates (free: no network call)
-METHODS = ("diffuser", "rgg", "rgg+", "dg", "realism", "rarity", "knn", "gap-rank", "batch-gap")
-RANKING_METHODS = ("realism", "rarity", "knn", "gap-rank", "batch-gap")
+# A normalized start beyond this magnitude is refused: the data's range maps to [-1, 1], and a
+# state two ranges past either edge is no state the model has seen (1e30 velocities gave NaN plans).
+MAX_NORMALIZED_INPUT = 3.0
 
-
-RGG_PLUS_DEFAULT_LAMBDA = 3.0  # the paper's lambda for Maze2D Large and U-Maze
-
-
-class PlanningInputError(ValueError):
-    """A start or goal the planner cannot plan for (NaN, wrong size, outside the map, in a wall)."""
-
-
-@dataclass
-class SamplerConfig:
-    """How plans are drawn: the paper's DDPM over all T steps, or DDIM over ``n_steps``."""
-
-    sampler: str = "ddpm"
-    n_steps: int | None = None   # ddim only; None = every step
-
-    def __post_init__(self):
-        if self.sampler not in SAMPLERS:
-            raise ValueError(f"unknown sampler {self.sampler!r}; expected one of {SAMPLERS}")
+__all__ = ["Plan", "Planner", "PlanningInputError"]
 
 
 @dataclass
 class Plan:
     """One plan in world units. Knot h is the state planned for simulator step ``h * stride``."""
 
-    states: np.ndarray            # (K, 4) planned knots (x, y, vx, vy)
-    waypoints: np.ndarray         # (horizon - stride + 1, 4) per-step states the controller follows
-    actions: np.ndarray           # (len(waypoints) - 1, 2) Diffuser-controller actions along them
+    states: np.ndarray            # (K, C) planned knots
+    waypoints: np.ndarray         # (steps + 1, C) per-step states the controller follows
+    actions: np.ndarray           # (steps, A) controller actions along them
     stride: int
     method: str = "diffuser"
-    predicted_gap: float | None = None
+    predicted_gap: float | None = None      # G(tau^0, 0) of the gap predictor, when one is loaded
+    measured_gap: float | None = None       # the restoration gap itself, where the method measures it
     attribution: np.ndarray | None = None   # (K - 1,) one value per transition, when available
-    wall_crossings: np.ndarray | None = None  # (K - 1,) transitions that cross a wall (evaluation)
+    infeasible: np.ndarray | None = None    # (K - 1,) transitions the domain's check rejects
     timings: dict = field(default_factory=dict)  # milliseconds
-    candidates: np.ndarray | None = None  # (N, K, 4) all samples, when asked for
+    candidates: np.ndarray | None = None    # (N, K, C) all samples, when asked for
 
     @property
     def is_artifact(self) -> bool:
-        return bool(self.wall_crossings is not None and self.wall_crossings.any())
+        return bool(self.infeasible is not None and self.infeasible.any())
+
+    @property
+    def gap(self) -> float | None:
+        """The gap that rejection compares with b: the gap predictor's, whose scale b is calibrated
+        on, else the measured one (then b must be set for the measured gap's units)."""
+        return self.predicted_gap if self.predicted_gap is not None else self.measured_gap
+
+    @property
+    def is_finite(self) -> bool:
+        return bool(np.all(np.isfinite(self.states)) and np.all(np.isfinite(self.waypoints)))
 
 
 class Planner:
-    """A Diffuser bundle ready to plan in its maze, optionally with a gap predictor.
+    """A Diffuser bundle bound to its domain and a method. Whenever a gap predictor is loaded,
+    every plan carries its predicted gap and attribution map, whatever the method."""
 
-    ``method`` "diffuser" samples without guidance and returns the first candidate; "rgg" guides
-    with the gap predictor (eq. rgg) and "rgg+" adds the attribution TV term (eq. rgg+); both
-    return the candidate with the lowest predicted gap. Whenever a gap predictor is loaded, every
-    plan carries its predicted gap and attribution map, whatever the method.
-    """
-
-    def __init__(self, config: DiffuserConfig, diffusion, bundle_id: str = "",
-                 sampler: SamplerConfig = SamplerConfig(), gap_predictor=None,
-                 guidance: RGGConfig | None = None, method: str = "diffuser", gap_bundle_id: str | None = None,
-                 discriminator=None, ranker=None):
-        if method not in METHODS:
-            raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
-        if method in ("rgg", "rgg+") and gap_predictor is None:
-            raise ValueError(f"method {method!r} needs a gap predictor bundle")
-        if method == "dg" and discriminator is None:
-            raise ValueError("method 'dg' needs a discriminator bundle")
-        if method in RANKING_METHODS and (ranker is None or ranker.score != method):
-            raise ValueError(f"method {method!r} needs a ranker scoring {method!r}")
-        guidance = guidance or RGGConfig(lam=RGG_PLUS_DEFAULT_LAMBDA if method == "rgg+" else 0.0)
-        if method == "rgg+" and guidance.lam <= 0:
-            raise ValueError("method 'rgg+' needs lambda > 0 (lambda 0 is plain RGG)")
-        if method == "rgg" and guidance.lam > 0:
-            raise ValueError(f"method 'rgg' has no attribution term; lambda={guidance.lam} means 'rgg+'")
-        self.config = config
+    def __init__(self, model_config, diffusion, normalizer, domain: Domain, config: PlannerConfig,
+                 selection: Selection, bundle_id: str = "", gap_predictor=None, gap_bundle_id: str | None = None):
+        self.config = model_config        # the bundle's DiffuserConfig (env, knots, stride, ...)
+        self.planner_config = config      # how plans are drawn and chosen
         self.diffusion = diffusion.eval().requires_grad_(False)
-        self.normalizer = normalizer_from_dict(config.normalizer)
-        self.geometry = MazeGeometry(config.env)
+        self.normalizer = normalizer
+        self.domain = domain
+        self.selection = selection
         self.bundle_id = bundle_id
-        self.sampler = sampler
-        self.method = method
         self.gap_predictor = gap_predictor
         self.gap_bundle_id = gap_bundle_id
-        self.guidance = guidance
-        self.discriminator = discriminator
-        self.ranker = ranker
-        self.guide = (RGGGuide(gap_predictor, guidance, self.diffusion) if method in ("rgg", "rgg+") else
-                      DiscriminatorGuide(discriminator, guidance.alpha, guidance.n_guide_steps, guidance.t_stopgrad)
-                      if method == "dg" else None)
 
-    @classmethod
-    def from_bundle(cls, name_or_path, sampler: SamplerConfig | None = None, method: str = "diffuser",
-                    gap_bundle=None, guidance: RGGConfig | None = None, data=None) -> "Planner":
-        """Load a Diffuser bundle and, when given (or needed by the method), its gap predictor;
-        the ranking methods fit the real manifold of ``data`` (default data/<env>.npz)."""
-        from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle,
-                                                 default_gap_bundle, load_gap_predictor)
+    # ------------------------------------------------------------------ convenience views
+    @property
+    def method(self) -> str:
+        return self.planner_config.method
 
-        base = cls._load_diffuser(name_or_path, sampler)
-        predictor = gap_id = discriminator = None
-        if gap_bundle is not None or method in ("rgg", "rgg+"):
-            predictor, gap_id = load_gap_predictor(gap_bundle or default_gap_bundle(str(name_or_path)), base)
-        if method == "dg":
-            discriminator, _ = load_gap_predictor(default_discriminator_bundle(str(name_or_path)), base,
-                                                  kind=DISCRIMINATOR_KIND)
-        ranker = cls._fit_ranker(base, method, data) if method in RANKING_METHODS else None
-        if predictor is None and discriminator is None and ranker is None:
-            return base
-        return cls(base.config, base.diffusion, base.bundle_id, base.sampler, predictor, guidance, method, gap_id,
-                   discriminator, ranker)
+    @property
+    def sampler(self):
+        return self.planner_config.sampler
 
-    @staticmethod
-    def _fit_ranker(base: "Planner", method: str, data):
-        from rgg_ros.guidance.ranking import (BATCH_GAP_RANKING, GAP_RANKING, BatchGapRanker, GapRanker,
-                                              QualityRanker, fit_real_manifold)
-        from sim_bridge.data.dataset_io import load_dataset
+    @property
+    def guidance(self):
+        return self.planner_config.guidance
 
-        if method == GAP_RANKING:
-            return GapRanker(base.diffusion, normalizer=base.normalizer)
-        if method == BATCH_GAP_RANKING:
-            return BatchGapRanker(action_dim=base.config.action_dim)
-        arrays, _ = load_dataset(data or f"data/{base.config.env}.npz")
-        manifold = fit_real_manifold(arrays, base.config.knots, base.config.stride, base.normalizer)
-        return QualityRanker(manifold, method, base.config.action_dim)
+    @property
+    def guide(self):
+        return self.selection.guide
 
-    @classmethod
-    def _load_diffuser(cls, name_or_path, sampler: SamplerConfig | None) -> "Planner":
-        path = resolve_bundle(name_or_path)
-        raw = read_config(path)
-        if raw["kind"] != "diffuser":
-            raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a diffuser bundle")
-        try:
-            config = DiffuserConfig.from_dict(raw["model"])
-        except (TypeError, ValueError) as e:
-            raise BundleError(f"{path}: invalid model config ({e})") from None
-        diffusion = build_diffusion(config)
-        load_weights_into(path, diffusion, raw)
-        return cls(config, diffusion, bundle_hash(path), sampler or SamplerConfig())
+    @property
+    def n_candidates(self) -> int:
+        return candidates_for(self.method, self.planner_config.selection.n_candidates)
+
+    @property
+    def gap_threshold(self) -> float:
+        """b: the configured one, else the gap bundle's calibrated one, else the fallback."""
+        b = self.planner_config.selection.gap_threshold
+        return b or getattr(self.gap_predictor, "calibrated_threshold", None) or FALLBACK_GAP_THRESHOLD
+
+    def describe(self) -> dict:
+        """What produced this planner's plans, for result files and diagnostics."""
+        return {"bundle": self.bundle_id, "gap_bundle": self.gap_bundle_id, "env": self.domain.env,
+                "planner": self.planner_config.to_dict(), **self.selection.describe()}
 
     # ------------------------------------------------------------------ input checks
     def check_start(self, start) -> np.ndarray:
-        s = np.asarray(start, dtype=np.float64).reshape(-1)
-        if s.shape != (self.config.observation_dim,):
-            raise PlanningInputError(f"start must have {self.config.observation_dim} values "
-                                     f"(x, y, vx, vy), got {s.size}")
-        if not np.all(np.isfinite(s)):
-            raise PlanningInputError(f"start contains NaN or inf: {s.tolist()}")
-        self._check_position("start", s[:2])
-        return s
+        return self._in_range("start", self.domain.check_start(start))
 
     def check_goal(self, goal) -> np.ndarray:
-        g = np.asarray(goal, dtype=np.float64).reshape(-1)
-        if g.shape not in ((2,), (self.config.observation_dim,)):
-            raise PlanningInputError(f"goal must have 2 values (x, y) or {self.config.observation_dim}, got {g.size}")
-        if not np.all(np.isfinite(g)):
-            raise PlanningInputError(f"goal contains NaN or inf: {g.tolist()}")
-        self._check_position("goal", g[:2])
-        return np.concatenate([g[:2], np.zeros(2)])  # Diffuser's goal condition: at rest
+        return self._in_range("goal", self.domain.check_goal(goal))
 
-    def _check_position(self, what: str, xy: np.ndarray) -> None:
-        if not self.geometry.in_map(xy):
-            xmin, xmax, ymin, ymax = self.geometry.bounds
-            raise PlanningInputError(f"{what} {xy.tolist()} is outside the map of {self.config.env} "
-                                     f"(x in ({xmin}, {xmax}), y in ({ymin}, {ymax}))")
-        if self.geometry.in_wall(xy, radius=0.0):
-            raise PlanningInputError(f"{what} {xy.tolist()} is inside a wall of {self.config.env} "
-                                     f"(cell {tuple(int(v) for v in self.geometry.world_to_cell(xy))})")
+    def _in_range(self, what: str, state: np.ndarray) -> np.ndarray:
+        """Refuse what the model cannot condition on: values far beyond the data's range, which
+        would also overflow float32 on the way in."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            z = self.normalizer.normalize(state.astype(np.float32)[None])[0]
+        bad = ~np.isfinite(z) | (np.abs(z) > MAX_NORMALIZED_INPUT)
+        if bad.any():
+            labels = self.domain.layout.observations
+            i = int(np.argmax(bad))
+            raise PlanningInputError(f"{what} {labels[i] if i < len(labels) else i}={state[i]:.6g} is far outside "
+                                     f"the range of the model's data", INVALID_INPUT)
+        return state
 
     # ------------------------------------------------------------------ planning
     def conditions(self, starts: np.ndarray, goals: np.ndarray) -> dict[int, torch.Tensor]:
+        first, last = self.domain.condition_knots(self.config.knots)
         s = torch.from_numpy(self.normalizer.normalize(starts.astype(np.float32)))
         g = torch.from_numpy(self.normalizer.normalize(goals.astype(np.float32)))
-        return {0: s, self.config.knots - 1: g}
+        return {first: s, last: g}
 
     def sample_normalized(self, cond, batch_size: int, generator: torch.Generator, guide=None):
         """Run the configured sampler; returns normalized plans (B, K, C) and the guide's values."""
-        return self.diffusion.sample(cond, batch_size, sampler=self.sampler.sampler,
-                                     n_steps=self.sampler.n_steps, generator=generator,
-                                     guide=guide, return_values=True)
+        return self.diffusion.sample(cond, batch_size, sampler=self.sampler.sampler, n_steps=self.sampler.steps,
+                                     generator=generator, guide=guide, return_values=True)
 
-    def plan_batch(self, starts, goals, seed: int = 0, n_samples: int = 1,
+    def plan_batch(self, starts, goals, seed: int = 0, n_samples: int | None = None,
                    keep_candidates: bool = False) -> list[Plan]:
-        """One plan per (start, goal) pair; with n_samples > 1 the first sample is returned
-        (Diffuser has no criterion to choose among them; guided planners override ``select``)."""
+        """One plan per (start, goal) pair, chosen among ``n_samples`` candidates each (default:
+        the configured count, else the method's)."""
         t0 = time.perf_counter()
+        n_samples = n_samples or self.n_candidates
         starts = np.stack([self.check_start(s) for s in np.atleast_2d(starts)])
         goals = np.stack([self.check_goal(g) for g in np.atleast_2d(goals)])
         if len(starts) != len(goals):
             raise PlanningInputError(f"{len(starts)} starts but {len(goals)} goals")
+        if self.selection.needs_groups and n_samples < 2:
+            raise ValueError(f"method {self.method!r} chooses among >= 2 candidates, got n_samples={n_samples}")
         n = len(starts)
         cond = self.conditions(np.repeat(starts, n_samples, 0), np.repeat(goals, n_samples, 0))
         gen = torch.Generator().manual_seed(int(seed))
@@ -218,20 +156,19 @@ class Planner:
         x, _ = self.sample_normalized(cond, n * n_samples, gen, guide=self.guide)
         t2 = time.perf_counter()
         gaps, attributions = self.score_candidates(x)
-        realness = self.discriminator_logits(x)
-        # one candidate needs no ranking (for gap-rank it would cost a whole restoration)
-        badness = None if self.ranker is None or n_samples == 1 else self.ranker.badness(x, n_samples)
+        badness = self.selection.badness(x, n_samples, CandidateScores(predicted_gaps=gaps))
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []
         for i in range(n):
             rows = slice(i * n_samples, (i + 1) * n_samples)
-            k = self.select(None if gaps is None else gaps[rows], None if realness is None else realness[rows],
-                            None if badness is None else badness[rows])
+            k = 0 if badness is None else int(np.argmin(np.nan_to_num(badness[rows], nan=np.inf)))
             plan = self._make_plan(world[i, k], world[i] if keep_candidates else None)
             if gaps is not None:
                 plan.predicted_gap = float(gaps[rows][k])
                 plan.attribution = attributions[rows][k]
+            if self.selection.measured and badness is not None:
+                plan.measured_gap = float(badness[rows][k])
             plans.append(plan)
         t3 = time.perf_counter()
         for p in plans:
@@ -239,13 +176,18 @@ class Planner:
                          "per_plan_ms": 1e3 * (t3 - t0) / n, "batch": n, "n_samples": n_samples}
         return plans
 
-    def plan(self, start, goal, seed: int = 0, n_samples: int = 1, keep_candidates: bool = False) -> Plan:
-        return self.plan_batch(np.asarray(start)[None], np.asarray(goal)[None], seed, n_samples, keep_candidates)[0]
+    @classmethod
+    def from_bundle(cls, name_or_path, config: PlannerConfig | None = None, gap_bundle=None, data=None) -> "Planner":
+        """``make_planner`` with no gap predictor unless the method needs one (or one is named)."""
+        from rgg_ros.methods import AUTO_GAP_BUNDLE, make_planner
+        from rgg_ros.methods.registry import GAP_PREDICTOR, method_spec
 
-    @property
-    def gap_threshold(self) -> float | None:
-        """The calibrated b of the loaded gap predictor (from its bundle), if there is one."""
-        return getattr(self.gap_predictor, "calibrated_threshold", None)
+        config = config or PlannerConfig(method="diffuser")
+        needs_gap = gap_bundle is None and GAP_PREDICTOR in method_spec(config.method).needs
+        return make_planner(name_or_path, config, AUTO_GAP_BUNDLE if needs_gap else gap_bundle, data)
+
+    def plan(self, start, goal, seed: int = 0, n_samples: int | None = None, keep_candidates: bool = False) -> Plan:
+        return self.plan_batch(np.asarray(start)[None], np.asarray(goal)[None], seed, n_samples, keep_candidates)[0]
 
     def score_candidates(self, x: torch.Tensor):
         """Predicted gaps G(tau^0, 0) (N,) and per-transition attributions (N, K-1), if a gap
@@ -258,26 +200,8 @@ class Planner:
             m, gaps = attribution_map(self.gap_predictor, xg, t0, self.guidance.attribution)
         return gaps.detach().numpy().astype(np.float64), per_transition(m.detach()).numpy().astype(np.float64)
 
-    def discriminator_logits(self, x: torch.Tensor):
-        if self.discriminator is None:
-            return None
-        with torch.no_grad():
-            return self.discriminator(x, torch.zeros(len(x), dtype=torch.long)).numpy()
-
-    def select(self, gaps, realness=None, badness=None) -> int:
-        """Diffuser has no criterion and keeps the first sample; RGG keeps the lowest predicted
-        gap; DG the sample its classifier finds most real; realism / rarity the best-ranked one."""
-        if self.method in ("rgg", "rgg+") and gaps is not None:
-            return int(np.argmin(gaps))
-        if self.method == "dg" and realness is not None:
-            return int(np.argmax(realness))
-        if self.method in RANKING_METHODS and badness is not None:
-            return int(np.argmin(badness))
-        return 0
-
     def _make_plan(self, states, candidates) -> Plan:
-        waypoints = interpolate_waypoints(states, self.config.stride)
-        crossings = self.geometry.plan_crossings(states)
-        return Plan(states=states, waypoints=waypoints, actions=controller_actions(waypoints),
-                    stride=self.config.stride, method=self.method, wall_crossings=crossings,
-                    candidates=candidates)
+        execution = self.domain.execution(states, self.config.stride)
+        return Plan(states=states, waypoints=execution.waypoints, actions=execution.actions,
+                    stride=self.config.stride, method=self.method,
+                    infeasible=self.domain.infeasible_transitions(states), candidates=candidates)

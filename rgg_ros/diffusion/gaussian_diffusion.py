@@ -18,7 +18,7 @@ from rgg_ros.diffusion.samplers import ddim_step, ddim_timesteps, ddpm_step
 from rgg_ros.diffusion.schedule import NoiseSchedule, cosine_beta_schedule, extract
 from rgg_ros.diffusion.weighted_loss import diffuser_loss_weights, weighted_mse
 
-SAMPLERS = ("ddpm", "ddim")
+from rgg_ros.planner_config import SAMPLERS  # noqa: E402  (one list of names)
 
 
 @dataclass(frozen=True)

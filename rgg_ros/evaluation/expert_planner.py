@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from rgg_ros.domains import domain_for
 from rgg_ros.planner import Plan, PlanningInputError
+from rgg_ros.planner_config import PlannerConfig
 from sim_bridge.controllers.waypoint_tracking import controller_actions, interpolate_waypoints
 from sim_bridge.controllers.expert import ExpertConfig, ShortestPathExpert
 from sim_bridge.envs.maze2d import Maze2DEnv
@@ -15,8 +17,14 @@ from sim_bridge.envs.maze2d import Maze2DEnv
 
 class ExpertPlanner:
     method = "expert"
+    guide = None
+    gap_bundle_id = None
+    n_candidates = 1
+    gap_threshold = None
+    planner_config = PlannerConfig(method="diffuser")   # no candidates, no replanning
 
     def __init__(self, env_name: str, horizon: int, stride: int):
+        self.domain = domain_for(env_name)
         self.env = Maze2DEnv(env_name)
         self.geometry = self.env.geometry
         self.horizon, self.stride = horizon, stride
@@ -38,6 +46,6 @@ class ExpertPlanner:
             wp = interpolate_waypoints(knots, self.stride)
             plans.append(Plan(states=knots, waypoints=wp, actions=controller_actions(wp),
                               stride=self.stride, method="expert",
-                              wall_crossings=self.geometry.plan_crossings(knots),
+                              infeasible=self.geometry.plan_crossings(knots),
                               timings={"per_plan_ms": 0.0}))
         return plans

@@ -21,7 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-ATTRIBUTIONS = ("gradcam", "saliency", "deeplift")
+from rgg_ros.planner_config import ATTRIBUTIONS  # noqa: E402  (one list of names)
 
 
 def gradcam(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):

@@ -137,7 +137,7 @@ class PlanningSession:
             PlanKeys.ATTRIBUTION: self.params.attribution if plan.attribution is not None else unavailable,
             PlanKeys.LATENCY_MS: f"{plan.timings.get('total_ms', float('nan')):.2f}",
             PlanKeys.REQUEST_LATENCY_MS: f"{outcome.request_ms:.2f}",
-            PlanKeys.MAP_WALL_CROSSINGS: int(np.sum(plan.wall_crossings)) if plan.wall_crossings is not None else unavailable,
+            PlanKeys.MAP_WALL_CROSSINGS: int(np.sum(plan.infeasible)) if plan.infeasible is not None else unavailable,
         }
         gap = plan.predicted_gap
         if gap is None:

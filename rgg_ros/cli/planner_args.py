@@ -1,0 +1,49 @@
+"""The planner's command-line flags, the same for every command that plans, and the one
+PlannerConfig they make (defaults: ``PlannerConfig()``, shown in each flag's help)."""
+from __future__ import annotations
+
+import argparse
+
+from rgg_ros.methods.registry import METHODS
+from rgg_ros.planner_config import (ATTRIBUTIONS, GRAD_AT, ON_REJECTION, SAMPLERS, TV_KNOTS, TV_MODES,
+                                    PlannerConfig)
+
+_D = PlannerConfig()
+
+# flag -> (PlannerConfig flat name, type, choices, help)
+FLAGS = {
+    "--sampler": ("sampler", str, SAMPLERS, f"denoising sampler (default {_D.sampler.sampler})"),
+    "--n-steps": ("n_steps", int, None, f"ddim steps, 0 = every diffusion step (default {_D.sampler.n_steps}; "
+                                        "ddpm: 0)"),
+    "--alpha": ("alpha", float, None, f"guidance scale (default {_D.guidance.alpha})"),
+    "--beta": ("beta", float, None, f"weight of the restoration gap term (default {_D.guidance.beta})"),
+    "--lambda": ("lambda_", float, None, f"RGG+: weight of the attribution TV (default {_D.guidance.lambda_})"),
+    "--attribution": ("attribution", str, ATTRIBUTIONS, f"RGG+ attribution map (default {_D.guidance.attribution})"),
+    "--tv-mode": ("tv_mode", str, TV_MODES, "RGG+: first-order TV gradient (official code) or exact"),
+    "--tv-knots": ("tv_knots", str, TV_KNOTS, "RGG+: TV over all knots (paper) or the free (not inpainted) ones"),
+    "--grad-at": ("grad_at", str, GRAD_AT, "RGG: G at the noisy plan (paper) or at the denoiser's x0 estimate"),
+    "--t-stopgrad": ("t_stopgrad", int, None, f"no guidance at diffusion steps below this (default "
+                                              f"{_D.guidance.t_stopgrad}; e.g. 40 with DDIM-8: steps 63, 54, 45)"),
+    "--n-samples": ("n_candidates", int, None, "candidates per plan (default: the method's, 1 for diffuser, 8 else)"),
+    "--gap-threshold": ("gap_threshold", float, None, "b on the plan's gap (default: the gap bundle's calibrated b)"),
+    "--max-replans": ("max_replans", int, None, "draw a plan again up to this many times while its gap exceeds b "
+                                                f"(default {_D.selection.max_replans}: off)"),
+    "--on-rejection": ("on_rejection", str, ON_REJECTION, "after the last replan: warn (serve the best) or refuse"),
+}
+
+
+def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--planner", extra_methods=()) -> None:
+    p.add_argument(method_flag, dest="method", default=None, choices=tuple(METHODS) + tuple(extra_methods),
+                   help=f"planning method (default {_D.method})")
+    p.add_argument("--gap-bundle", help="gap predictor bundle (default: <bundle>-gap when the method needs one)")
+    for flag, (dest, typ, choices, help_) in FLAGS.items():
+        p.add_argument(flag, dest=f"planner_{dest}", type=typ, choices=choices, default=None, help=help_)
+
+
+def planner_config_from_args(args, method: str | None = None) -> PlannerConfig:
+    """PlannerConfig from the flags that were given; the rest keep their defaults."""
+    given = {dest: getattr(args, f"planner_{dest}") for dest, *_ in FLAGS.values()
+             if getattr(args, f"planner_{dest}", None) is not None}
+    if given.get("sampler") == "ddpm" and "n_steps" not in given:
+        given["n_steps"] = 0       # ddpm walks every step
+    return PlannerConfig().with_flat(method=method or args.method or _D.method, **given)

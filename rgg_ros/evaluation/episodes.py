@@ -1,0 +1,125 @@
+"""Closed-loop evaluation of a planner with its domain's episode protocol.
+
+Episode i draws its task from seed + i (the same for every method), plans are drawn in batches
+across episodes (much faster than one at a time on a CPU), and the domain executes each plan and
+records what a robot cares about beside the score: whether the plan is infeasible (artifact) and
+whether execution touched a wall. ``strict`` ends an episode at its first wall contact. With
+``max_replans`` > 0, a plan whose gap exceeds b is drawn again (``rgg_ros.rejection``).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from rgg_ros.rejection import accepts, plan_with_rejection
+from sim_bridge.controllers.rollout import mean_se
+
+# Boolean per-episode keys averaged into rates, when the domain records them
+RATES = {"success_rate": "success", "artifact_rate": "artifact", "artifact_rate_inflated": "artifact_inflated",
+         "collision_rate": "wall_contact", "rejected_rate": "rejected"}
+SCORES = {"score": "score", "score_paper_protocol": "score_paper", "score_strict_walls": "score_strict"}
+
+
+@dataclass
+class EvalConfig:
+    env: str
+    episodes: int = 200
+    seed: int = 0
+    multi_task: bool = False
+    strict_walls: bool = False
+    batch_size: int = 50       # plans drawn together
+    n_samples: int = 1
+
+
+def batch_seed(cfg: EvalConfig, first_episode: int) -> int:
+    return cfg.seed * 1_000_003 + first_episode
+
+
+def draw_plans(planner, tasks, cfg: EvalConfig, first: int) -> tuple[list, list[int]]:
+    """Plans for a batch of tasks; with rejection on, each plan above b is drawn again on its own
+    (``plan_with_rejection``), keeping the lowest-gap one."""
+    starts = np.array([t.start for t in tasks])
+    goals = np.array([t.goal for t in tasks])
+    seed = batch_seed(cfg, first)
+    plans = planner.plan_batch(starts, goals, seed=seed, n_samples=cfg.n_samples)
+    attempts = [1] * len(plans)
+    max_replans = planner.planner_config.selection.max_replans
+    if max_replans == 0:
+        return plans, attempts
+    for j, first_plan in enumerate(plans):
+        def draw(s, j=j, first_plan=first_plan):
+            return first_plan if s == seed + j else planner.plan(starts[j], goals[j], seed=s, n_samples=cfg.n_samples)
+
+        outcome = plan_with_rejection(draw, seed + j, planner.gap_threshold, max_replans)
+        plans[j], attempts[j] = outcome.plan, outcome.attempts
+    return plans, attempts
+
+
+def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 0) -> dict:
+    domain = planner.domain
+    tasks = domain.episode_tasks(cfg.seed, cfg.episodes, cfg.multi_task)
+    refs = domain.own_references(cfg.multi_task) if hasattr(domain, "own_references") else None
+    sim = domain.open_simulator(cfg.multi_task)
+    b = planner.gap_threshold if planner.planner_config.selection.max_replans else None
+    episodes, drawn = [], []
+    bar = tqdm(total=cfg.episodes, desc=f"eval {planner.method} {cfg.env}", disable=not progress, unit="ep")
+    try:
+        for first in range(0, cfg.episodes, cfg.batch_size):
+            batch = tasks[first:first + cfg.batch_size]
+            plans, attempts = draw_plans(planner, batch, cfg, first)
+            for task, plan, n_attempts in zip(batch, plans, attempts):
+                rec = domain.run_episode(sim, task, plan, cfg.strict_walls)
+                executed = rec.pop("_executed", None)
+                rec = {"episode": task.index, "seed": task.seed, "start": np.round(task.start, 4).tolist(),
+                       "goal": np.round(task.goal, 4).tolist(), **rec}
+                rec["own_score"] = (None if refs is None else
+                                    100 * (rec["return"] - refs["random"]) / (refs["expert"] - refs["random"]))
+                rec["latency_ms"] = plan.timings.get("per_plan_ms")
+                rec["predicted_gap"] = plan.predicted_gap
+                if b is not None:
+                    rec["attempts"] = n_attempts
+                    rec["rejected"] = not accepts(plan.gap, b)
+                episodes.append(rec)
+                if len(drawn) < keep_paths:
+                    drawn.append({"plan": plan.states[:, :2], "crossings": plan.infeasible, "executed": executed,
+                                  "attribution": plan.attribution})
+                bar.update(1)
+    finally:
+        bar.close()
+        sim.close()
+    return summarize(cfg, planner, episodes, refs) | ({"_drawn": drawn} if keep_paths else {})
+
+
+def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:
+    lat = np.array([e["latency_ms"] or 0.0 for e in episodes])
+    pc = planner.planner_config
+    out = {
+        "env": cfg.env, "planner": planner.method, "episodes": len(episodes),
+        "seed": cfg.seed, "multi_task": cfg.multi_task, "strict_walls": cfg.strict_walls,
+        "bundle": planner.bundle_id,
+        "sampler": asdict(pc.sampler),
+        "guidance": asdict(pc.guidance) if planner.guide is not None else None,
+        "selection": asdict(pc.selection),
+        "gap_bundle": planner.gap_bundle_id,
+        "gap_threshold": planner.gap_threshold if pc.selection.max_replans else None,
+    }
+    for key, field_name in SCORES.items():
+        m, se = mean_se([e[field_name] for e in episodes])
+        out[key] = {"mean": m, "se": se}
+    out["own_score"] = None
+    for key, field_name in RATES.items():
+        if episodes and field_name in episodes[0]:
+            out[key] = float(np.mean([e[field_name] for e in episodes]))
+    if episodes and "attempts" in episodes[0]:
+        out["mean_attempts"] = float(np.mean([e["attempts"] for e in episodes]))
+    out["latency_ms"] = {"p50": float(np.percentile(lat, 50)), "p95": float(np.percentile(lat, 95)),
+                         "note": f"per plan, amortized over batches of {cfg.batch_size}"
+                                 + ("; replans add to it" if pc.selection.max_replans else "")}
+    out["config"] = asdict(cfg)
+    out["per_episode"] = episodes
+    if refs is not None:
+        m, se = mean_se([e["own_score"] for e in episodes])
+        out["own_score"] = {"mean": m, "se": se, "references": refs}
+    return out

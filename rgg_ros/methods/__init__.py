@@ -1,0 +1,105 @@
+"""Planning methods and the one factory that builds a planner: ``make_planner(bundle, config)``.
+
+The registry (``registry.METHODS``) says what each method needs; ``make_planner`` loads the
+diffusion bundle, its domain, and what the method needs (gap predictor, dataset), then lets the
+method's own module build its guide and selection rule. Pure python/torch: no ROS here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_config, resolve_bundle
+from rgg_ros.domains import domain_for
+from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, method_spec
+from rgg_ros.methods.selection import MethodContext
+from rgg_ros.planner import Planner
+from rgg_ros.planner_config import PlannerConfig
+
+AUTO_GAP_BUNDLE = "auto"  # the gap predictor beside the bundle (``<bundle>-gap``), if any
+
+__all__ = ["AUTO_GAP_BUNDLE", "METHODS", "SERVED", "available_methods", "gap_bundle_for", "make_planner",
+           "method_spec"]
+
+
+def gap_bundle_for(bundle) -> str | None:
+    """The gap predictor shipped beside ``bundle`` (``<bundle>-gap``), if there is one."""
+    from rgg_ros.guidance.gap_bundle import default_gap_bundle
+
+    name = default_gap_bundle(str(Path(bundle)))  # Path: no trailing slash on a folder path
+    try:
+        resolve_bundle(name)
+    except BundleError:
+        return None
+    return name
+
+
+def available_methods(bundle, served_only: bool = True) -> list[str]:
+    """Methods this bundle can plan with (those the node serves, by default), in registry order.
+    Raises BundleError for a missing bundle."""
+    resolve_bundle(bundle)
+    has_gap = gap_bundle_for(bundle) is not None
+    return [name for name, spec in METHODS.items()
+            if (spec.served or not served_only) and (has_gap or GAP_PREDICTOR not in spec.needs)]
+
+
+@dataclass(frozen=True)
+class LoadedDiffusion:
+    """A diffuser bundle in memory: what a gap predictor or discriminator is loaded against."""
+
+    config: object          # DiffuserConfig
+    diffusion: object       # GaussianDiffusion with the bundle's weights, frozen
+    bundle_id: str
+
+
+def load_diffusion_bundle(name_or_path) -> LoadedDiffusion:
+    """A diffuser bundle's config, model and hash."""
+    from rgg_ros.diffuser_model import build_diffusion
+    from rgg_ros.model_config import DiffuserConfig
+
+    path = resolve_bundle(name_or_path)
+    raw = read_config(path)
+    if raw["kind"] != "diffuser":
+        raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a diffuser bundle")
+    try:
+        config = DiffuserConfig.from_dict(raw["model"])
+    except (TypeError, ValueError) as e:
+        raise BundleError(f"{path}: invalid model config ({e})") from None
+    diffusion = build_diffusion(config)
+    load_weights_into(path, diffusion, raw)
+    return LoadedDiffusion(config, diffusion.eval().requires_grad_(False), bundle_hash(path))
+
+
+def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None) -> Planner:
+    """A planner for ``bundle`` configured by ``config`` (default: ``PlannerConfig()``).
+
+    ``gap_bundle``: "auto" (the ``<bundle>-gap`` beside it, when there is one), None (no gap
+    predictor) or a bundle path. With a gap predictor, plans of every method carry its predicted
+    gap and attribution. ``data``: the dataset of the methods that need one (default: the
+    domain's). Raises ValueError naming what is missing, or the steps the bundle does not have.
+    """
+    from rgg_ros.diffusion.normalizers import normalizer_from_dict
+    from rgg_ros.guidance.gap_bundle import load_gap_predictor
+
+    config = config or PlannerConfig()
+    spec = method_spec(config.method)
+    gap = gap_bundle_for(bundle) if gap_bundle == AUTO_GAP_BUNDLE else gap_bundle
+    if GAP_PREDICTOR in spec.needs and gap is None:
+        raise ValueError(f"method {spec.name!r} needs a gap predictor bundle; none beside {bundle!s} "
+                         f"(available: {', '.join(available_methods(bundle, served_only=False))})")
+    base = load_diffusion_bundle(bundle)
+    model_config, diffusion, bundle_id = base.config, base.diffusion, base.bundle_id
+    n_timesteps = model_config.diffusion.n_timesteps
+    if config.sampler.steps is not None and not 1 <= config.sampler.steps <= n_timesteps:
+        raise ValueError(f"n_steps={config.sampler.steps}: bundle {bundle!s} has {n_timesteps} diffusion steps")
+    domain = domain_for(model_config.env)
+    predictor = gap_id = None
+    if gap is not None:
+        predictor, gap_id = load_gap_predictor(gap, base)
+    ctx = MethodContext(diffusion=diffusion, normalizer=normalizer_from_dict(model_config.normalizer),
+                        model_config=model_config, domain=domain, guidance=config.guidance, bundle=str(bundle),
+                        gap_predictor=predictor, base=base,
+                        load_dataset=(lambda: domain.load_dataset(data or domain.default_dataset()))
+                        if DATASET in spec.needs else None)
+    selection = spec.build(ctx)
+    return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id)

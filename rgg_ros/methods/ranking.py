@@ -1,0 +1,31 @@
+"""Rankings of unguided candidates: by the measured restoration gap (gap-rank), by the gap against
+the other candidates (batch-gap), or by the real data manifold (realism, rarity, knn)."""
+from __future__ import annotations
+
+from rgg_ros.guidance.ranking import (BATCH_GAP_RANKING, GAP_RANKING, BatchGapRanker, GapRanker,
+                                      QualityRanker, fit_real_manifold)
+from rgg_ros.methods.selection import CandidateScores, MethodContext, Selection
+
+
+class RankingSelection(Selection):
+    def __init__(self, ranker, measured: bool = False, needs_groups: bool = False):
+        self.ranker = ranker
+        self.measured = measured
+        self.needs_groups = needs_groups
+
+    def badness(self, x, n_candidates: int, scores: CandidateScores):
+        if n_candidates == 1:   # one candidate needs no ranking (for gap-rank it would cost a restoration)
+            return None
+        return self.ranker.badness(x, n_candidates)
+
+
+def build(name: str, ctx: MethodContext) -> Selection:
+    if name == GAP_RANKING:
+        return RankingSelection(GapRanker(ctx.diffusion, normalizer=ctx.normalizer), measured=True)
+    if name == BATCH_GAP_RANKING:
+        return RankingSelection(BatchGapRanker(action_dim=ctx.model_config.action_dim), needs_groups=True)
+    if ctx.load_dataset is None:
+        raise ValueError(f"method {name!r} needs the dataset at planning time")
+    c = ctx.model_config
+    manifold = fit_real_manifold(ctx.load_dataset(), c.knots, c.stride, ctx.normalizer)
+    return RankingSelection(QualityRanker(manifold, name, c.action_dim))

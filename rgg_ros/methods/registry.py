@@ -1,0 +1,67 @@
+"""The one method registry: each planning method's name, what it needs, its default candidate
+count, whether the planner node serves it, and the module that builds it.
+
+Adding a method is one row here and its own module (which exposes ``build(name, ctx)``); no caller
+changes. Plain python: no torch, no ROS.
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+# What a method may need at planning time
+GAP_PREDICTOR = "gap_predictor"   # a `<bundle>-gap` bundle (or one named explicitly)
+DATASET = "dataset"               # the real data, for rankings by the data manifold
+DISCRIMINATOR = "discriminator"   # a `<bundle>-dg` real-vs-generated classifier
+VALUE_FUNCTION = "value_function"  # J for value-guided tasks (not used in Maze2D)
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    name: str
+    module: str                       # exposes build(name, ctx) -> a Selection
+    summary: str
+    needs: frozenset = frozenset()
+    default_candidates: int = 8       # candidates per plan when the config says 0
+    served: bool = True               # offered by the planner node (False: evaluation baselines)
+    guided: bool = False              # changes the sampling (a guide), not only the choice
+
+    def build(self, ctx):
+        return importlib.import_module(self.module).build(self.name, ctx)
+
+
+METHODS: dict[str, MethodSpec] = {s.name: s for s in (
+    MethodSpec("diffuser", "rgg_ros.methods.diffuser", "unguided Diffuser: the first sample",
+               default_candidates=1),
+    MethodSpec("rgg", "rgg_ros.methods.rgg", "restoration gap guidance (eq. rgg), lowest predicted gap kept",
+               needs=frozenset({GAP_PREDICTOR}), guided=True),
+    MethodSpec("rgg+", "rgg_ros.methods.rgg", "RGG with the attribution TV term (eq. rgg+)",
+               needs=frozenset({GAP_PREDICTOR}), guided=True),
+    MethodSpec("gap-rank", "rgg_ros.methods.ranking", "unguided samples, lowest measured restoration gap kept"),
+    MethodSpec("batch-gap", "rgg_ros.methods.ranking",
+               "unguided samples, lowest gap at t_hat = 1 against the other candidates kept"),
+    MethodSpec("realism", "rgg_ros.methods.ranking", "unguided samples, most real by the data manifold kept",
+               needs=frozenset({DATASET}), served=False),
+    MethodSpec("rarity", "rgg_ros.methods.ranking", "unguided samples, least rare by the data manifold kept",
+               needs=frozenset({DATASET}), served=False),
+    MethodSpec("knn", "rgg_ros.methods.ranking", "unguided samples, closest to the real windows kept",
+               needs=frozenset({DATASET}), served=False),
+    MethodSpec("dg", "rgg_ros.research.discriminator_method", "discriminator guidance (research baseline)",
+               needs=frozenset({DISCRIMINATOR}), served=False, guided=True),
+)}
+
+# Weakest to strongest of the served methods that need a predictor or not; the node's default
+# method is PlannerConfig's, this order only lists them.
+SERVED = tuple(name for name, spec in METHODS.items() if spec.served)
+
+
+def method_spec(name: str) -> MethodSpec:
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}") from None
+
+
+def candidates_for(name: str, n_candidates: int) -> int:
+    """n_candidates, or the method's default when it is 0."""
+    return n_candidates or method_spec(name).default_candidates

@@ -1,0 +1,51 @@
+"""What every method module builds: an optional guide for the sampler and a rule that picks one
+of each task's candidates, plus the context a builder reads its resources from."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from rgg_ros.planner_config import GuidanceConfig
+
+
+@dataclass
+class MethodContext:
+    """What a method's builder may use: the loaded model and whatever its spec says it needs."""
+
+    diffusion: Any                    # GaussianDiffusion, frozen
+    normalizer: Any
+    model_config: Any                 # DiffuserConfig
+    domain: Any                       # rgg_ros.domains.Domain
+    guidance: GuidanceConfig
+    bundle: str                       # the diffusion bundle's name or path
+    gap_predictor: Any = None
+    base: Any = None                  # the LoadedDiffusion (research methods load their own nets against it)
+    load_dataset: Callable[[], dict] | None = None
+
+
+@dataclass
+class CandidateScores:
+    """Per-candidate readings the planner has already computed (N = tasks x candidates)."""
+
+    predicted_gaps: np.ndarray | None = None
+
+
+class Selection:
+    """Keep the first candidate, unguided (Diffuser). Subclasses rank candidates or guide sampling.
+
+    ``badness`` returns (N,) numbers, lower is better, or None for "keep the first"; ``measured``
+    says whether badness is a measured restoration gap (then plans carry it as ``measured_gap``).
+    """
+
+    guide = None
+    measured = False
+    needs_groups = False              # badness needs >= 2 candidates per task
+
+    def badness(self, x: torch.Tensor, n_candidates: int, scores: CandidateScores) -> np.ndarray | None:
+        return None
+
+    def describe(self) -> dict:
+        return {}
