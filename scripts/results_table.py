@@ -1,6 +1,18 @@
-"""Print a markdown table of results JSON files (rgg eval output): python scripts/results_table.py FILES..."""
+"""Result JSONs as a markdown table, or the compact summaries that results/ keeps.
+
+python scripts/results_table.py FILES...         markdown table of `rgg eval` results
+python scripts/results_table.py --summary [DIR]  DIR (default results/): summary.csv per folder of
+                                                 eval results (paired differences included) and
+                                                 <name>.summary.json for per-plan result JSONs
+"""
+import argparse
 import json
-import sys
+from pathlib import Path
+
+from rgg_ros.research.result_summary import write_eval_summaries, write_plan_summaries
+
+HEADER = ("| task | planner | sampler | score (D4RL) | strict-walls score | own score | success | artifacts | "
+          "artifacts (inflated) | collisions | ms/plan | episodes |")
 
 
 def row(path):
@@ -17,7 +29,21 @@ def row(path):
             f"{r['latency_ms']['p50']:.1f} | {r['episodes']} |")
 
 
-print("| task | planner | sampler | score (D4RL) | strict-walls score | own score | success | artifacts | artifacts (inflated) | collisions | ms/plan | episodes |")
-print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-for p in sys.argv[1:]:
-    print(row(p))
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--summary", nargs="?", const="results", metavar="DIR", help="write the compact summaries")
+    p.add_argument("files", nargs="*")
+    args = p.parse_args()
+    if args.summary:
+        root = Path(args.summary)
+        for path in write_eval_summaries(root) + write_plan_summaries(root):
+            print(f"wrote {path}")
+        return
+    print(HEADER)
+    print("| --- " * (HEADER.count("|") - 1) + "|")
+    for path in args.files:
+        print(row(path))
+
+
+if __name__ == "__main__":
+    main()
