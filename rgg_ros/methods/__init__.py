@@ -13,7 +13,6 @@ from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_con
 from rgg_ros.domains import domain_for
 from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, method_spec
 from rgg_ros.methods.selection import MethodContext
-from rgg_ros.planner import Planner
 from rgg_ros.planner_config import PlannerConfig
 
 AUTO_GAP_BUNDLE = "auto"  # the gap predictor beside the bundle (``<bundle>-gap``), if any
@@ -70,7 +69,7 @@ def load_diffusion_bundle(name_or_path) -> LoadedDiffusion:
     return LoadedDiffusion(config, diffusion.eval().requires_grad_(False), bundle_hash(path))
 
 
-def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None) -> Planner:
+def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None):
     """A planner for ``bundle`` configured by ``config`` (default: ``PlannerConfig()``).
 
     ``gap_bundle``: "auto" (the ``<bundle>-gap`` beside it, when there is one), None (no gap
@@ -80,6 +79,7 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
+    from rgg_ros.planner import Planner
 
     config = config or PlannerConfig()
     spec = method_spec(config.method)
