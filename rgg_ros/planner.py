@@ -17,13 +17,13 @@ from rgg_ros.domains.base import INVALID_INPUT, Domain, PlanningInputError
 from rgg_ros.guidance.attribution import attribution_map, per_transition
 from rgg_ros.methods.registry import candidates_for
 from rgg_ros.methods.selection import CandidateScores, Selection
-from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig
+from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig, SamplerConfig
 
 # A normalized start beyond this magnitude is refused: the data's range maps to [-1, 1], and a
 # state two ranges past either edge is no state the model has seen (1e30 velocities gave NaN plans).
 MAX_NORMALIZED_INPUT = 3.0
 
-__all__ = ["Plan", "Planner", "PlanningInputError"]
+__all__ = ["Plan", "Planner", "PlanningInputError", "SamplerConfig"]
 
 
 @dataclass
@@ -177,11 +177,15 @@ class Planner:
         return plans
 
     @classmethod
-    def from_bundle(cls, name_or_path, config: PlannerConfig | None = None, gap_bundle=None, data=None) -> "Planner":
-        """``make_planner`` with no gap predictor unless the method needs one (or one is named)."""
+    def from_bundle(cls, name_or_path, config: PlannerConfig | SamplerConfig | None = None, gap_bundle=None,
+                    data=None) -> "Planner":
+        """``make_planner`` with no gap predictor unless the method needs one (or one is named);
+        a bare SamplerConfig means unguided Diffuser drawn with it."""
         from rgg_ros.methods import AUTO_GAP_BUNDLE, make_planner
         from rgg_ros.methods.registry import GAP_PREDICTOR, method_spec
 
+        if isinstance(config, SamplerConfig):
+            config = PlannerConfig(method="diffuser", sampler=config)
         config = config or PlannerConfig(method="diffuser")
         needs_gap = gap_bundle is None and GAP_PREDICTOR in method_spec(config.method).needs
         return make_planner(name_or_path, config, AUTO_GAP_BUNDLE if needs_gap else gap_bundle, data)

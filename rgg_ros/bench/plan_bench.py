@@ -16,7 +16,10 @@ from rgg_ros.diffuser_model import build_diffusion
 from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
 from rgg_ros.diffusion.unet import UNetConfig
 from rgg_ros.model_config import DiffuserConfig
-from rgg_ros.planner import Planner, SamplerConfig
+from rgg_ros.methods import available_methods, make_planner
+from rgg_ros.methods.selection import Selection
+from rgg_ros.planner import Planner
+from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
 PAPER_T = {"maze2d-umaze": 64, "maze2d-medium": 256, "maze2d-large": 256}
 
@@ -28,12 +31,13 @@ class BenchRow:
     latency_ms: dict[int, float]  # batch size -> median milliseconds for one plan_batch call
 
 
-def paper_planner(shipped: Planner) -> Planner:
+def paper_planner(shipped: Planner, sampler: SamplerConfig) -> Planner:
     cfg = shipped.config
     paper = replace(cfg, stride=1, unet=UNetConfig(dim=32, dim_mults=(1, 4, 8)),
                     diffusion=DiffusionConfig(n_timesteps=PAPER_T[cfg.env]))
     torch.manual_seed(0)
-    return Planner(DiffuserConfig.from_dict(paper.to_dict()), build_diffusion(paper), "paper-random")
+    return Planner(DiffuserConfig.from_dict(paper.to_dict()), build_diffusion(paper), shipped.normalizer,
+                   shipped.domain, PlannerConfig(method="diffuser", sampler=sampler), Selection(), "paper-random")
 
 
 def time_plan(planner: Planner, batch: int, repeats: int, start, goal) -> float:
@@ -54,50 +58,23 @@ def time_plan(planner: Planner, batch: int, repeats: int, start, goal) -> float:
     return statistics.median(times)
 
 
-def guided_variants(shipped: Planner) -> list[tuple[str, Planner]]:
-    """RGG and RGG+ (paper defaults) sharing the shipped weights, when a gap predictor exists."""
-    from rgg_ros.guidance.gap_bundle import default_gap_bundle, load_gap_predictor
-    from rgg_ros.guidance.rgg_guidance import RGGConfig
-    from rgg_ros.planner import RGG_PLUS_DEFAULT_LAMBDA
-
-    try:
-        predictor, gap_id = load_gap_predictor(default_gap_bundle(shipped.config.env), shipped)
-    except ValueError:
-        return []
-    return [(method, Planner(shipped.config, shipped.diffusion, shipped.bundle_id, shipped.sampler, predictor,
-                             RGGConfig(lam=lam), method, gap_id))
-            for method, lam in (("rgg", 0.0), ("rgg+", RGG_PLUS_DEFAULT_LAMBDA))]
-
-
-def ranking_variants(shipped: Planner) -> list[tuple[str, Planner]]:
-    """gap-rank (unguided candidates ranked by their measured restoration gap) and batch-gap (by
-    the gap read against the other candidates): neither needs anything beside the bundle."""
-    from rgg_ros.guidance.ranking import BATCH_GAP_RANKING, GAP_RANKING, BatchGapRanker, GapRanker
-
-    rankers = ((GAP_RANKING, GapRanker(shipped.diffusion, normalizer=shipped.normalizer)),
-               (BATCH_GAP_RANKING, BatchGapRanker(action_dim=shipped.config.action_dim)))
-    return [(name, Planner(shipped.config, shipped.diffusion, shipped.bundle_id, shipped.sampler,
-                           method=name, ranker=ranker)) for name, ranker in rankers]
-
-
-def bench_plan(shipped: Planner, batches=(1, 8), repeats: int = 5, fast_steps: int = 8,
+def bench_plan(bundle, batches=(1, 8), repeats: int = 5, fast_steps: int = 8,
                paper_repeats: int = 3, include_paper: bool = True) -> list[BenchRow]:
-    g = shipped.geometry
+    """Every method the node serves for ``bundle``, each with DDPM over every step and DDIM-``fast_steps``."""
+    samplers = (SamplerConfig("ddpm", 0), SamplerConfig("ddim", fast_steps))
+    rows = []
+    configs = [(f"shipped {method}", make_planner(bundle, PlannerConfig(method=method, sampler=sampler)), repeats)
+               for method in available_methods(bundle) for sampler in samplers]
+    if include_paper:
+        shipped = configs[0][1]
+        configs += [("paper diffuser (random w.)", paper_planner(shipped, sampler), paper_repeats)
+                    for sampler in samplers]
+    g = configs[0][1].domain.geometry
     cells = g.open_cells
     start = np.concatenate([g.cell_to_world(cells[0]), [0.0, 0.0]])
     goal = g.cell_to_world(cells[-1])
-    rows = []
-    configs = [("shipped diffuser", shipped, SamplerConfig("ddpm"), repeats),
-               ("shipped diffuser", shipped, SamplerConfig("ddim", fast_steps), repeats)]
-    for method, planner in guided_variants(shipped) + ranking_variants(shipped):
-        configs += [(f"shipped {method}", planner, SamplerConfig("ddpm"), repeats),
-                    (f"shipped {method}", planner, SamplerConfig("ddim", fast_steps), repeats)]
-    if include_paper:
-        paper = paper_planner(shipped)
-        configs += [("paper diffuser (random w.)", paper, SamplerConfig("ddpm"), paper_repeats),
-                    ("paper diffuser (random w.)", paper, SamplerConfig("ddim", fast_steps), paper_repeats)]
-    for name, planner, sampler, reps in configs:
-        planner.sampler = sampler
-        label = sampler.sampler + (f"-{sampler.n_steps}" if sampler.n_steps else f"-{planner.diffusion.n_timesteps}")
+    for name, planner, reps in configs:
+        sampler = planner.sampler
+        label = sampler.sampler + f"-{sampler.n_steps or planner.diffusion.n_timesteps}"
         rows.append(BenchRow(name, label, {b: time_plan(planner, b, reps, start, goal) for b in batches}))
     return rows

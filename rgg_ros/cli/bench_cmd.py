@@ -24,7 +24,7 @@ def add_arguments(p) -> None:
     nd = sub.add_parser("node", help="ROS overhead: get_plan and goal_pose -> plan vs the planner's own latency")
     nd.add_argument("--env", default="maze2d-large")
     nd.add_argument("--bundle", help="default: the shipped bundle of --env")
-    nd.add_argument("--method", help="default: the best the bundle supports")
+    nd.add_argument("--method", help="default: PlannerConfig's (gap-rank)")
     nd.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
     nd.add_argument("--n-steps", type=int, default=8, help="ddim steps (0: all)")
     nd.add_argument("--repeats", type=int, default=20)
@@ -39,11 +39,11 @@ def run(args) -> int:
 
 def run_node(args) -> int:
     from rgg_ros.nodes.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
-    from rgg_ros.methods import best_method, sampler_config
+    from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
     bundle = args.bundle or args.env
-    method = args.method or best_method(bundle)
-    sampler_config(args.sampler, args.n_steps)
+    method = args.method or PlannerConfig().method
+    SamplerConfig(args.sampler, args.n_steps)   # refused here if the pair is invalid
     params = {"bundle": bundle, "method": method, "sampler": args.sampler, "n_steps": args.n_steps}
     domain = BENCH_DOMAIN_ID if args.domain_id is None else args.domain_id
     print(f"{args.env}: planner_node (bundle {bundle}, method {method}, sampler {args.sampler}"
@@ -63,16 +63,16 @@ def run_plan(args) -> int:
     import torch
 
     from rgg_ros.bench.plan_bench import bench_plan
-    from rgg_ros.planner import Planner
+    from rgg_ros.methods import load_diffusion_bundle
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    shipped = Planner.from_bundle(args.bundle or args.env)
-    c = shipped.config
+    bundle = args.bundle or args.env
+    c = load_diffusion_bundle(bundle).config
     print(f"{args.env}: shipped H={c.horizon} stride={c.stride} ({c.knots} knots) T={c.diffusion.n_timesteps} "
           f"dim_mults={tuple(c.unet.dim_mults)}; paper H={c.horizon} stride=1 dim_mults=(1, 4, 8); "
           f"torch threads {torch.get_num_threads()}")
-    rows = bench_plan(shipped, repeats=args.repeats, fast_steps=args.fast_steps, include_paper=not args.no_paper)
+    rows = bench_plan(bundle, repeats=args.repeats, fast_steps=args.fast_steps, include_paper=not args.no_paper)
     base = next((r for r in rows if r.name.startswith("paper") and r.sampler.startswith("ddpm")), None)
     print("batch b: b trajectories sampled in one call (Diffuser: b plans; RGG/RGG+/gap-rank/batch-gap: one plan chosen among b)")
     print(f"{'configuration':28s} {'sampler':10s} {'batch 1 ms':>11s} {'batch 8 ms':>11s} {'x faster than paper (b1, b8)':>30s}")

@@ -3,8 +3,8 @@ talking over DDS on their own ROS domain, the episodes' scores as they finish, a
 of the executed trajectories with their plans coloured by attribution, and a rosbag2 bag of
 plan, plan_attribution, odom (every 10th message), goal_pose, /diagnostics and episode.
 
-The planner samples with DDIM in 8 steps by default, for speed on a CPU (DESIGN.md measured the
-same Maze2D-Large score as the paper's full DDPM); --sampler ddpm --n-steps 0 is the paper's.
+The planner serves PlannerConfig's defaults (gap-rank, DDIM in 8 steps: the same Maze2D-Large
+score as the paper's full DDPM at a tenth of the time); --sampler ddpm --n-steps 0 is the paper's.
 """
 from __future__ import annotations
 
@@ -15,37 +15,39 @@ from pathlib import Path
 HELP = "run the headless closed loop (planner node + simulator node over DDS), record a bag"
 DEFAULT_ENV = "maze2d-large"
 DEFAULT_EPISODES = 3
-DEFAULT_SAMPLER, DEFAULT_STEPS = "ddim", 8
 
 
 def add_arguments(p) -> None:
     from rgg_ros.nodes.closed_loop import DEMO_DOMAIN_ID
+    from rgg_ros.planner_config import SAMPLERS, PlannerConfig
 
+    DEFAULTS = PlannerConfig()
     p.add_argument("--env", default=DEFAULT_ENV)
     p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle of --env)")
-    p.add_argument("--method", help="diffuser, rgg, rgg+, gap-rank or batch-gap (default: the best the bundle supports)")
+    p.add_argument("--method", default=DEFAULTS.method, help=f"a method the node serves (default {DEFAULTS.method})")
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES)
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i, as rgg eval")
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
-    p.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=("ddpm", "ddim"))
-    p.add_argument("--n-steps", type=int, default=DEFAULT_STEPS, help="ddim steps (0: all)")
+    p.add_argument("--sampler", default=DEFAULTS.sampler.sampler, choices=SAMPLERS)
+    p.add_argument("--n-steps", type=int, default=DEFAULTS.sampler.n_steps, help="ddim steps (0: all)")
     p.add_argument("--domain-id", type=int, default=DEMO_DOMAIN_ID, help="ROS_DOMAIN_ID of the demo's nodes")
     p.add_argument("--out", default="out/demo", help="folder for the bag, the PNG and the node logs")
 
 
 def run(args) -> int:
     from rgg_ros.bundle import bundle_hash
-    from rgg_ros.methods import best_method, requestable_methods, sampler_config
+    from rgg_ros.methods import available_methods
+    from rgg_ros.planner_config import SamplerConfig
     from rgg_ros.nodes.closed_loop import ClosedLoopConfig, run_closed_loop
 
     if args.episodes < 1:
         raise ValueError("--episodes must be at least 1")
     bundle = args.bundle or args.env
-    methods = requestable_methods(bundle)          # BundleError (a ValueError) if it is missing
-    method = args.method or best_method(bundle)
+    methods = available_methods(bundle)          # BundleError (a ValueError) if it is missing
+    method = args.method
     if method not in methods:   # refused here, before any process starts
         raise ValueError(f"method {method!r} is not available for bundle {bundle}; available: {', '.join(methods)}")
-    sampler_config(args.sampler, args.n_steps)
+    SamplerConfig(args.sampler, args.n_steps)   # refused here if the pair is invalid
     say(f"rgg demo: {args.env}{' Multi2D' if args.multi_task else ''}, bundle {bundle} "
         f"(sha256 {bundle_hash(bundle)[:12]}), method {method} (available: {', '.join(methods)}), "
         f"{args.episodes} episode(s), seed {args.seed}")

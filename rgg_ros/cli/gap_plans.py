@@ -100,7 +100,7 @@ def load_gap_plans(args) -> GapPlans:
             raise ValueError(f"{args.from_plans}: plans of {plans.normalized.shape[1]} knots, "
                              f"{args.bundle} plans {planner.config.knots}")
     else:
-        starts, goals = dataset_start_goal_pairs(arrays, planner.geometry, args.plans,
+        starts, goals = dataset_start_goal_pairs(arrays, planner.domain.geometry, args.plans,
                                                  np.random.default_rng(seeds["pairs"]))
         plans = generate_plans(planner, starts, goals, seeds["plans"], progress=not args.no_progress)
     return GapPlans(planner, arrays, seeds, plans, data)

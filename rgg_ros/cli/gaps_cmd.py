@@ -47,7 +47,7 @@ def run_detect(args) -> int:
     fit_s = time.perf_counter() - t0
     quality, quality_rate = gd.quality_scores(manifold, plans.normalized, planner.config.action_dim)
     metrics = {"restoration_gap": gaps, "realism": quality["realism"], "rarity": quality["rarity"],
-               "knn_distance": quality["knn_distance"], "path_cells": gd.path_cells(planner.geometry, plans)}
+               "knn_distance": quality["knn_distance"], "path_cells": gd.path_cells(planner.domain.geometry, plans)}
     artifact = plans.artifact
     t0 = time.perf_counter()
     executed = None if args.no_execute else gd.execute_plans(planner.config.env, plans, planner.config.stride,

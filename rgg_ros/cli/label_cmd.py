@@ -50,8 +50,10 @@ def run(args) -> int:
         raise ValueError("--guide-gap-bundle and --guide-alpha go together (guided labels need both)")
     if args.guide_gap_bundle:
         from rgg_ros.methods import make_planner
+        from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
 
-        planner = make_planner(args.bundle, "rgg", sampler, gap_bundle=args.guide_gap_bundle, alpha=args.guide_alpha)
+        planner = make_planner(args.bundle, PlannerConfig(method="rgg", sampler=sampler, guidance=GuidanceConfig(alpha=args.guide_alpha)),
+                               gap_bundle=args.guide_gap_bundle)
     else:
         planner = Planner.from_bundle(args.bundle, sampler)
     arrays, meta = load_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps,

@@ -54,7 +54,7 @@ def run(args) -> int:
         with open(args.out, "w") as f:
             json.dump(record, f, indent=2)
     if args.update_package:
-        from rgg_ros.evaluation.maze2d_eval import REFERENCE_FILE
+        from rgg_ros.domains.maze2d import REFERENCE_FILE
 
         stored = json.loads(REFERENCE_FILE.read_text()) if REFERENCE_FILE.is_file() else {}
         mode = stored.setdefault("multi2d" if args.multi_task else "single", {})

@@ -79,7 +79,7 @@ def generate_plans(planner, starts: np.ndarray, goals: np.ndarray, seed: int,
     seconds = time.perf_counter() - t0
     x = torch.cat(out)
     world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
-    crossings = planner.geometry.plan_crossings(world)
+    crossings = planner.domain.geometry.plan_crossings(world)
     return StudyPlans(starts, goals[:, :2], x, world, crossings, len(starts) / seconds)
 
 
@@ -123,7 +123,7 @@ def quality_scores(manifold: RealManifold, x: torch.Tensor, action_dim: int = 0)
 
 def execute_plans(env_name: str, plans: StudyPlans, stride: int, progress: bool = False) -> dict:
     """Run every plan once with Diffuser's controller (the paper's protocol, walls not strict)."""
-    from rgg_ros.evaluation.maze2d_eval import run_plan
+    from rgg_ros.domains.maze2d import run_plan
     from sim_bridge.envs.maze2d import Maze2DEnv
 
     env = Maze2DEnv(env_name, multi_task=True)

@@ -70,7 +70,7 @@ def guidance_record(planner) -> dict | None:
     """What guided the labelled plans (None: unguided, the paper's labels)."""
     if planner.guide is None:
         return None
-    return {"method": planner.method, "gap_bundle_sha256": planner.gap_bundle_id} | planner.guidance.to_dict()
+    return {"method": planner.method, "gap_bundle_sha256": planner.gap_bundle_id} | asdict(planner.guidance)
 
 
 def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: GapConfig) -> dict:
@@ -89,7 +89,7 @@ def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: Ga
         x, _ = planner.sample_normalized(cond, len(starts[sl]), gen, guide=planner.guide)
         gaps.append(restoration_gap(planner.diffusion, x, cond, gap_cfg, gen).numpy())
         world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
-        artifacts.append(planner.geometry.plan_crossings(world).any(axis=1))
+        artifacts.append(planner.domain.geometry.plan_crossings(world).any(axis=1))
         plans.append(x.numpy())
     return {"plans": np.concatenate(plans).astype(np.float32), "gaps": np.concatenate(gaps).astype(np.float32),
             "artifacts": np.concatenate(artifacts), "starts": starts.astype(np.float32),

@@ -30,12 +30,12 @@ from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from rgg_ros.methods import available_methods, make_planner, sampler_config
+from rgg_ros.methods import available_methods, make_planner
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
-from rgg_ros.nodes.planner_parameters import PARAMETERS, method_params, refusal, runtime_settings
+from rgg_ros.nodes.planner_parameters import PARAMETERS, planner_config, refusal, runtime_settings
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest
 from rgg_ros.interface.qos import qos_profile
 
@@ -88,16 +88,14 @@ class PlannerNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         values = self._values()
         try:
-            params = method_params(values)
-            sampler = sampler_config(values["sampler"], values["n_steps"])
-            planner = make_planner(values["bundle"], values["method"], sampler, **vars(params))
+            planner = make_planner(values["bundle"], planner_config(values))
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
             reason = str(e) if isinstance(e, ValueError) else f"{type(e).__name__}: {e}"
             self.get_logger().error(f"configure failed: {reason}")
             self._lifecycle_status("ERROR", f"configure failed: {reason}")
             return TransitionCallbackReturn.FAILURE
-        self._session = PlanningSession(planner, values["bundle"], values["method"], params)
+        self._session = PlanningSession(planner, values["bundle"])
         self._plan_pub = self.create_lifecycle_publisher(Path, itf.PLAN.name, qos_profile(itf.PLAN))
         self._attribution_pub = self.create_lifecycle_publisher(
             Float32MultiArray, itf.PLAN_ATTRIBUTION.name, qos_profile(itf.PLAN_ATTRIBUTION))
@@ -237,7 +235,7 @@ class PlannerNode(LifecycleNode):
         if outcome.ok:
             plan = outcome.plan
             values, available = cv.plan_attribution(plan)
-            label = cv.attribution_label(plan.method, session.params.attribution, plan.stride, available)
+            label = cv.attribution_label(plan.method, session.planner.guidance.attribution, plan.stride, available)
             self._plan_pub.publish(path)
             self._trajectory_pub.publish(cv.plan_to_trajectory(plan, frame, stamp, itf.PLAN_TRAJECTORY_JOINT))
             self._attribution_pub.publish(cv.attribution_to_msg(values, label))

@@ -11,14 +11,15 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from rgg_ros.diffusion.gaussian_diffusion import SAMPLERS
-from rgg_ros.methods import (ATTRIBUTIONS, DEFAULT_ALPHA, DEFAULT_ATTRIBUTION, DEFAULT_BETA,
-                             DEFAULT_GAP_THRESHOLD, DEFAULT_LAMBDA, MAX_SAMPLES, METHODS, ON_REQUEST, MethodParams)
+from rgg_ros.methods.registry import SERVED
+from rgg_ros.planner_config import (ATTRIBUTIONS, MAX_CANDIDATES, MAX_REPLANS, ON_REJECTION, SAMPLERS,
+                                    PlannerConfig)
 from rgg_ros.nodes.planning_session import RuntimeSettings
 
 DEFAULT_BUNDLE = "maze2d-large"
 DEFAULT_FRAME = "map"
-MAX_SEED = 2**63 - 1           # torch.Generator.manual_seed takes a 64-bit seed
+MAX_SEED = 2**63 - 1
+DEFAULTS = PlannerConfig()     # every planner default lives there           # torch.Generator.manual_seed takes a 64-bit seed
 
 Check = Callable[[Any], str | None]   # the reason a value is refused, or None
 
@@ -56,24 +57,27 @@ class PlannerParameter:
 PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("bundle", DEFAULT_BUNDLE, "shipped bundle name (maze2d-large, ...) or bundle folder path",
                      True, _non_empty),
-    PlannerParameter("method", "diffuser", f"planning method: {', '.join(METHODS + ON_REQUEST)} (the bundle "
-                     f"must support it)", True, _one_of(METHODS + ON_REQUEST)),
-    PlannerParameter("sampler", "ddpm", f"denoising sampler: {', '.join(SAMPLERS)}", True, _one_of(SAMPLERS)),
-    PlannerParameter("n_steps", 0, "ddim steps (0: every diffusion step; ddpm needs 0)", True,
+    PlannerParameter("method", DEFAULTS.method, f"planning method: {', '.join(SERVED)} (the bundle must support "
+                     f"it)", True, _one_of(SERVED)),
+    PlannerParameter("sampler", DEFAULTS.sampler.sampler, f"denoising sampler: {', '.join(SAMPLERS)}", True,
+                     _one_of(SAMPLERS)),
+    PlannerParameter("n_steps", DEFAULTS.sampler.n_steps, "ddim steps (0: every diffusion step; ddpm needs 0)", True,
                      _int_range(0, 1 << 20)),
-    PlannerParameter("alpha", DEFAULT_ALPHA, "RGG: overall guidance scale (paper alpha)", True, _non_negative),
-    PlannerParameter("beta", DEFAULT_BETA, "RGG: restoration gap guidance weight (paper beta)", True, _non_negative),
-    PlannerParameter("lambda", DEFAULT_LAMBDA, "RGG+: attribution map regularization weight (paper lambda)",
-                     True, _non_negative),
-    PlannerParameter("attribution", DEFAULT_ATTRIBUTION, f"RGG+: attribution method: {', '.join(ATTRIBUTIONS)}",
-                     True, _one_of(ATTRIBUTIONS)),
-    PlannerParameter("n_samples", 0, f"samples per plan (0: the method's default; at most {MAX_SAMPLES})",
-                     False, _int_range(0, MAX_SAMPLES)),
+    PlannerParameter("alpha", DEFAULTS.guidance.alpha, "RGG: overall guidance scale (paper alpha)", True,
+                     _non_negative),
+    PlannerParameter("beta", DEFAULTS.guidance.beta, "RGG: restoration gap guidance weight (paper beta)", True,
+                     _non_negative),
+    PlannerParameter("lambda", DEFAULTS.guidance.lambda_, "RGG+: attribution map regularization weight (paper "
+                     "lambda)", True, _non_negative),
+    PlannerParameter("attribution", DEFAULTS.guidance.attribution, f"RGG+: attribution method: "
+                     f"{', '.join(ATTRIBUTIONS)}", True, _one_of(ATTRIBUTIONS)),
+    PlannerParameter("n_samples", DEFAULTS.selection.n_candidates, f"samples per plan (0: the method's default; "
+                     f"at most {MAX_CANDIDATES})", False, _int_range(0, MAX_CANDIDATES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
                      _int_range(0, MAX_SEED)),
     PlannerParameter("frame_id", DEFAULT_FRAME, "frame of plans; goals and starts in another frame are refused",
                      False, _non_empty),
-    PlannerParameter("gap_threshold", DEFAULT_GAP_THRESHOLD,
+    PlannerParameter("gap_threshold", DEFAULTS.selection.gap_threshold,
                      "b: a plan whose predicted restoration gap exceeds it is flagged (WARN); "
                      "0: the gap bundle's calibrated b", False, _non_negative),
     PlannerParameter("autostart", True, "configure and activate at start-up (no lifecycle manager needed)",
@@ -95,10 +99,12 @@ def refusal(name: str, value, configured: bool) -> str | None:
     return None
 
 
-def method_params(values: dict) -> MethodParams:
-    return MethodParams(alpha=values["alpha"], beta=values["beta"], lambda_=values["lambda"],
-                        attribution=values["attribution"], n_samples=values["n_samples"],
-                        gap_threshold=values["gap_threshold"])
+def planner_config(values: dict) -> PlannerConfig:
+    """The PlannerConfig of the node's parameters (ValueError naming a bad combination)."""
+    return DEFAULTS.with_flat(method=values["method"], sampler=values["sampler"], n_steps=values["n_steps"],
+                              alpha=values["alpha"], beta=values["beta"], lambda_=values["lambda"],
+                              attribution=values["attribution"], n_candidates=values["n_samples"],
+                              gap_threshold=values["gap_threshold"])
 
 
 def runtime_settings(values: dict) -> RuntimeSettings:

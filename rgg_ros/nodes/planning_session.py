@@ -13,7 +13,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rgg_ros.methods import DEFAULT_GAP_THRESHOLD, DEFAULT_SAMPLES, FALLBACK_GAP_THRESHOLD, MethodParams
+from rgg_ros.methods.registry import candidates_for
+from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig
 from rgg_ros.interface.topics import PlanKeys
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.planner import Plan, Planner, PlanningInputError
@@ -31,7 +32,7 @@ class RuntimeSettings:
     frame_id: str = "map"
     seed: int = 0
     n_samples: int = 0           # 0: the method's default
-    gap_threshold: float = DEFAULT_GAP_THRESHOLD
+    gap_threshold: float = PlannerConfig().selection.gap_threshold
 
 
 @dataclass(frozen=True)
@@ -75,16 +76,14 @@ class Assessment:
 class PlanningSession:
     """A configured planner (bundle, method, guidance parameters) answering requests."""
 
-    def __init__(self, planner: Planner, bundle: str, method: str, params: MethodParams,
-                 fresh_state_timeout_s: float = FRESH_STATE_TIMEOUT_S):
+    def __init__(self, planner: Planner, bundle: str, fresh_state_timeout_s: float = FRESH_STATE_TIMEOUT_S):
         self.planner = planner
         self.bundle = str(bundle)
-        self.method = method
-        self.params = params
+        self.method = planner.method
         self.fresh_state_timeout_s = fresh_state_timeout_s
 
     def samples(self, settings: RuntimeSettings) -> int:
-        return settings.n_samples or DEFAULT_SAMPLES[self.method]
+        return candidates_for(self.method, settings.n_samples)
 
     def solve(self, request: PlanRequest, settings: RuntimeSettings,
               states: LatestState | None = None) -> PlanOutcome:
@@ -134,7 +133,7 @@ class PlanningSession:
             PlanKeys.SAMPLER: sampler.sampler + (f"-{sampler.n_steps}" if sampler.n_steps else "-all"),
             PlanKeys.N_SAMPLES: self.samples(settings),
             PlanKeys.GAP_THRESHOLD: b,
-            PlanKeys.ATTRIBUTION: self.params.attribution if plan.attribution is not None else unavailable,
+            PlanKeys.ATTRIBUTION: self.planner.guidance.attribution if plan.attribution is not None else unavailable,
             PlanKeys.LATENCY_MS: f"{plan.timings.get('total_ms', float('nan')):.2f}",
             PlanKeys.REQUEST_LATENCY_MS: f"{outcome.request_ms:.2f}",
             PlanKeys.MAP_WALL_CROSSINGS: int(np.sum(plan.infeasible)) if plan.infeasible is not None else unavailable,

@@ -40,7 +40,7 @@ def _plans(args, planner):
     if args.from_plans:
         return load_plans(args.from_plans)
     arrays, _ = load_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps))
-    starts, goals = dataset_start_goal_pairs(arrays, planner.geometry, args.plans, np.random.default_rng(args.seed))
+    starts, goals = dataset_start_goal_pairs(arrays, planner.domain.geometry, args.plans, np.random.default_rng(args.seed))
     return generate_plans(planner, starts, goals, args.seed)
 
 

@@ -77,5 +77,5 @@ def _baselines(args, common, progress) -> dict:
         aurocs = gd.detection_aurocs({m: scores[m] for m in ("realism", "rarity", "knn_distance")},
                                      plans.artifact, args.n_boot, args.seed)
         out |= {f"{m} ({features})": a for m, a in aurocs.items()}
-    return out | gd.detection_aurocs({"path_cells": gd.path_cells(planner.geometry, plans)}, plans.artifact,
+    return out | gd.detection_aurocs({"path_cells": gd.path_cells(planner.domain.geometry, plans)}, plans.artifact,
                                      args.n_boot, args.seed)

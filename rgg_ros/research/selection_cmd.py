@@ -47,7 +47,6 @@ def run(args) -> int:
 
     from rgg_ros.bundle import BundleError
     from rgg_ros.evaluation.gap_detection import conditions_of
-    from rgg_ros.evaluation.maze2d_eval import EvalConfig, episode_starts_goals
     from rgg_ros.research.selection_study import (arrival_fraction, candidates_for_tasks, path_lengths,
                                                     selection_rates)
     from rgg_ros.guidance.gap_bundle import (DISCRIMINATOR_KIND, default_discriminator_bundle, default_gap_bundle,
@@ -66,8 +65,9 @@ def run(args) -> int:
     if planner.config.env != args.env:
         raise ValueError(f"bundle {bundle} was trained for {planner.config.env}, not {args.env}")
     env = Maze2DEnv(args.env, multi_task=args.multi_task)
-    starts, goals = episode_starts_goals(env, EvalConfig(env=args.env, episodes=args.tasks, seed=args.seed,
-                                                         multi_task=args.multi_task))
+    env.close()  # only its goal radius and geometry are read
+    tasks = planner.domain.episode_tasks(args.seed, args.tasks, args.multi_task)
+    starts, goals = np.array([t.start for t in tasks]), np.array([t.goal for t in tasks])
     x, crossings = candidates_for_tasks(planner, starts, goals, args.candidates, args.seed)
     artifact = crossings.any(axis=-1)
     n, m = artifact.shape
@@ -128,10 +128,11 @@ def _guidance_effect(args, planner, sampler, starts, goals, unguided: dict) -> d
     """RGG-guided candidates from the same seed beside the unguided ones (``guidance_effect``)."""
     from rgg_ros.research.selection_study import candidates_for_tasks, guidance_effect, path_lengths
     from rgg_ros.methods import make_planner
+    from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
 
-    guided = make_planner(args.bundle or args.env, "rgg", sampler, gap_bundle=args.gap_bundle or "auto",
-                          alpha=args.guided_alpha, grad_at=args.guided_grad_at,
-                          t_stopgrad=args.guided_t_stopgrad)
+    guidance = GuidanceConfig(alpha=args.guided_alpha, grad_at=args.guided_grad_at, t_stopgrad=args.guided_t_stopgrad)
+    guided = make_planner(args.bundle or args.env, PlannerConfig(method="rgg", sampler=sampler, guidance=guidance),
+                          gap_bundle=args.gap_bundle or "auto")
     n, m = unguided["artifact"].shape
     x, crossings = candidates_for_tasks(guided, starts, goals, m, args.seed, guide=guided.guide)
     world = planner.normalizer.unnormalize(x.numpy()).astype(float)

@@ -65,7 +65,7 @@ def candidates_for_tasks(planner, starts: np.ndarray, goals: np.ndarray, n_candi
         xs.append(x.reshape(len(st), n_candidates, *x.shape[1:]))
     x = torch.cat(xs)
     world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
-    crossings = planner.geometry.plan_crossings(world)
+    crossings = planner.domain.geometry.plan_crossings(world)
     return x, crossings
 
 

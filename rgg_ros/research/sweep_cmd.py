@@ -36,10 +36,10 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     import torch
 
-    from rgg_ros.evaluation.maze2d_eval import EvalConfig, evaluate
+    from rgg_ros.evaluation.episodes import EvalConfig, evaluate
     from rgg_ros.research.sweep_figure import plot_sweep
     from rgg_ros.methods import make_planner
-    from rgg_ros.planner import SamplerConfig
+    from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig
 
     torch.set_num_threads(args.threads)
     bundle = args.bundle or args.env
@@ -56,7 +56,7 @@ def run(args) -> int:
         if path.is_file():
             res = json.loads(path.read_text())
             if res.get("config") == asdict(cfg) and res.get("guidance") == (
-                    planner.guidance.to_dict() if planner.guide is not None else None):
+                    asdict(planner.guidance) if planner.guide is not None else None):
                 return res
         res = evaluate(planner, cfg, progress=True)
         path.write_text(json.dumps(res, indent=1))
@@ -64,12 +64,16 @@ def run(args) -> int:
 
     baseline = None
     if not args.no_baseline:
-        res = point(make_planner(bundle, "diffuser", sampler, gap_bundle=None), 1, "diffuser-budget1")
+        res = point(make_planner(bundle, PlannerConfig(method="diffuser", sampler=sampler), gap_bundle=None), 1, "diffuser-budget1")
         baseline = {"score": res["score"], "artifact_rate": res["artifact_rate"],
                     "collision_rate": res["collision_rate"], "latency_ms": res["latency_ms"]["p50"]}
     # lambda 0 is RGG; every planner loads the bundle itself (small), so they share no state
-    planners = {lam: make_planner(bundle, "rgg+" if lam > 0 else "rgg", sampler, gap_bundle=gap_bundle,
-                                  alpha=args.alpha, lambda_=lam, attribution=args.attribution, tv_knots=args.tv_knots)
+    def guided(lam: float):
+        guidance = GuidanceConfig(alpha=args.alpha, lambda_=lam, attribution=args.attribution, tv_knots=args.tv_knots)
+        return make_planner(bundle, PlannerConfig(method="rgg+" if lam > 0 else "rgg", sampler=sampler,
+                                                  guidance=guidance), gap_bundle=gap_bundle)
+
+    planners = {lam: guided(lam)
                 for lam in (float(v) for v in args.lambdas.split(","))}
     for lam, planner in planners.items():
         for budget in (int(v) for v in args.budgets.split(",")):

@@ -14,8 +14,8 @@ GOAL = np.array([1.0, 1.0])                # cell (1, 3)
 
 
 @pytest.mark.parametrize("sampler", [SamplerConfig("ddpm"), SamplerConfig("ddim", 3)])
-def test_inpainting_is_exact_and_shapes_follow_the_config(planner, sampler):
-    planner.sampler = sampler
+def test_inpainting_is_exact_and_shapes_follow_the_config(tiny_bundle, sampler):
+    planner = Planner.from_bundle(tiny_bundle, sampler)
     plan = planner.plan(START, GOAL, seed=0)
     k = planner.config.knots
     assert plan.states.shape == (k, 4)
@@ -24,7 +24,7 @@ def test_inpainting_is_exact_and_shapes_follow_the_config(planner, sampler):
     assert plan.waypoints.shape == ((k - 1) * planner.config.stride + 1, 4)
     np.testing.assert_allclose(plan.waypoints[:: planner.config.stride], plan.states)
     assert plan.actions.shape == (len(plan.waypoints) - 1, 2)
-    assert plan.wall_crossings.shape == (k - 1,)
+    assert plan.infeasible.shape == (k - 1,) and plan.is_finite
     assert plan.timings["total_ms"] > 0
 
 
@@ -37,18 +37,22 @@ def test_batch_planning_matches_pairs(planner):
         np.testing.assert_allclose(p.states[-1, :2], g, atol=1e-5)
 
 
-@pytest.mark.parametrize("start,goal,message", [
-    ([np.nan, -1.0, 0.0, 0.0], GOAL, "start contains NaN"),
-    ([-1.0, -1.0, 0.0], GOAL, "start must have 4 values"),
-    (START, [1.0, 1.0, 0.0], "goal must have 2 values"),
-    (START, [np.inf, 1.0], "goal contains NaN or inf"),
-    (START, [9.0, 1.0], "goal .* is outside the map"),
-    ([0.0, 0.0, 0.0, 0.0], GOAL, r"start .* is inside a wall of maze2d-umaze \(cell \(2, 2\)\)"),
-    (START, [0.0, 0.0], "goal .* is inside a wall"),
+@pytest.mark.parametrize("start,goal,message,code", [
+    ([np.nan, -1.0, 0.0, 0.0], GOAL, "start contains NaN", "INVALID_INPUT"),
+    ([-1.0, -1.0, 0.0], GOAL, "start must have 4 values", "INVALID_INPUT"),
+    (START, [1.0, 1.0, 0.0], "goal must have 2 or 4 values", "INVALID_INPUT"),
+    (START, [np.inf, 1.0], "goal contains NaN or inf", "INVALID_INPUT"),
+    (START, [9.0, 1.0], "goal .* is outside the map", "GOAL_OUTSIDE_MAP"),
+    ([9.0, -1.0, 0.0, 0.0], GOAL, "start .* is outside the map", "START_OUTSIDE_MAP"),
+    ([0.0, 0.0, 0.0, 0.0], GOAL, r"start .* is inside a wall of maze2d-umaze \(cell \(2, 2\)\)", "START_OCCUPIED"),
+    (START, [0.0, 0.0], "goal .* is inside a wall", "GOAL_OCCUPIED"),
+    ([-1.0, -1.0, 1e30, 0.0], GOAL, "start vx=1e\\+30 is far outside the range", "INVALID_INPUT"),
+    ([-1.0, -1.0, 0.0, 1e6], GOAL, "start vy=1e\\+06 is far outside the range", "INVALID_INPUT"),
 ])
-def test_bad_input_gets_a_clear_error(planner, start, goal, message):
-    with pytest.raises(PlanningInputError, match=message):
+def test_bad_input_gets_a_clear_error_and_a_code(planner, start, goal, message, code):
+    with pytest.raises(PlanningInputError, match=message) as e:
         planner.plan(start, goal)
+    assert e.value.code == code
 
 
 def test_unknown_sampler_is_refused():

@@ -2,7 +2,7 @@ import re
 
 import pytest
 
-from rgg_ros.nodes.planner_parameters import BY_NAME, PARAMETERS, method_params, refusal, runtime_settings
+from rgg_ros.nodes.planner_parameters import BY_NAME, PARAMETERS, planner_config, refusal, runtime_settings
 
 
 @pytest.mark.parametrize("name, value, message", [
@@ -32,6 +32,7 @@ def test_configure_time_parameters_are_refused_while_configured_and_per_plan_one
 def test_defaults_pass_their_own_checks_and_build_typed_settings():
     defaults = {p.name: p.default for p in PARAMETERS}
     assert all(refusal(name, value, configured=False) is None for name, value in defaults.items())
-    params = method_params(defaults)
-    assert params.lambda_ == BY_NAME["lambda"].default and params.attribution == "gradcam"
+    cfg = planner_config(defaults)
+    assert cfg.guidance.lambda_ == BY_NAME["lambda"].default and cfg.guidance.attribution == "gradcam"
+    assert cfg == type(cfg)()   # the node's defaults are PlannerConfig's
     assert runtime_settings(defaults).frame_id == "map"

@@ -3,7 +3,8 @@ import time
 import numpy as np
 import pytest
 
-from rgg_ros.methods import MethodParams, make_planner, sampler_config
+from rgg_ros.methods import make_planner
+from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 from rgg_ros.interface.topics import PlanKeys
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.planning_session import PlanningSession, PlanRequest, RuntimeSettings
@@ -12,8 +13,8 @@ START, GOAL = np.array([-1.0, -1.0, 0.0, 0.0]), np.array([1.0, 1.0])
 
 
 def session(bundle, method="diffuser"):
-    return PlanningSession(make_planner(bundle, method, sampler_config("ddim", 2)), "tiny", method, MethodParams(),
-                           fresh_state_timeout_s=0.05)
+    planner = make_planner(bundle, PlannerConfig(method=method, sampler=SamplerConfig("ddim", 2)))
+    return PlanningSession(planner, "tiny", fresh_state_timeout_s=0.05)
 
 
 def request(**kw):
