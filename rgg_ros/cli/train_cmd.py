@@ -71,6 +71,9 @@ def add_gap_predictor_arguments(g, targets: tuple[str, ...] = GAP_TARGETS) -> No
     g.add_argument("--no-progress", action="store_true")
 
 def run(args) -> int:
+    from rgg_ros.training.arguments import check_train_arguments
+
+    check_train_arguments(args)
     if args.what == "gap-predictor":
         return run_gap_predictor(args)
     if args.what == "export":

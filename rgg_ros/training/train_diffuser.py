@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from rgg_ros.bundle import save_bundle
+from rgg_ros.bundle_schema import DIFFUSER_KIND, FieldError, check_diffuser_model
 from rgg_ros.data.windows import WindowSampler
 from rgg_ros.diffuser_model import build_diffusion, inpainting_conditions
 from rgg_ros.diffusion.normalizers import LimitsNormalizer, normalizer_from_dict
@@ -21,7 +22,6 @@ from rgg_ros.model_config import DiffuserConfig
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 from sim_bridge.data.dataset_io import load_dataset
 
-DIFFUSER_KIND = "diffuser"
 MODEL_CONFIG_NAME = "model_config.json"
 
 
@@ -36,11 +36,15 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
                    stop_at: int | None = None, time_budget_s: float | None = None,
                    progress: bool = True, command: str | None = None) -> tuple[TrainResult, Path | None]:
     """Train (or resume) and, when the run finishes, write the bundle with the EMA weights."""
+    if not isinstance(train_cfg, TrainConfig):
+        raise TypeError(f"train_cfg must be a TrainConfig, got {type(train_cfg).__name__}")
+    check_model_config(model_cfg, fitted=False)
     sampler, arrays, meta = make_window_sampler(data_path, model_cfg.knots, model_cfg.stride)
     if meta["params"].get("env") not in (None, model_cfg.env):
         raise ValueError(f"{data_path}: dataset is for {meta['params']['env']}, the model for {model_cfg.env}")
     if not model_cfg.normalizer:
         model_cfg.normalizer = LimitsNormalizer.fit(arrays["observations"]).to_dict()
+    check_model_config(model_cfg, fitted=True)  # e.g. a dataset dimension that never varies
     normalizer = normalizer_from_dict(model_cfg.normalizer)
     Path(run_dir).mkdir(parents=True, exist_ok=True)
     # beside the checkpoint, so an intermediate checkpoint can be exported as a bundle
@@ -74,6 +78,17 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     return result, out
 
 
+def check_model_config(model_cfg: DiffuserConfig, fitted: bool) -> None:
+    """Refuse, before any training, a model config its bundle would be refused for."""
+    d = model_cfg.to_dict()
+    if not fitted and not d["normalizer"]:
+        d["normalizer"] = LimitsNormalizer([-1.0] * model_cfg.transition_dim, [1.0] * model_cfg.transition_dim).to_dict()
+    try:
+        check_diffuser_model(json.loads(json.dumps(d)))
+    except FieldError as e:
+        raise ValueError(f"model config: {e}") from None
+
+
 def export_checkpoint_bundle(run_dir: str | Path, bundle_out: str | Path, command: str | None = None) -> Path:
     """Write a bundle from a run's latest checkpoint (its EMA weights), e.g. an early "weak" model."""
     from rgg_ros.training.checkpoint import load_checkpoint
@@ -83,10 +98,14 @@ def export_checkpoint_bundle(run_dir: str | Path, bundle_out: str | Path, comman
     cfg_path = run_dir / MODEL_CONFIG_NAME
     if not cfg_path.is_file():
         raise FileNotFoundError(f"{run_dir}: no {MODEL_CONFIG_NAME} (not a diffuser run folder)")
-    tensors, meta = load_checkpoint(run_dir / CHECKPOINT_NAME)
+    try:
+        model_config = json.loads(cfg_path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{cfg_path}: unreadable model config ({e})") from None
+    tensors, meta = load_checkpoint(run_dir / CHECKPOINT_NAME)  # content hash verified there
     ema = {k[4:]: v for k, v in tensors.items() if k.startswith("ema.")}
     training = {"command": command or " ".join(sys.argv), "exported_from": str(run_dir),
                 "steps": meta["step"], "seconds": round(meta["seconds"], 1),
                 "final_loss": meta["losses"][-1] if meta["losses"] else None,
                 "train_config": meta["train_config"]}
-    return save_bundle(bundle_out, DIFFUSER_KIND, json.loads(cfg_path.read_text()), ema, training=training)
+    return save_bundle(bundle_out, DIFFUSER_KIND, model_config, ema, training=training)

@@ -9,6 +9,7 @@ uninterrupted one.
 from __future__ import annotations
 
 import copy
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -18,10 +19,17 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rgg_ros.training.checkpoint import (load_checkpoint, optimizer_from_tensors,
+from rgg_ros.training.checkpoint import (CheckpointError, load_checkpoint, optimizer_from_tensors,
                                          optimizer_to_tensors, save_checkpoint)
 
 CHECKPOINT_NAME = "checkpoint.safetensors"
+# the command-line flag of each field `rgg train` sets, so a refusal names what the user typed
+FLAGS = {"steps": "--steps", "batch_size": "--batch-size", "learning_rate": "--lr",
+         "checkpoint_every": "--checkpoint-every", "seed": "--seed"}
+
+
+class TrainingDiverged(ValueError):
+    """The loss became NaN or infinite; nothing from that step on is saved."""
 
 
 @dataclass
@@ -34,6 +42,21 @@ class TrainConfig:
     ema_start: int = 2_000
     checkpoint_every: int = 1_000
     seed: int = 0
+
+    def __post_init__(self):
+        def name(field: str) -> str:
+            return f"{FLAGS[field]} ({field})" if field in FLAGS else field
+
+        for field, minimum in (("steps", 1), ("batch_size", 1), ("checkpoint_every", 1), ("ema_every", 1),
+                               ("ema_start", 0), ("seed", 0)):
+            v = getattr(self, field)
+            if not isinstance(v, int) or isinstance(v, bool) or v < minimum:
+                raise ValueError(f"{name(field)} must be an integer >= {minimum}, got {v!r}")
+        if not (isinstance(self.learning_rate, (int, float)) and math.isfinite(self.learning_rate)
+                and self.learning_rate > 0):
+            raise ValueError(f"{name('learning_rate')} must be a finite number > 0, got {self.learning_rate!r}")
+        if not (isinstance(self.ema_decay, (int, float)) and 0.0 <= self.ema_decay <= 1.0):
+            raise ValueError(f"{name('ema_decay')} must be in [0, 1], got {self.ema_decay!r}")
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -92,7 +115,15 @@ class Trainer:
         save_checkpoint(self.checkpoint_path, tensors, meta)
 
     def load(self) -> None:
-        tensors, meta = load_checkpoint(self.checkpoint_path)
+        """Restore the run from its checkpoint, refusing one that is damaged or of another run."""
+        tensors, meta = load_checkpoint(self.checkpoint_path)  # content hash verified there
+        try:
+            self._restore(tensors, meta)
+        except (KeyError, TypeError, RuntimeError) as e:  # a hash-consistent file of another model
+            raise CheckpointError(f"{self.checkpoint_path}: checkpoint does not fit this run "
+                                  f"({type(e).__name__}: {e})") from None
+
+    def _restore(self, tensors: dict, meta: dict) -> None:
         # The step target may change (extend or shorten a run); everything else must match.
         saved, now = dict(meta["train_config"]), asdict(self.cfg)
         saved.pop("steps"), now.pop("steps")
@@ -132,6 +163,11 @@ class Trainer:
         while self.step < target:
             batch = self.sample_batch(self.cfg.batch_size, self.rng)
             loss = self.loss_fn(self.model, batch, self.gen)
+            if not torch.isfinite(loss.detach()).all():
+                bar.close()
+                raise TrainingDiverged(f"{self.desc}: loss is {loss.item()} at step {self.step + 1}; stopped "
+                                       f"without saving it (the last checkpoint in {self.run_dir} is kept); "
+                                       f"try a lower --lr")
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()

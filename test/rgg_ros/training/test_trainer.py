@@ -47,3 +47,76 @@ def test_resume_with_other_settings_is_refused(make_tiny_config, tmp_path):
         assert "same settings" in str(e)
     else:
         raise AssertionError("resume with a different config was accepted")
+
+
+def _flip_byte(path, offset_from_end: int) -> None:
+    data = bytearray(path.read_bytes())
+    data[-offset_from_end] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+def test_a_bit_flipped_checkpoint_is_refused_on_resume(make_tiny_config, tmp_path):
+    import pytest
+
+    from rgg_ros.training.checkpoint import CheckpointError
+
+    t = _trainer(make_tiny_config, tmp_path, steps=10)
+    t.train(stop_at=7, progress=False)
+    _flip_byte(t.checkpoint_path, 5)  # inside the tensor data: the file still parses
+    with pytest.raises(CheckpointError, match=r"checkpoint\.safetensors: content hash .* differs"):
+        _trainer(make_tiny_config, tmp_path, steps=10).train(resume=True, progress=False)
+
+
+def test_checkpoint_metadata_edits_and_unhashed_checkpoints_are_refused(make_tiny_config, tmp_path):
+    import json
+
+    import pytest
+    from safetensors import safe_open
+    from safetensors.torch import load_file, save_file
+
+    from rgg_ros.training.checkpoint import CheckpointError
+
+    t = _trainer(make_tiny_config, tmp_path, steps=10)
+    t.train(stop_at=7, progress=False)
+    with safe_open(str(t.checkpoint_path), framework="pt") as f:
+        header = f.metadata()
+    tensors = load_file(str(t.checkpoint_path))
+    meta = json.loads(header["meta"])
+    meta["step"] = 2  # claims fewer steps than the weights hold
+    save_file(tensors, str(t.checkpoint_path), metadata=header | {"meta": json.dumps(meta)})
+    with pytest.raises(CheckpointError, match="content hash"):
+        _trainer(make_tiny_config, tmp_path, steps=10).train(resume=True, progress=False)
+    save_file(tensors, str(t.checkpoint_path), metadata={"meta": header["meta"]})
+    with pytest.raises(CheckpointError, match="no content_sha256"):
+        _trainer(make_tiny_config, tmp_path, steps=10).train(resume=True, progress=False)
+    t.checkpoint_path.write_bytes(b"\x00" * 40)
+    with pytest.raises(CheckpointError, match="unreadable checkpoint"):
+        _trainer(make_tiny_config, tmp_path, steps=10).train(resume=True, progress=False)
+
+
+def test_a_diverging_loss_stops_the_run_and_keeps_the_last_checkpoint(make_tiny_config, tmp_path):
+    import pytest
+
+    from rgg_ros.training.checkpoint import load_checkpoint
+    from rgg_ros.training.trainer import TrainingDiverged
+
+    t = _trainer(make_tiny_config, tmp_path, steps=20)
+    good_loss = t.loss_fn
+    t.loss_fn = lambda m, x, g: good_loss(m, x, g) * (float("nan") if t.step >= 9 else 1.0)
+    with pytest.raises(TrainingDiverged, match="step 10"):
+        t.train(progress=False)
+    tensors, meta = load_checkpoint(t.checkpoint_path)
+    assert meta["step"] == 7 and all(torch.isfinite(v).all() for k, v in tensors.items() if k.startswith("model."))
+
+
+def test_bad_train_config_values_are_refused_by_flag():
+    import pytest
+
+    from rgg_ros.training.trainer import TrainConfig
+
+    for kwargs, flag in (({"batch_size": 0}, "--batch-size"), ({"steps": -1}, "--steps"), ({"steps": 0}, "--steps"),
+                         ({"checkpoint_every": 0}, "--checkpoint-every"), ({"learning_rate": float("nan")}, "--lr"),
+                         ({"learning_rate": 0.0}, "--lr"), ({"seed": -1}, "--seed"), ({"ema_every": 0}, "ema_every"),
+                         ({"ema_decay": 1.5}, "ema_decay")):
+        with pytest.raises(ValueError, match=flag):
+            TrainConfig(**kwargs)
