@@ -1,4 +1,5 @@
-"""``rgg gaps`` end to end on the tiny random-weight bundle and a dataset of a few hundred steps."""
+"""``rgg gaps`` and the gap studies (``rgg research gap-threshold``, ``gap-options``) end to end on the tiny
+random-weight bundle and a dataset of a few hundred steps."""
 import json
 
 import numpy as np
@@ -66,7 +67,7 @@ def mixed_plans(detected):
 
 def test_threshold_reports_proposition1_and_its_empirical_errors(tiny_bundle, tiny_dataset, mixed_plans, detected):
     out = detected / "threshold.json"
-    argv = ["gaps", "threshold", *common(tiny_bundle, tiny_dataset), "--from-plans", str(mixed_plans),
+    argv = ["research", "gap-threshold", *common(tiny_bundle, tiny_dataset), "--from-plans", str(mixed_plans),
             "--n-samples", "2", "--delta", "0.1", "--dims", "all", "--out", str(out)]
     assert main(argv) == 0
     res = json.loads(out.read_text())
@@ -80,7 +81,7 @@ def test_threshold_reports_proposition1_and_its_empirical_errors(tiny_bundle, ti
 
 def test_select_ranks_every_option_combination(tiny_bundle, tiny_dataset, mixed_plans, detected):
     out = detected / "select.json"
-    argv = ["gaps", "select", *common(tiny_bundle, tiny_dataset), "--from-plans", str(mixed_plans),
+    argv = ["research", "gap-options", *common(tiny_bundle, tiny_dataset), "--from-plans", str(mixed_plans),
             "--t-hats", "0.9", "--restore-samplers", "ddim:2,ddpm", "--sample-counts", "1,2", "--out", str(out),
             "--save-plans", str(detected / "resaved.npz")]
     assert main(argv) == 0
@@ -99,7 +100,7 @@ def test_select_ranks_every_option_combination(tiny_bundle, tiny_dataset, mixed_
 
 
 def test_bad_restore_sampler_specs_are_refused(tiny_bundle, tiny_dataset, mixed_plans, tmp_path, capsys):
-    argv = ["gaps", "select", *common(tiny_bundle, tiny_dataset), "--from-plans", str(mixed_plans),
+    argv = ["research", "gap-options", *common(tiny_bundle, tiny_dataset), "--from-plans", str(mixed_plans),
             "--restore-samplers", "ddpm:4", "--out", str(tmp_path / "s.json")]
     assert main(argv) == 2
     assert "bad restore sampler" in capsys.readouterr().err
