@@ -147,8 +147,6 @@ class Planner:
         goals = np.stack([self.check_goal(g) for g in np.atleast_2d(goals)])
         if len(starts) != len(goals):
             raise PlanningInputError(f"{len(starts)} starts but {len(goals)} goals")
-        if self.selection.needs_groups and n_samples < 2:
-            raise ValueError(f"method {self.method!r} chooses among >= 2 candidates, got n_samples={n_samples}")
         n = len(starts)
         cond = self.conditions(np.repeat(starts, n_samples, 0), np.repeat(goals, n_samples, 0))
         gen = torch.Generator().manual_seed(int(seed))

@@ -103,3 +103,17 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
                         if DATASET in spec.needs else None)
     selection = spec.build(ctx)
     return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id)
+
+
+def planner_from(base, config: PlannerConfig, gap_predictor=None, gap_bundle_id: str | None = None):
+    """A planner sharing ``base``'s loaded model with another config (and, optionally, a gap
+    predictor held in memory): for benchmarks and tests that compare methods on one model."""
+    from rgg_ros.planner import Planner
+
+    predictor = gap_predictor if gap_predictor is not None else base.gap_predictor
+    ctx = MethodContext(diffusion=base.diffusion, normalizer=base.normalizer, model_config=base.config,
+                        domain=base.domain, guidance=config.guidance, bundle=str(base.bundle_id),
+                        gap_predictor=predictor)
+    selection = method_spec(config.method).build(ctx)
+    return Planner(base.config, base.diffusion, base.normalizer, base.domain, config, selection, base.bundle_id,
+                   predictor, gap_bundle_id or base.gap_bundle_id)

@@ -8,10 +8,9 @@ from rgg_ros.methods.selection import CandidateScores, MethodContext, Selection
 
 
 class RankingSelection(Selection):
-    def __init__(self, ranker, measured: bool = False, needs_groups: bool = False):
+    def __init__(self, ranker, measured: bool = False):
         self.ranker = ranker
         self.measured = measured
-        self.needs_groups = needs_groups
 
     def badness(self, x, n_candidates: int, scores: CandidateScores):
         if n_candidates == 1:   # one candidate needs no ranking (for gap-rank it would cost a restoration)
@@ -23,7 +22,7 @@ def build(name: str, ctx: MethodContext) -> Selection:
     if name == GAP_RANKING:
         return RankingSelection(GapRanker(ctx.diffusion, normalizer=ctx.normalizer), measured=True)
     if name == BATCH_GAP_RANKING:
-        return RankingSelection(BatchGapRanker(action_dim=ctx.model_config.action_dim), needs_groups=True)
+        return RankingSelection(BatchGapRanker(action_dim=ctx.model_config.action_dim))
     if ctx.load_dataset is None:
         raise ValueError(f"method {name!r} needs the dataset at planning time")
     c = ctx.model_config

@@ -42,7 +42,6 @@ class Selection:
 
     guide = None
     measured = False
-    needs_groups = False              # badness needs >= 2 candidates per task
 
     def badness(self, x: torch.Tensor, n_candidates: int, scores: CandidateScores) -> np.ndarray | None:
         return None

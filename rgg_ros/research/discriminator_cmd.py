@@ -31,7 +31,7 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     import torch
 
-    from rgg_ros.guidance.discriminator_guidance import train_discriminator
+    from rgg_ros.research.discriminator_guidance import train_discriminator
     from rgg_ros.planner import Planner
     from rgg_ros.training.trainer import TrainConfig
 

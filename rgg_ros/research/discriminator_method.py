@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from rgg_ros.guidance.discriminator_guidance import DiscriminatorGuide
+from rgg_ros.research.discriminator_guidance import DiscriminatorGuide
 from rgg_ros.guidance.gap_bundle import DISCRIMINATOR_KIND, default_discriminator_bundle, load_gap_predictor
 from rgg_ros.methods.selection import CandidateScores, MethodContext, Selection
 

@@ -41,7 +41,7 @@ def real_and_spliced(planner):
     from sim_bridge.data.collect import collect_maze2d
 
     arrays, _, _ = collect_maze2d(BUNDLE, EXPERT_STEPS, seed=0, progress=False)
-    c, geometry = planner.config, planner.geometry
+    c, geometry = planner.config, planner.domain.geometry
     sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], c.knots, c.stride)
     real, spliced = [], []
     for which in range(0, len(sampler), WINDOW_SPACING):

@@ -95,7 +95,10 @@ def test_guided_labels_record_their_guidance_and_join_unguided_ones(tiny_bundle_
     from rgg_ros.methods import make_planner
 
     _, arrays = setup
-    guided = make_planner(tiny_bundle_with_gap, "rgg", SamplerConfig("ddim", 2), alpha=50.0)
+    from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
+
+    guided = make_planner(tiny_bundle_with_gap, PlannerConfig(method="rgg", sampler=SamplerConfig("ddim", 2),
+                                                              guidance=GuidanceConfig(alpha=50.0)))
     unguided = Planner.from_bundle(tiny_bundle_with_gap, SamplerConfig("ddim", 2))
     cfg = LabelConfig(plans=4, chunk_size=4, batch_size=4, seed=1)
     plain = label_plans(unguided, arrays, "hash", tmp_path / "plain", cfg, GAP, progress=False)

@@ -5,7 +5,9 @@ import torch
 
 from rgg_ros.guidance.ranking import QualityRanker
 from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, window_features
-from rgg_ros.planner import Planner, SamplerConfig
+from rgg_ros.methods import make_planner
+from rgg_ros.planner import Planner
+from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 from sim_bridge.data.collect import collect_maze2d
 from sim_bridge.data.dataset_io import save_dataset
 
@@ -37,42 +39,36 @@ def test_unknown_ranking_score_is_refused():
 def test_ranking_planner_keeps_the_best_ranked_candidate(tiny_bundle, tmp_path):
     arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
     data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2), method="rarity", data=data)
+    planner = make_planner(tiny_bundle, PlannerConfig(method="rarity", sampler=SamplerConfig("ddim", 2)), data=data)
     assert planner.method == "rarity" and planner.guide is None
     plan = planner.plan([-1.0, 1.0, 0, 0], [1.0, -1.0], seed=3, n_samples=5, keep_candidates=True)
     # the kept plan is the candidate with the lowest rarity among the five
     norm = torch.from_numpy(planner.normalizer.normalize(plan.candidates.astype(np.float32)))
-    best = int(np.argmin(planner.ranker.badness(norm)))
+    best = int(np.argmin(planner.selection.ranker.badness(norm)))
     np.testing.assert_allclose(plan.states, plan.candidates[best], atol=1e-5)
-
-
-def test_ranking_method_without_a_ranker_is_refused(tiny_bundle):
-    base = Planner.from_bundle(tiny_bundle)
-    with pytest.raises(ValueError, match="needs a ranker scoring"):
-        Planner(base.config, base.diffusion, method="realism")
 
 
 def test_gap_rank_planner_keeps_the_lowest_measured_gap(tiny_bundle):
     from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
     from rgg_ros.diffuser_model import inpainting_conditions
 
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2), method="gap-rank")
-    assert planner.ranker.score == "gap-rank" and planner.guide is None
+    planner = make_planner(tiny_bundle, PlannerConfig(method="gap-rank", sampler=SamplerConfig("ddim", 2)))
+    assert planner.selection.ranker.score == "gap-rank" and planner.guide is None
     plan = planner.plan([-1.0, 1.0, 0, 0], [1.0, -1.0], seed=2, n_samples=4, keep_candidates=True)
     x = torch.from_numpy(planner.normalizer.normalize(plan.candidates.astype(np.float32)))
     gaps = restoration_gap(planner.diffusion, x, inpainting_conditions(x), GapConfig(), torch.Generator().manual_seed(0))
-    np.testing.assert_allclose(planner.ranker.badness(x), gaps.numpy(), rtol=1e-5)
+    np.testing.assert_allclose(planner.selection.ranker.badness(x), gaps.numpy(), rtol=1e-5)
     np.testing.assert_allclose(plan.states, plan.candidates[int(gaps.argmin())], atol=1e-5)
 
 
 def test_batch_gap_planner_keeps_the_candidate_closest_to_the_others(tiny_bundle):
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2), method="batch-gap")
-    assert planner.ranker.score == "batch-gap" and planner.guide is None
+    planner = make_planner(tiny_bundle, PlannerConfig(method="batch-gap", sampler=SamplerConfig("ddim", 2)))
+    assert planner.selection.ranker.score == "batch-gap" and planner.guide is None
     plans = planner.plan_batch([[-1.0, 1.0, 0, 0], [1.0, 1.0, 0, 0]], [[1.0, -1.0], [-1.0, -1.0]], seed=2,
                                n_samples=4, keep_candidates=True)
     for plan in plans:  # each task ranked among its own four candidates only
         x = torch.from_numpy(planner.normalizer.normalize(plan.candidates.astype(np.float32)))
-        badness = planner.ranker.badness(x, 4)
+        badness = planner.selection.ranker.badness(x, 4)
         np.testing.assert_allclose(plan.states, plan.candidates[int(np.argmin(badness))], atol=1e-5)
     with pytest.raises(ValueError, match="groups of >= 2"):
-        planner.ranker.badness(x, 3)
+        planner.selection.ranker.badness(x, 3)

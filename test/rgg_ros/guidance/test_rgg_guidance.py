@@ -3,8 +3,10 @@ import pytest
 import torch
 
 from rgg_ros.guidance.gap_predictor import GapPredictor
-from rgg_ros.guidance.rgg_guidance import RGGConfig, RGGGuide
-from rgg_ros.planner import Planner, SamplerConfig
+from rgg_ros.guidance.rgg_guidance import RGGGuide
+from rgg_ros.methods import planner_from
+from rgg_ros.planner import Planner
+from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig
 
 START = np.array([-1.0, -1.0, 0.0, 0.0])
 GOAL = np.array([1.0, 1.0])
@@ -18,8 +20,8 @@ def base(tiny_bundle):
 def _planner(base, method, **guidance):
     torch.manual_seed(0)
     predictor = GapPredictor(base.diffusion.model).eval()
-    cfg = RGGConfig(**guidance)
-    return Planner(base.config, base.diffusion, base.bundle_id, SamplerConfig("ddpm"), predictor, cfg, method, "test")
+    cfg = PlannerConfig(method=method, sampler=SamplerConfig("ddpm"), guidance=GuidanceConfig(**guidance))
+    return planner_from(base, cfg, predictor, "test")
 
 
 class LeftwardGap(torch.nn.Module):
@@ -43,9 +45,9 @@ def test_guidance_lowers_the_predicted_gap_at_the_same_seed():
         pytest.skip("needs the shipped maze2d-umaze bundle (a trained denoiser)")
     base = Planner.from_bundle("maze2d-umaze", SamplerConfig("ddim", 8))
     predictor = LeftwardGap()
-    plain = Planner(base.config, base.diffusion, base.bundle_id, base.sampler, predictor, None, "diffuser")
-    guided = Planner(base.config, base.diffusion, base.bundle_id, base.sampler, predictor,
-                     RGGConfig(alpha=5.0), "rgg")
+    plain = planner_from(base, PlannerConfig(method="diffuser", sampler=base.sampler), predictor)
+    guided = planner_from(base, PlannerConfig(method="rgg", sampler=base.sampler, guidance=GuidanceConfig(alpha=5.0)),
+                          predictor)
     starts, goals = np.repeat(START[None], 4, 0), np.repeat(GOAL[None], 4, 0)
     gaps_a = np.array([p.predicted_gap for p in plain.plan_batch(starts, goals, seed=3)])
     b = guided.plan_batch(starts, goals, seed=3)
@@ -67,27 +69,20 @@ def test_rgg_returns_the_lowest_predicted_gap_of_its_candidates(base):
 
 def test_rgg_plus_changes_the_plan_and_lambda_zero_is_rgg(base):
     rgg = _planner(base, "rgg", alpha=5.0).plan(START, GOAL, seed=1)
-    plus = _planner(base, "rgg+", alpha=5.0, lam=50.0).plan(START, GOAL, seed=1)
+    plus = _planner(base, "rgg+", alpha=5.0, lambda_=50.0).plan(START, GOAL, seed=1)
     assert not np.allclose(rgg.states, plus.states)
     with pytest.raises(ValueError, match="lambda > 0"):
-        _planner(base, "rgg+", lam=0.0)
+        _planner(base, "rgg+", lambda_=0.0)
 
 
 def test_guide_objective_is_minus_beta_gap_without_lambda(base):
     predictor = GapPredictor(base.diffusion.model)
-    guide = RGGGuide(predictor, RGGConfig(beta=2.0))
+    guide = RGGGuide(predictor, GuidanceConfig(beta=2.0))
     x = torch.randn(2, base.config.knots, 4)
     t = torch.full((2,), 3)
     values, grad = guide.gradients(x, {}, t)
     torch.testing.assert_close(values, -2.0 * predictor(x, t).detach())
     assert grad.shape == x.shape and torch.count_nonzero(grad) > 0
-
-
-def test_rgg_without_a_gap_predictor_is_refused(base):
-    with pytest.raises(ValueError, match="needs a gap predictor"):
-        Planner(base.config, base.diffusion, base.bundle_id, method="rgg")
-    with pytest.raises(ValueError, match="unknown method"):
-        Planner(base.config, base.diffusion, base.bundle_id, method="rgg++")
 
 
 def test_tv_over_free_knots_leaves_the_inpainted_knots_out(base):
@@ -99,13 +94,13 @@ def test_tv_over_free_knots_leaves_the_inpainted_knots_out(base):
     cond = {0: x[:, 0].clone(), base.config.knots - 1: x[:, -1].clone()}
     values = {}
     for knots in ("all", "free"):
-        guide = RGGGuide(predictor, RGGConfig(beta=1.0, lam=2.0, tv_knots=knots))
+        guide = RGGGuide(predictor, GuidanceConfig(beta=1.0, tv_knots=knots), lambda_=2.0)
         values[knots], _ = guide.gradients(x, cond, t)
     m, gap = attribution_map(predictor, x.clone().requires_grad_(True), t, "gradcam")
     torch.testing.assert_close(values["all"], (-gap - 2.0 * attribution_tv(m)).detach())
     torch.testing.assert_close(values["free"], (-gap - 2.0 * attribution_tv(m[:, 1:-1])).detach())
     with pytest.raises(ValueError, match="tv_knots"):
-        RGGConfig(tv_knots="ends")
+        GuidanceConfig(tv_knots="ends")
 
 
 def test_denoised_guidance_reads_g_at_the_x0_estimate_and_differentiates_through_it(base):
@@ -113,16 +108,16 @@ def test_denoised_guidance_reads_g_at_the_x0_estimate_and_differentiates_through
     x = torch.randn(2, base.config.knots, 4)
     t = torch.full((2,), 3)
     cond = {0: x[:, 0].clone(), base.config.knots - 1: x[:, -1].clone()}
-    guide = RGGGuide(predictor, RGGConfig(beta=1.0, grad_at="denoised"), base.diffusion)
+    guide = RGGGuide(predictor, GuidanceConfig(beta=1.0, grad_at="denoised"), diffusion=base.diffusion)
     values, grad = guide.gradients(x, cond, t)
     with torch.no_grad():
         x0 = base.diffusion.apply_conditioning(base.diffusion.predict_start(x, t), cond)
         torch.testing.assert_close(values, -predictor(x0, torch.zeros_like(t)))
-    _, noisy_grad = RGGGuide(predictor, RGGConfig(beta=1.0)).gradients(x, cond, t)
+    _, noisy_grad = RGGGuide(predictor, GuidanceConfig(beta=1.0)).gradients(x, cond, t)
     assert grad.shape == x.shape and torch.count_nonzero(grad) > 0 and not torch.allclose(grad, noisy_grad)
     with pytest.raises(ValueError, match="needs the diffusion model"):
-        RGGGuide(predictor, RGGConfig(grad_at="denoised"))
+        RGGGuide(predictor, GuidanceConfig(grad_at="denoised"))
     with pytest.raises(ValueError, match="RGG only"):
-        RGGConfig(grad_at="denoised", lam=3.0)
+        RGGGuide(predictor, GuidanceConfig(grad_at="denoised"), 3.0, base.diffusion)
     with pytest.raises(ValueError, match="unknown grad_at"):
-        RGGConfig(grad_at="clean")
+        GuidanceConfig(grad_at="clean")

@@ -49,13 +49,12 @@ def test_a_gap_predictor_beside_the_bundle_makes_rgg_available(gapped_bundle):
         make_planner(gapped_bundle, config("rgg+", lambda_=0.0))
 
 
-def test_gap_rank_carries_its_measured_gap_and_batch_gap_needs_two_candidates(tiny_bundle):
+def test_gap_rank_carries_its_measured_gap_and_one_candidate_needs_no_ranking(tiny_bundle):
     plan = make_planner(tiny_bundle, config("gap-rank")).plan(START, GOAL, n_samples=2)
     assert plan.measured_gap is not None and plan.gap == plan.measured_gap
+    assert make_planner(tiny_bundle, config("gap-rank")).plan(START, GOAL, n_samples=1).measured_gap is None
     planner = make_planner(tiny_bundle, config("batch-gap"))
     assert planner.plan(START, GOAL, n_samples=3).method == "batch-gap"
-    with pytest.raises(ValueError, match=">= 2 candidates"):
-        planner.plan(START, GOAL, n_samples=1)
 
 
 def test_explicit_gap_bundle_none_and_dataset_methods(tiny_bundle, gapped_bundle, tmp_path):

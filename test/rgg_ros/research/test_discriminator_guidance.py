@@ -1,11 +1,13 @@
 import numpy as np
 import torch
 
-from rgg_ros.guidance.discriminator_guidance import DiscriminatorGuide, train_discriminator
+from rgg_ros.research.discriminator_guidance import DiscriminatorGuide, train_discriminator
 from rgg_ros.guidance.gap_predictor import GapPredictor
 from rgg_ros.guidance.labelling import LabelConfig, label_plans
 from rgg_ros.guidance.restoration_gap import GapConfig
-from rgg_ros.planner import Planner, SamplerConfig
+from rgg_ros.planner import Planner
+from rgg_ros.planner_config import PlannerConfig, SamplerConfig
+from rgg_ros.research.discriminator_method import DiscriminatorSelection
 from rgg_ros.training.trainer import TrainConfig
 from sim_bridge.data.collect import collect_maze2d
 from sim_bridge.data.dataset_io import save_dataset
@@ -23,8 +25,9 @@ def test_discriminator_trains_and_dg_picks_the_most_real_candidate(tiny_bundle, 
     assert bundle is not None and result.losses[-1] < result.losses[0]  # BCE falls below chance
     from rgg_ros.guidance.gap_bundle import DISCRIMINATOR_KIND, load_gap_predictor
     disc, _ = load_gap_predictor(bundle, planner, kind=DISCRIMINATOR_KIND)
-    dg = Planner(planner.config, planner.diffusion, planner.bundle_id, planner.sampler, method="dg",
-                 discriminator=disc)
+    dg = Planner(planner.config, planner.diffusion, planner.normalizer, planner.domain,
+                 PlannerConfig(method="dg", sampler=planner.sampler),
+                 DiscriminatorSelection(disc, DiscriminatorGuide(disc, alpha=0.05)), planner.bundle_id)
     plan = dg.plan([-1.0, -1.0, 0.0, 0.0], [1.0, 1.0], seed=0, n_samples=4, keep_candidates=True)
     x = torch.from_numpy(dg.normalizer.normalize(plan.candidates.astype(np.float32)))
     logits = disc(x, torch.zeros(4, dtype=torch.long)).detach().numpy()
