@@ -8,6 +8,7 @@ refuse. Pure python: the planner node and ``rgg eval`` use the same loop.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable
 
@@ -30,6 +31,7 @@ class RejectionOutcome:
     plan: object                # the plan to serve (the lowest-gap one when none was accepted)
     attempts: int               # plans drawn, the first included
     accepted: bool              # its gap is at most b
+    replan_ms: float = 0.0      # time spent drawing the plans after the first
 
 
 def plan_with_rejection(plan_fn: Callable[[int], object], seed: int, threshold: float,
@@ -37,9 +39,10 @@ def plan_with_rejection(plan_fn: Callable[[int], object], seed: int, threshold: 
     """``plan_fn(seed) -> Plan``; draws up to 1 + max_replans plans until one is accepted."""
     best = plan_fn(seed)
     attempts = 1
+    t0 = time.perf_counter()
     while not accepts(best.gap, threshold) and attempts <= max_replans:
         plan = plan_fn(replan_seed(seed, attempts))
         attempts += 1
         if best.gap is None or not math.isfinite(best.gap) or (plan.gap is not None and plan.gap < best.gap):
             best = plan
-    return RejectionOutcome(best, attempts, accepts(best.gap, threshold))
+    return RejectionOutcome(best, attempts, accepts(best.gap, threshold), 1e3 * (time.perf_counter() - t0))

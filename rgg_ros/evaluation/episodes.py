@@ -37,24 +37,24 @@ def batch_seed(cfg: EvalConfig, first_episode: int) -> int:
     return cfg.seed * 1_000_003 + first_episode
 
 
-def draw_plans(planner, tasks, cfg: EvalConfig, first: int) -> tuple[list, list[int]]:
+def draw_plans(planner, tasks, cfg: EvalConfig, first: int) -> tuple[list, list[int], list[float]]:
     """Plans for a batch of tasks; with rejection on, each plan above b is drawn again on its own
     (``plan_with_rejection``), keeping the lowest-gap one."""
     starts = np.array([t.start for t in tasks])
     goals = np.array([t.goal for t in tasks])
     seed = batch_seed(cfg, first)
     plans = planner.plan_batch(starts, goals, seed=seed, n_samples=cfg.n_samples)
-    attempts = [1] * len(plans)
+    attempts, replan_ms = [1] * len(plans), [0.0] * len(plans)
     max_replans = planner.planner_config.selection.max_replans
     if max_replans == 0:
-        return plans, attempts
+        return plans, attempts, replan_ms
     for j, first_plan in enumerate(plans):
         def draw(s, j=j, first_plan=first_plan):
             return first_plan if s == seed + j else planner.plan(starts[j], goals[j], seed=s, n_samples=cfg.n_samples)
 
         outcome = plan_with_rejection(draw, seed + j, planner.gap_threshold, max_replans)
-        plans[j], attempts[j] = outcome.plan, outcome.attempts
-    return plans, attempts
+        plans[j], attempts[j], replan_ms[j] = outcome.plan, outcome.attempts, outcome.replan_ms
+    return plans, attempts, replan_ms
 
 
 def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 0) -> dict:
@@ -68,15 +68,17 @@ def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 
     try:
         for first in range(0, cfg.episodes, cfg.batch_size):
             batch = tasks[first:first + cfg.batch_size]
-            plans, attempts = draw_plans(planner, batch, cfg, first)
-            for task, plan, n_attempts in zip(batch, plans, attempts):
+            plans, attempts, replan_ms = draw_plans(planner, batch, cfg, first)
+            first_plan_ms = plans[0].timings.get("per_plan_ms", 0.0) if plans else 0.0
+            for task, plan, n_attempts, extra_ms in zip(batch, plans, attempts, replan_ms):
                 rec = domain.run_episode(sim, task, plan, cfg.strict_walls)
                 executed = rec.pop("_executed", None)
                 rec = {"episode": task.index, "seed": task.seed, "start": np.round(task.start, 4).tolist(),
                        "goal": np.round(task.goal, 4).tolist(), **rec}
                 rec["own_score"] = (None if refs is None else
                                     100 * (rec["return"] - refs["random"]) / (refs["expert"] - refs["random"]))
-                rec["latency_ms"] = plan.timings.get("per_plan_ms")
+                # the batch's amortized time per plan, plus this episode's replans
+                rec["latency_ms"] = (first_plan_ms + extra_ms) if b is not None else plan.timings.get("per_plan_ms")
                 rec["predicted_gap"] = plan.predicted_gap
                 if b is not None:
                     rec["attempts"] = n_attempts
