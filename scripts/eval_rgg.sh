@@ -5,7 +5,7 @@
 set -eu
 cd "$(dirname "$0")/.."
 B=$1; NAME=$2; METHODS=${3:-"diffuser rgg rgg+"}
-EPISODES=${EPISODES:-200}; SEED=${SEED:-3000}; ALPHA=${ALPHA:-0.05}; LAMBDA=${LAMBDA:-3.0}
+EPISODES=${EPISODES:-200}; SEED=${SEED:-3000}; ALPHA=${ALPHA:-2.0}; LAMBDA=${LAMBDA:-3.0}
 ENV=$(python3 -c "import json,sys; print(json.load(open('$B/config.json'))['model']['env'])")
 R=".venv/bin/rgg"
 mkdir -p results/rgg

@@ -14,20 +14,23 @@ HELP = "lambda x planning-budget sweep of RGG+ (results JSON per point + figure)
 
 
 def add_arguments(p) -> None:
+    from rgg_ros.planner_config import ATTRIBUTIONS, SAMPLERS, TV_KNOTS, GuidanceConfig, SamplerConfig
+
+    defaults, sampler = GuidanceConfig(), SamplerConfig()
     p.add_argument("--env", default="maze2d-large")
     p.add_argument("--bundle", help="diffusion bundle (default: the shipped one of --env)")
     p.add_argument("--gap-bundle", help="default: <bundle>-gap")
     p.add_argument("--lambdas", default="0,0.5,1,3,5")
     p.add_argument("--budgets", default="1,4,8", help="candidate plans per episode")
-    p.add_argument("--alpha", type=float, default=0.05)
+    p.add_argument("--alpha", type=float, default=defaults.alpha)
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=2000)
     p.add_argument("--multi-task", action="store_true")
     p.add_argument("--strict-walls", action="store_true")
-    p.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
-    p.add_argument("--n-steps", type=int, default=8)
-    p.add_argument("--attribution", default="gradcam", choices=("gradcam", "saliency", "deeplift"))
-    p.add_argument("--tv-knots", default="all", choices=("all", "free"))
+    p.add_argument("--sampler", default=sampler.sampler, choices=SAMPLERS)
+    p.add_argument("--n-steps", type=int, default=sampler.n_steps)
+    p.add_argument("--attribution", default=defaults.attribution, choices=ATTRIBUTIONS)
+    p.add_argument("--tv-knots", default=defaults.tv_knots, choices=TV_KNOTS)
     p.add_argument("--no-baseline", action="store_true", help="skip unguided Diffuser (1 plan)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--threads", type=int, default=1)
