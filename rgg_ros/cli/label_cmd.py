@@ -52,8 +52,8 @@ def run(args) -> int:
         from rgg_ros.methods import make_planner
         from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
 
-        planner = make_planner(args.bundle, PlannerConfig(method="rgg", sampler=sampler, guidance=GuidanceConfig(alpha=args.guide_alpha)),
-                               gap_bundle=args.guide_gap_bundle)
+        guided = PlannerConfig(method="rgg", sampler=sampler, guidance=GuidanceConfig(alpha=args.guide_alpha))
+        planner = make_planner(args.bundle, guided, gap_bundle=args.guide_gap_bundle)
     else:
         planner = Planner.from_bundle(args.bundle, sampler)
     arrays, meta = load_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps,
