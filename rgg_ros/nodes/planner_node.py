@@ -107,8 +107,8 @@ class PlannerNode(LifecycleNode):
         c = planner.config
         message = (f"configured: bundle {values['bundle']} ({c.env}, {c.knots} knots x stride {c.stride}, "
                    f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
-                   f"{', '.join(available_methods(values['bundle']))}), sampler {sampler.sampler}"
-                   f"{'-' + str(sampler.n_steps) if sampler.n_steps else ''}")
+                   f"{', '.join(available_methods(values['bundle']))}), sampler {planner.sampler.sampler}"
+                   f"{'-' + str(planner.sampler.n_steps) if planner.sampler.n_steps else ''}")
         self.get_logger().info(message)
         self._lifecycle_status("OK", message)
         return super().on_configure(state)

@@ -31,7 +31,7 @@ def test_the_recorded_bag_reads_back_with_the_expected_topics_and_counts(tiny_bu
     for episode in bag.episodes:
         (plan,) = bag.episode_plans(episode)
         assert len(plan.attribution) == len(plan.knots_xy) - 1
-        assert plan.attribution_label == "unavailable (method diffuser)"
+        assert plan.attribution_label == "unavailable (method gap-rank)"   # the default method, no gap predictor
         assert len(bag.episode_odom(episode)) > 0
 
     assert main(["bag-report", str(out / "bag")]) == 0
