@@ -21,6 +21,12 @@ class DiffuserConfig:
     normalizer: dict = field(default_factory=dict)   # normalizer.to_dict(), fitted on the data
 
     def __post_init__(self):
+        for name in ("horizon", "stride", "observation_dim"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if isinstance(self.action_dim, bool) or not isinstance(self.action_dim, int) or self.action_dim < 0:
+            raise ValueError(f"action_dim must be an integer >= 0, got {self.action_dim!r}")
         if self.horizon % self.stride:
             raise ValueError(f"horizon {self.horizon} is not a multiple of stride {self.stride}")
 

@@ -41,3 +41,11 @@ def test_defaults_are_the_evaluated_best():
 def test_every_field_is_validated(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+@pytest.mark.parametrize("field, value", [("stride", 0), ("horizon", -4), ("observation_dim", 0), ("action_dim", -1)])
+def test_a_model_config_refuses_sizes_out_of_range_by_name(field, value):
+    from rgg_ros.model_config import DiffuserConfig
+
+    with pytest.raises(ValueError, match=f"{field} must be an integer"):
+        DiffuserConfig(**({"env": "maze2d-umaze", "horizon": 8, "stride": 4} | {field: value}))
