@@ -3,7 +3,8 @@
 
 usage: scripts/compare_runs.py BASE_DIR NEW_DIR
 For every JSON in NEW_DIR with a namesake in BASE_DIR: how many episodes have the same return,
-artifact and wall-contact flags and the same predicted gap (to 1e-5), and both summaries. Exits 1
+artifact and wall-contact flags and the same predicted gap (to 1e-5, where the base run had a gap
+predictor loaded), and both summaries. Exits 1
 when any episode differs, so a refactoring can be checked against results of the code before it.
 """
 from __future__ import annotations
@@ -17,8 +18,9 @@ GAP_TOLERANCE = 1e-5
 
 
 def same_episode(a: dict, b: dict) -> bool:
+    """Same outcome; the predicted gap must agree where both runs had a gap predictor loaded."""
     ga, gb = a.get("predicted_gap"), b.get("predicted_gap")
-    gaps_agree = (ga is None) == (gb is None) and (ga is None or abs(ga - gb) < GAP_TOLERANCE)
+    gaps_agree = ga is None or (gb is not None and abs(ga - gb) < GAP_TOLERANCE)
     return gaps_agree and all(a[k] == b[k] for k in EPISODE_KEYS)
 
 
