@@ -27,7 +27,7 @@ SCHEMA: dict[str, tuple[str, tuple[int, ...]]] = {
     "timeouts": ("bool", ()),
     "infos/goal": ("float32", (2,)),
 }
-
+_SCHEMA_DEFAULT = SCHEMA
 
 _SHA256 = re.compile(r"[0-9a-f]{64}")
 _HEADER_READERS = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
@@ -56,9 +56,10 @@ def _atomic_write_bytes(path: Path, write) -> None:
 
 
 def save_dataset(out_dir: str | os.PathLike, name: str, arrays: dict[str, np.ndarray],
-                 params: dict) -> Path:
-    """Write ``<out_dir>/<name>.npz`` and ``<name>.json`` atomically; returns the npz path."""
-    _check_schema(arrays, where=f"dataset {name!r} being saved")
+                 params: dict, schema: dict[str, tuple[str, tuple[int, ...]]] | None = None) -> Path:
+    """Write ``<out_dir>/<name>.npz`` and ``<name>.json`` atomically; returns the npz path.
+    ``schema`` defaults to Maze2D's; other domains pass their own (same form as ``SCHEMA``)."""
+    _check_schema(arrays, where=f"dataset {name!r} being saved", schema=schema)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     npz = out / f"{name}.npz"
@@ -74,7 +75,8 @@ def save_dataset(out_dir: str | os.PathLike, name: str, arrays: dict[str, np.nda
     return npz
 
 
-def load_dataset(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
+def load_dataset(path: str | os.PathLike,
+                 schema: dict[str, tuple[str, tuple[int, ...]]] | None = None) -> tuple[dict[str, np.ndarray], dict]:
     """Load and verify a dataset; ``path`` is the ``.npz`` (its ``.json`` must sit beside it).
 
     The layout (every array's dtype and shape, against the schema, the sidecar and the bytes the
@@ -90,7 +92,7 @@ def load_dataset(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
         raise DatasetError(f"{npz}: sidecar {sidecar.name} with the content hash is missing")
     meta = read_sidecar(sidecar)
     layout = read_layout(npz)
-    _check_layout(layout, where=str(npz))
+    _check_layout(layout, where=str(npz), schema=schema)
     for key, shape in meta["shapes"].items():
         if key in layout and list(layout[key][0]) != shape:
             raise DatasetError(f"{npz}: array {key!r} has shape {list(layout[key][0])}, "
@@ -172,8 +174,10 @@ def read_layout(npz: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     return layout
 
 
-def _check_layout(layout: dict[str, tuple[tuple[int, ...], np.dtype]], where: str) -> None:
+def _check_layout(layout: dict[str, tuple[tuple[int, ...], np.dtype]], where: str,
+                  schema: dict[str, tuple[str, tuple[int, ...]]] | None = None) -> None:
     """Every schema array present with its dtype, all arrays with the same number of rows."""
+    SCHEMA = _SCHEMA_DEFAULT if schema is None else schema  # noqa: N806 (the module constant's role)
     missing = [k for k in SCHEMA if k not in layout]
     if missing:
         raise DatasetError(f"{where}: missing arrays {missing}")
@@ -196,6 +200,7 @@ def _check_finite(arrays: dict[str, np.ndarray], where: str) -> None:
             raise DatasetError(f"{where}: array {key!r} holds NaN or inf (first at row {row})")
 
 
-def _check_schema(arrays: dict[str, np.ndarray], where: str) -> None:
-    _check_layout({k: (np.shape(v), np.asarray(v).dtype) for k, v in arrays.items()}, where)
+def _check_schema(arrays: dict[str, np.ndarray], where: str,
+                  schema: dict[str, tuple[str, tuple[int, ...]]] | None = None) -> None:
+    _check_layout({k: (np.shape(v), np.asarray(v).dtype) for k, v in arrays.items()}, where, schema)
     _check_finite(arrays, where)

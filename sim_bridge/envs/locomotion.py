@@ -1,0 +1,112 @@
+"""D4RL-style MuJoCo locomotion: gymnasium's Hopper-v5, Walker2d-v5, HalfCheetah-v5, headless.
+
+The v5 models have D4RL's observation / action sizes (11/3, 17/6, 17/6) and its 1,000-step episodes.
+Hopper and Walker2d terminate when the body falls (gymnasium's healthy checks, as D4RL's v2 envs);
+HalfCheetah never terminates. A reset with a seed is deterministic: the same seed gives the same
+initial state, and the same seed plus the same actions give the same episode.
+
+The normalized score is D4RL's: 100 (R - R_random) / (R_expert - R_random), with D4RL's reference
+returns, so scores read like the published tables.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+EPISODE_STEPS = 1000  # D4RL's and gymnasium's time limit for all three
+
+
+@dataclass(frozen=True)
+class LocomotionSpec:
+    name: str              # our short name: hopper | walker2d | halfcheetah
+    gym_id: str            # the gymnasium environment it drives
+    observation_dim: int
+    action_dim: int
+    random_return: float   # D4RL's reference return of a uniformly random policy
+    expert_return: float   # D4RL's reference return of its expert policy
+    terminates: bool       # whether an episode can end before the time limit (falling)
+
+
+LOCOMOTION_SPECS: dict[str, LocomotionSpec] = {
+    "hopper": LocomotionSpec("hopper", "Hopper-v5", 11, 3, -20.272305, 3234.3, True),
+    "walker2d": LocomotionSpec("walker2d", "Walker2d-v5", 17, 6, 1.629008, 4592.3, True),
+    "halfcheetah": LocomotionSpec("halfcheetah", "HalfCheetah-v5", 17, 6, -280.178953, 12135.0, False),
+}
+
+
+def locomotion_spec(name: str) -> LocomotionSpec:
+    """The spec of ``name``; an unknown name is refused with the known ones."""
+    if name not in LOCOMOTION_SPECS:
+        raise ValueError(f"unknown locomotion env {name!r}; expected one of {sorted(LOCOMOTION_SPECS)}")
+    return LOCOMOTION_SPECS[name]
+
+
+def normalized_score(name: str, episode_return: float | np.ndarray) -> float | np.ndarray:
+    """D4RL's normalized score: 0 is a random policy, 100 is D4RL's expert."""
+    spec = locomotion_spec(name)
+    r = np.asarray(episode_return, dtype=np.float64)
+    if not np.all(np.isfinite(r)):
+        raise ValueError(f"episode_return must be finite, got {episode_return!r}")
+    score = 100.0 * (r - spec.random_return) / (spec.expert_return - spec.random_return)
+    return float(score) if score.ndim == 0 else score
+
+
+def make_gym_env(name: str):
+    """The plain gymnasium env (with its 1,000-step TimeLimit), for learners that want one."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # never opens a window; we never render
+    import gymnasium  # heavy import, kept local
+
+    return gymnasium.make(locomotion_spec(name).gym_id, max_episode_steps=EPISODE_STEPS)
+
+
+@dataclass
+class LocomotionStep:
+    observation: np.ndarray  # float64, the state after the action
+    reward: float
+    terminated: bool         # the body fell (Hopper, Walker2d): the episode ends, no bootstrap
+    truncated: bool          # the time limit was reached
+
+
+class LocomotionEnv:
+    """One locomotion simulator: ``reset(seed)`` then ``step(action)`` until terminated or truncated."""
+
+    def __init__(self, name: str):
+        self.spec = locomotion_spec(name)
+        self.name = name
+        self._env = make_gym_env(name)
+        space = self._env.action_space
+        self.action_low = np.asarray(space.low, dtype=np.float64)
+        self.action_high = np.asarray(space.high, dtype=np.float64)
+        self.t = 0
+        self._needs_reset = True
+
+    @property
+    def episode_steps(self) -> int:
+        return EPISODE_STEPS
+
+    def reset(self, seed: int) -> np.ndarray:
+        """Start an episode; the same seed always gives the same initial state."""
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        obs, _ = self._env.reset(seed=int(seed))
+        self.t = 0
+        self._needs_reset = False
+        return np.asarray(obs, dtype=np.float64)
+
+    def step(self, action) -> LocomotionStep:
+        if self._needs_reset:
+            raise RuntimeError(f"{self.name}: step() called before reset() or after the episode ended")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.spec.action_dim,):
+            raise ValueError(f"{self.name}: action must have shape ({self.spec.action_dim},), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{self.name}: action holds NaN or inf: {a}")
+        obs, reward, terminated, truncated, _ = self._env.step(np.clip(a, self.action_low, self.action_high))
+        self.t += 1
+        self._needs_reset = bool(terminated or truncated)
+        return LocomotionStep(np.asarray(obs, dtype=np.float64), float(reward), bool(terminated), bool(truncated))
+
+    def close(self) -> None:
+        self._env.close()
