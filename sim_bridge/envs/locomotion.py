@@ -11,6 +11,7 @@ returns, so scores read like the published tables.
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,8 +58,17 @@ def make_gym_env(name: str):
     """The plain gymnasium env (with its 1,000-step TimeLimit), for learners that want one."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # never opens a window; we never render
     import gymnasium  # heavy import, kept local
+    import mujoco
 
-    return gymnasium.make(locomotion_spec(name).gym_id, max_episode_steps=EPISODE_STEPS)
+    # HalfCheetah's model uses an attribute MuJoCo now deprecates; MuJoCo's default handler would
+    # append that warning to MUJOCO_LOG.TXT in the working directory. Route it to Python's
+    # warnings while the model compiles, then restore whatever handler was there.
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda msg: warnings.warn(f"MuJoCo: {msg}", RuntimeWarning, stacklevel=2))
+    try:
+        return gymnasium.make(locomotion_spec(name).gym_id, max_episode_steps=EPISODE_STEPS)
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 @dataclass
