@@ -38,7 +38,7 @@ def run(args) -> int:
 
 
 def run_node(args) -> int:
-    from rgg_ros.nodes.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
+    from rgg_ros.harness.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
     bundle = args.bundle or args.env

@@ -18,7 +18,7 @@ DEFAULT_EPISODES = 3
 
 
 def add_arguments(p) -> None:
-    from rgg_ros.nodes.closed_loop import DEMO_DOMAIN_ID
+    from rgg_ros.harness.closed_loop import DEMO_DOMAIN_ID
     from rgg_ros.planner_config import SAMPLERS, PlannerConfig
 
     DEFAULTS = PlannerConfig()
@@ -38,7 +38,7 @@ def run(args) -> int:
     from rgg_ros.bundle import bundle_hash
     from rgg_ros.methods import available_methods
     from rgg_ros.planner_config import SamplerConfig
-    from rgg_ros.nodes.closed_loop import ClosedLoopConfig, run_closed_loop
+    from rgg_ros.harness.closed_loop import ClosedLoopConfig, run_closed_loop
 
     if args.episodes < 1:
         raise ValueError("--episodes must be at least 1")

@@ -1,2 +1,3 @@
-"""ROS 2 glue of the planner: nodes translate messages, parameters and QoS; the logic lives in
-plain modules (conversions, planning_session, plan_worker, ...) tested without a ROS graph."""
+"""ROS 2 glue of the planner: the planner node and its plain helpers (parameters, planning
+session, planning thread, latest state), tested without a ROS graph where they can be. Programs
+that start and watch nodes live in ``rgg_ros.harness``."""

@@ -1,4 +1,4 @@
-"""Fixtures of the ROS tests: bundles with and without a gap predictor, an in-process planner node."""
+"""Fixtures of the ROS node tests: an in-process planner node, inboxes of interface topics."""
 from contextlib import contextmanager
 
 import pytest
@@ -11,7 +11,7 @@ def planner_in_process():
     from rclpy.parameter import Parameter
 
     from rgg_ros.nodes.planner_node import PlannerNode
-    from rgg_ros.nodes.ros_context import spinning_context
+    from rgg_ros.harness.ros_context import spinning_context
 
     @contextmanager
     def run(domain_id: int, **params):
@@ -59,7 +59,7 @@ class Inbox:
 @pytest.fixture
 def inbox():
     """``inbox(node, topic)`` for one of our interface topics (its type and QoS)."""
-    from rgg_ros.nodes.bag_recorder import message_class
+    from rgg_ros.harness.bag_recorder import message_class
     from rgg_ros.interface.qos import qos_profile
 
     return lambda node, topic: Inbox(node, message_class(topic.msgtype), topic.name, qos_profile(topic))

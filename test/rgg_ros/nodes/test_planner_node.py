@@ -11,10 +11,10 @@ from rclpy.parameter import Parameter
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.topics import level_name
-from rgg_ros.nodes.launcher import PLANNER_MODULE, NodeProcess
+from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.interface.qos import qos_profile
-from rgg_ros.nodes.ros_context import spinning_context
-from rgg_ros.nodes.ros_waits import call_service, wait_until_active
+from rgg_ros.harness.ros_context import spinning_context
+from rgg_ros.harness.ros_waits import call_service, wait_until_active
 from sim_bridge.envs.maze2d import D4RL_GOAL_RADIUS
 from sim_bridge.nodes.conversions import goal_msg, odometry_msg
 

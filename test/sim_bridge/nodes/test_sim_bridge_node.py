@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from rgg_ros.bundle import shipped_bundles
-from rgg_ros.nodes.closed_loop import ClosedLoopConfig, run_closed_loop
+from rgg_ros.harness.closed_loop import ClosedLoopConfig, run_closed_loop
 from sim_bridge.controllers.waypoint_tracking import diffuser_action, waypoint_at
 
 CLOSED_LOOP_DOMAIN = 175

@@ -20,11 +20,11 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from rgg_ros.interface import topics as itf
-from rgg_ros.nodes.bag_recorder import BagRecorder
-from rgg_ros.nodes.launcher import PLANNER_MODULE, SIM_BRIDGE_MODULE, NodeProcess
-from rgg_ros.nodes.ros_waits import wait_until_active
+from rgg_ros.harness.bag_recorder import BagRecorder
+from rgg_ros.harness.launcher import PLANNER_MODULE, SIM_BRIDGE_MODULE, NodeProcess
+from rgg_ros.harness.ros_waits import wait_until_active
 from rgg_ros.interface.qos import qos_profile
-from rgg_ros.nodes.ros_context import spinning_context
+from rgg_ros.harness.ros_context import spinning_context
 
 DEMO_DOMAIN_ID = 77            # the demo's own ROS domain (override with --domain-id)
 PLANNER_STARTUP_TIMEOUT_S = 180.0   # import torch, load and check the bundle: slow on a busy CPU

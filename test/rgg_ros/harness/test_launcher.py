@@ -1,6 +1,6 @@
 import time
 
-from rgg_ros.nodes.launcher import NodeProcess, ros_args, ros_environment
+from rgg_ros.harness.launcher import NodeProcess, ros_args, ros_environment
 
 STARTUP_S = 10.0
 

@@ -20,10 +20,10 @@ from rclpy.node import Node
 
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
-from rgg_ros.nodes.launcher import PLANNER_MODULE, NodeProcess
+from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.interface.qos import qos_profile
-from rgg_ros.nodes.ros_context import spinning_context
-from rgg_ros.nodes.ros_waits import call_service, wait_until_active
+from rgg_ros.harness.ros_context import spinning_context
+from rgg_ros.harness.ros_waits import call_service, wait_until_active
 from sim_bridge.envs.geometry import MazeGeometry
 from sim_bridge.nodes.conversions import goal_msg, odometry_msg
 

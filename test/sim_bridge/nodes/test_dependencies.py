@@ -1,0 +1,26 @@
+"""The simulator side depends on the planner package's public ROS interface only."""
+import ast
+from pathlib import Path
+
+import sim_bridge
+
+ALLOWED = "rgg_ros.interface"
+
+
+def imported_modules(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+def test_sim_bridge_imports_nothing_of_rgg_ros_but_its_interface():
+    root = Path(sim_bridge.__file__).parent
+    offenders = {f"{path.relative_to(root)}: {name}" for path in root.rglob("*.py")
+                 for name in imported_modules(path)
+                 if (name == "rgg_ros" or name.startswith("rgg_ros.")) and not
+                 (name == ALLOWED or name.startswith(ALLOWED + "."))}
+    assert not offenders, sorted(offenders)
