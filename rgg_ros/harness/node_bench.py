@@ -23,7 +23,7 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.harness.ros_context import spinning_context
-from rgg_ros.harness.ros_waits import call_service, wait_until_active
+from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
 from sim_bridge.envs.geometry import MazeGeometry
 from sim_bridge.nodes.conversions import goal_msg, odometry_msg
 
@@ -31,6 +31,7 @@ BENCH_DOMAIN_ID = 78
 STARTUP_TIMEOUT_S = 180.0
 REQUEST_TIMEOUT_S = 60.0
 PERCENTILE = 95
+ODOM_PERIOD_S = 0.01     # 100 Hz
 
 
 @dataclass
@@ -59,6 +60,10 @@ class BenchClient(Node):
         self.odom_pub = self.create_publisher(Odometry, itf.ODOM.name, qos_profile(itf.ODOM))
         self.goal_pub = self.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
         self._cond = threading.Condition()
+        # Odometry goes out every ODOM_PERIOD_S, as from a robot: the planner reads it best-effort,
+        # so one message alone may be lost.
+        self.odometry: Odometry | None = None
+        self.create_timer(ODOM_PERIOD_S, self._publish_odometry)
         self._plans: dict[int, float] = {}          # plan stamp -> perf_counter at receipt
         self._latencies: dict[str, list[float]] = {"get_plan": [], "goal_pose": []}
         # Raw: the benchmark measures the node and the transport, not this client deserializing
@@ -66,6 +71,10 @@ class BenchClient(Node):
         self.create_subscription(PathMsg, itf.PLAN.name, self._on_plan, qos_profile(itf.PLAN), raw=True)
         self.create_subscription(DiagnosticArray, itf.DIAGNOSTICS.name, self._on_diagnostics,
                                  qos_profile(itf.DIAGNOSTICS))
+
+    def _publish_odometry(self) -> None:
+        if self.odometry is not None:
+            self.odom_pub.publish(self.odometry)
 
     def _on_plan(self, raw: bytes) -> None:
         received = time.perf_counter()
@@ -135,10 +144,15 @@ def bench_node(env: str, planner_params: dict, repeats: int, warmup: int, domain
             if i >= warmup:
                 service.round_trip_ms.append(rt)
                 service.planner_ms.append(own)
+        # The planner reads goals and states volatile: nothing published before they matched arrives.
+        for pub in (client.odom_pub, client.goal_pub):
+            if not wait_for_subscribers(pub, timeout_s=STARTUP_TIMEOUT_S):
+                raise RuntimeError(f"planner_node did not subscribe to {pub.topic_name}")
         for i, (start, goal_xy) in enumerate(pairs):
             stamp = client.get_clock().now().nanoseconds
             t = time.perf_counter()
-            client.odom_pub.publish(odometry_msg(start, stamp, frame, "base_link"))
+            client.odometry = odometry_msg(start, stamp, frame, "base_link")
+            client.odom_pub.publish(client.odometry)
             client.goal_pub.publish(goal_msg(goal_xy, stamp, frame))
             received = client.wait_plan(stamp, REQUEST_TIMEOUT_S)
             own = client.planner_latency("goal_pose", i, REQUEST_TIMEOUT_S)

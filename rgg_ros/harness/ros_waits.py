@@ -49,3 +49,14 @@ def wait_until_active(node: Node, target: str, timeout_s: float,
             return True
         time.sleep(POLL_S)
     return False
+
+
+def wait_for_subscribers(publisher, count: int = 1, timeout_s: float = CALL_TIMEOUT_S) -> bool:
+    """Until ``count`` subscriptions matched the publisher (a volatile reader gets nothing that was
+    published before it matched); False on timeout."""
+    deadline = time.monotonic() + timeout_s
+    while publisher.get_subscription_count() < count:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(POLL_S / 10)
+    return True

@@ -17,31 +17,56 @@ class QosSpec:
 
 @dataclass(frozen=True)
 class Topic:
+    """``qos`` is what our publishers offer; ``reader_qos`` what our subscriptions ask for (the
+    same unless given). A subscription must ask for no more than any publisher it should hear
+    offers: a volatile reader matches volatile and transient_local writers, a best-effort reader
+    reliable and best-effort ones; the reverse pairs never match (and drop every message)."""
+
     name: str
     msgtype: str                    # ROS 2 type name, as rosbag2 records it
     qos: QosSpec
+    reader: QosSpec | None = None
+
+    @property
+    def reader_qos(self) -> QosSpec:
+        return self.qos if self.reader is None else self.reader
 
 
 # Depths. Latched topics keep only the newest message: a late subscriber wants the current plan or
 # goal, not a history. /diagnostics keeps a few so bursts (bad requests) are not lost.
 LATCHED_DEPTH = 1
 DIAGNOSTICS_DEPTH = 10
-# Odometry is latched too so that a planner which comes up after the simulator still learns the
-# start state; 100 steps (1 s of simulation) of buffer lets a busy subscriber catch up.
+# Our odometry publisher is latched with 100 steps (1 s of simulation) of buffer, so a reliable
+# reader that comes up late or falls behind (the bag recorder) still gets every state.
 ODOM_DEPTH = 100
+# What the planner's inputs ask for. Only the newest state and the newest goal matter to a planner
+# (depth 1: it never works through a backlog), and they must match the publishers ROS users have:
+# robot drivers publish odometry reliable or best-effort (sensor data), volatile; RViz's "2D Goal
+# Pose", `ros2 topic pub` and rclpy's `create_publisher(..., 10)` publish reliable, volatile.
+# So states are read best-effort and volatile (matches every odometry publisher; a lost state is
+# replaced by the next one), goals reliable and volatile (as Nav2's bt_navigator reads goal_pose).
+STATE_READER = QosSpec(1, reliable=False)
+GOAL_READER = QosSpec(1)
+# A follower reads plans reliable and volatile: it matches our latched plan as well as a volatile
+# planner's (Nav2's planner_server publishes `plan` volatile).
+PLAN_READER = QosSpec(1)
 # Episode results are latched with room for a whole demo run, so a late listener sees them all.
 EPISODE_DEPTH = 100
 GOAL_DEPTH = LATCHED_DEPTH
 
-ODOM = Topic("odom", "nav_msgs/msg/Odometry", QosSpec(ODOM_DEPTH, transient_local=True))
-GOAL_POSE = Topic("goal_pose", "geometry_msgs/msg/PoseStamped", QosSpec(GOAL_DEPTH, transient_local=True))
-OBSERVATION = Topic("observation", "std_msgs/msg/Float32MultiArray", QosSpec(LATCHED_DEPTH, transient_local=True))
-PLAN = Topic("plan", "nav_msgs/msg/Path", QosSpec(LATCHED_DEPTH, transient_local=True))
+ODOM = Topic("odom", "nav_msgs/msg/Odometry", QosSpec(ODOM_DEPTH, transient_local=True), STATE_READER)
+GOAL_POSE = Topic("goal_pose", "geometry_msgs/msg/PoseStamped", QosSpec(GOAL_DEPTH, transient_local=True),
+                  GOAL_READER)
+OBSERVATION = Topic("observation", "std_msgs/msg/Float32MultiArray", QosSpec(LATCHED_DEPTH, transient_local=True),
+                    STATE_READER)
+# Outputs are latched (transient_local): a late subscriber still gets the current plan, and a
+# volatile subscriber (RViz's default) matches them as well.
+PLAN = Topic("plan", "nav_msgs/msg/Path", QosSpec(LATCHED_DEPTH, transient_local=True), PLAN_READER)
 # The same plan with its planned velocities: a Path has none, and Diffuser's controller tracks
 # planned positions and velocities. Velocities derived from the poses' timing instead cost the
 # shipped Maze2D-Large model 6.5 +- 3.2 points (paired, 60 episodes of rgg eval's protocol, DDIM-8).
 PLAN_TRAJECTORY = Topic("plan_trajectory", "trajectory_msgs/msg/MultiDOFJointTrajectory",
-                        QosSpec(LATCHED_DEPTH, transient_local=True))
+                        QosSpec(LATCHED_DEPTH, transient_local=True), PLAN_READER)
 PLAN_TRAJECTORY_JOINT = "base"     # the one "joint" of a planned body moving in the plane
 PLAN_ATTRIBUTION = Topic("plan_attribution", "std_msgs/msg/Float32MultiArray",
                          QosSpec(LATCHED_DEPTH, transient_local=True))

@@ -14,7 +14,6 @@ from __future__ import annotations
 import itertools
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 import rclpy
@@ -37,7 +36,7 @@ from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
 from rgg_ros.nodes.planner_parameters import PARAMETERS, planner_config, refusal, runtime_settings
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest
-from rgg_ros.interface.qos import qos_profile
+from rgg_ros.interface.qos import qos_profile, reader_profile
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
 # A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes
@@ -119,13 +118,11 @@ class PlannerNode(LifecycleNode):
                                         on_superseded=self._on_superseded, on_error=self._on_worker_error)
         self._worker.start()
         self._inputs = [
-            # Only the newest state matters to a planner: depth 1 never makes it work through a backlog.
-            self.create_subscription(Odometry, itf.ODOM.name, self._on_odom,
-                                     qos_profile(replace(itf.ODOM.qos, depth=itf.LATCHED_DEPTH)),
+            self.create_subscription(Odometry, itf.ODOM.name, self._on_odom, reader_profile(itf.ODOM),
                                      callback_group=self._topic_group),
             self.create_subscription(Float32MultiArray, itf.OBSERVATION.name, self._on_observation,
-                                     qos_profile(itf.OBSERVATION), callback_group=self._topic_group),
-            self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, qos_profile(itf.GOAL_POSE),
+                                     reader_profile(itf.OBSERVATION), callback_group=self._topic_group),
+            self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, reader_profile(itf.GOAL_POSE),
                                      callback_group=self._topic_group),
             self.create_service(GetPlan, itf.GET_PLAN_SERVICE, self._on_get_plan, callback_group=self._service_group),
         ]

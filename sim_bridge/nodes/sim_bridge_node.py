@@ -31,7 +31,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from rgg_ros.interface import topics as itf
-from rgg_ros.interface.qos import qos_profile
+from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import EpisodeResult, EpisodeScore, PlanFollower, episode_start_goal
@@ -62,9 +62,9 @@ class SimBridgeNode(Node):
         self._diagnostics = self.create_publisher(DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
         if self.config.follow == itf.PLAN_TRAJECTORY.name:
             self.create_subscription(MultiDOFJointTrajectory, itf.PLAN_TRAJECTORY.name, self._on_trajectory,
-                                     qos_profile(itf.PLAN_TRAJECTORY))
+                                     reader_profile(itf.PLAN_TRAJECTORY))
         else:
-            self.create_subscription(Path, itf.PLAN.name, self._on_plan, qos_profile(itf.PLAN))
+            self.create_subscription(Path, itf.PLAN.name, self._on_plan, reader_profile(itf.PLAN))
         self.create_service(Trigger, itf.RESET_SERVICE, self._on_reset)
 
         self._stop = threading.Event()
@@ -143,7 +143,7 @@ class SimBridgeNode(Node):
         self.get_logger().info(f"episode {index}: start {obs[:2].round(3).tolist()}, goal {goal.round(3).tolist()}")
         score = EpisodeScore(EpisodeResult(index, cfg.seed + index, cfg.env, obs.round(6).tolist(),
                                            goal.round(6).tolist(), start_stamp_ns=stamp), env.normalized_score)
-        if cfg.wait_for_plan and not self._wait_for_plan():
+        if cfg.wait_for_plan and not self._wait_for_plan(obs, stamp):
             return None
         period = 1.0 / cfg.rate if cfg.rate else 0.0
         next_tick = time.monotonic()
@@ -176,10 +176,14 @@ class SimBridgeNode(Node):
             self._stop.wait(IDLE_POLL_S)
         return False
 
-    def _wait_for_plan(self) -> bool:
-        """Wait (simulated clock stopped) for the planner's answer; False if abandoned meanwhile."""
+    def _wait_for_plan(self, state, stamp_ns: int) -> bool:
+        """Wait (simulated clock stopped) for the planner's answer; False if abandoned meanwhile.
+        The standing state is published again every poll, as a robot's odometry keeps coming:
+        a planner reading odometry best-effort may have lost the first one."""
         deadline = time.monotonic() + self.config.plan_timeout
+        odom = cv.odometry_msg(state, stamp_ns, self.config.frame_id, self.config.child_frame_id)
         while not self.follower.wait_decision(IDLE_POLL_S):
+            self._odom_pub.publish(odom)
             if self._stop.is_set() or self._reset.is_set():
                 return False
             if time.monotonic() > deadline:

@@ -14,12 +14,13 @@ from rgg_ros.interface.topics import level_name
 from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.harness.ros_context import spinning_context
-from rgg_ros.harness.ros_waits import call_service, wait_until_active
+from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
 from sim_bridge.envs.maze2d import D4RL_GOAL_RADIUS
 from sim_bridge.nodes.conversions import goal_msg, odometry_msg
 
 GET_PLAN_DOMAIN, LATE_SUBSCRIBER_DOMAIN, BAD_INPUT_DOMAIN, PARAMETER_DOMAIN = 171, 172, 173, 174
 CALL_TIMEOUT_S = 30.0
+ODOM_PERIOD_S = 0.05
 STARTUP_TIMEOUT_S = 60.0
 FAST = {"sampler": "ddim", "n_steps": 2}       # tiny random models: two denoising steps are plenty
 START, GOAL = (-1.0, -1.0), (1.0, 1.0)         # open cells (3, 1) and (1, 3) of U-Maze
@@ -71,11 +72,14 @@ def test_a_goal_yields_a_plan_that_a_late_subscriber_still_receives(tiny_bundle,
         diagnostics = inbox(robot, itf.DIAGNOSTICS)
         assert wait_until_active(robot, itf.PLANNER_NODE_NAME, STARTUP_TIMEOUT_S, alive=lambda: planner.running), \
             planner.log_tail()
+        odom_pub = robot.create_publisher(Odometry, itf.ODOM.name, qos_profile(itf.ODOM))
+        goal_pub = robot.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
+        assert wait_for_subscribers(odom_pub, timeout_s=CALL_TIMEOUT_S) and wait_for_subscribers(goal_pub, timeout_s=CALL_TIMEOUT_S)
         stamp = robot.get_clock().now().nanoseconds
-        robot.create_publisher(Odometry, itf.ODOM.name, qos_profile(itf.ODOM)).publish(
-            odometry_msg([*START, 0.0, 0.0], stamp, "map", "base_link"))
-        robot.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE)).publish(
-            goal_msg(GOAL, stamp, "map"))
+        # Odometry keeps coming, as from a robot (the planner reads it best-effort).
+        odom = odometry_msg([*START, 0.0, 0.0], stamp, "map", "base_link")
+        robot.create_timer(ODOM_PERIOD_S, lambda: odom_pub.publish(odom))
+        goal_pub.publish(goal_msg(GOAL, stamp, "map"))
         (status,) = statuses_of(diagnostics.wait(lambda m: statuses_of(m), STARTUP_TIMEOUT_S))
         assert level_name(status.level) == "OK", status.message
 
@@ -116,8 +120,9 @@ def test_every_bad_input_gets_an_empty_plan_and_error_diagnostics_and_the_node_k
             assert level_name(statuses_of(diagnostics.wait(lambda m: len(statuses_of(m)) >= n))[-1].level) == "OK"
 
         # A goal on the topic in another frame: followers get an empty plan, the log and diagnostics say why.
-        client.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE)).publish(
-            goal_msg(GOAL, 0, "odom"))
+        goal_pub = client.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
+        assert wait_for_subscribers(goal_pub, timeout_s=CALL_TIMEOUT_S)
+        goal_pub.publish(goal_msg(GOAL, 0, "odom"))
         empty = plans.wait(lambda m: any(not p.poses for p in m))[-1]
         assert empty.poses == []
         status = statuses_of(diagnostics.wait(lambda m: len(statuses_of(m)) > n))[-1]
