@@ -49,13 +49,15 @@ def run_node(args) -> int:
     print(f"{args.env}: planner_node (bundle {bundle}, method {method}, sampler {args.sampler}"
           f"{'-' + str(args.n_steps) if args.n_steps else ''}) in its own process, ROS domain {domain}", flush=True)
     r = bench_node(args.env, params, args.repeats, args.warmup, domain, args.out)
-    print(f"{'path':24s} {'ROS median ms':>13s} {'p' + str(PERCENTILE) + ' ms':>8s}   "
-          f"{'planner median ms':>17s} {'p' + str(PERCENTILE) + ' ms':>8s}   {'ROS overhead (median)':>21s}")
-    for name, t in (("get_plan round trip", r.service), ("goal_pose -> plan", r.goal)):
-        (m, p), (pm, pp) = Timings.stats(t.round_trip_ms), Timings.stats(t.planner_ms)
-        print(f"{name:24s} {m:13.1f} {p:8.1f}   {pm:17.1f} {pp:8.1f}   {m - pm:+18.1f} ms")
-    print(f"({args.repeats} requests per path after {args.warmup} warm-up; the planner's own latency is what "
-          f"it reports on /diagnostics for the same plans)")
+    print(f"{'path':22s} {'planner ms':>10s} {'node ms':>8s} {'node/planner':>12s} {'round trip ms':>13s} "
+          f"{'p' + str(PERCENTILE) + ' round trip':>15s}")
+    for name, t in (("get_plan", r.service), ("goal_pose -> plan", r.goal)):
+        own, in_node = Timings.stats(t.planner_ms)[0], Timings.stats(t.node_ms)[0]
+        (m, p) = Timings.stats(t.round_trip_ms)
+        print(f"{name:22s} {own:10.1f} {in_node:8.1f} {in_node / own:12.3f} {m:13.1f} {p:15.1f}")
+    print(f"(medians of {args.repeats} requests per path after {args.warmup} warm-up; planner: its own time for "
+          f"the plan, node: request received to plan published, both from the node's /diagnostics; round "
+          f"trip: as this client sees it, DDS included)")
     return 0
 
 

@@ -36,8 +36,9 @@ ODOM_PERIOD_S = 0.01     # 100 Hz
 
 @dataclass
 class Timings:
-    round_trip_ms: list[float] = field(default_factory=list)
-    planner_ms: list[float] = field(default_factory=list)
+    round_trip_ms: list[float] = field(default_factory=list)   # client: request sent to plan received
+    planner_ms: list[float] = field(default_factory=list)      # the planner's own time (node's diagnostics)
+    node_ms: list[float] = field(default_factory=list)         # node: request received to plan published
 
     @staticmethod
     def stats(values: list[float]) -> tuple[float, float]:
@@ -65,7 +66,7 @@ class BenchClient(Node):
         self.odometry: Odometry | None = None
         self.create_timer(ODOM_PERIOD_S, self._publish_odometry)
         self._plans: dict[int, float] = {}          # plan stamp -> perf_counter at receipt
-        self._latencies: dict[str, list[float]] = {"get_plan": [], "goal_pose": []}
+        self._latencies: dict[str, list[tuple[float, float]]] = {"get_plan": [], "goal_pose": []}
         # Raw: the benchmark measures the node and the transport, not this client deserializing
         # every 381-pose Path in Python; the stamp is all it needs.
         self.create_subscription(PathMsg, itf.PLAN.name, self._on_plan, qos_profile(itf.PLAN), raw=True)
@@ -87,11 +88,13 @@ class BenchClient(Node):
             for s in msg.status:
                 values = cv.status_values(s)
                 if s.name == itf.PLAN_STATUS_NAME and itf.PlanKeys.LATENCY_MS in values:
-                    self._latencies[values[itf.PlanKeys.SOURCE]].append(float(values[itf.PlanKeys.LATENCY_MS]))
+                    self._latencies[values[itf.PlanKeys.SOURCE]].append(
+                        (float(values[itf.PlanKeys.LATENCY_MS]), float(values[itf.PlanKeys.REQUEST_LATENCY_MS])))
             self._cond.notify_all()
 
-    def planner_latency(self, source: str, index: int, timeout_s: float) -> float:
-        """The planner's own latency of the index-th plan from ``source`` (waits for its status)."""
+    def planner_latency(self, source: str, index: int, timeout_s: float) -> tuple[float, float]:
+        """(the planner's own ms, the node's receipt-to-publication ms) of the index-th plan from
+        ``source`` (waits for its status)."""
         with self._cond:
             if not self._cond.wait_for(lambda: len(self._latencies[source]) > index, timeout_s):
                 raise TimeoutError(f"no diagnostics for {source} plan {index}")
@@ -140,10 +143,11 @@ def bench_node(env: str, planner_params: dict, repeats: int, warmup: int, domain
             rt = 1e3 * (time.perf_counter() - t)
             if response is None or not response.plan.poses:
                 raise RuntimeError(f"get_plan request {i} got no plan")
-            own = client.planner_latency("get_plan", i, REQUEST_TIMEOUT_S)
+            own, in_node = client.planner_latency("get_plan", i, REQUEST_TIMEOUT_S)
             if i >= warmup:
                 service.round_trip_ms.append(rt)
                 service.planner_ms.append(own)
+                service.node_ms.append(in_node)
         # The planner reads goals and states volatile: nothing published before they matched arrives.
         for pub in (client.odom_pub, client.goal_pub):
             if not wait_for_subscribers(pub, timeout_s=STARTUP_TIMEOUT_S):
@@ -155,8 +159,9 @@ def bench_node(env: str, planner_params: dict, repeats: int, warmup: int, domain
             client.odom_pub.publish(client.odometry)
             client.goal_pub.publish(goal_msg(goal_xy, stamp, frame))
             received = client.wait_plan(stamp, REQUEST_TIMEOUT_S)
-            own = client.planner_latency("goal_pose", i, REQUEST_TIMEOUT_S)
+            own, in_node = client.planner_latency("goal_pose", i, REQUEST_TIMEOUT_S)
             if i >= warmup:
                 goal.round_trip_ms.append(1e3 * (received - t))
                 goal.planner_ms.append(own)
+                goal.node_ms.append(in_node)
     return NodeBenchResult(service, goal, startup)

@@ -72,6 +72,13 @@ PLAN_ATTRIBUTION = Topic("plan_attribution", "std_msgs/msg/Float32MultiArray",
                          QosSpec(LATCHED_DEPTH, transient_local=True))
 PLAN_MARKERS = Topic("plan_markers", "visualization_msgs/msg/MarkerArray",
                      QosSpec(LATCHED_DEPTH, transient_local=True))
+# The result of every request, one DiagnosticStatus each (the per-plan status of /diagnostics, with
+# ``code``): a GetPlan caller matches its own by the goal's header stamp (``goal_stamp``), a goal
+# sender by the same. Latched with room for a burst, so a caller whose subscription matched just
+# after its result went out still gets it.
+PLAN_RESULT_DEPTH = 64
+PLAN_RESULT = Topic("plan_result", "diagnostic_msgs/msg/DiagnosticStatus",
+                    QosSpec(PLAN_RESULT_DEPTH, transient_local=True))
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosSpec(DIAGNOSTICS_DEPTH))
 # Episode results as JSON in a std_msgs/String: no standard message carries return, normalized
 # score and success, and a custom message would need a compiled interface package.
@@ -106,6 +113,44 @@ ODOM_RECORD_EVERY = 10
 # than Python consumes it, and a keep-last reader would drop what it has not taken yet.
 RECORDER_DEPTH = 2000
 
+# Result codes of a request (``PlanKeys.CODE``): Nav2's ComputePathToPose codes and names where one
+# fits, then ours. PlanningInputError.code of the planner names one of them.
+class PlanResultCode:
+    NONE = 0
+    UNKNOWN = 300
+    INVALID_PLANNER = 301     # the node is not configured with a usable planner
+    TF_ERROR = 302            # start or goal in another frame (no TF transform is applied)
+    START_OUTSIDE_MAP = 303
+    GOAL_OUTSIDE_MAP = 304
+    START_OCCUPIED = 305      # inside a wall
+    GOAL_OCCUPIED = 306
+    TIMEOUT = 307             # no plan within the service's time limit
+    NO_VALID_PATH = 308       # refused by rejection (gap above b after every replan), or non-finite
+    INVALID_INPUT = 320       # NaN or inf, wrong size, beyond the data's range
+    NO_START = 321            # a goal, but no odometry / observation received yet
+    STALE_START = 322         # the newest state is older than max_state_age_s
+    BUSY = 323                # superseded by a newer request before planning started
+    INACTIVE = 324            # the node is not active, or was deactivated before planning
+
+
+RESULT_CODES = {k: v for k, v in vars(PlanResultCode).items() if not k.startswith("_")}
+RESULT_NAMES = {v: k for k, v in RESULT_CODES.items()}
+
+
+def result_code(name: str) -> int:
+    """The code of a result name (UNKNOWN for a name we do not know)."""
+    return RESULT_CODES.get(name, PlanResultCode.UNKNOWN)
+
+
+# Longest text of a request (a frame id, a reason) the node logs or echoes: input is unbounded.
+MAX_ECHO_CHARS = 120
+
+
+def clip(text, limit: int = MAX_ECHO_CHARS) -> str:
+    text = str(text)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} chars)"
+
+
 # Keys of the planner's per-plan DiagnosticStatus values (bag-report reads them back).
 class PlanKeys:
     METHOD = "method"
@@ -125,3 +170,8 @@ class PlanKeys:
     START = "start"
     GOAL = "goal"
     REASON = "reason"                  # why no plan was made
+    CODE = "code"                      # PlanResultCode
+    RESULT = "result"                  # its name
+    GOAL_STAMP = "goal_stamp"          # the request goal's header stamp, ns (to match a result)
+    ATTEMPTS = "attempts"              # plans drawn (rejection with replanning)
+    START_AGE_S = "start_age_s"        # age of the start state when planning began

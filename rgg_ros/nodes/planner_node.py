@@ -22,7 +22,9 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.qos import QoSProfile
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from std_msgs.msg import Float32MultiArray
@@ -35,15 +37,20 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
 from rgg_ros.nodes.planner_parameters import PARAMETERS, planner_config, refusal, runtime_settings
-from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest
+from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
 from rgg_ros.interface.qos import qos_profile, reader_profile
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
 # A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes
 # about 4 s on 2 CPU cores; guidance multiplies that).
 PLAN_SERVICE_TIMEOUT_S = 60.0
-# Lifecycle services, topic callbacks and the (blocking) GetPlan callback each get a thread.
-EXECUTOR_THREADS = 3
+# GetPlan callbacks block until their plan is done; at most two do at a time (the call being
+# planned and the one waiting in the slot: a newer call makes the waiting one BUSY at once), so
+# two threads for them beside lifecycle services and topic callbacks never run out.
+EXECUTOR_THREADS = 5
+# Requests the service's reader keeps while callbacks are busy: rclpy's default of 10 drops the
+# rest of a burst unanswered; these are answered (most of them BUSY, at once).
+SERVICE_QUEUE_DEPTH = 1000
 
 
 class PlannerNode(LifecycleNode):
@@ -56,14 +63,24 @@ class PlannerNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # A plain publisher, not a lifecycle one: configure failures must be reported too.
         self._diagnostics = self.create_publisher(DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
+        self._results = self.create_publisher(DiagnosticStatus, itf.PLAN_RESULT.name, qos_profile(itf.PLAN_RESULT))
+        threads = self.get_parameter("torch_threads").value
+        if threads:
+            import torch
+
+            torch.set_num_threads(threads)
         self._states = LatestState()
         self._plan_ids = itertools.count(1)
         self._session: PlanningSession | None = None
         self._worker: LatestWinsWorker | None = None
         self._outputs = []      # lifecycle publishers, created at configure
-        self._inputs = []       # subscriptions and the service, created at activate
+        self._inputs = []       # subscriptions, created at activate
         self._topic_group = MutuallyExclusiveCallbackGroup()
-        self._service_group = MutuallyExclusiveCallbackGroup()
+        # The service lives as long as the node and answers INACTIVE while the node is not active:
+        # a service destroyed under callbacks still answering would take the process down.
+        self._service = self.create_service(GetPlan, itf.GET_PLAN_SERVICE, self._on_get_plan,
+                                            qos_profile=QoSProfile(depth=SERVICE_QUEUE_DEPTH),
+                                            callback_group=ReentrantCallbackGroup())
 
     # ------------------------------------------------------------------ parameters
     def _values(self) -> dict:
@@ -87,6 +104,10 @@ class PlannerNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         values = self._values()
         try:
+            # Start-up values (--ros-args, parameter_overrides) never went through the set callback.
+            reasons = [r for name, value in values.items() if (r := refusal(name, value, configured=False))]
+            if reasons:
+                raise ValueError("; ".join(reasons))
             planner = make_planner(values["bundle"], planner_config(values))
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
@@ -124,7 +145,6 @@ class PlannerNode(LifecycleNode):
                                      reader_profile(itf.OBSERVATION), callback_group=self._topic_group),
             self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, reader_profile(itf.GOAL_POSE),
                                      callback_group=self._topic_group),
-            self.create_service(GetPlan, itf.GET_PLAN_SERVICE, self._on_get_plan, callback_group=self._service_group),
         ]
         self.get_logger().info("active: planning on goal_pose and get_plan")
         self._lifecycle_status("OK", "active")
@@ -156,11 +176,9 @@ class PlannerNode(LifecycleNode):
 
     def _release_inputs(self) -> None:
         for entity in self._inputs:
-            if isinstance(entity, rclpy.service.Service):
-                self.destroy_service(entity)
-            else:
-                self.destroy_subscription(entity)
+            self.destroy_subscription(entity)
         self._inputs = []
+        # Pending jobs are cancelled: their GetPlan callers are answered INACTIVE.
         if self._worker is not None:
             if not self._worker.stop():
                 self.get_logger().warning("the planning thread did not finish its plan in time")
@@ -190,7 +208,8 @@ class PlannerNode(LifecycleNode):
         worker = self._worker   # None once deactivated: a callback may still be on its way
         if worker is None:
             return
-        self.get_logger().info(f"goal {request.plan_id}: {cv.pose_xy(msg).round(3).tolist()} in {msg.header.frame_id!r}")
+        self.get_logger().info(f"goal {request.plan_id}: {cv.pose_xy(msg).round(3).tolist()} in "
+                               f"{itf.clip(repr(msg.header.frame_id))}")
         worker.submit(GOAL_SLOT, request)
 
     def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
@@ -203,12 +222,18 @@ class PlannerNode(LifecycleNode):
             start=start, start_frame=request.start.header.frame_id, start_stamp_ns=start_ns,
             plan_id=next(self._plan_ids))
         worker = self._worker
-        job = worker.submit(GET_PLAN_SLOT, plan_request) if worker else None
-        if job is not None and not job.wait(PLAN_SERVICE_TIMEOUT_S):
-            worker.cancel(job)
-            self.get_logger().error(f"get_plan {plan_request.plan_id}: no plan within {PLAN_SERVICE_TIMEOUT_S} s")
-        path = job.result[2] if job is not None and job.result is not None else None
-        response.plan = path if path is not None else cv.empty_path(self._settings().frame_id, start_ns)
+        response.plan = cv.empty_path(self._settings().frame_id, start_ns)
+        if worker is None:
+            self._report_unplanned(plan_request, itf.PlanResultCode.INACTIVE, "the node is not active")
+            return response
+        job = worker.submit(GET_PLAN_SLOT, plan_request)
+        if not job.wait(PLAN_SERVICE_TIMEOUT_S) and worker.cancel(job):
+            self._report_unplanned(plan_request, itf.PlanResultCode.TIMEOUT,
+                                   f"no plan within {PLAN_SERVICE_TIMEOUT_S} s")
+        elif job.cancelled:
+            self._report_unplanned(plan_request, itf.PlanResultCode.INACTIVE, "deactivated before planning")
+        elif job.result is not None and job.result[2] is not None:
+            response.plan = job.result[2]
         return response
 
     # ------------------------------------------------------------------ planning thread
@@ -218,9 +243,12 @@ class PlannerNode(LifecycleNode):
     def _plan_request(self, request: PlanRequest) -> tuple[PlanningSession, PlanOutcome, Path | None]:
         """Plan (on the planning thread); the Path is built here because a GetPlan caller gets it."""
         session = self._session
-        outcome = session.solve(request, self._settings(), self._states)
+        outcome = session.solve(request, self._settings(), self._states, now_ns=self.get_clock().now().nanoseconds)
         stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
         path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp) if outcome.ok else None
+        if request.source == GET_PLAN_SLOT:   # the result goes out before the caller's response
+            outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
+            self._report(session, outcome)
         return session, outcome, path
 
     def _publish(self, job: Job) -> None:
@@ -228,12 +256,23 @@ class PlannerNode(LifecycleNode):
         session, outcome, path = job.result
         request, frame = outcome.request, outcome.settings.frame_id
         assessment = session.assess(outcome)
+        assessment = self._publish_topics(session, outcome, assessment, path)
+        if request.source == GOAL_SLOT:      # the result goes out once the plan is on its topics
+            self._report(session, outcome, assessment)
+
+    def _publish_topics(self, session, outcome, assessment, path):
+        """The plan (or, for a goal that cannot be planned, empty ones) on the topics; returns the
+        assessment, judged again once a goal's plan is out (its request latency ends there)."""
+        request, frame = outcome.request, outcome.settings.frame_id
         stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
         if outcome.ok:
             plan = outcome.plan
             values, available = cv.plan_attribution(plan)
             label = cv.attribution_label(plan.method, session.planner.guidance.attribution, plan.stride, available)
             self._plan_pub.publish(path)
+            if request.source == GOAL_SLOT:   # a goal's request ends with its plan on the topic
+                outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
+                assessment = session.assess(outcome)
             self._trajectory_pub.publish(cv.plan_to_trajectory(plan, frame, stamp, itf.PLAN_TRAJECTORY_JOINT))
             self._attribution_pub.publish(cv.attribution_to_msg(values, label))
             self._markers_pub.publish(cv.plan_markers(plan, values, available, frame, stamp))
@@ -248,15 +287,38 @@ class PlannerNode(LifecycleNode):
                 self._plan_pub.publish(cv.empty_path(frame, stamp))
                 self._attribution_pub.publish(cv.attribution_to_msg([], f"no plan: {outcome.error}"))
                 self._markers_pub.publish(cv.clear_markers(frame, stamp))
-        self._diagnostics.publish(cv.diagnostics_msg(
-            itf.PLAN_STATUS_NAME, session.bundle, assessment.level, assessment.message, assessment.values,
-            self.get_clock().now().nanoseconds))
+        return assessment
+
+    def _report(self, session, outcome, assessment=None) -> None:
+        """The request's result on plan_result and /diagnostics."""
+        a = assessment or session.assess(outcome)
+        self._publish_status(a.level, a.message, a.values, session.bundle)
+
+    def _report_unplanned(self, request: PlanRequest, code: int, reason: str) -> None:
+        """The result of a request that was never planned (busy, inactive, timed out)."""
+        values = {itf.PlanKeys.SOURCE: request.source, itf.PlanKeys.PLAN_ID: request.plan_id,
+                  itf.PlanKeys.GOAL_STAMP: request.goal_stamp_ns, itf.PlanKeys.REASON: reason, **result_values(code)}
+        self.get_logger().warning(f"{request.source} request {request.plan_id}: {reason}")
+        self._publish_status("ERROR", f"no plan: {reason}", values, str(self.get_parameter("bundle").value))
+
+    def _publish_status(self, level: str, message: str, values: dict, bundle: str) -> None:
+        now = self.get_clock().now().nanoseconds
+        array = cv.diagnostics_msg(itf.PLAN_STATUS_NAME, bundle, level, message, values, now)
+        self._results.publish(array.status[0])
+        self._diagnostics.publish(array)
 
     def _on_superseded(self, job: Job) -> None:
-        self.get_logger().info(f"{job.slot} request {job.payload.plan_id} superseded by a newer one before planning started")
+        self._report_unplanned(job.payload, itf.PlanResultCode.BUSY,
+                               "superseded by a newer request before planning started")
 
     def _on_worker_error(self, job: Job, error: Exception) -> None:
         self.get_logger().error(f"plan {job.payload.plan_id} failed: {type(error).__name__}: {error}")
+
+    def report_error(self, message: str) -> None:
+        try:
+            self._lifecycle_status("ERROR", message)
+        except Exception:   # reporting must not fail the spin loop
+            pass
 
     def _lifecycle_status(self, level: str, message: str) -> None:
         values = {k: self.get_parameter(k).value for k in ("bundle", "method", "sampler", "n_steps")}
@@ -266,13 +328,18 @@ class PlannerNode(LifecycleNode):
 
 def main(args=None) -> int:
     rclpy.init(args=args)
-    node = PlannerNode()
+    try:
+        node = PlannerNode()
+    except (ValueError, TypeError) as e:   # a start-up parameter of the wrong type: one clear line
+        rclpy.logging.get_logger(itf.PLANNER_NODE_NAME).error(f"invalid parameters: {e}")
+        rclpy.try_shutdown()
+        return 2
     executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
     executor.add_node(node)
     try:
         if node.get_parameter("autostart").value and not node.autostart():
             node.get_logger().error("autostart: the node stays unconfigured; fix the parameters and configure it")
-        executor.spin()
+        spin_containing_errors(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -281,6 +348,21 @@ def main(args=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def spin_containing_errors(executor, node: PlannerNode) -> None:
+    """Spin until shutdown. rclpy's executor re-raises a callback's exception from spin (an
+    invalid lifecycle transition, a failed response): report it on /diagnostics and go on."""
+    while rclpy.ok():
+        try:
+            executor.spin()
+            return
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as e:
+            reason = itf.clip(f"{type(e).__name__}: {e}", itf.MAX_ECHO_CHARS * 4)
+            node.get_logger().error(f"a callback failed (the node keeps running): {reason}")
+            node.report_error(f"callback failed: {reason}")
 
 
 if __name__ == "__main__":

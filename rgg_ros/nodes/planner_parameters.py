@@ -18,8 +18,14 @@ from rgg_ros.nodes.planning_session import RuntimeSettings
 
 DEFAULT_BUNDLE = "maze2d-large"
 DEFAULT_FRAME = "map"
-MAX_SEED = 2**63 - 1
-DEFAULTS = PlannerConfig()     # every planner default lives there           # torch.Generator.manual_seed takes a 64-bit seed
+ON_STALE_START = ("refuse", "warn")
+# One torch thread: the node's models are small, and a second thread on a machine whose other
+# core is busy (the simulator, a recorder, other jobs) spins in OpenMP barriers; measured 15x
+# slower plans on the 2-core machine under load.
+DEFAULT_TORCH_THREADS = 1
+MAX_TORCH_THREADS = 256
+MAX_SEED = 2**63 - 1           # torch.Generator.manual_seed takes a 64-bit seed
+DEFAULTS = PlannerConfig()     # every planner default lives there
 
 Check = Callable[[Any], str | None]   # the reason a value is refused, or None
 
@@ -80,6 +86,19 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("gap_threshold", DEFAULTS.selection.gap_threshold,
                      "b: a plan whose predicted restoration gap exceeds it is flagged (WARN); "
                      "0: the gap bundle's calibrated b", False, _non_negative),
+    PlannerParameter("max_replans", DEFAULTS.selection.max_replans,
+                     f"rejection: draw a plan again (new seed) up to this many times while its gap exceeds "
+                     f"gap_threshold (0: off; at most {MAX_REPLANS})", False, _int_range(0, MAX_REPLANS)),
+    PlannerParameter("on_rejection", DEFAULTS.selection.on_rejection,
+                     "after the last replan: warn (serve the lowest-gap plan, WARN) or refuse (NO_VALID_PATH)",
+                     False, _one_of(ON_REJECTION)),
+    PlannerParameter("max_state_age_s", 0.0, "oldest start state (odometry / observation) a goal is planned "
+                     "from, in seconds of the node's clock (0: any age)", False, _non_negative),
+    PlannerParameter("on_stale_start", "refuse", f"a goal whose start state is older than max_state_age_s: "
+                     f"{' (STALE_START) or '.join(ON_STALE_START)} (plan, WARN)", False, _one_of(ON_STALE_START)),
+    PlannerParameter("torch_threads", DEFAULT_TORCH_THREADS, "torch threads of the planning thread (0: torch's "
+                     "default, one per core; more than one only contends on a busy machine)", False,
+                     _int_range(0, MAX_TORCH_THREADS), read_only=True),
     PlannerParameter("autostart", True, "configure and activate at start-up (no lifecycle manager needed)",
                      False, read_only=True),
 )
@@ -109,4 +128,6 @@ def planner_config(values: dict) -> PlannerConfig:
 
 def runtime_settings(values: dict) -> RuntimeSettings:
     return RuntimeSettings(frame_id=values["frame_id"], seed=values["seed"], n_samples=values["n_samples"],
-                           gap_threshold=values["gap_threshold"])
+                           gap_threshold=values["gap_threshold"], max_replans=values["max_replans"],
+                           on_rejection=values["on_rejection"], max_state_age_s=values["max_state_age_s"],
+                           on_stale_start=values["on_stale_start"])

@@ -9,20 +9,22 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from rgg_ros.methods.registry import candidates_for
 from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig
-from rgg_ros.interface.topics import PlanKeys
+from rgg_ros.interface.topics import MAX_ECHO_CHARS, RESULT_NAMES, PlanKeys, PlanResultCode, clip, result_code
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.planner import Plan, Planner, PlanningInputError
+from rgg_ros.rejection import plan_with_rejection
 
 # How long a goal waits for odometry at least as new as itself: the simulator publishes the
 # episode's first state and its goal together, and DDS may deliver them in either order.
 FRESH_STATE_TIMEOUT_S = 1.0
 GAP_DECIMALS = 4
+MAX_REASON_CHARS = 4 * MAX_ECHO_CHARS   # a reason quotes a few clipped inputs
 
 
 @dataclass(frozen=True)
@@ -33,6 +35,10 @@ class RuntimeSettings:
     seed: int = 0
     n_samples: int = 0           # 0: the method's default
     gap_threshold: float = PlannerConfig().selection.gap_threshold
+    max_replans: int = PlannerConfig().selection.max_replans
+    on_rejection: str = PlannerConfig().selection.on_rejection
+    max_state_age_s: float = 0.0     # 0: a start state from a topic may be of any age
+    on_stale_start: str = "refuse"   # older than max_state_age_s: "refuse" (STALE_START) or "warn"
 
 
 @dataclass(frozen=True)
@@ -54,7 +60,11 @@ class PlanOutcome:
     settings: RuntimeSettings
     plan: Plan | None = None
     error: str | None = None
+    code: int = PlanResultCode.NONE
     request_ms: float = 0.0           # receipt to result, queueing included
+    attempts: int = 0                 # plans drawn (more than one: rejection replanned)
+    warnings: list[str] = field(default_factory=list)   # served, but the caller should know
+    start_age_s: float | None = None  # age of a start state read from a topic
 
     @property
     def ok(self) -> bool:
@@ -85,29 +95,57 @@ class PlanningSession:
     def samples(self, settings: RuntimeSettings) -> int:
         return candidates_for(self.method, settings.n_samples)
 
-    def solve(self, request: PlanRequest, settings: RuntimeSettings,
-              states: LatestState | None = None) -> PlanOutcome:
+    def solve(self, request: PlanRequest, settings: RuntimeSettings, states: LatestState | None = None,
+              now_ns: int | None = None) -> PlanOutcome:
+        """``now_ns``: the clock the start states are stamped with (for their age)."""
         outcome = PlanOutcome(request, settings)
         try:
             _check_frame("goal", request.goal_frame, settings.frame_id)   # before waiting for a start state
+            from_topic = request.start is None
             request = self._with_start(request, states)
             outcome.request = request
             _check_frame("start", request.start_frame, settings.frame_id)
-            outcome.plan = self.planner.plan(request.start, request.goal, seed=settings.seed,
-                                             n_samples=self.samples(settings))
+            if from_topic and now_ns is not None:
+                self._check_age(outcome, settings, now_ns)
+            outcome.plan = self._plan(outcome, settings)
         except PlanningInputError as e:
-            outcome.error = str(e)
+            outcome.error, outcome.code = clip(e, MAX_REASON_CHARS), result_code(getattr(e, "code", "INVALID_INPUT"))
         except Exception as e:  # a planner failure must not take the node down: report it instead
-            outcome.error = f"planner failed: {type(e).__name__}: {e}"
+            outcome.error, outcome.code = clip(f"planner failed: {type(e).__name__}: {e}", MAX_REASON_CHARS), PlanResultCode.UNKNOWN
         outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
         return outcome
+
+    def _plan(self, outcome: PlanOutcome, settings: RuntimeSettings) -> Plan:
+        request, b = outcome.request, self.gap_threshold(settings)
+        result = plan_with_rejection(
+            lambda seed: self.planner.plan(request.start, request.goal, seed=seed, n_samples=self.samples(settings)),
+            settings.seed, b, settings.max_replans)
+        plan, outcome.attempts = result.plan, result.attempts
+        if not plan.is_finite:
+            raise PlanningInputError("the planner returned a plan with NaN or inf", "NO_VALID_PATH")
+        if settings.max_replans and not result.accepted:
+            gap = "unknown" if plan.gap is None else f"{plan.gap:.3f}"
+            what = f"no plan with a gap <= threshold {b:g} in {result.attempts} attempts (best {gap})"
+            if settings.on_rejection == "refuse":
+                raise PlanningInputError(what, "NO_VALID_PATH")
+            outcome.warnings.append(f"{what}: serving the best")
+        return plan
+
+    def _check_age(self, outcome: PlanOutcome, settings: RuntimeSettings, now_ns: int) -> None:
+        age = (now_ns - outcome.request.start_stamp_ns) / 1e9
+        outcome.start_age_s = age
+        if settings.max_state_age_s and age > settings.max_state_age_s:
+            what = f"the newest start state is {age:.3f} s old (max_state_age_s {settings.max_state_age_s:g})"
+            if settings.on_stale_start == "refuse":
+                raise PlanningInputError(what, "STALE_START")
+            outcome.warnings.append(what)
 
     def _with_start(self, request: PlanRequest, states: LatestState | None) -> PlanRequest:
         if request.start is not None:
             return request
         latest = states.wait_newer(request.goal_stamp_ns, self.fresh_state_timeout_s) if states else None
         if latest is None:
-            raise PlanningInputError("no start state: nothing received on 'odom' or 'observation' yet")
+            raise PlanningInputError("no start state: nothing received on 'odom' or 'observation' yet", "NO_START")
         return replace(request, start=latest.state, start_frame=latest.frame_id, start_stamp_ns=latest.stamp_ns)
 
     def gap_threshold(self, settings: RuntimeSettings) -> float:
@@ -119,9 +157,12 @@ class PlanningSession:
         b = self.gap_threshold(settings)
         values = {PlanKeys.METHOD: self.method, PlanKeys.BUNDLE: self.bundle,
                   PlanKeys.BUNDLE_HASH: self.planner.bundle_id, PlanKeys.SOURCE: request.source,
-                  PlanKeys.PLAN_ID: request.plan_id, PlanKeys.GOAL: _fmt(request.goal)}
+                  PlanKeys.PLAN_ID: request.plan_id, PlanKeys.GOAL: _fmt(request.goal),
+                  PlanKeys.GOAL_STAMP: request.goal_stamp_ns, **result_values(outcome.code)}
         if request.start is not None:
             values[PlanKeys.START] = _fmt(request.start)
+        if outcome.start_age_s is not None:
+            values[PlanKeys.START_AGE_S] = f"{outcome.start_age_s:.3f}"
         if not outcome.ok:
             values[PlanKeys.REASON] = outcome.error
             values[PlanKeys.REQUEST_LATENCY_MS] = f"{outcome.request_ms:.2f}"
@@ -136,28 +177,36 @@ class PlanningSession:
             PlanKeys.ATTRIBUTION: self.planner.guidance.attribution if plan.attribution is not None else unavailable,
             PlanKeys.LATENCY_MS: f"{plan.timings.get('total_ms', float('nan')):.2f}",
             PlanKeys.REQUEST_LATENCY_MS: f"{outcome.request_ms:.2f}",
+            PlanKeys.ATTEMPTS: outcome.attempts,
             PlanKeys.MAP_WALL_CROSSINGS: int(np.sum(plan.infeasible)) if plan.infeasible is not None else unavailable,
         }
+        warning = "; ".join(outcome.warnings)
         gap = plan.predicted_gap
         if gap is None:
             values[PlanKeys.PREDICTED_GAP] = unavailable
             values[PlanKeys.ARTIFACT_FLAG] = unavailable
+            if warning:
+                return Assessment("WARN", f"plan ready; {warning}", values)
             return Assessment("OK", f"plan ready; restoration gap {unavailable}", values)
-        flagged = bool(gap > b)
+        flagged = not gap <= b           # a NaN gap is never below the threshold
         values[PlanKeys.PREDICTED_GAP] = f"{gap:.{GAP_DECIMALS}f}"
         values[PlanKeys.ARTIFACT_FLAG] = str(flagged).lower()
-        if flagged:
-            return Assessment("WARN", f"predicted restoration gap {gap:.3f} > threshold {b:g}: "
-                                      f"the plan may be infeasible", values)
+        if flagged or warning:
+            why = f"predicted restoration gap {gap:.3f} > threshold {b:g}: the plan may be infeasible" if flagged else ""
+            return Assessment("WARN", "; ".join(w for w in (why, warning) if w), values)
         return Assessment("OK", f"plan ready; predicted restoration gap {gap:.3f} <= threshold "
                                 f"{b:g}", values)
+
+
+def result_values(code: int) -> dict:
+    return {PlanKeys.CODE: int(code), PlanKeys.RESULT: RESULT_NAMES.get(int(code), "UNKNOWN")}
 
 
 def _check_frame(what: str, frame: str, expected: str) -> None:
     # No TF lookups here: a pose in another frame cannot be transformed, so it is refused.
     if frame != expected:
-        raise PlanningInputError(f"{what} is in frame {frame!r}, the planner plans in {expected!r} "
-                                 f"(no TF transform is applied)")
+        raise PlanningInputError(f"{what} is in frame {clip(repr(frame))}, the planner plans in {expected!r} "
+                                 f"(no TF transform is applied)", "TF_ERROR")
 
 
 def _fmt(values) -> str:

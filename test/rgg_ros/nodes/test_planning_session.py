@@ -87,3 +87,37 @@ def test_ranking_sessions_plan_with_eight_candidates_by_default(tiny_bundle_with
     assert outcome.ok and outcome.plan.method == method
     assert outcome.plan.timings["n_samples"] == 8 and outcome.plan.predicted_gap is not None
     assert s.assess(outcome).values[PlanKeys.METHOD] == method
+
+
+def test_a_plan_with_nan_is_never_served(diffuser, monkeypatch):
+    from rgg_ros.interface.topics import PlanResultCode
+
+    real = diffuser.planner.plan
+
+    def nan_plan(*a, **kw):
+        plan = real(*a, **kw)
+        plan.waypoints[3, 0] = np.nan
+        return plan
+    monkeypatch.setattr(diffuser.planner, "plan", nan_plan)
+    outcome = diffuser.solve(request(), RuntimeSettings())
+    assert not outcome.ok and outcome.code == PlanResultCode.NO_VALID_PATH and "NaN" in outcome.error
+
+
+def test_a_start_state_older_than_max_state_age_is_refused_or_warned(diffuser):
+    from rgg_ros.interface.topics import PlanResultCode
+
+    states = LatestState()
+    states.update(StampedState(START, "map", 1_000_000_000, "odom"))
+    goal = request(start=None, goal_stamp_ns=0)
+    stale = diffuser.solve(goal, RuntimeSettings(max_state_age_s=1.0), states, now_ns=5_000_000_000)
+    assert not stale.ok and stale.code == PlanResultCode.STALE_START and "4.000 s old" in stale.error
+    warned = diffuser.solve(goal, RuntimeSettings(max_state_age_s=1.0, on_stale_start="warn"), states,
+                            now_ns=5_000_000_000)
+    assert warned.ok and diffuser.assess(warned).level == "WARN"
+    fresh = diffuser.solve(goal, RuntimeSettings(max_state_age_s=10.0), states, now_ns=5_000_000_000)
+    assert fresh.ok and diffuser.assess(fresh).level == "OK"
+
+
+def test_an_unbounded_frame_id_is_clipped_in_the_reason(diffuser):
+    outcome = diffuser.solve(request(goal_frame="x" * 100_000), RuntimeSettings())
+    assert not outcome.ok and len(outcome.error) < 400 and "100002 chars" in outcome.error

@@ -32,11 +32,12 @@ def test_the_closed_loop_reaches_the_goal_in_umaze_within_the_episode(tmp_path):
     assert episode["steps"] == 300 and episode["plans_adopted"] == 1   # the whole episode, one plan at t = 0
 
     # Over ROS the episode is exactly the paper's protocol on the same plan, computed here.
-    from rgg_ros.methods import make_planner, sampler_config
+    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_config import PlannerConfig, SamplerConfig
     from sim_bridge.envs.maze2d import Maze2DEnv
     from sim_bridge.plan_follower import episode_start_goal
 
-    planner = make_planner(SHIPPED, "diffuser", sampler_config(cfg.sampler, cfg.n_steps))
+    planner = make_planner(SHIPPED, PlannerConfig(method="diffuser", sampler=SamplerConfig(cfg.sampler, cfg.n_steps)))
     env = Maze2DEnv("maze2d-umaze")
     start, goal = episode_start_goal(env.sample_start_goal, SEED, episode=0)
     np.testing.assert_allclose(episode["start"], start, atol=1e-6)
