@@ -161,7 +161,7 @@ def run(args) -> int:
     _check_common(args)
     if args.env == POLICY_TARGET:
         return _run_policy(args)
-    if args.env.startswith("maze2d-") or args.env.startswith("maze2d"):
+    if args.env.startswith("maze2d"):
         return _run_maze(args)
     from sim_bridge.data.locomotion_datasets import is_locomotion_dataset
 

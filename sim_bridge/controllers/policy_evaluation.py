@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.envs.locomotion import LocomotionEnv, normalized_score
+from sim_bridge.envs.locomotion import LocomotionEnv, locomotion_spec, normalized_score
 
 
 @dataclass
@@ -30,13 +30,9 @@ class PolicyEvaluation:
 
     @property
     def score_se(self) -> float:
-        return 100.0 * self.return_se / (self._spec_range())
-
-    def _spec_range(self) -> float:
-        from sim_bridge.envs.locomotion import locomotion_spec
-
+        """The score is affine in the return, so its standard error is the return's, rescaled."""
         spec = locomotion_spec(self.env)
-        return spec.expert_return - spec.random_return
+        return 100.0 * self.return_se / (spec.expert_return - spec.random_return)
 
     def to_json(self) -> dict:
         return {"env": self.env, "seeds": self.seeds, "returns": [round(r, 3) for r in self.returns],
