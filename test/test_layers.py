@@ -7,7 +7,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CORE = ["rgg_ros/diffusion", "rgg_ros/guidance", "rgg_ros/methods", "rgg_ros/planner.py", "rgg_ros/planner_config.py",
         "rgg_ros/bundle.py", "rgg_ros/rejection.py", "rgg_ros/diffuser_model.py", "rgg_ros/model_config.py"]
 # Take a domain; never a map or a simulator
-DOMAIN_USERS = CORE + ["rgg_ros/evaluation/episodes.py", "rgg_ros/nodes", "rgg_ros/interface"]
+DOMAIN_USERS = CORE + ["rgg_ros/evaluation/episodes.py", "rgg_ros/nodes", "rgg_ros/interface", "rgg_ros/harness",
+                       "rgg_ros/cli/demo_cmd.py"]
 
 
 def imports(path: Path) -> set[str]:

@@ -18,13 +18,13 @@ from nav_msgs.msg import Odometry, Path as PathMsg
 from nav_msgs.srv import GetPlan
 from rclpy.node import Node
 
+from rgg_ros.domains import domain_for
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
 from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.harness.ros_context import spinning_context
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
-from sim_bridge.envs.geometry import MazeGeometry
 from sim_bridge.nodes.conversions import goal_msg, odometry_msg
 
 BENCH_DOMAIN_ID = 78
@@ -108,15 +108,9 @@ class BenchClient(Node):
 
 
 def request_pairs(env: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Start (at rest) and goal at the centres of two different random open cells."""
-    g = MazeGeometry(env)
-    rng = np.random.default_rng(seed)
-    pairs = []
-    for _ in range(n):
-        a, b = rng.choice(len(g.open_cells), size=2, replace=False)
-        pairs.append((np.concatenate([g.cell_to_world(g.open_cells[a]), [0.0, 0.0]]),
-                      g.cell_to_world(g.open_cells[b])))
-    return pairs
+    """Starts and goals of the domain's own episodes with random goals (Multi2D in Maze2D)."""
+    tasks = domain_for(env).episode_tasks(seed, n, multi_task=True)
+    return [(np.asarray(t.start, dtype=np.float64), np.asarray(t.goal, dtype=np.float64)[:2]) for t in tasks]
 
 
 def bench_node(env: str, planner_params: dict, repeats: int, warmup: int, domain_id: int, log_dir: Path,
