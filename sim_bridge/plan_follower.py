@@ -20,6 +20,54 @@ import numpy as np
 from sim_bridge.controllers.waypoint_tracking import diffuser_action, waypoint_at
 
 NS_PER_S = 1_000_000_000
+# A received plan may cover at most this many episodes' worth of steps: room for a planner whose
+# horizon outlasts the episode, while a plan of millions of points (or one whose stamps span
+# years, which resampling per step would turn into as many waypoints) is refused, not followed.
+MAX_PLAN_EPISODES = 2
+
+
+IGNORED = "ignored"   # how ``offer`` begins its answer for a plan it does not take
+
+
+class InvalidPlan(ValueError):
+    """A received plan the follower must not take (the message says why)."""
+
+
+@dataclass(frozen=True)
+class PlanLimits:
+    """What a received plan must satisfy: its frame, at most ``max_points`` points spanning at most
+    ``max_span_ns``."""
+
+    frame_id: str
+    max_points: int
+    max_span_ns: int
+
+    @classmethod
+    def for_episode(cls, frame_id: str, episode_steps: int, dt: float) -> "PlanLimits":
+        steps = MAX_PLAN_EPISODES * int(episode_steps)
+        return cls(frame_id, steps + 1, int(round(steps * float(dt) * NS_PER_S)))
+
+
+def check_plan(plan: "TimedPlan", limits: PlanLimits) -> None:
+    """Raise InvalidPlan naming the first problem of a non-empty plan: too many points, values that
+    are not finite, stamps that do not increase strictly or span more than the limit."""
+    n = len(plan.xy)
+    if n > limits.max_points:
+        raise InvalidPlan(f"{n} points, more than {limits.max_points} ({MAX_PLAN_EPISODES} episodes of steps)")
+    if plan.xy.shape != (n, 2) or (plan.velocities is not None and plan.velocities.shape != (n, 2)):
+        raise InvalidPlan("positions and velocities must be one (x, y) pair per point")
+    if not np.isfinite(plan.xy).all():
+        raise InvalidPlan("a position is NaN or inf")
+    if plan.velocities is not None and not np.isfinite(plan.velocities).all():
+        raise InvalidPlan("a velocity is NaN or inf")
+    times = np.asarray(plan.times_ns, dtype=np.int64)
+    if times.shape != (n,):
+        raise InvalidPlan("one stamp per point is required")
+    if n > 1 and np.any(np.diff(times) <= 0):
+        raise InvalidPlan("point stamps must increase strictly")
+    if n and int(times[-1]) - int(times[0]) > limits.max_span_ns:
+        raise InvalidPlan(f"points span {(int(times[-1]) - int(times[0])) / NS_PER_S:.6g} s, more than "
+                          f"{limits.max_span_ns / NS_PER_S:g} s ({MAX_PLAN_EPISODES} episodes)")
 
 
 @dataclass(frozen=True)
@@ -100,7 +148,7 @@ class PlanFollower:
                 return "empty plan: holding position"
             step = self._step_of_stamp.get(int(plan.start_stamp_ns))
             if step is None:
-                return "ignored: the plan starts from a state this episode did not publish (stale or foreign)"
+                return f"{IGNORED}: the plan starts from a state this episode did not publish (stale or foreign)"
             self._waypoints = waypoints_from_timed_poses(plan.times_ns, plan.xy, self.dt, plan.velocities)
             self._start_step = step
             self.plans_adopted += 1

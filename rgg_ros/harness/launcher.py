@@ -34,8 +34,9 @@ def ros_environment(domain_id: int, base: dict | None = None) -> dict:
     return env
 
 
-def ros_args(params: dict) -> list[str]:
-    """``--ros-args -p k:=v ...``; floats keep a decimal point so ROS types them as doubles."""
+def ros_args(params: dict, remaps: dict | None = None) -> list[str]:
+    """``--ros-args -p k:=v ... -r from:=to ...``; floats keep a decimal point so ROS types them as
+    doubles. ``remaps`` renames topics, or puts the node in a namespace (``{"__ns": "/sim"}``)."""
     out = ["--ros-args"]
     for key, value in params.items():
         if isinstance(value, bool):
@@ -45,6 +46,8 @@ def ros_args(params: dict) -> list[str]:
         else:
             text = str(value)
         out += ["-p", f"{key}:={text}"]
+    for source, target in (remaps or {}).items():
+        out += ["-r", f"{source}:={target}"]
     return out
 
 
@@ -66,6 +69,7 @@ class NodeProcess:
     domain_id: int
     log_path: Path
     env: dict | None = None
+    remaps: dict = field(default_factory=dict)
     proc: subprocess.Popen | None = field(default=None, repr=False)
 
     def start(self) -> "NodeProcess":
@@ -73,7 +77,7 @@ class NodeProcess:
         log = open(self.log_path, "wb")
         try:
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", self.module, *ros_args(self.params)],
+                [sys.executable, "-m", self.module, *ros_args(self.params, self.remaps)],
                 env=ros_environment(self.domain_id, self.env), stdout=log, stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL, start_new_session=True,
                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)

@@ -104,6 +104,17 @@ def level_name(level) -> str:
 PLAN_STATUS_NAME = "planner_node: plan"
 PLANNER_STATUS_NAME = "planner_node: lifecycle"
 EPISODE_STATUS_NAME = "sim_bridge_node: episode"
+# One status per plan the simulator received: adopted / holding (OK), ignored (WARN), refused (ERROR).
+FOLLOW_STATUS_NAME = "sim_bridge_node: plan"
+
+
+class FollowKeys:
+    """Values of the simulator's per-plan status."""
+
+    TOPIC = "topic"
+    PLAN_STAMP = "plan_stamp"          # the plan's header stamp, ns (names the state it starts from)
+    POINTS = "points"
+    OUTCOME = "outcome"                # what the follower did, or why the plan was refused
 
 # What `rgg demo` records, and how often: odometry arrives every simulator step (800 per
 # Maze2D-Large episode), so only every ODOM_RECORD_EVERY-th message goes into the bag.

@@ -34,7 +34,8 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 from sim_bridge.nodes import conversions as cv
-from sim_bridge.plan_follower import EpisodeResult, EpisodeScore, PlanFollower, episode_start_goal
+from sim_bridge.plan_follower import (IGNORED, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
+                                      episode_start_goal)
 
 IDLE_POLL_S = 0.1               # how often an idle simulator thread checks for reset or shutdown
 THREAD_JOIN_TIMEOUT_S = 5.0
@@ -55,6 +56,7 @@ class SimBridgeNode(Node):
         from sim_bridge.envs.maze2d import Maze2DEnv  # MuJoCo: imported once the settings are known good
         self.env = Maze2DEnv(self.config.env, multi_task=self.config.multi_task)
         self.follower = PlanFollower(self.env.dt)
+        self._limits = PlanLimits.for_episode(self.config.frame_id, self.env.episode_steps, self.env.dt)
 
         self._odom_pub = self.create_publisher(Odometry, itf.ODOM.name, qos_profile(itf.ODOM))
         self._goal_pub = self.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
@@ -87,12 +89,26 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ callbacks (executor thread)
     def _on_plan(self, msg: Path) -> None:
-        what = self.follower.offer(cv.timed_plan(msg))
-        self.get_logger().info(f"plan with {len(msg.poses)} poses: {what}")
+        self._follow(itf.PLAN.name, msg, len(msg.poses), cv.timed_plan)
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        what = self.follower.offer(cv.timed_trajectory(msg))
-        self.get_logger().info(f"plan_trajectory with {len(msg.points)} points: {what}")
+        self._follow(itf.PLAN_TRAJECTORY.name, msg, len(msg.points), cv.timed_trajectory)
+
+    def _follow(self, topic: str, msg, points: int, to_plan) -> None:
+        """Check a received plan, hand it to the follower, and say what became of it on /diagnostics.
+        A plan that fails the checks is refused (ERROR) and the episode goes on as before."""
+        try:
+            outcome = self.follower.offer(to_plan(msg, self._limits))
+            level = "WARN" if outcome.startswith(IGNORED) else "OK"
+        except InvalidPlan as e:
+            outcome, level = f"refused: {e}", "ERROR"
+        stamp = cv.stamp_to_ns(msg.header.stamp)
+        text = f"{topic} with {points} points: {outcome}"
+        (self.get_logger().error if level == "ERROR" else self.get_logger().info)(text)
+        values = {itf.FollowKeys.TOPIC: topic, itf.FollowKeys.PLAN_STAMP: stamp, itf.FollowKeys.POINTS: points,
+                  itf.FollowKeys.OUTCOME: outcome}
+        self._diagnostics.publish(cv.diagnostics_msg(itf.FOLLOW_STATUS_NAME, self.config.env, level, text, values,
+                                                     self._now_ns()))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._reset.set()
@@ -206,7 +222,7 @@ def main(args=None) -> int:
         node = SimBridgeNode()
         executor.add_node(node)
         node.start()
-        executor.spin()
+        spin_containing_errors(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as e:  # invalid parameters: one clear line, no traceback
@@ -219,6 +235,20 @@ def main(args=None) -> int:
         executor.shutdown()
         rclpy.try_shutdown()
     return 0
+
+
+def spin_containing_errors(executor, node: SimBridgeNode) -> None:
+    """Spin until shutdown. rclpy's executor re-raises a callback's exception from spin: log it
+    and go on, so one bad message never ends the simulation."""
+    while rclpy.ok():
+        try:
+            executor.spin()
+            return
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as e:
+            node.get_logger().error(f"a callback failed (the node keeps running): "
+                                    f"{itf.clip(f'{type(e).__name__}: {e}', 4 * itf.MAX_ECHO_CHARS)}")
 
 
 if __name__ == "__main__":
