@@ -19,6 +19,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry, Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -26,6 +27,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.qos import QoSProfile
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -34,9 +36,10 @@ from visualization_msgs.msg import MarkerArray
 from rgg_ros.methods import available_methods, make_planner
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
+from rgg_ros.nodes.lifecycle_guard import transition_refusal
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
-from rgg_ros.nodes.planner_parameters import PARAMETERS, planner_config, refusal, runtime_settings
+from rgg_ros.nodes.planner_parameters import PARAMETERS, coerce, planner_config, refusal, runtime_settings
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
 from rgg_ros.interface.qos import qos_profile, reader_profile
 
@@ -57,15 +60,24 @@ class PlannerNode(LifecycleNode):
     def __init__(self, **kwargs):
         super().__init__(itf.PLANNER_NODE_NAME, **kwargs)
         for p in PARAMETERS:
+            # Dynamically typed: a value of another type (at start-up or later) reaches our checks
+            # and is refused with a reason, instead of rclpy raising out of the constructor or the
+            # parameter service; an integer for a double is taken as that double.
             self.declare_parameter(p.name, p.default, ParameterDescriptor(
-                description=p.description, read_only=p.read_only,
+                description=f"{p.description} ({p.type_name})", read_only=p.read_only, dynamic_typing=True,
                 additional_constraints="read at configure" if p.configure_time else "read for every plan"))
+        self.add_pre_set_parameters_callback(self._as_declared_types)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._guard_change_state()
+        self._locked = self._values()["lock_parameters"] is True
         # A plain publisher, not a lifecycle one: configure failures must be reported too.
         self._diagnostics = self.create_publisher(DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
         self._results = self.create_publisher(DiagnosticStatus, itf.PLAN_RESULT.name, qos_profile(itf.PLAN_RESULT))
-        threads = self.get_parameter("torch_threads").value
-        if threads:
+        threads = self._values()["torch_threads"]
+        if reason := refusal("torch_threads", threads, configured=False):
+            # Reported again (and configure refused) by on_configure's start-up check.
+            self.get_logger().error(f"invalid parameters: {reason}; torch keeps its default threads")
+        elif threads:
             import torch
 
             torch.set_num_threads(threads)
@@ -84,18 +96,46 @@ class PlannerNode(LifecycleNode):
 
     # ------------------------------------------------------------------ parameters
     def _values(self) -> dict:
-        return {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
+        return {p.name: coerce(p.name, self.get_parameter(p.name).value) for p in PARAMETERS}
+
+    @staticmethod
+    def _as_declared_types(params: list[Parameter]) -> list[Parameter]:
+        """Before a set: an integer given for a double parameter is stored as that double."""
+        return [Parameter(p.name, value=coerce(p.name, p.value)) if p.type_ == Parameter.Type.INTEGER else p
+                for p in params]
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         configured = self._session is not None
         for p in params:
-            reason = refusal(p.name, p.value, configured)
+            reason = refusal(p.name, p.value, configured, locked=self._locked)
             if reason:
                 self.get_logger().warning(f"parameter refused: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ lifecycle
+    def _guard_change_state(self) -> None:
+        """Answer every change_state request: rclpy's handler raises for a transition the current
+        state lacks, which leaves the caller without a response."""
+        service = self._service_change_state
+        take_transition = service.callback
+
+        def on_change_state(request: ChangeState.Request, response: ChangeState.Response):
+            _, state = self._state_machine.current_state
+            available = [(t[0], t[1]) for t in self._state_machine.available_transitions]
+            reason = transition_refusal(request.transition.id, request.transition.label, state, available)
+            if reason is None:
+                try:
+                    return take_transition(request, response)
+                except Exception as e:   # the state machine refused after all: still answer
+                    reason = f"transition failed in state {state}: {type(e).__name__}: {e}"
+            response.success = False
+            self.get_logger().warning(f"change_state refused: {reason}")
+            self.report_error(f"change_state refused: {reason}")
+            return response
+
+        service.callback = on_change_state
+
     def autostart(self) -> bool:
         if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             return False

@@ -4,6 +4,11 @@ Plain python (no rclpy), so the checks are unit-tested without a node. Configure
 parameters choose and load the planner; the node refuses to change them while configured
 (deactivate and clean up first), rather than accept a value it would silently not use.
 Per-plan parameters are read for every plan and may change while active.
+
+Types are checked here too, not by rclpy: the node declares its parameters dynamically typed,
+so a value of another type reaches ``refusal`` (at start-up and at runtime alike) and is refused
+with our reason, and an integer where a double is expected (``-p alpha:=1``) is accepted as that
+double (``coerce``) instead of ending the node.
 """
 from __future__ import annotations
 
@@ -14,6 +19,7 @@ from typing import Any, Callable
 from rgg_ros.methods.registry import SERVED
 from rgg_ros.planner_config import (ATTRIBUTIONS, MAX_CANDIDATES, MAX_REPLANS, ON_REJECTION, SAMPLERS,
                                     PlannerConfig)
+from rgg_ros.interface.topics import clip
 from rgg_ros.nodes.planning_session import RuntimeSettings
 
 DEFAULT_BUNDLE = "maze2d-large"
@@ -59,6 +65,38 @@ class PlannerParameter:
     check: Check | None = None
     read_only: bool = False      # read once at start-up
 
+    @property
+    def type_name(self) -> str:
+        return TYPE_NAMES[type(self.default)]
+
+
+# ROS parameter type names (as `ros2 param describe` prints them), by the default's python type.
+TYPE_NAMES = {bool: "bool", int: "integer", float: "double", str: "string"}
+
+
+def type_refusal(spec: PlannerParameter, value) -> str | None:
+    """Why ``value`` has the wrong type for ``spec`` (None if it fits). bool is an int subclass in
+    python, so it is told apart first; an integer fits a double."""
+    expected = type(spec.default)
+    if isinstance(value, bool) or expected is bool:
+        fits = isinstance(value, bool) and expected is bool
+    elif expected is float:
+        fits = isinstance(value, (int, float))
+    else:
+        fits = isinstance(value, expected)
+    if fits:
+        return None
+    got = "not set" if value is None else TYPE_NAMES.get(type(value), type(value).__name__)
+    return f"must be of type {spec.type_name}, got {got} {clip(repr(value))}"
+
+
+def coerce(name: str, value):
+    """The value as the parameter's type: an integer given for a double becomes that double."""
+    spec = BY_NAME.get(name)
+    if spec is not None and type(spec.default) is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
 
 PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("bundle", DEFAULT_BUNDLE, "shipped bundle name (maze2d-large, ...) or bundle folder path",
@@ -101,17 +139,25 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      _int_range(0, MAX_TORCH_THREADS), read_only=True),
     PlannerParameter("autostart", True, "configure and activate at start-up (no lifecycle manager needed)",
                      False, read_only=True),
+    PlannerParameter("lock_parameters", False, "refuse set_parameters of every configure-time parameter "
+                     "(bundle, method, ...) in any lifecycle state: only start-up values are ever loaded",
+                     False, read_only=True),
 )
 BY_NAME = {p.name: p for p in PARAMETERS}
 
 
-def refusal(name: str, value, configured: bool) -> str | None:
-    """Why setting ``name`` to ``value`` is refused now, or None if it is accepted."""
+def refusal(name: str, value, configured: bool, locked: bool = False) -> str | None:
+    """Why setting ``name`` to ``value`` is refused now, or None if it is accepted. ``locked``
+    (lock_parameters): configure-time parameters are refused from set_parameters in any state."""
     spec = BY_NAME.get(name)
     if spec is None:
         return None  # not ours (e.g. use_sim_time): rclpy handles it
-    if spec.check and (reason := spec.check(value)):
+    if reason := type_refusal(spec, value):
         return f"{name} {reason}"
+    if spec.check and (reason := spec.check(coerce(name, value))):
+        return f"{name} {reason}"
+    if spec.configure_time and locked:
+        return f"{name} is locked (lock_parameters): it is only read from the start-up parameters"
     if spec.configure_time and configured:
         return (f"{name} is read when the node is configured; deactivate and clean up the node, "
                 f"set it, then configure again")

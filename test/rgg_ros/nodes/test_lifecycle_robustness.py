@@ -1,6 +1,7 @@
 """planner_node in its own process survives what a lifecycle client may do to it."""
 import threading
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.srv import GetPlan
@@ -9,13 +10,14 @@ from rclpy.qos import QoSProfile
 
 from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.harness.ros_context import spinning_context
-from rgg_ros.harness.ros_waits import call_service, wait_until_active
+from rgg_ros.harness.ros_waits import call_service, lifecycle_state, wait_until_active
 from rgg_ros.interface import topics as itf
 from sim_bridge.nodes.conversions import goal_msg
 
 INVALID_TRANSITION_DOMAIN, DEACTIVATE_DOMAIN = 182, 183
 FAST = {"sampler": "ddim", "n_steps": 2}
-STARTUP_S, CALL_S, NO_ANSWER_S = 60.0, 30.0, 3.0
+# A refused transition is answered at once; PROMPT_S leaves room for a loaded machine.
+STARTUP_S, CALL_S, PROMPT_S = 60.0, 30.0, 3.0
 IN_FLIGHT = 20
 UNKNOWN_TRANSITION = 250
 
@@ -24,25 +26,37 @@ def get_plan(stamp=0):
     return GetPlan.Request(start=goal_msg((-1.0, -1.0), stamp, "map"), goal=goal_msg((1.0, 1.0), stamp, "map"))
 
 
-def change_state(node, transition_id, timeout_s):
+def change_state(node, transition, timeout_s):
+    """``transition``: an id, or a Transition (for a label)."""
     client = node.create_client(ChangeState, f"/{itf.PLANNER_NODE_NAME}/change_state")
     assert client.wait_for_service(timeout_sec=CALL_S)
-    return call_service(client, ChangeState.Request(transition=Transition(id=transition_id)), timeout_s)
+    if isinstance(transition, int):
+        transition = Transition(id=transition)
+    return call_service(client, ChangeState.Request(transition=transition), timeout_s)
 
 
-def test_invalid_transitions_are_contained_and_the_node_keeps_serving(tiny_bundle, tmp_path):
+def test_an_invalid_transition_is_refused_at_once_reported_and_the_node_keeps_serving(tiny_bundle, tmp_path, inbox):
     planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, {"bundle": str(tiny_bundle), **FAST},
                           INVALID_TRANSITION_DOMAIN, tmp_path / "planner_node.log")
+    invalid = (Transition.TRANSITION_ACTIVATE, Transition.TRANSITION_CONFIGURE, UNKNOWN_TRANSITION,
+               Transition(label="fly"))
     with spinning_context(INVALID_TRANSITION_DOMAIN) as ros, planner:
         client = ros.add(create_node("lifecycle_client", context=ros.context))
+        diagnostics = inbox(client, itf.DIAGNOSTICS)
         assert wait_until_active(client, itf.PLANNER_NODE_NAME, STARTUP_S, alive=lambda: planner.running), planner.log_tail()
-        for transition in (Transition.TRANSITION_ACTIVATE, UNKNOWN_TRANSITION):   # activate while active
-            change_state(client, transition, NO_ANSWER_S)
-            assert planner.running, planner.log_tail()
+        for transition in invalid:   # none of them exists in state active
+            response = change_state(client, transition, PROMPT_S)
+            assert response is not None, f"no answer to {transition}\n{planner.log_tail()}"
+            assert not response.success and planner.running, planner.log_tail()
+        assert lifecycle_state(client, itf.PLANNER_NODE_NAME) == "active"
+        refused = lambda msgs: [s for m in msgs for s in m.status
+                                if s.name == itf.PLANNER_STATUS_NAME and "change_state refused" in s.message]
+        statuses = refused(diagnostics.wait(lambda msgs: len(refused(msgs)) == len(invalid), CALL_S))
+        assert all(s.level == DiagnosticStatus.ERROR for s in statuses)
+        assert "not available in state active (available: deactivate (4), shutdown (7))" in statuses[0].message
         plans = client.create_client(GetPlan, itf.GET_PLAN_SERVICE)
         assert plans.wait_for_service(timeout_sec=CALL_S)
         assert call_service(plans, get_plan(), CALL_S).plan.poses
-    assert "callback failed" in planner.log_tail(100)
 
 
 def test_deactivate_while_calls_are_in_flight_answers_them_all(tiny_bundle, tmp_path):

@@ -36,3 +36,47 @@ def test_defaults_pass_their_own_checks_and_build_typed_settings():
     assert cfg.guidance.lambda_ == BY_NAME["lambda"].default and cfg.guidance.attribution == "gradcam"
     assert cfg == type(cfg)()   # the node's defaults are PlannerConfig's
     assert runtime_settings(defaults).frame_id == "map"
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("n_samples", "eight", "n_samples must be of type integer, got string 'eight'"),
+    ("n_samples", 2.0, "n_samples must be of type integer, got double 2.0"),
+    ("seed", True, "seed must be of type integer, got bool True"),
+    ("alpha", "1", "alpha must be of type double, got string"),
+    ("alpha", False, "alpha must be of type double, got bool"),
+    ("frame_id", 7, "frame_id must be of type string, got integer 7"),
+    ("autostart", 1, "autostart must be of type bool, got integer 1"),
+    ("bundle", None, "bundle must be of type string, got not set"),
+    ("method", [1, 2], "method must be of type string, got list"),
+])
+def test_a_value_of_another_type_is_refused_naming_both_types(name, value, message):
+    assert message in refusal(name, value, configured=False)
+
+
+def test_an_integer_for_a_double_is_accepted_as_that_double():
+    from rgg_ros.nodes.planner_parameters import coerce
+
+    assert refusal("alpha", 1, configured=False) is None and refusal("gap_threshold", 2, configured=True) is None
+    assert coerce("alpha", 1) == 1.0 and isinstance(coerce("alpha", 1), float)
+    assert coerce("n_samples", 3) == 3 and isinstance(coerce("n_samples", 3), int)
+    assert coerce("autostart", True) is True
+    assert "must be a finite number >= 0, got -1.0" in refusal("alpha", -1, configured=False)
+
+
+def test_locked_configure_time_parameters_are_refused_in_every_state():
+    assert "locked" in refusal("bundle", "/tmp/elsewhere", configured=False, locked=True)
+    assert "locked" in refusal("method", "rgg", configured=True, locked=True)
+    assert refusal("gap_threshold", 1.0, configured=True, locked=True) is None   # per-plan: still settable
+
+
+def test_a_transition_the_state_lacks_is_refused_naming_the_available_ones():
+    from rgg_ros.nodes.lifecycle_guard import transition_refusal
+
+    available = [(4, "deactivate"), (7, "shutdown")]
+    assert transition_refusal(4, "", "active", available) is None
+    assert transition_refusal(0, "shutdown", "active", available) is None   # a label wins, as in rclpy
+    assert "id 3 is not available in state active (available: deactivate (4), shutdown (7))" in \
+        transition_refusal(3, "", "active", available)
+    assert "'fly' is not available" in transition_refusal(4, "fly", "active", available)
+    assert "available: none" in transition_refusal(1, "", "finalized", [])
+    assert len(transition_refusal(1, "x" * 10_000, "active", available)) < 500
