@@ -91,8 +91,8 @@ class Planner:
         return self.selection.guide
 
     @property
-    def n_candidates(self) -> int:
-        return candidates_for(self.method, self.planner_config.selection.n_candidates)
+    def n_samples(self) -> int:
+        return candidates_for(self.method, self.planner_config.selection.n_samples)
 
     @property
     def gap_threshold(self) -> float:
@@ -142,7 +142,7 @@ class Planner:
         """One plan per (start, goal) pair, chosen among ``n_samples`` candidates each (default:
         the configured count, else the method's)."""
         t0 = time.perf_counter()
-        n_samples = n_samples or self.n_candidates
+        n_samples = n_samples or self.n_samples
         starts = np.stack([self.check_start(s) for s in np.atleast_2d(starts)])
         goals = np.stack([self.check_goal(g) for g in np.atleast_2d(goals)])
         if len(starts) != len(goals):

@@ -27,7 +27,7 @@ TV_KNOTS = ("all", "free")
 # through the denoiser's estimate of the clean plan (a named deviation, RGG only).
 GRAD_AT = ("noisy", "denoised")
 ON_REJECTION = ("warn", "refuse")   # after max_replans: serve the best plan with WARN, or none
-MAX_CANDIDATES = 64                 # the largest candidate batch the references use (locomotion)
+MAX_SAMPLES = 64                 # the largest candidate batch the references use (locomotion)
 MAX_REPLANS = 16
 # DDIM in 8 steps: the same Maze2D-Large score as DDPM over all 64 steps at a tenth of the time
 DEFAULT_DDIM_STEPS = 8
@@ -103,13 +103,13 @@ class GuidanceConfig:
 class SelectionConfig:
     """How many candidates are drawn, and what happens to a plan whose gap is above b."""
 
-    n_candidates: int = 0        # 0: the method's default (registry)
+    n_samples: int = 0        # 0: the method's default (registry)
     gap_threshold: float = 0.0   # b; 0: the gap bundle's calibrated b, else FALLBACK_GAP_THRESHOLD
     max_replans: int = 0         # resample up to this many times while the gap exceeds b
     on_rejection: str = "warn"   # after the last replan: "warn" serves the best plan, "refuse" none
 
     def __post_init__(self):
-        _int_in("n_candidates", self.n_candidates, 0, MAX_CANDIDATES)
+        _int_in("n_samples", self.n_samples, 0, MAX_SAMPLES)
         _finite_at_least("gap_threshold", self.gap_threshold)
         _int_in("max_replans", self.max_replans, 0, MAX_REPLANS)
         _one_of("on_rejection", self.on_rejection, ON_REJECTION)

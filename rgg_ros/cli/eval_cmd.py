@@ -66,7 +66,7 @@ def run(args) -> int:
 
     torch.set_num_threads(args.threads)
     planner = make_planner(args)
-    n_samples = planner.n_candidates
+    n_samples = planner.n_samples
     cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
                      strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=n_samples)
     results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=8)

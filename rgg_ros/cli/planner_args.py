@@ -24,7 +24,7 @@ FLAGS = {
     "--grad-at": ("grad_at", str, GRAD_AT, "RGG: G at the noisy plan (paper) or at the denoiser's x0 estimate"),
     "--t-stopgrad": ("t_stopgrad", int, None, f"no guidance at diffusion steps below this (default "
                                               f"{_D.guidance.t_stopgrad}; e.g. 40 with DDIM-8: steps 63, 54, 45)"),
-    "--n-samples": ("n_candidates", int, None, "candidates per plan (default: the method's, 1 for diffuser, 8 else)"),
+    "--n-samples": ("n_samples", int, None, "candidates per plan (default: the method's, 1 for diffuser, 8 else)"),
     "--gap-threshold": ("gap_threshold", float, None, "b on the plan's gap (default: the gap bundle's calibrated b)"),
     "--max-replans": ("max_replans", int, None, "draw a plan again up to this many times while its gap exceeds b "
                                                 f"(default {_D.selection.max_replans}: off)"),

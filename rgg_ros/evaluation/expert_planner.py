@@ -19,7 +19,7 @@ class ExpertPlanner:
     method = "expert"
     guide = None
     gap_bundle_id = None
-    n_candidates = 1
+    n_samples = 1
     gap_threshold = None
     planner_config = PlannerConfig(method="diffuser")   # no candidates, no replanning
 

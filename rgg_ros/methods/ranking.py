@@ -12,10 +12,10 @@ class RankingSelection(Selection):
         self.ranker = ranker
         self.measured = measured
 
-    def badness(self, x, n_candidates: int, scores: CandidateScores):
-        if n_candidates == 1:   # one candidate needs no ranking (for gap-rank it would cost a restoration)
+    def badness(self, x, n_samples: int, scores: CandidateScores):
+        if n_samples == 1:   # one candidate needs no ranking (for gap-rank it would cost a restoration)
             return None
-        return self.ranker.badness(x, n_candidates)
+        return self.ranker.badness(x, n_samples)
 
 
 def build(name: str, ctx: MethodContext) -> Selection:

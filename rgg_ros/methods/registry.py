@@ -62,6 +62,6 @@ def method_spec(name: str) -> MethodSpec:
         raise ValueError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}") from None
 
 
-def candidates_for(name: str, n_candidates: int) -> int:
-    """n_candidates, or the method's default when it is 0."""
-    return n_candidates or method_spec(name).default_candidates
+def candidates_for(name: str, n_samples: int) -> int:
+    """n_samples, or the method's default when it is 0."""
+    return n_samples or method_spec(name).default_candidates

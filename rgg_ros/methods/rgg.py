@@ -14,7 +14,7 @@ class RGGSelection(Selection):
         self.lambda_ = lambda_
         self.guidance = guidance
 
-    def badness(self, x, n_candidates: int, scores: CandidateScores) -> np.ndarray | None:
+    def badness(self, x, n_samples: int, scores: CandidateScores) -> np.ndarray | None:
         return scores.predicted_gaps
 
     def describe(self) -> dict:

@@ -43,7 +43,7 @@ class Selection:
     guide = None
     measured = False
 
-    def badness(self, x: torch.Tensor, n_candidates: int, scores: CandidateScores) -> np.ndarray | None:
+    def badness(self, x: torch.Tensor, n_samples: int, scores: CandidateScores) -> np.ndarray | None:
         return None
 
     def describe(self) -> dict:

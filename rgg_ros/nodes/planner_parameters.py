@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from rgg_ros.methods.registry import SERVED
-from rgg_ros.planner_config import (ATTRIBUTIONS, MAX_CANDIDATES, MAX_REPLANS, ON_REJECTION, SAMPLERS,
+from rgg_ros.planner_config import (ATTRIBUTIONS, MAX_SAMPLES, MAX_REPLANS, ON_REJECTION, SAMPLERS,
                                     PlannerConfig)
 from rgg_ros.interface.topics import clip
 from rgg_ros.nodes.planning_session import RuntimeSettings
@@ -115,8 +115,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      "lambda)", True, _non_negative),
     PlannerParameter("attribution", DEFAULTS.guidance.attribution, f"RGG+: attribution method: "
                      f"{', '.join(ATTRIBUTIONS)}", True, _one_of(ATTRIBUTIONS)),
-    PlannerParameter("n_samples", DEFAULTS.selection.n_candidates, f"samples per plan (0: the method's default; "
-                     f"at most {MAX_CANDIDATES})", False, _int_range(0, MAX_CANDIDATES)),
+    PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
+                     f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
                      _int_range(0, MAX_SEED)),
     PlannerParameter("frame_id", DEFAULT_FRAME, "frame of plans; goals and starts in another frame are refused",
@@ -168,7 +168,7 @@ def planner_config(values: dict) -> PlannerConfig:
     """The PlannerConfig of the node's parameters (ValueError naming a bad combination)."""
     return DEFAULTS.with_flat(method=values["method"], sampler=values["sampler"], n_steps=values["n_steps"],
                               alpha=values["alpha"], beta=values["beta"], lambda_=values["lambda"],
-                              attribution=values["attribution"], n_candidates=values["n_samples"],
+                              attribution=values["attribution"], n_samples=values["n_samples"],
                               gap_threshold=values["gap_threshold"])
 
 

@@ -19,7 +19,7 @@ def test_expert_plans_score_and_touch_no_wall():
 def test_rejection_draws_plans_above_b_again_and_reports_it(tiny_bundle_with_gap):
     def run(max_replans):
         cfg = PlannerConfig(method="rgg", sampler=SamplerConfig("ddim", 2),
-                            selection=SelectionConfig(n_candidates=2, gap_threshold=1e-9, max_replans=max_replans))
+                            selection=SelectionConfig(n_samples=2, gap_threshold=1e-9, max_replans=max_replans))
         planner = make_planner(tiny_bundle_with_gap, cfg)
         return evaluate(planner, EvalConfig("maze2d-umaze", episodes=3, seed=0, batch_size=3, n_samples=2),
                         progress=False)
