@@ -1,7 +1,7 @@
 """Train a Diffuser model on a Maze2D dataset and write its bundle.
 
 Diffuser's recipe (x0-prediction, cosine schedule, clipping, start/goal inpainting, Adam 2e-4,
-EMA 0.995) on goal-conditioned strided windows; see DESIGN.md for the sizes we chose and why.
+EMA 0.995) on goal-conditioned strided windows; docs/methods.md gives the sizes we chose and why.
 """
 from __future__ import annotations
 
