@@ -57,6 +57,33 @@ def cdr_header_stamp_ns(raw: bytes) -> int:
     return sec * NS_PER_S + nanosec
 
 
+def _cdr_order(raw: bytes) -> str:
+    return "<" if raw[1] == 1 else ">"
+
+
+def _cdr_after_string(raw: bytes, offset: int, order: str) -> int:
+    """Offset (from the data's start, after the encapsulation) just past the string at ``offset``,
+    aligned to 4 for what follows (every field that follows in our messages is 4-aligned)."""
+    (length,) = struct.unpack_from(order + "I", raw, 4 + offset)
+    return (offset + 4 + length + 3) & ~3
+
+
+def cdr_sequence_length(raw: bytes, strings_before: int = 0) -> int:
+    """The length of the first sequence after a std_msgs/Header, read from the serialized message
+    (nav_msgs/Path: its poses); ``strings_before``: 1 for MultiDOFJointTrajectory, whose points
+    come after the joint_names sequence of strings. A receiver bounds a plan with it before
+    deserializing: a plan of a million points takes seconds and gigabytes to turn into Python."""
+    order = _cdr_order(raw)
+    offset = _cdr_after_string(raw, 8, order)    # sec, nanosec, then the frame id
+    for _ in range(strings_before):
+        (count,) = struct.unpack_from(order + "I", raw, 4 + offset)
+        offset += 4
+        for _ in range(count):
+            offset = _cdr_after_string(raw, offset, order)
+    (length,) = struct.unpack_from(order + "I", raw, 4 + offset)
+    return length
+
+
 def header(frame_id: str, stamp_ns: int) -> Header:
     return Header(frame_id=frame_id, stamp=ns_to_stamp(stamp_ns))
 

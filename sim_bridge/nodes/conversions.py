@@ -7,8 +7,8 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
-from rgg_ros.interface.messages import (diagnostics_msg, header, path_times_ns, path_xy, stamp_to_ns,
-                                       trajectory_arrays)
+from rgg_ros.interface.messages import (cdr_header_stamp_ns, cdr_sequence_length, diagnostics_msg, header,
+                                       path_times_ns, path_xy, stamp_to_ns, trajectory_arrays)
 from rgg_ros.interface.topics import EPISODE_STATUS_NAME, clip
 from sim_bridge.plan_follower import MAX_PLAN_EPISODES, EpisodeResult, InvalidPlan, PlanLimits, TimedPlan, check_plan
 

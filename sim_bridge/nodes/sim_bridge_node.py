@@ -26,6 +26,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -34,7 +35,7 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 from sim_bridge.nodes import conversions as cv
-from sim_bridge.plan_follower import (IGNORED, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
+from sim_bridge.plan_follower import (IGNORED, MAX_PLAN_EPISODES, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
                                       episode_start_goal)
 
 IDLE_POLL_S = 0.1               # how often an idle simulator thread checks for reset or shutdown
@@ -62,11 +63,12 @@ class SimBridgeNode(Node):
         self._goal_pub = self.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
         self._episode_pub = self.create_publisher(String, itf.EPISODE.name, qos_profile(itf.EPISODE))
         self._diagnostics = self.create_publisher(DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
+        # Plans are taken serialized: their length is checked before they are turned into Python.
         if self.config.follow == itf.PLAN_TRAJECTORY.name:
             self.create_subscription(MultiDOFJointTrajectory, itf.PLAN_TRAJECTORY.name, self._on_trajectory,
-                                     reader_profile(itf.PLAN_TRAJECTORY))
+                                     reader_profile(itf.PLAN_TRAJECTORY), raw=True)
         else:
-            self.create_subscription(Path, itf.PLAN.name, self._on_plan, reader_profile(itf.PLAN))
+            self.create_subscription(Path, itf.PLAN.name, self._on_plan, reader_profile(itf.PLAN), raw=True)
         self.create_service(Trigger, itf.RESET_SERVICE, self._on_reset)
 
         self._stop = threading.Event()
@@ -88,23 +90,32 @@ class SimBridgeNode(Node):
         self.env.close()
 
     # ------------------------------------------------------------------ callbacks (executor thread)
-    def _on_plan(self, msg: Path) -> None:
-        self._follow(itf.PLAN.name, msg, len(msg.poses), cv.timed_plan)
+    def _on_plan(self, raw: bytes) -> None:
+        self._follow(itf.PLAN.name, raw, Path, cv.timed_plan, strings_before=0)
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        self._follow(itf.PLAN_TRAJECTORY.name, msg, len(msg.points), cv.timed_trajectory)
+    def _on_trajectory(self, raw: bytes) -> None:
+        # The points come after the joint_names (a sequence of strings).
+        self._follow(itf.PLAN_TRAJECTORY.name, raw, MultiDOFJointTrajectory, cv.timed_trajectory, strings_before=1)
 
-    def _follow(self, topic: str, msg, points: int, to_plan) -> None:
+    def _follow(self, topic: str, raw: bytes, msg_type, to_plan, strings_before: int) -> None:
         """Check a received plan, hand it to the follower, and say what became of it on /diagnostics.
         A plan that fails the checks is refused (ERROR) and the episode goes on as before."""
+        stamp = cv.cdr_header_stamp_ns(raw)
+        points = cv.cdr_sequence_length(raw, strings_before)
+        level = "ERROR"
         try:
-            outcome = self.follower.offer(to_plan(msg, self._limits))
+            if points > self._limits.max_points:   # refused before it costs any time or memory
+                raise InvalidPlan(f"{points} points, more than {self._limits.max_points} "
+                                  f"({MAX_PLAN_EPISODES} episodes of steps)")
+            outcome = self.follower.offer(to_plan(deserialize_message(raw, msg_type), self._limits))
             level = "WARN" if outcome.startswith(IGNORED) else "OK"
         except InvalidPlan as e:
-            outcome, level = f"refused: {e}", "ERROR"
-        stamp = cv.stamp_to_ns(msg.header.stamp)
+            outcome = f"refused: {e}"
         text = f"{topic} with {points} points: {outcome}"
-        (self.get_logger().error if level == "ERROR" else self.get_logger().info)(text)
+        if level == "ERROR":   # one logger call per severity: rclpy refuses a call site that changes it
+            self.get_logger().error(text)
+        else:
+            self.get_logger().info(text)
         values = {itf.FollowKeys.TOPIC: topic, itf.FollowKeys.PLAN_STAMP: stamp, itf.FollowKeys.POINTS: points,
                   itf.FollowKeys.OUTCOME: outcome}
         self._diagnostics.publish(cv.diagnostics_msg(itf.FOLLOW_STATUS_NAME, self.config.env, level, text, values,

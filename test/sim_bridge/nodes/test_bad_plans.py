@@ -63,7 +63,7 @@ def _trajectories():
     def huge(stamp):
         msg = plan_to_trajectory(_plan(2), "map", stamp, "base")
         msg.points = [msg.points[0]] * 100_000
-        return msg, "100000 points, more than"
+        return msg, "100000 points, more than"   # refused before it is deserialized
 
     def nan(stamp):
         msg = plan_to_trajectory(_plan(), "map", stamp, "base")
@@ -78,7 +78,12 @@ def _trajectories():
     def frame(stamp):
         return plan_to_trajectory(_plan(), "m" * 100_000, stamp, "base"), "plan in frame"
 
-    return no_transforms, huge, nan, years, frame
+    return empty, no_transforms, huge, nan, years, frame, empty
+
+
+def empty(stamp):
+    """The planner's 'no plan' answer: the simulator holds its position (OK), before and after refusals."""
+    return MultiDOFJointTrajectory(header=plan_to_trajectory(_plan(), "map", stamp, "base").header), None
 
 
 def _paths():
@@ -119,8 +124,11 @@ def test_bad_plans_are_refused_on_diagnostics_and_the_simulator_keeps_stepping(t
             publishers[(id(node), topic.name)].publish(msg)
             status = watchers[id(node)].status(stamp_to_ns(msg.header.stamp), ANSWER_S)
             assert status is not None, f"no answer to {make.__name__} on {topic.name}\n{node.log_tail()}"
-            assert status.level == DiagnosticStatus.ERROR, status.message
-            assert problem in status.message, status.message
+            if problem is None:
+                assert status.level == DiagnosticStatus.OK and "holding position" in status.message, status.message
+            else:
+                assert status.level == DiagnosticStatus.ERROR, status.message
+                assert problem in status.message, status.message
             assert node.running, node.log_tail()
         for node in nodes:   # still stepping: odometry keeps coming
             w = watchers[id(node)]
