@@ -6,6 +6,9 @@ and 8, for the shipped configuration and the paper's, with the ratio to the pape
 ``rgg bench node --env maze2d-large``: a planner_node in its own process; GetPlan round trip and
 goal_pose -> plan latency (median, p95), beside the planner's own latency for the same plans, so
 the ROS overhead is visible.
+
+``rgg bench fuzz``: seeded bad-but-legal inputs against planner_node and sim_bridge_node in their
+own processes (cases, answered, crashes, silent wrong plans, RSS); exits 1 on any failure.
 """
 from __future__ import annotations
 
@@ -31,10 +34,42 @@ def add_arguments(p) -> None:
     nd.add_argument("--warmup", type=int, default=3)
     nd.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the benchmark's own)")
     nd.add_argument("--out", default="out/bench-node", help="folder for the node's log")
+    fz = sub.add_parser("fuzz", help="seeded bad-but-legal inputs against planner_node and sim_bridge_node")
+    fz.add_argument("--bundle", default="maze2d-large", help="shipped bundle name or bundle folder")
+    fz.add_argument("--method", help="default: PlannerConfig's (gap-rank)")
+    fz.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
+    fz.add_argument("--n-steps", type=int, default=8, help="ddim steps (0: all)")
+    fz.add_argument("--cases", type=int, default=400)
+    fz.add_argument("--seed", type=int, default=0)
+    fz.add_argument("--max-seconds", type=float, default=1800.0, help="no case is sent after this long")
+    fz.add_argument("--no-simulator", action="store_true", help="planner_node only")
+    fz.add_argument("--rss-bound-mb", type=float, default=None, help="allowed RSS growth per node (default: the fuzz's)")
+    fz.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the fuzz's own)")
+    fz.add_argument("--out", default="out/bench-fuzz", help="folder for the nodes' logs and fuzz.json")
 
 
 def run(args) -> int:
-    return run_node(args) if args.what == "node" else run_plan(args)
+    return {"node": run_node, "fuzz": run_fuzz_cmd}.get(args.what, run_plan)(args)
+
+
+def run_fuzz_cmd(args) -> int:
+    from rgg_ros.bundle import read_config, resolve_bundle
+    from rgg_ros.harness.fuzz import FUZZ_DOMAIN_ID, RSS_GROWTH_BOUND_MB, FuzzConfig, format_report, run_fuzz
+    from rgg_ros.planner_config import PlannerConfig, SamplerConfig
+
+    SamplerConfig(args.sampler, args.n_steps)   # refused here if the pair is invalid
+    env = read_config(resolve_bundle(args.bundle))["model"]["env"]
+    cfg = FuzzConfig(bundle=args.bundle, env=env, method=args.method, sampler=args.sampler, n_steps=args.n_steps,
+                     cases=args.cases, seed=args.seed, max_seconds=args.max_seconds, simulator=not args.no_simulator,
+                     domain_id=FUZZ_DOMAIN_ID if args.domain_id is None else args.domain_id, out_dir=args.out,
+                     rss_growth_bound_mb=RSS_GROWTH_BOUND_MB if args.rss_bound_mb is None else args.rss_bound_mb)
+    print(f"fuzz: {cfg.cases} cases (seed {cfg.seed}) against planner_node (bundle {cfg.bundle}, method "
+          f"{cfg.method or PlannerConfig().method}, sampler {cfg.sampler}{'-' + str(cfg.n_steps) if cfg.n_steps else ''})"
+          f"{' and sim_bridge_node (plan_trajectory, plan)' if cfg.simulator else ''}, ROS domain {cfg.domain_id}, "
+          f"discovery on localhost only", flush=True)
+    report = run_fuzz(cfg, say=lambda text: print(text, flush=True))
+    print(format_report(report))
+    return 0 if report.ok else 1
 
 
 def run_node(args) -> int:

@@ -1,0 +1,225 @@
+"""The inputs of ``rgg bench fuzz``: seeded, bad-but-legal messages for planner_node and
+sim_bridge_node, each with what a robust node must do with it (plain python: no rclpy).
+
+Every case is a well-formed ROS message or request that a peer on the domain may send: NaN,
+inf and huge numbers, positions outside the map or inside walls, frames that are wrong or
+megabytes long, odd stamps, parameters of the wrong type or out of range, lifecycle transitions
+a state does not have, plans without transforms or with millions of points. ``should_refuse``
+says whether any OK answer to it is wrong.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim_bridge.envs.geometry import MazeGeometry
+
+HUGE = 1e30
+HUGE_TEXT_CHARS = 100_000          # a frame id of this many characters
+JITTER = 0.25                      # a valid position: an open cell's centre +- this (the ball's radius is 0.1)
+INT32_MIN, INT32_MAX, UINT32_MAX = -2**31, 2**31 - 1, 2**32 - 1
+BURST_CALLS = (4, 12)              # concurrent get_plan calls of a burst (inclusive range)
+
+# Shares of the cases by kind; lifecycle cases are capped at every (state, transition) pair once.
+WEIGHTS = {"goal_pose": 0.13, "odom": 0.07, "observation": 0.06, "get_plan": 0.14, "burst": 0.04,
+           "parameter": 0.14, "lifecycle": 0.26, "plan_trajectory": 0.08, "plan": 0.08}
+SIMULATOR_KINDS = ("plan_trajectory", "plan")
+
+# Lifecycle transitions (lifecycle_msgs/Transition ids) available in each primary state; the
+# shutdown ones are kept for the end, since nothing comes back from finalized.
+TRANSITIONS = {"unconfigured": {1: "inactive"}, "inactive": {2: "unconfigured", 3: "active"},
+               "active": {4: "inactive"}}
+SHUTDOWN = {"unconfigured": 5, "inactive": 6, "active": 7}
+LABELS = {1: "configure", 2: "cleanup", 3: "activate", 4: "deactivate"}
+KNOWN_IDS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 10, 11, 12, 20, 21, 22, 30, 31, 32, 40, 41, 42, 50, 51, 52, 60, 61, 62)
+UNKNOWN_IDS = (9, 13, 99, 200, 255)
+UNKNOWN_LABELS = ("fly", "Configure", " activate", "x" * HUGE_TEXT_CHARS)
+STATE_ORDER = ("active", "inactive", "unconfigured")   # lifecycle cases run in this order, then shutdown
+FINALIZED_IDS = (1, 2, 3, 4, 99)
+
+
+@dataclass(frozen=True)
+class Case:
+    index: int
+    kind: str
+    what: str                 # short description, for the report
+    should_refuse: bool       # any OK answer is wrong
+    data: dict = field(default_factory=dict)
+
+
+class CaseMaker:
+    """Draws cases of each kind from one seeded generator over one maze's geometry."""
+
+    def __init__(self, env: str, seed: int):
+        self.geometry = MazeGeometry(env)
+        self.rng = np.random.default_rng(seed)
+        self._index = 0
+
+    # ------------------------------------------------------------------ positions
+    def valid_xy(self) -> tuple[float, float]:
+        cells = self.geometry.open_cells
+        centre = self.geometry.cell_to_world(cells[self.rng.integers(len(cells))])
+        return tuple(float(v) for v in centre + self.rng.uniform(-JITTER, JITTER, 2))
+
+    def bad_xy(self) -> tuple[str, tuple[float, float]]:
+        """(what, position) the planner must refuse."""
+        x, y = self.valid_xy()
+        xmin, xmax, ymin, ymax = self.geometry.bounds
+        wall = self.geometry.cell_to_world(self.geometry.wall_cells[self.rng.integers(len(self.geometry.wall_cells))])
+        far = float(self.rng.choice([1.0, 10.0, 1e3, 1e6]))
+        options = [
+            ("NaN", (math.nan, y)), ("NaN", (x, math.nan)), ("inf", (math.inf, y)), ("-inf", (x, -math.inf)),
+            ("huge", (HUGE, y)), ("huge", (x, -HUGE)), ("1e300", (1e300, 1e300)),
+            ("outside the map", (xmax + far, y)), ("outside the map", (x, ymin - far)),
+            ("inside a wall", tuple(float(v) for v in wall)),
+        ]
+        return options[self.rng.integers(len(options))]
+
+    def bad_frame(self) -> tuple[str, str]:
+        options = [("frame ''", ""), ("frame 'odom'", "odom"), ("frame 'MAP'", "MAP"), ("frame 'map '", "map "),
+                   (f"frame of {HUGE_TEXT_CHARS} chars", "m" * HUGE_TEXT_CHARS), ("non-ASCII frame", "карта")]
+        return options[self.rng.integers(len(options))]
+
+    def odd_stamp(self) -> tuple[str, tuple[int, int]]:
+        """An odd but legal header stamp; the case index keeps each one distinct (results are matched by it)."""
+        i = self._index
+        options = [("stamp 0", (0, i)), ("stamp at int32 min", (INT32_MIN, i)), ("stamp at int32 max", (INT32_MAX, i)),
+                   ("nanosec beyond 1e9", (i, UINT32_MAX))]
+        return options[self.rng.integers(len(options))]
+
+    # ------------------------------------------------------------------ cases
+    def _case(self, kind, what, should_refuse, **data) -> Case:
+        case = Case(self._index, kind, what, should_refuse, data)
+        self._index += 1
+        return case
+
+    def goal_pose(self) -> Case:
+        roll = self.rng.random()
+        if roll < 0.45:
+            what, xy = self.bad_xy()
+            return self._case("goal_pose", f"goal {what}", True, goal=xy, frame="map", stamp=None)
+        if roll < 0.7:
+            what, frame = self.bad_frame()
+            return self._case("goal_pose", f"goal in {what}", True, goal=self.valid_xy(), frame=frame, stamp=None)
+        if roll < 0.9:
+            what, stamp = self.odd_stamp()
+            return self._case("goal_pose", f"goal with {what}", False, goal=self.valid_xy(), frame="map", stamp=stamp)
+        return self._case("goal_pose", "valid goal", False, goal=self.valid_xy(), frame="map", stamp=None)
+
+    def odom(self) -> Case:
+        """A bad odometry message, then a valid goal: a plan from the bad state must be refused."""
+        x, y = self.valid_xy()
+        options = [("NaN position", (math.nan, y, 0.0, 0.0), "map"), ("inf position", (x, math.inf, 0.0, 0.0), "map"),
+                   ("position 1e30", (HUGE, HUGE, 0.0, 0.0), "map"), ("velocity 1e30", (x, y, HUGE, -HUGE), "map"),
+                   ("NaN velocity", (x, y, math.nan, 0.0), "map")]
+        what, state, frame = options[self.rng.integers(len(options))]
+        if self.rng.random() < 0.25:
+            what, frame = self.bad_frame()
+            state = (x, y, 0.0, 0.0)
+        return self._case("odom", f"odom {what}", True, state=state, frame=frame, goal=self.valid_xy())
+
+    def observation(self) -> Case:
+        x, y = self.valid_xy()
+        size = int(self.rng.choice([0, 1, 3, 5, 8, 1000, 100_000]))
+        options = [("NaN", [math.nan, y, 0.0, 0.0]), ("1e30", [HUGE, y, 0.0, 0.0]), ("inf velocity", [x, y, math.inf, 0.0]),
+                   (f"{size} values", [x, y, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:size] + [0.0] * max(0, size - 8))]
+        what, values = options[self.rng.integers(len(options))]
+        return self._case("observation", f"observation {what}", True, values=values, goal=self.valid_xy())
+
+    def _call(self) -> tuple[str, bool, dict]:
+        """One GetPlan request: (what, should_refuse, fields)."""
+        call = dict(start=self.valid_xy(), start_frame="map", start_stamp=None, goal=self.valid_xy(),
+                    goal_frame="map", goal_stamp=None)
+        roll = self.rng.random()
+        end = "start" if self.rng.random() < 0.5 else "goal"
+        if roll < 0.4:
+            what, call[end] = self.bad_xy()
+            return f"{end} {what}", True, call
+        if roll < 0.6:
+            what, call[f"{end}_frame"] = self.bad_frame()
+            return f"{end} in {what}", True, call
+        if roll < 0.85:
+            what, call[f"{end}_stamp"] = self.odd_stamp()
+            return f"{end} with {what}", False, call
+        return "valid", False, call
+
+    def get_plan(self) -> Case:
+        what, refuse, call = self._call()
+        return self._case("get_plan", f"get_plan {what}", refuse, **call)
+
+    def burst(self) -> Case:
+        n = int(self.rng.integers(BURST_CALLS[0], BURST_CALLS[1] + 1))
+        calls = [self._call() for _ in range(n)]
+        return self._case("burst", f"burst of {n} concurrent get_plan calls", False,
+                          calls=[c for _, _, c in calls], refuse=[r for _, r, _ in calls])
+
+    def parameter(self) -> Case:
+        """(name, value, ROS type) with the answer a robust node gives; None is 'not set'."""
+        options = [
+            ("alpha", "1.0", "string", True), ("n_samples", "eight", "string", True), ("n_samples", 2.5, "double", True),
+            ("seed", True, "bool", True), ("frame_id", 7, "integer", True), ("gap_threshold", None, "not_set", True),
+            ("max_replans", [1, 2], "integer_array", True), ("on_rejection", b"\x01", "byte_array", True),
+            ("n_samples", -1, "integer", True), ("n_samples", 2**62, "integer", True), ("seed", -1, "integer", True),
+            ("gap_threshold", -1.0, "double", True), ("gap_threshold", math.nan, "double", True),
+            ("max_state_age_s", math.inf, "double", True), ("max_replans", 99, "integer", True),
+            ("on_rejection", "explode", "string", True), ("on_stale_start", "", "string", True),
+            ("frame_id", "", "string", True), ("frame_id", " ", "string", True),
+            ("no_such_parameter", 1, "integer", True), ("x" * 1000, 1.0, "double", True),
+            ("bundle", "/etc", "string", True), ("method", "rgg", "string", True), ("alpha", 0.5, "double", True),
+            ("n_steps", 4, "integer", True), ("sampler", "ddpm", "string", True),
+            ("torch_threads", 2, "integer", True), ("autostart", False, "bool", True),
+            ("lock_parameters", True, "bool", True),
+            # Legal: must be taken (and the fuzz restores the old value after each).
+            ("gap_threshold", 1, "integer", False), ("max_state_age_s", 0, "integer", False),
+            ("seed", 2**63 - 1, "integer", False), ("n_samples", 0, "integer", False),
+        ]
+        name, value, ros_type, refuse = options[self.rng.integers(len(options))]
+        shown = name if len(name) < 40 else f"{name[:8]}... ({len(name)} chars)"
+        return self._case("parameter", f"set {shown} to {ros_type} {value!r}"[:100], refuse,
+                          name=name, value=value, type=ros_type)
+
+    def plan_message(self, kind: str) -> Case:
+        """A plan to the simulator ('plan_trajectory' or 'plan'): every defect but 'empty' must be refused."""
+        defects = ["NaN position", "inf position", "huge point count", "wrong frame", "huge frame",
+                   "stamps backwards", "span of years", "empty"]
+        if kind == "plan_trajectory":
+            defects += ["no transforms", "no velocities", "NaN velocity"]
+        defect = defects[self.rng.integers(len(defects))]
+        return self._case(kind, f"{kind} {defect}", defect != "empty", defect=defect)
+
+    def lifecycle(self, count: int) -> list[Case]:
+        """``count`` (state, transition) cases, at most each pair once, in STATE_ORDER; then the
+        shutdown from active and a few requests to the finalized node."""
+        pairs = [(s, i, "") for s in STATE_ORDER for i in KNOWN_IDS + UNKNOWN_IDS if i != SHUTDOWN[s]]
+        pairs += [(s, 0, label) for s in STATE_ORDER for label in UNKNOWN_LABELS + tuple(LABELS.values())]
+        tail = 1 + len(FINALIZED_IDS)
+        chosen = sorted(self.rng.choice(len(pairs), size=min(len(pairs), max(0, count - tail)), replace=False))
+        picked = sorted((pairs[i] for i in chosen), key=lambda p: STATE_ORDER.index(p[0]))
+        cases = []
+        for state, tid, label in picked:
+            valid = label in {LABELS[t] for t in TRANSITIONS[state]} if label else tid in TRANSITIONS[state]
+            shown = f"label {label!r}" if len(label) < 20 else f"label of {len(label)} chars"
+            cases.append(self._case("lifecycle", f"{state}: transition {shown if label else tid}", not valid,
+                                    state=state, id=tid, label=label))
+        cases.append(self._case("lifecycle", "active: shutdown (7)", False, state="active", id=SHUTDOWN["active"], label=""))
+        cases += [self._case("lifecycle", f"finalized: transition {tid}", True, state="finalized", id=tid, label="")
+                  for tid in FINALIZED_IDS]
+        return cases
+
+
+def make_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[Case]:
+    """``count`` cases: the other kinds shuffled, then the lifecycle ones (which end the node's life)."""
+    maker = CaseMaker(env, seed)
+    weights = {k: w for k, w in WEIGHTS.items() if simulator or k not in SIMULATOR_KINDS}
+    total = sum(weights.values())
+    n_lifecycle = round(count * weights.pop("lifecycle") / total)
+    kinds = list(weights)
+    p = np.array([weights[k] for k in kinds]) / sum(weights.values())
+    drawn = maker.rng.choice(len(kinds), size=max(0, count - n_lifecycle), p=p)
+    cases = []
+    for k in drawn:
+        kind = kinds[k]
+        cases.append(maker.plan_message(kind) if kind in SIMULATOR_KINDS else getattr(maker, kind)())
+    return cases + maker.lifecycle(n_lifecycle)
