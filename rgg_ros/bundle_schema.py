@@ -15,7 +15,8 @@ from sim_bridge.envs.maze_maps import MAZE_SPECS
 DIFFUSER_KIND = "diffuser"
 GAP_KIND = "gap_predictor"
 DISCRIMINATOR_KIND = "discriminator"  # a gap-predictor network trained as a real-vs-generated classifier
-KINDS = (DIFFUSER_KIND, GAP_KIND, DISCRIMINATOR_KIND)
+VALUE_KIND = "value_function"  # J_phi of value-guided sampling, beside a diffusion bundle (`<bundle>-value`)
+KINDS = (DIFFUSER_KIND, GAP_KIND, DISCRIMINATOR_KIND, VALUE_KIND)
 WEIGHT_DTYPES = ("float32", "float16", "bfloat16", "float64")
 NORMALIZER_KINDS = ("limits", "gaussian")
 GAP_MID_BLOCKS = 2  # the gap predictor's two trainable mid blocks, one divisor each
@@ -103,6 +104,19 @@ def first_non_finite(obj, field: str = "") -> str | None:
 
 
 # ---------------------------------------------------------------------- the model sections
+def known_env(env) -> bool:
+    """A Maze2D map or a locomotion robot-dataset pair (``hopper-medium``)."""
+    if env in MAZE_SPECS:
+        return True
+    from rgg_ros.domains.locomotion import robot_of  # the domain owns the names it accepts
+
+    try:
+        robot_of(str(env))
+    except ValueError:
+        return False
+    return True
+
+
 def check_normalizer(norm: dict, dims: int, field: str) -> None:
     kind = norm.get("kind") if isinstance(norm, dict) else None
     if kind not in NORMALIZER_KINDS:
@@ -126,8 +140,9 @@ def check_diffuser_model(model: dict, field: str = "model") -> None:
     """The fields of a DiffuserConfig.to_dict(), as a bundle or a training run holds them."""
     m = fields(model, field, {"env", "horizon", "stride", "observation_dim", "action_dim",
                                            "unet", "diffusion", "normalizer"})
-    if m["env"] not in MAZE_SPECS:
-        raise FieldError(f"{field}.env", f"must be a known maze ({', '.join(MAZE_SPECS)}), got {m['env']!r}")
+    if not known_env(m["env"]):
+        raise FieldError(f"{field}.env", f"must be a known maze ({', '.join(MAZE_SPECS)}) or locomotion "
+                                         f"dataset (hopper-medium, ...), got {m['env']!r}")
     horizon = int_at_least(m["horizon"], 1, f"{field}.horizon")
     stride = int_at_least(m["stride"], 1, f"{field}.stride")
     if horizon % stride:
@@ -179,7 +194,37 @@ def check_gap_model(model: dict, field: str = "model") -> None:
     sha256_hex(m["diffusion_bundle_sha256"], f"{field}.diffusion_bundle_sha256")
 
 
-MODEL_CHECKS = {DIFFUSER_KIND: check_diffuser_model, GAP_KIND: check_gap_model, DISCRIMINATOR_KIND: check_gap_model}
+def check_value_model(model: dict, field: str = "model") -> None:
+    m = fields(model, field, {"value_function", "unet", "transition_dim", "horizon", "plan_space_sha256"})
+    v = fields(m.get("value_function"), f"{field}.value_function",
+               {"mid_divisors", "head_hidden_div", "discount", "termination_penalty", "target_mean", "target_std"})
+    divs = v["mid_divisors"]
+    if not isinstance(divs, list) or len(divs) != GAP_MID_BLOCKS:
+        raise FieldError(f"{field}.value_function.mid_divisors", f"must be a list of {GAP_MID_BLOCKS} integers, got {divs!r}")
+    for i, x in enumerate(divs):
+        int_at_least(x, 1, f"{field}.value_function.mid_divisors[{i}]")
+    int_at_least(v["head_hidden_div"], 1, f"{field}.value_function.head_hidden_div")
+    discount = finite_number(v["discount"], f"{field}.value_function.discount", positive=True)
+    if discount > 1:
+        raise FieldError(f"{field}.value_function.discount", f"must be <= 1, got {discount!r}")
+    finite_number(v["termination_penalty"], f"{field}.value_function.termination_penalty")
+    finite_number(v["target_mean"], f"{field}.value_function.target_mean")
+    finite_number(v["target_std"], f"{field}.value_function.target_std", positive=True)
+    u = fields(m.get("unet"), f"{field}.unet", {"dim", "dim_mults", "kernel_size", "groups"})
+    int_at_least(u["dim"], 1, f"{field}.unet.dim")
+    if not isinstance(u["dim_mults"], list) or not u["dim_mults"]:
+        raise FieldError(f"{field}.unet.dim_mults", f"must be a non-empty list of integers, got {u['dim_mults']!r}")
+    for i, x in enumerate(u["dim_mults"]):
+        int_at_least(x, 1, f"{field}.unet.dim_mults[{i}]")
+    int_at_least(u["kernel_size"], 1, f"{field}.unet.kernel_size")
+    int_at_least(u["groups"], 1, f"{field}.unet.groups")
+    int_at_least(m["transition_dim"], 1, f"{field}.transition_dim")
+    int_at_least(m["horizon"], 1, f"{field}.horizon")
+    sha256_hex(m["plan_space_sha256"], f"{field}.plan_space_sha256")
+
+
+MODEL_CHECKS = {DIFFUSER_KIND: check_diffuser_model, GAP_KIND: check_gap_model, DISCRIMINATOR_KIND: check_gap_model,
+                VALUE_KIND: check_value_model}
 
 
 # ---------------------------------------------------------------------- the whole config

@@ -1,4 +1,5 @@
-"""The one planning facade: ``make_planner(bundle, PlannerConfig(...)).plan(start, goal) -> Plan``.
+"""The one planning facade: ``make_planner(bundle, PlannerConfig(...)).plan(start, goal) -> Plan``
+(``plan(start)`` in a domain without goals).
 
 Nodes, the CLI, evaluation and benchmarks all plan through this class, so input checks, samplers
 and timing are the same everywhere. What a task is comes from the injected domain (checks,
@@ -13,14 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from rgg_ros.domains.base import INVALID_INPUT, Domain, PlanningInputError
+from rgg_ros.diffusion.normalizers import trailing_dims
+from rgg_ros.domains.base import GOAL, INVALID_INPUT, START, Domain, PlanningInputError
 from rgg_ros.guidance.attribution import attribution_map, per_transition
 from rgg_ros.methods.registry import candidates_for
 from rgg_ros.methods.selection import CandidateScores, Selection
 from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig, SamplerConfig
 
-# A normalized start beyond this magnitude is refused: the data's range maps to [-1, 1], and a
-# state two ranges past either edge is no state the model has seen (1e30 velocities gave NaN plans).
+# A normalized start beyond this magnitude is refused unless the domain sets its own bound: the
+# data's range maps to [-1, 1], and a state two ranges past either edge is no state the model has
+# seen (1e30 velocities gave NaN plans).
 MAX_NORMALIZED_INPUT = 3.0
 
 __all__ = ["Plan", "Planner", "PlanningInputError", "SamplerConfig"]
@@ -30,12 +33,13 @@ __all__ = ["Plan", "Planner", "PlanningInputError", "SamplerConfig"]
 class Plan:
     """One plan in world units. Knot h is the state planned for simulator step ``h * stride``."""
 
-    states: np.ndarray            # (K, C) planned knots
-    waypoints: np.ndarray         # (steps + 1, C) per-step states the controller follows
-    actions: np.ndarray           # (steps, A) controller actions along them
+    states: np.ndarray            # (K, O) planned observations
+    waypoints: np.ndarray         # (steps + 1, O) per-step states the controller follows
+    actions: np.ndarray           # (steps, A) actions to execute (the planned ones where the model plans them)
     stride: int
     method: str = "diffuser"
     predicted_gap: float | None = None      # G(tau^0, 0) of the gap predictor, when one is loaded
+    value: float | None = None              # J(tau^0, 0) of the value function, when one is loaded
     measured_gap: float | None = None       # the restoration gap itself, where the method measures it
     attribution: np.ndarray | None = None   # (K - 1,) one value per transition, when available
     infeasible: np.ndarray | None = None    # (K - 1,) transitions the domain's check rejects
@@ -62,16 +66,21 @@ class Planner:
     every plan carries its predicted gap and attribution map, whatever the method."""
 
     def __init__(self, model_config, diffusion, normalizer, domain: Domain, config: PlannerConfig,
-                 selection: Selection, bundle_id: str = "", gap_predictor=None, gap_bundle_id: str | None = None):
+                 selection: Selection, bundle_id: str = "", gap_predictor=None, gap_bundle_id: str | None = None,
+                 value_function=None, value_bundle_id: str | None = None):
         self.config = model_config        # the bundle's DiffuserConfig (env, knots, stride, ...)
         self.planner_config = config      # how plans are drawn and chosen
         self.diffusion = diffusion.eval().requires_grad_(False)
-        self.normalizer = normalizer
+        self.normalizer = normalizer      # over the planned transition: actions, then observations
+        # conditions hold observations only
+        self.observation_normalizer = trailing_dims(normalizer, model_config.action_dim)
         self.domain = domain
         self.selection = selection
         self.bundle_id = bundle_id
         self.gap_predictor = gap_predictor
         self.gap_bundle_id = gap_bundle_id
+        self.value_function = value_function
+        self.value_bundle_id = value_bundle_id
 
     # ------------------------------------------------------------------ convenience views
     @property
@@ -102,22 +111,24 @@ class Planner:
 
     def describe(self) -> dict:
         """What produced this planner's plans, for result files and diagnostics."""
-        return {"bundle": self.bundle_id, "gap_bundle": self.gap_bundle_id, "env": self.domain.env,
-                "planner": self.planner_config.to_dict(), **self.selection.describe()}
+        out = {"bundle": self.bundle_id, "gap_bundle": self.gap_bundle_id, "env": self.domain.env,
+               "planner": self.planner_config.to_dict(), **self.selection.describe()}
+        return out | ({"value_bundle": self.value_bundle_id} if self.value_bundle_id else {})
 
     # ------------------------------------------------------------------ input checks
     def check_start(self, start) -> np.ndarray:
         return self._in_range("start", self.domain.check_start(start))
 
-    def check_goal(self, goal) -> np.ndarray:
-        return self._in_range("goal", self.domain.check_goal(goal))
+    def check_goal(self, goal) -> np.ndarray | None:
+        g = self.domain.check_goal(goal)
+        return None if g is None else self._in_range("goal", g)
 
     def _in_range(self, what: str, state: np.ndarray) -> np.ndarray:
         """Refuse what the model cannot condition on: values far beyond the data's range, which
         would also overflow float32 on the way in."""
         with np.errstate(over="ignore", invalid="ignore"):
-            z = self.normalizer.normalize(state.astype(np.float32)[None])[0]
-        bad = ~np.isfinite(z) | (np.abs(z) > MAX_NORMALIZED_INPUT)
+            z = self.observation_normalizer.normalize(state.astype(np.float32)[None])[0]
+        bad = ~np.isfinite(z) | (np.abs(z) > getattr(self.domain, "max_normalized_input", MAX_NORMALIZED_INPUT))
         if bad.any():
             labels = self.domain.layout.observations
             i = int(np.argmax(bad))
@@ -126,35 +137,42 @@ class Planner:
         return state
 
     # ------------------------------------------------------------------ planning
-    def conditions(self, starts: np.ndarray, goals: np.ndarray) -> dict[int, torch.Tensor]:
-        first, last = self.domain.condition_knots(self.config.knots)
-        s = torch.from_numpy(self.normalizer.normalize(starts.astype(np.float32)))
-        g = torch.from_numpy(self.normalizer.normalize(goals.astype(np.float32)))
-        return {first: s, last: g}
+    def conditions(self, starts: np.ndarray, goals: np.ndarray | None = None) -> dict[int, torch.Tensor]:
+        """The sampler's inpainting conditions: each named condition at the domain's knot."""
+        values = {START: starts, GOAL: goals}
+        cond = {}
+        for name, knot in self.domain.condition_knots(self.config.knots).items():
+            if values[name] is None:
+                raise PlanningInputError(f"{self.domain.env} plans need a {name}", INVALID_INPUT)
+            cond[knot] = torch.from_numpy(self.observation_normalizer.normalize(values[name].astype(np.float32)))
+        return cond
 
     def sample_normalized(self, cond, batch_size: int, generator: torch.Generator, guide=None):
         """Run the configured sampler; returns normalized plans (B, K, C) and the guide's values."""
         return self.diffusion.sample(cond, batch_size, sampler=self.sampler.sampler, n_steps=self.sampler.steps,
                                      generator=generator, guide=guide, return_values=True)
 
-    def plan_batch(self, starts, goals, seed: int = 0, n_samples: int | None = None,
+    def plan_batch(self, starts, goals=None, seed: int = 0, n_samples: int | None = None,
                    keep_candidates: bool = False) -> list[Plan]:
-        """One plan per (start, goal) pair, chosen among ``n_samples`` candidates each (default:
-        the configured count, else the method's)."""
+        """One plan per (start, goal) pair (per start in a domain without goals), chosen among
+        ``n_samples`` candidates each (default: the configured count, else the method's)."""
         t0 = time.perf_counter()
         n_samples = n_samples or self.n_samples
         starts = np.stack([self.check_start(s) for s in np.atleast_2d(starts)])
-        goals = np.stack([self.check_goal(g) for g in np.atleast_2d(goals)])
-        if len(starts) != len(goals):
-            raise PlanningInputError(f"{len(starts)} starts but {len(goals)} goals")
+        if goals is not None or self.domain.has_goal:
+            goals = np.stack([self.check_goal(g) for g in np.atleast_2d(goals)])
+            if len(starts) != len(goals):
+                raise PlanningInputError(f"{len(starts)} starts but {len(goals)} goals")
         n = len(starts)
-        cond = self.conditions(np.repeat(starts, n_samples, 0), np.repeat(goals, n_samples, 0))
+        cond = self.conditions(np.repeat(starts, n_samples, 0),
+                               None if goals is None else np.repeat(goals, n_samples, 0))
         gen = torch.Generator().manual_seed(int(seed))
         t1 = time.perf_counter()
         x, _ = self.sample_normalized(cond, n * n_samples, gen, guide=self.guide)
         t2 = time.perf_counter()
         gaps, attributions = self.score_candidates(x)
-        badness = self.selection.badness(x, n_samples, CandidateScores(predicted_gaps=gaps))
+        values = self.value_candidates(x)
+        badness = self.selection.badness(x, n_samples, CandidateScores(predicted_gaps=gaps, values=values))
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []
@@ -165,6 +183,8 @@ class Planner:
             if gaps is not None:
                 plan.predicted_gap = float(gaps[rows][k])
                 plan.attribution = attributions[rows][k]
+            if values is not None:
+                plan.value = float(values[rows][k])
             if self.selection.measured and badness is not None:
                 plan.measured_gap = float(badness[rows][k])
             plans.append(plan)
@@ -188,8 +208,17 @@ class Planner:
         needs_gap = gap_bundle is None and GAP_PREDICTOR in method_spec(config.method).needs
         return make_planner(name_or_path, config, AUTO_GAP_BUNDLE if needs_gap else gap_bundle, data)
 
-    def plan(self, start, goal, seed: int = 0, n_samples: int | None = None, keep_candidates: bool = False) -> Plan:
-        return self.plan_batch(np.asarray(start)[None], np.asarray(goal)[None], seed, n_samples, keep_candidates)[0]
+    def plan(self, start, goal=None, seed: int = 0, n_samples: int | None = None, keep_candidates: bool = False) -> Plan:
+        goals = None if goal is None else np.asarray(goal)[None]
+        return self.plan_batch(np.asarray(start)[None], goals, seed, n_samples, keep_candidates)[0]
+
+    def value_candidates(self, x: torch.Tensor) -> np.ndarray | None:
+        """J(tau^0, 0) (N,) of the value function, if one is loaded; None otherwise."""
+        if self.value_function is None:
+            return None
+        with torch.no_grad():
+            values = self.value_function(x, torch.zeros(len(x), dtype=torch.long))
+        return values.numpy().astype(np.float64)
 
     def score_candidates(self, x: torch.Tensor):
         """Predicted gaps G(tau^0, 0) (N,) and per-transition attributions (N, K-1), if a gap
@@ -202,8 +231,11 @@ class Planner:
             m, gaps = attribution_map(self.gap_predictor, xg, t0, self.guidance.attribution)
         return gaps.detach().numpy().astype(np.float64), per_transition(m.detach()).numpy().astype(np.float64)
 
-    def _make_plan(self, states, candidates) -> Plan:
-        execution = self.domain.execution(states, self.config.stride)
+    def _make_plan(self, trajectory, candidates) -> Plan:
+        """A Plan from one sampled (K, A + O) trajectory: actions first, as Diffuser lays them out."""
+        a = self.config.action_dim
+        states, actions = trajectory[:, a:], (trajectory[:, :a] if a else None)
+        execution = self.domain.execution(states, self.config.stride, actions)
         return Plan(states=states, waypoints=execution.waypoints, actions=execution.actions,
                     stride=self.config.stride, method=self.method,
-                    infeasible=self.domain.infeasible_transitions(states), candidates=candidates)
+                    infeasible=self.domain.check_plan(states, actions), candidates=candidates)

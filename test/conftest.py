@@ -65,3 +65,77 @@ def tiny_bundle_with_gap(tiny_bundle, tmp_path_factory):
     save_gap_bundle(default_gap_bundle(str(folder)), GapPredictor(planner.diffusion.model), planner.bundle_id,
                     {"command": "test fixture"})
     return folder
+
+
+# ---------------------------------------------------------------------- locomotion (Hopper)
+TINY_HOPPER_HORIZON = 8
+
+
+@pytest.fixture(scope="session")
+def tiny_hopper_data(tmp_path_factory):
+    """A few hundred rows of Hopper under random actions, saved as ``data/hopper-medium.npz`` in
+    a folder of its own (the locomotion domain reads its default dataset from ``data/``)."""
+    import numpy as np
+
+    from sim_bridge.data.dataset_io import save_dataset
+    from sim_bridge.data.locomotion_datasets import locomotion_schema
+    from sim_bridge.envs.locomotion import LocomotionEnv
+
+    env, rng = LocomotionEnv("hopper"), np.random.default_rng(0)
+    rows = {k: [] for k in ("observations", "actions", "rewards", "terminals", "timeouts", "next_observations")}
+    episode = 0
+    while len(rows["rewards"]) < 400:
+        obs = env.reset(episode)
+        for t in range(60):
+            a = rng.uniform(-0.3, 0.3, 3)   # gentle: episodes last tens of steps
+            step = env.step(a)
+            last = t == 59 and not step.terminated
+            for k, v in (("observations", obs), ("actions", a), ("rewards", step.reward),
+                         ("terminals", step.terminated), ("timeouts", last), ("next_observations", step.observation)):
+                rows[k].append(v)
+            obs = step.observation
+            if step.terminated or last:
+                break
+        episode += 1
+    env.close()
+    schema = locomotion_schema("hopper")
+    arrays = {k: np.asarray(v, dtype=schema[k][0]) for k, v in rows.items()}
+    root = tmp_path_factory.mktemp("hopper-data")
+    save_dataset(root / "data", "hopper-medium", arrays, {"env": "hopper", "kind": "medium"}, schema=schema)
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_hopper_bundle(tiny_hopper_data, tmp_path_factory):
+    """A random-weight Hopper Diffuser bundle (actions + observations, horizon 8) with a
+    random-weight value function beside it (``<bundle>-value``)."""
+    from rgg_ros.bundle import save_bundle
+    from rgg_ros.data.transition_windows import TransitionWindows
+    from rgg_ros.diffuser_model import build_diffusion
+    from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
+    from rgg_ros.diffusion.normalizers import GaussianNormalizer
+    from rgg_ros.diffusion.unet import UNetConfig
+    from rgg_ros.guidance.value_bundle import default_value_bundle, plan_space_hash, save_value_bundle
+    from rgg_ros.guidance.value_function import ValueConfig, ValueFunction
+    from rgg_ros.model_config import DiffuserConfig
+    from sim_bridge.data.locomotion_datasets import load_locomotion_dataset
+
+    arrays, _ = load_locomotion_dataset(tiny_hopper_data / "data" / "hopper-medium.npz")
+    windows = TransitionWindows(arrays, TINY_HOPPER_HORIZON)
+    cfg = DiffuserConfig(env="hopper-medium", horizon=TINY_HOPPER_HORIZON, stride=1, observation_dim=11, action_dim=3,
+                         unet=UNetConfig(dim=8, dim_mults=(1, 2)),
+                         diffusion=DiffusionConfig(n_timesteps=8, clip_denoised=False),
+                         normalizer=GaussianNormalizer.fit(windows.transitions).to_dict())
+    torch.manual_seed(0)
+    folder = save_bundle(tmp_path_factory.mktemp("hopper-bundles") / "tiny-hopper", "diffuser", cfg.to_dict(),
+                         build_diffusion(cfg).state_dict(), training={"command": "test fixture"})
+    value = ValueFunction(cfg.transition_dim, cfg.knots, cfg.unet, ValueConfig(target_mean=100.0, target_std=50.0))
+    save_value_bundle(default_value_bundle(str(folder)), value, plan_space_hash(cfg), {"command": "test fixture"})
+    return folder
+
+
+@pytest.fixture
+def in_hopper_data_dir(tiny_hopper_data, monkeypatch):
+    """Run in the folder whose data/hopper-medium.npz is the tiny dataset."""
+    monkeypatch.chdir(tiny_hopper_data)
+    return tiny_hopper_data

@@ -1,8 +1,13 @@
-"""Evaluate a planner in Maze2D with the paper's protocol and write results JSON plus a PNG.
+"""Evaluate a planner with its domain's protocol and write results JSON (plus a PNG for Maze2D).
 
-Plan once at the episode start, follow the plan with Diffuser's controller to the time limit.
---strict-walls ends an episode at its first wall contact (what a robot that must not touch walls
-needs); the paper's protocol stays the default.
+Maze2D: plan once at the episode start, follow the plan with Diffuser's controller to the time
+limit. --strict-walls ends an episode at its first wall contact (what a robot that must not touch
+walls needs); the paper's protocol stays the default.
+
+Locomotion (hopper-medium, ...): closed loop, receding horizon: plan at every control step from
+the current state, execute the first planned action, up to 1,000 steps or a fall; 15 episodes
+(seeds 0-14) by default. Reports the D4RL-normalized score +- SE, the fall rate and the dynamic
+error of the plans (their first planned next state against the simulator's).
 """
 from __future__ import annotations
 
@@ -21,9 +26,11 @@ def add_arguments(p) -> None:
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
     add_planner_arguments(p, extra_methods=(EXPERT,))
     p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle for --env)")
-    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--episodes", type=int, help="default 200 (locomotion: 15, seeds 0-14)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--strict-walls", action="store_true")
+    p.add_argument("--max-steps", type=int, help="locomotion: end episodes after this many control steps "
+                                                 "(default: the 1,000-step time limit)")
     p.add_argument("--batch-size", type=int, default=50)
     add_dataset_arguments(p, "the realism / rarity / knn rankings")
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
@@ -41,9 +48,12 @@ def make_planner(args):
     from rgg_ros.methods import AUTO_GAP_BUNDLE, make_planner as build
     from rgg_ros.methods.registry import DATASET, method_spec
 
+    from rgg_ros.domains import domain_for
+
     bundle = args.bundle or args.env
     expert = args.method == EXPERT
-    config = planner_config_from_args(args, method="diffuser" if expert else None)
+    config = planner_config_from_args(args, method="diffuser" if expert else None,
+                                      base=domain_for(args.env).planner_defaults())
     gap = args.gap_bundle or (None if config.method == "diffuser" else AUTO_GAP_BUNDLE)
     data = None
     if DATASET in method_spec(config.method).needs:
@@ -67,13 +77,19 @@ def run(args) -> int:
     torch.set_num_threads(args.threads)
     planner = make_planner(args)
     n_samples = planner.n_samples
-    cfg = EvalConfig(env=args.env, episodes=args.episodes, seed=args.seed, multi_task=args.multi_task,
-                     strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=n_samples)
+    episodes = args.episodes or planner.domain.default_episodes
+    cfg = EvalConfig(env=args.env, episodes=episodes, seed=args.seed, multi_task=args.multi_task,
+                     strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=n_samples,
+                     max_steps=args.max_steps)
     results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=8)
     drawn = results.pop("_drawn")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1))
+    if planner.domain.closed_loop:
+        print_closed_loop(results)
+        print(f"wrote {out}")
+        return 0
     for d, e in zip(drawn, results["per_episode"]):
         d["label"] = f"ep {e['episode']}: score {e['score']:.0f}" + (" ARTIFACT" if e["artifact"] else "")
     png = plot_plans(args.env, drawn, out.with_suffix(".png"),
@@ -89,3 +105,12 @@ def run(args) -> int:
         print(f"  own-normalized score {results['own_score']['mean']:.1f} +- {results['own_score']['se']:.1f}")
     print(f"wrote {out} and {png}")
     return 0
+
+
+def print_closed_loop(results: dict) -> None:
+    s, d, inf = results["score"], results.get("dynamic_error"), results.get("infeasible_plan_rate")
+    dyn = f"dynamic error {d['mean']:.3f} +- {d['se']:.3f}" if d else "dynamic error n/a"
+    infeasible = f"{100 * inf['mean']:.1f}%" if inf else "n/a"
+    print(f"{results['planner']} {results['env']}: score {s['mean']:.1f} +- {s['se']:.1f} over {results['episodes']} "
+          f"episodes, falls {100 * results['fall_rate']:.0f}%, {dyn} (dataset std units), "
+          f"infeasible plans {infeasible}, latency p50 {results['latency_ms']['p50']:.0f} ms per control step")

@@ -40,10 +40,12 @@ def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--plan
         p.add_argument(flag, dest=f"planner_{dest}", type=typ, choices=choices, default=None, help=help_)
 
 
-def planner_config_from_args(args, method: str | None = None) -> PlannerConfig:
-    """PlannerConfig from the flags that were given; the rest keep their defaults."""
+def planner_config_from_args(args, method: str | None = None, base: PlannerConfig | None = None) -> PlannerConfig:
+    """PlannerConfig from the flags that were given; the rest keep ``base``'s values (a domain's
+    ``planner_defaults()``; default ``PlannerConfig()``)."""
     given = {dest: getattr(args, f"planner_{dest}") for dest, *_ in FLAGS.values()
              if getattr(args, f"planner_{dest}", None) is not None}
     if given.get("sampler") == "ddpm" and "n_steps" not in given:
         given["n_steps"] = 0       # ddpm walks every step
-    return PlannerConfig().with_flat(method=method or args.method or _D.method, **given)
+    base = base or PlannerConfig()
+    return base.with_flat(method=method or args.method or base.method, **given)

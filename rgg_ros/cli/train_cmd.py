@@ -16,6 +16,8 @@ HELP = "train a Diffuser model (checkpointed, resumable)"
 
 # Diffuser's Maze2D planning horizons (simulator steps).
 DIFFUSER_HORIZON = {"maze2d-umaze": 128, "maze2d-medium": 256, "maze2d-large": 384}
+# What a flag left out means for Maze2D; a domain's training_defaults() overrides these (locomotion)
+MAZE_DEFAULTS = {"stride": 4, "n_timesteps": 64, "dim": 32, "dim_mults": (1, 2, 4), "batch_size": 64}
 
 
 def add_arguments(p) -> None:
@@ -26,13 +28,13 @@ def add_arguments(p) -> None:
     d.add_argument("--run-dir", help="checkpoint folder (default runs/<env>)")
     d.add_argument("--bundle-out", help="bundle folder written at the end (default <run-dir>/bundle)")
     d.add_argument("--steps", type=int, default=20_000)
-    d.add_argument("--batch-size", type=int, default=64)
+    d.add_argument("--batch-size", type=int, help="default 64 (locomotion: 32)")
     d.add_argument("--lr", type=float, default=2e-4)
     d.add_argument("--horizon", type=int, help="simulator steps per plan (default: Diffuser's)")
-    d.add_argument("--stride", type=int, default=4, help="plan every k-th state (1 = Diffuser)")
-    d.add_argument("--n-timesteps", type=int, default=64, help="diffusion steps T")
-    d.add_argument("--dim", type=int, default=32)
-    d.add_argument("--dim-mults", default="1,2,4")
+    d.add_argument("--stride", type=int, help="plan every k-th state (1 = Diffuser; default 4, locomotion 1)")
+    d.add_argument("--n-timesteps", type=int, help="diffusion steps T (default 64, locomotion 20)")
+    d.add_argument("--dim", type=int, help="U-Net width (default 32)")
+    d.add_argument("--dim-mults", help="U-Net levels (default 1,2,4; locomotion 1,2,4,8, halfcheetah 1,4,8)")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--checkpoint-every", type=int, default=500)
     d.add_argument("--time-budget-min", type=float, help="stop (checkpointed) after this many minutes")
@@ -45,6 +47,21 @@ def add_arguments(p) -> None:
     e.add_argument("--out", required=True)
 
     add_gap_predictor_arguments(sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle"))
+
+    v = sub.add_parser("value", help="the value function J of a locomotion diffusion bundle (value-guided sampling)")
+    v.add_argument("--bundle", required=True, help="the diffusion bundle it belongs to")
+    add_dataset_arguments(v, "training windows (default: the bundle's env)")
+    v.add_argument("--run-dir", help="checkpoint folder (default runs/<bundle>-value)")
+    v.add_argument("--bundle-out", help="bundle folder written at the end (default <bundle>-value beside it)")
+    v.add_argument("--steps", type=int, default=20_000)
+    v.add_argument("--batch-size", type=int, default=32)
+    v.add_argument("--lr", type=float, default=2e-4)
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--checkpoint-every", type=int, default=500)
+    v.add_argument("--time-budget-min", type=float)
+    v.add_argument("--threads", type=int, default=0)
+    v.add_argument("--resume", action="store_true")
+    v.add_argument("--no-progress", action="store_true")
 
 
 # the product's gap-predictor targets; `rgg research train-gap-predictor` adds the study's
@@ -76,6 +93,8 @@ def run(args) -> int:
     check_train_arguments(args)
     if args.what == "gap-predictor":
         return run_gap_predictor(args)
+    if args.what == "value":
+        return run_value(args)
     if args.what == "export":
         from rgg_ros.training.train_diffuser import export_checkpoint_bundle
 
@@ -83,24 +102,14 @@ def run(args) -> int:
         return 0
     import torch
 
-    from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
-    from rgg_ros.diffusion.unet import UNetConfig
-    from rgg_ros.model_config import DiffuserConfig
     from rgg_ros.training.train_diffuser import train_diffuser
     from rgg_ros.training.trainer import TrainConfig
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    model_cfg, batch_size = model_config_from_args(args)
     data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
-    horizon = args.horizon or DIFFUSER_HORIZON.get(args.env)
-    if horizon is None:
-        raise ValueError(f"no default horizon for {args.env}; pass --horizon")
-    model_cfg = DiffuserConfig(
-        env=args.env, horizon=horizon, stride=args.stride,
-        unet=UNetConfig(dim=args.dim, dim_mults=tuple(int(m) for m in args.dim_mults.split(","))),
-        diffusion=DiffusionConfig(n_timesteps=args.n_timesteps),
-    )
-    train_cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
+    train_cfg = TrainConfig(steps=args.steps, batch_size=batch_size, learning_rate=args.lr,
                             checkpoint_every=args.checkpoint_every, seed=args.seed)
     run_dir = Path(args.run_dir or f"runs/{args.env}")
     bundle_out = Path(args.bundle_out) if args.bundle_out else run_dir / "bundle"
@@ -114,6 +123,64 @@ def run(args) -> int:
         print(f"bundle written to {bundle}")
     else:
         print(f"stopped before the end: continue with the same command plus --resume ({run_dir})")
+    return 0
+
+
+def model_config_from_args(args):
+    """(DiffuserConfig, batch size) from the flags, the env's domain defaults, then Maze2D's."""
+    from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
+    from rgg_ros.diffusion.unet import UNetConfig
+    from rgg_ros.domains import domain_for
+    from rgg_ros.model_config import DiffuserConfig
+
+    domain = domain_for(args.env)
+    defaults = MAZE_DEFAULTS | {"horizon": DIFFUSER_HORIZON.get(args.env)} | domain.training_defaults()
+
+    def pick(name):
+        value = getattr(args, name, None)
+        return defaults.get(name) if value is None else value
+
+    horizon = pick("horizon")
+    if horizon is None:
+        raise ValueError(f"no default horizon for {args.env}; pass --horizon")
+    if horizon % pick("stride"):
+        raise ValueError(f"--horizon {horizon} must be a multiple of --stride {pick('stride')}")
+    mults = pick("dim_mults")
+    mults = tuple(int(m) for m in mults.split(",")) if isinstance(mults, str) else tuple(mults)
+    layout = domain.layout
+    planned_actions = len(layout.actions) if defaults.get("plan_actions") else 0
+    diffusion = DiffusionConfig(n_timesteps=pick("n_timesteps"),
+                                **({"clip_denoised": defaults["clip_denoised"]} if "clip_denoised" in defaults else {}))
+    model_cfg = DiffuserConfig(env=args.env, horizon=horizon, stride=pick("stride"),
+                               observation_dim=layout.observation_dim, action_dim=planned_actions,
+                               unet=UNetConfig(dim=pick("dim"), dim_mults=mults), diffusion=diffusion)
+    return model_cfg, pick("batch_size")
+
+
+def run_value(args) -> int:
+    import torch
+
+    from rgg_ros.guidance.value_bundle import default_value_bundle
+    from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.training.train_value import train_value
+    from rgg_ros.training.trainer import TrainConfig
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    base = load_diffusion_bundle(args.bundle)
+    data = ensure_dataset(base.config.env, args.data, args.data_steps, progress=not args.no_progress)
+    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-value")
+    bundle_out = Path(args.bundle_out or default_value_bundle(str(Path(args.bundle))))
+    cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
+                      checkpoint_every=args.checkpoint_every, seed=args.seed)
+    command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
+    result, bundle, metrics = train_value(
+        base, data, cfg, run_dir, bundle_out, resume=args.resume,
+        time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
+        progress=not args.no_progress, command=command)
+    print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
+          f"held-out fit {metrics}")
+    print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
     return 0
 
 

@@ -105,6 +105,16 @@ class GaussianNormalizer:
 NORMALIZERS = {cls.kind: cls for cls in (LimitsNormalizer, GaussianNormalizer)}
 
 
+def trailing_dims(normalizer, start: int):
+    """The same normalizer over dimensions ``start:`` only: a transition normalizer (actions, then
+    observations) read as the observations' one, for conditions that hold observations only."""
+    if start == 0:
+        return normalizer
+    if isinstance(normalizer, LimitsNormalizer):
+        return LimitsNormalizer(normalizer.mins[start:], normalizer.maxs[start:])
+    return GaussianNormalizer(normalizer.mean[start:], normalizer.std[start:])
+
+
 def normalizer_from_dict(d: dict):
     """Rebuild a normalizer from its `to_dict()` form; the "kind" key picks the class."""
     kind = d.get("kind")

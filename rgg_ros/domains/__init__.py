@@ -1,6 +1,7 @@
 """Planning domains: one module per task family, found by the environment name's prefix.
 
-``domain_for("maze2d-large")`` returns the Maze2D domain bound to that map. A new family adds
+``domain_for("maze2d-large")`` returns the Maze2D domain bound to that map, ``domain_for("hopper-medium")``
+the locomotion domain of that robot and dataset. A new family adds
 its module and one row to ``FAMILIES``; the planner, evaluation and nodes need no change.
 """
 from __future__ import annotations
@@ -12,6 +13,9 @@ from rgg_ros.domains.base import Domain, PlanningInputError
 # env-name prefix -> (module, class)
 FAMILIES = {
     "maze2d-": ("rgg_ros.domains.maze2d", "Maze2DDomain"),
+    "hopper-": ("rgg_ros.domains.locomotion", "LocomotionDomain"),
+    "walker2d-": ("rgg_ros.domains.locomotion", "LocomotionDomain"),
+    "halfcheetah-": ("rgg_ros.domains.locomotion", "LocomotionDomain"),
 }
 
 

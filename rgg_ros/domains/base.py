@@ -1,10 +1,14 @@
 """What a task is, as the planner, the evaluation and the nodes see it: the domain interface.
 
-A domain names its state layout, checks starts and goals, turns them into the sampler's
-conditions (inpainted knots), judges a plan's transitions feasible or not, turns planned knots
+A domain names its state layout, checks starts (and goals, where it has them), names the knots
+each condition is inpainted at, judges a plan's transitions feasible or not, turns planned knots
 into what its controller executes, and owns its episode protocol and score normalization. The
-planner, guidance and evaluation take a Domain and never import a simulator or a map; Maze2D is
-the first implementation (``rgg_ros.domains.maze2d``).
+planner, guidance and evaluation take a Domain and never import a simulator or a map.
+
+Two protocols: open loop (Maze2D, ``rgg_ros.domains.maze2d``: one plan per episode, conditioned on
+start and goal, followed to the time limit) and closed loop (locomotion,
+``rgg_ros.domains.locomotion``: no goal, a value function says what is good, the planner is
+called at every control step and the first planned action is executed).
 """
 from __future__ import annotations
 
@@ -51,12 +55,16 @@ class Execution:
 
 @dataclass(frozen=True)
 class EpisodeTask:
-    """One evaluation episode: where it starts and what it is asked to reach."""
+    """One evaluation episode: where it starts and what it is asked to reach (None: no goal)."""
 
     index: int
     seed: int
     start: np.ndarray
-    goal: np.ndarray
+    goal: np.ndarray | None
+
+
+# Names of the conditions a domain inpaints (``condition_knots``)
+START, GOAL = "start", "goal"
 
 
 class Domain(ABC):
@@ -65,19 +73,38 @@ class Domain(ABC):
     family: str = ""
     env: str
     layout: StateLayout
+    has_goal: bool = True        # plans are conditioned on a goal (Maze2D) or not (locomotion)
+    value_guided: bool = False   # the reference planner is guided by a value function J
+    closed_loop: bool = False    # episodes replan every step (``run_closed_loop``), not once
+    default_episodes: int = 200  # the evaluation's episode count when none is given
+    max_normalized_input: float = 3.0  # a start farther out (in normalized units) is refused
 
     # ------------------------------------------------------------------ inputs and conditioning
     @abstractmethod
     def check_start(self, start) -> np.ndarray:
         """The start state as the planner conditions on it; PlanningInputError if it cannot."""
 
-    @abstractmethod
-    def check_goal(self, goal) -> np.ndarray:
-        """The goal as a full state to inpaint; PlanningInputError if it cannot be planned for."""
+    def check_goal(self, goal) -> np.ndarray | None:
+        """The goal as a full state to inpaint; PlanningInputError if it cannot be planned for.
+        A domain without goals takes none."""
+        if goal is not None:
+            raise PlanningInputError(f"{self.env} plans take no goal (got {goal!r:.80})", INVALID_INPUT)
+        return None
 
     @abstractmethod
-    def condition_knots(self, knots: int) -> tuple[int, int]:
-        """Knot indices the start and the goal are inpainted at."""
+    def condition_knots(self, knots: int) -> dict[str, int]:
+        """The knot index each named condition (START, and GOAL where the domain has goals) is
+        inpainted at."""
+
+    def training_defaults(self) -> dict:
+        """Model settings ``rgg train diffuser`` uses for this env where no flag sets them."""
+        return {}
+
+    def planner_defaults(self):
+        """The PlannerConfig this domain's plans are drawn with unless told otherwise."""
+        from rgg_ros.planner_config import PlannerConfig
+
+        return PlannerConfig()
 
     # ------------------------------------------------------------------ data
     def default_dataset(self) -> str:
@@ -94,9 +121,15 @@ class Domain(ABC):
         """(..., K - 1) bool: the transitions between consecutive planned knots (..., K, C) that
         this domain's feasibility check rejects (Maze2D: the segment crosses a wall)."""
 
+    def check_plan(self, states: np.ndarray, actions: np.ndarray | None) -> np.ndarray | None:
+        """The feasibility check of one plan's (K, O) states and (K, A) planned actions (None when
+        actions are not planned); None when the check cannot be made."""
+        return self.infeasible_transitions(states)
+
     @abstractmethod
-    def execution(self, states: np.ndarray, stride: int) -> Execution:
-        """What the controller follows for planned knots (K, C) spaced ``stride`` steps apart."""
+    def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
+        """What the controller follows for planned knots (K, O) spaced ``stride`` steps apart,
+        with the planned actions (K, A) where the model plans them."""
 
     # ------------------------------------------------------------------ evaluation protocol
     @abstractmethod
@@ -107,9 +140,14 @@ class Domain(ABC):
     def open_simulator(self, multi_task: bool):
         """The simulator that runs this domain's episodes (closed by the caller)."""
 
-    @abstractmethod
     def run_episode(self, sim, task: EpisodeTask, plan, strict: bool) -> dict:
-        """Execute ``plan`` for ``task``; the episode's record (return, score, feasibility)."""
+        """Open loop: execute ``plan`` for ``task``; the episode's record (return, score, feasibility)."""
+        raise NotImplementedError(f"{self.env} runs closed-loop episodes (run_closed_loop)")
+
+    def run_closed_loop(self, planner, tasks: list[EpisodeTask], seed: int, progress=None) -> list[dict]:
+        """Closed loop: run every task's episode, calling ``planner`` at every control step; one
+        record per task. ``progress(n)`` is called as episodes finish."""
+        raise NotImplementedError(f"{self.env} runs open-loop episodes (run_episode)")
 
     @abstractmethod
     def normalized_score(self, episode_return: float) -> float:

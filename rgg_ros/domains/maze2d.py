@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rgg_ros.domains.base import (GOAL_OCCUPIED, GOAL_OUTSIDE_MAP, INVALID_INPUT, START_OCCUPIED,
-                                  START_OUTSIDE_MAP, Domain, EpisodeTask, Execution, PlanningInputError,
-                                  StateLayout)
+from rgg_ros.domains.base import (GOAL, GOAL_OCCUPIED, GOAL_OUTSIDE_MAP, INVALID_INPUT, START,
+                                  START_OCCUPIED, START_OUTSIDE_MAP, Domain, EpisodeTask, Execution,
+                                  PlanningInputError, StateLayout)
 from sim_bridge.controllers.waypoint_tracking import (controller_actions, diffuser_action,
                                                       interpolate_waypoints, waypoint_at)
 from sim_bridge.envs.geometry import MazeGeometry
@@ -82,8 +82,8 @@ class Maze2DDomain(Domain):
         self._check_position("goal", g[:2], GOAL_OUTSIDE_MAP, GOAL_OCCUPIED)
         return np.concatenate([g[:2], np.zeros(2)])  # Diffuser's goal condition: at rest
 
-    def condition_knots(self, knots: int) -> tuple[int, int]:
-        return 0, knots - 1
+    def condition_knots(self, knots: int) -> dict[str, int]:
+        return {START: 0, GOAL: knots - 1}
 
     @staticmethod
     def _vector(what: str, value, sizes: tuple[int, ...]) -> np.ndarray:
@@ -120,7 +120,8 @@ class Maze2DDomain(Domain):
     def infeasible_transitions(self, states: np.ndarray, radius: float = 0.0) -> np.ndarray:
         return self.geometry.plan_crossings(states, radius)
 
-    def execution(self, states: np.ndarray, stride: int) -> Execution:
+    def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
+        # Diffuser's maze2d controller makes its own actions; planned ones (none here) are unused
         waypoints = interpolate_waypoints(states, stride)
         return Execution(waypoints=waypoints, actions=controller_actions(waypoints))
 

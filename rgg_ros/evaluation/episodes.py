@@ -1,10 +1,12 @@
-"""Closed-loop evaluation of a planner with its domain's episode protocol.
+"""Evaluation of a planner with its domain's episode protocol.
 
-Episode i draws its task from seed + i (the same for every method), plans are drawn in batches
-across episodes (much faster than one at a time on a CPU), and the domain executes each plan and
-records what a robot cares about beside the score: whether the plan is infeasible (artifact) and
-whether execution touched a wall. ``strict`` ends an episode at its first wall contact. With
-``max_replans`` > 0, a plan whose gap exceeds b is drawn again (``rgg_ros.rejection``).
+Episode i draws its task from seed + i (the same for every method). Open-loop domains (Maze2D):
+plans are drawn in batches across episodes (much faster than one at a time on a CPU), and the
+domain executes each plan and records what a robot cares about beside the score: whether the
+plan is infeasible (artifact) and whether execution touched a wall. ``strict`` ends an episode at
+its first wall contact. With ``max_replans`` > 0, a plan whose gap exceeds b is drawn again
+(``rgg_ros.rejection``). Closed-loop domains (locomotion) run every episode themselves, calling
+the planner at every control step, and record the fall rate and the plans' dynamic error.
 """
 from __future__ import annotations
 
@@ -18,8 +20,11 @@ from sim_bridge.controllers.rollout import mean_se
 
 # Boolean per-episode keys averaged into rates, when the domain records them
 RATES = {"success_rate": "success", "artifact_rate": "artifact", "artifact_rate_inflated": "artifact_inflated",
-         "collision_rate": "wall_contact", "rejected_rate": "rejected"}
+         "collision_rate": "wall_contact", "rejected_rate": "rejected", "fall_rate": "fell"}
 SCORES = {"score": "score", "score_paper_protocol": "score_paper", "score_strict_walls": "score_strict"}
+# Per-episode numbers of closed-loop domains, summarized as mean +- SE where every episode has one
+MEANS = {"dynamic_error": "dynamic_error", "infeasible_plan_rate": "infeasible_plan_rate", "steps": "steps",
+         "mean_value": "mean_value"}
 
 
 @dataclass
@@ -31,6 +36,7 @@ class EvalConfig:
     strict_walls: bool = False
     batch_size: int = 50       # plans drawn together
     n_samples: int = 1
+    max_steps: int | None = None   # closed loop: end episodes here (None: the domain's time limit)
 
 
 def batch_seed(cfg: EvalConfig, first_episode: int) -> int:
@@ -57,8 +63,31 @@ def draw_plans(planner, tasks, cfg: EvalConfig, first: int) -> tuple[list, list[
     return plans, attempts, replan_ms
 
 
+def evaluate_closed_loop(planner, cfg: EvalConfig, progress: bool = True) -> dict:
+    """Every episode run by the domain, the planner called at each control step."""
+    domain = planner.domain
+    tasks = domain.episode_tasks(cfg.seed, cfg.episodes, cfg.multi_task)
+    bar = tqdm(total=cfg.episodes, desc=f"eval {planner.method} {cfg.env}", disable=not progress, unit="ep")
+    try:
+        limit = {} if cfg.max_steps is None else {"max_steps": cfg.max_steps}
+        records = domain.run_closed_loop(planner, tasks, cfg.seed, progress=bar.update, **limit)
+    finally:
+        bar.close()
+    episodes = [{"episode": t.index, "seed": t.seed, **rec, "latency_ms": rec.get("plan_ms")}
+                for t, rec in zip(tasks, records)]
+    out = summarize(cfg, planner, episodes, None)
+    out["latency_ms"]["note"] = (f"per control step: one batch of plans for the {len(tasks)} episodes running in "
+                                 f"lockstep, {planner.n_samples} candidates each (median over steps)")
+    scale = getattr(domain, "dynamics", None)
+    if scale is not None:
+        out["dynamics_check"] = scale.to_dict()
+    return out
+
+
 def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 0) -> dict:
     domain = planner.domain
+    if domain.closed_loop:
+        return evaluate_closed_loop(planner, cfg, progress) | ({"_drawn": []} if keep_paths else {})
     tasks = domain.episode_tasks(cfg.seed, cfg.episodes, cfg.multi_task)
     refs = domain.own_references(cfg.multi_task) if hasattr(domain, "own_references") else None
     sim = domain.open_simulator(cfg.multi_task)
@@ -105,11 +134,19 @@ def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:
         "guidance": asdict(pc.guidance) if planner.guide is not None else None,
         "selection": asdict(pc.selection),
         "gap_bundle": planner.gap_bundle_id,
+        **({"value_bundle": planner.value_bundle_id} if getattr(planner, "value_bundle_id", None) else {}),
         "gap_threshold": planner.gap_threshold if pc.selection.max_replans else None,
     }
     for key, field_name in SCORES.items():
+        if episodes and field_name not in episodes[0]:
+            continue   # a protocol this domain does not have (strict walls in locomotion)
         m, se = mean_se([e[field_name] for e in episodes])
         out[key] = {"mean": m, "se": se}
+    for key, field_name in MEANS.items():
+        values = [e.get(field_name) for e in episodes]
+        if values and all(v is not None for v in values):
+            m, se = mean_se(values)
+            out[key] = {"mean": m, "se": se}
     out["own_score"] = None
     for key, field_name in RATES.items():
         if episodes and field_name in episodes[0]:

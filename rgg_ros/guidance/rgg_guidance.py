@@ -2,7 +2,8 @@
 
 Both enter the sampler through Diffuser's guided update (``rgg_ros.diffusion.guided_step``): before
 each denoising step, tau <- tau + alpha * Sigma_t * grad_tau objective, ``n_guide_steps`` times,
-with no guidance below ``t_stopgrad``. Maze2D has no value function, so J = 0 there.
+with no guidance below ``t_stopgrad``. Maze2D has no value function, so J = 0 there; on a value
+domain (locomotion) J is the value function J_phi(tau^t, t) read at the same noisy plan.
 """
 from __future__ import annotations
 
@@ -27,19 +28,24 @@ def rgg_plus_objective(gap: torch.Tensor, tv: torch.Tensor, beta: float, lambda_
 class RGGGuide:
     """The guide object the sampler calls: objective values and their gradient w.r.t. the plan."""
 
-    def __init__(self, predictor, cfg: GuidanceConfig, lambda_: float = 0.0, diffusion=None):
-        """``lambda_`` > 0 makes it RGG+ (``cfg.lambda_`` is the configured value; plain RGG passes 0)."""
+    def __init__(self, predictor, cfg: GuidanceConfig, lambda_: float = 0.0, diffusion=None, value_function=None):
+        """``lambda_`` > 0 makes it RGG+ (``cfg.lambda_`` is the configured value; plain RGG passes 0);
+        ``value_function``: J of the objective (None: J = 0, Maze2D)."""
         if cfg.grad_at == "denoised" and diffusion is None:
             raise ValueError("grad_at='denoised' needs the diffusion model whose x0 estimate G reads")
         if cfg.grad_at == "denoised" and lambda_ > 0:
             raise ValueError("grad_at='denoised' is implemented for RGG only (lambda 0), not RGG+")
         self.predictor = predictor
+        self.value_function = value_function
         self.diffusion = diffusion
         self.cfg = cfg
         self.lambda_ = float(lambda_)
         self.scale = cfg.alpha
         self.n_guide_steps = cfg.n_guide_steps
         self.t_stopgrad = cfg.t_stopgrad
+
+    def value(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor | None:
+        return None if self.value_function is None else self.value_function(x, t)
 
     def gradients(self, x: torch.Tensor, cond, t: torch.Tensor):
         x = x.detach().requires_grad_(True)
@@ -48,11 +54,11 @@ class RGGGuide:
                                      create_graph=self.cfg.tv_mode == "exact")
             if self.cfg.tv_knots == "free":
                 m = m[:, free_knots(m.shape[1], cond).to(m.device)]
-            objective = rgg_plus_objective(gap, attribution_tv(m), self.cfg.beta, self.lambda_)
+            objective = rgg_plus_objective(gap, attribution_tv(m), self.cfg.beta, self.lambda_, self.value(x, t))
         elif self.cfg.grad_at == "denoised":
             x0 = self.diffusion.apply_conditioning(self.diffusion.predict_start(x, t), cond)
-            objective = rgg_objective(self.predictor(x0, torch.zeros_like(t)), self.cfg.beta)
+            objective = rgg_objective(self.predictor(x0, torch.zeros_like(t)), self.cfg.beta, self.value(x, t))
         else:
-            objective = rgg_objective(self.predictor(x, t), self.cfg.beta)
+            objective = rgg_objective(self.predictor(x, t), self.cfg.beta, self.value(x, t))
         (grad,) = torch.autograd.grad(objective.sum(), x)
         return objective.detach(), grad

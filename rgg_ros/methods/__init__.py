@@ -11,13 +11,14 @@ from pathlib import Path
 
 from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_config, resolve_bundle
 from rgg_ros.domains import domain_for
-from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, method_spec
+from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, VALUE_FUNCTION, method_spec
 from rgg_ros.methods.selection import MethodContext
 from rgg_ros.planner_config import PlannerConfig
 
 AUTO_GAP_BUNDLE = "auto"  # the gap predictor beside the bundle (``<bundle>-gap``), if any
+AUTO_VALUE_BUNDLE = "auto"  # the value function beside the bundle (``<bundle>-value``), if any
 
-__all__ = ["AUTO_GAP_BUNDLE", "METHODS", "SERVED", "available_methods", "gap_bundle_for", "make_planner",
+__all__ = ["AUTO_GAP_BUNDLE", "AUTO_VALUE_BUNDLE", "METHODS", "SERVED", "available_methods", "gap_bundle_for", "make_planner",
            "method_spec"]
 
 
@@ -33,13 +34,28 @@ def gap_bundle_for(bundle) -> str | None:
     return name
 
 
+def value_bundle_for(bundle) -> str | None:
+    """The value function shipped beside ``bundle`` (``<bundle>-value``), if there is one."""
+    from rgg_ros.guidance.value_bundle import default_value_bundle
+
+    name = default_value_bundle(str(Path(bundle)))
+    try:
+        resolve_bundle(name)
+    except BundleError:
+        return None
+    return name
+
+
 def available_methods(bundle, served_only: bool = True) -> list[str]:
     """Methods this bundle can plan with (those the node serves, by default), in registry order.
     Raises BundleError for a missing bundle."""
-    resolve_bundle(bundle)
-    has_gap = gap_bundle_for(bundle) is not None
+    path = resolve_bundle(bundle)
+    # the bundles a method may need beside this one (datasets and research nets are not checked here)
+    beside = {GAP_PREDICTOR: gap_bundle_for(bundle), VALUE_FUNCTION: value_bundle_for(bundle)}
+    missing = {need for need, found in beside.items() if found is None}
+    value_domain = domain_for(read_config(path)["model"]["env"]).value_guided
     return [name for name, spec in METHODS.items()
-            if (spec.served or not served_only) and (has_gap or GAP_PREDICTOR not in spec.needs)]
+            if (spec.served or not served_only) and not spec.needs_on(value_domain) & missing]
 
 
 @dataclass(frozen=True)
@@ -69,19 +85,25 @@ def load_diffusion_bundle(name_or_path) -> LoadedDiffusion:
     return LoadedDiffusion(config, diffusion.eval().requires_grad_(False), bundle_hash(path))
 
 
-def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None):
-    """A planner for ``bundle`` configured by ``config`` (default: ``PlannerConfig()``).
+def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None,
+                 value_bundle=AUTO_VALUE_BUNDLE):
+    """A planner for ``bundle`` configured by ``config`` (default: the domain's
+    ``planner_defaults()``, ``PlannerConfig()`` for Maze2D).
 
     ``gap_bundle``: "auto" (the ``<bundle>-gap`` beside it, when there is one), None (no gap
     predictor) or a bundle path. With a gap predictor, plans of every method carry its predicted
-    gap and attribution. ``data``: the dataset of the methods that need one (default: the
-    domain's). Raises ValueError naming what is missing, or the steps the bundle does not have.
+    gap and attribution. ``value_bundle``: the same for the value function J of a value domain
+    (``<bundle>-value``), loaded when the method needs it there. ``data``: the dataset of the
+    methods that need one (default: the domain's). Raises ValueError naming what is missing, or
+    the steps the bundle does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
+    from rgg_ros.guidance.value_bundle import load_value_function
     from rgg_ros.planner import Planner
 
-    config = config or PlannerConfig()
+    if config is None:
+        config = domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults()
     spec = method_spec(config.method)
     gap = gap_bundle_for(bundle) if gap_bundle == AUTO_GAP_BUNDLE else gap_bundle
     if GAP_PREDICTOR in spec.needs and gap is None:
@@ -96,24 +118,35 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     predictor = gap_id = None
     if gap is not None:
         predictor, gap_id = load_gap_predictor(gap, base)
+    value = value_id = None
+    if VALUE_FUNCTION in spec.needs_on(domain.value_guided):
+        named = value_bundle_for(bundle) if value_bundle == AUTO_VALUE_BUNDLE else value_bundle
+        if named is None:
+            raise ValueError(f"method {spec.name!r} on {model_config.env} is value-guided and needs a value function "
+                             f"bundle; none beside {bundle!s} (train one: rgg train value --bundle {bundle!s})")
+        value, value_id = load_value_function(named, base)
     ctx = MethodContext(diffusion=diffusion, normalizer=normalizer_from_dict(model_config.normalizer),
                         model_config=model_config, domain=domain, guidance=config.guidance, bundle=str(bundle),
-                        gap_predictor=predictor, base=base,
+                        gap_predictor=predictor, value_function=value, base=base,
                         load_dataset=(lambda: domain.load_dataset(data or domain.default_dataset()))
                         if DATASET in spec.needs else None)
     selection = spec.build(ctx)
-    return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id)
+    return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id,
+                   value, value_id)
 
 
-def planner_from(base, config: PlannerConfig, gap_predictor=None, gap_bundle_id: str | None = None):
+def planner_from(base, config: PlannerConfig, gap_predictor=None, gap_bundle_id: str | None = None,
+                 value_function=None):
     """A planner sharing ``base``'s loaded model with another config (and, optionally, a gap
-    predictor held in memory): for benchmarks and tests that compare methods on one model."""
+    predictor or value function held in memory): for benchmarks and tests that compare methods on
+    one model."""
     from rgg_ros.planner import Planner
 
     predictor = gap_predictor if gap_predictor is not None else base.gap_predictor
+    value = value_function if value_function is not None else base.value_function
     ctx = MethodContext(diffusion=base.diffusion, normalizer=base.normalizer, model_config=base.config,
                         domain=base.domain, guidance=config.guidance, bundle=str(base.bundle_id),
-                        gap_predictor=predictor)
+                        gap_predictor=predictor, value_function=value)
     selection = method_spec(config.method).build(ctx)
     return Planner(base.config, base.diffusion, base.normalizer, base.domain, config, selection, base.bundle_id,
-                   predictor, gap_bundle_id or base.gap_bundle_id)
+                   predictor, gap_bundle_id or base.gap_bundle_id, value, base.value_bundle_id)

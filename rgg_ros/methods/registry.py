@@ -13,7 +13,7 @@ from dataclasses import dataclass
 GAP_PREDICTOR = "gap_predictor"   # a `<bundle>-gap` bundle (or one named explicitly)
 DATASET = "dataset"               # the real data, for rankings by the data manifold
 DISCRIMINATOR = "discriminator"   # a `<bundle>-dg` real-vs-generated classifier
-VALUE_FUNCTION = "value_function"  # J for value-guided tasks (not used in Maze2D)
+VALUE_FUNCTION = "value_function"  # J_phi (a `<bundle>-value` bundle), on a value domain (locomotion)
 
 
 @dataclass(frozen=True)
@@ -25,18 +25,25 @@ class MethodSpec:
     default_candidates: int = 8       # candidates per plan when the config says 0
     served: bool = True               # offered by the planner node (False: evaluation baselines)
     guided: bool = False              # changes the sampling (a guide), not only the choice
+    value_needs: frozenset = frozenset()  # needed besides ``needs`` on a value-guided domain
+
+    def needs_on(self, value_domain: bool) -> frozenset:
+        """What the method needs on a domain whose reference planner is value-guided or not."""
+        return self.needs | (self.value_needs if value_domain else frozenset())
 
     def build(self, ctx):
         return importlib.import_module(self.module).build(self.name, ctx)
 
 
 METHODS: dict[str, MethodSpec] = {s.name: s for s in (
-    MethodSpec("diffuser", "rgg_ros.methods.diffuser", "unguided Diffuser: the first sample",
-               default_candidates=1),
-    MethodSpec("rgg", "rgg_ros.methods.rgg", "restoration gap guidance (eq. rgg), lowest predicted gap kept",
-               needs=frozenset({GAP_PREDICTOR}), guided=True),
+    MethodSpec("diffuser", "rgg_ros.methods.diffuser", "unguided Diffuser: the first sample; on a value domain "
+               "value-guided Diffuser (grad J before each step), highest J kept", default_candidates=1,
+               value_needs=frozenset({VALUE_FUNCTION})),
+    MethodSpec("rgg", "rgg_ros.methods.rgg", "restoration gap guidance (eq. rgg), lowest predicted gap kept; on a "
+               "value domain grad (J - beta G), highest J - beta G kept",
+               needs=frozenset({GAP_PREDICTOR}), guided=True, value_needs=frozenset({VALUE_FUNCTION})),
     MethodSpec("rgg+", "rgg_ros.methods.rgg", "RGG with the attribution TV term (eq. rgg+)",
-               needs=frozenset({GAP_PREDICTOR}), guided=True),
+               needs=frozenset({GAP_PREDICTOR}), guided=True, value_needs=frozenset({VALUE_FUNCTION})),
     MethodSpec("gap-rank", "rgg_ros.methods.ranking", "unguided samples, lowest measured restoration gap kept"),
     MethodSpec("batch-gap", "rgg_ros.methods.ranking",
                "unguided samples, lowest gap at t_hat = 1 against the other candidates kept"),

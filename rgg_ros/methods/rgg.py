@@ -1,10 +1,12 @@
 """RGG (eq. rgg) and RGG+ (eq. rgg+): guide every denoising step with the gap predictor's
-gradient (plus the attribution TV for RGG+), then keep the candidate with the lowest predicted gap."""
+gradient (plus the attribution TV for RGG+), then keep the candidate with the lowest predicted gap.
+On a value domain the objective is J - beta G (J the value function), and the candidate with the
+highest J - beta G is kept."""
 from __future__ import annotations
 
 import numpy as np
 
-from rgg_ros.guidance.rgg_guidance import RGGGuide
+from rgg_ros.guidance.rgg_guidance import RGGGuide, rgg_objective
 from rgg_ros.methods.selection import CandidateScores, MethodContext, Selection
 
 
@@ -15,7 +17,9 @@ class RGGSelection(Selection):
         self.guidance = guidance
 
     def badness(self, x, n_samples: int, scores: CandidateScores) -> np.ndarray | None:
-        return scores.predicted_gaps
+        if scores.values is None or scores.predicted_gaps is None:
+            return scores.predicted_gaps
+        return -rgg_objective(scores.predicted_gaps, self.guidance.beta, scores.values)  # -(J - beta G)
 
     def describe(self) -> dict:
         return {"lambda": self.lambda_}
@@ -30,4 +34,5 @@ def build(name: str, ctx: MethodContext) -> Selection:
     if plus and ctx.guidance.grad_at == "denoised":
         raise ValueError("grad_at='denoised' is implemented for RGG only, not RGG+")
     lambda_ = ctx.guidance.lambda_ if plus else 0.0
-    return RGGSelection(RGGGuide(ctx.gap_predictor, ctx.guidance, lambda_, ctx.diffusion), lambda_, ctx.guidance)
+    guide = RGGGuide(ctx.gap_predictor, ctx.guidance, lambda_, ctx.diffusion, value_function=ctx.value_function)
+    return RGGSelection(guide, lambda_, ctx.guidance)

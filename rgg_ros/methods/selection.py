@@ -22,6 +22,7 @@ class MethodContext:
     guidance: GuidanceConfig
     bundle: str                       # the diffusion bundle's name or path
     gap_predictor: Any = None
+    value_function: Any = None        # J_phi, on a value-guided domain
     base: Any = None                  # the LoadedDiffusion (research methods load their own nets against it)
     load_dataset: Callable[[], dict] | None = None
 
@@ -31,6 +32,7 @@ class CandidateScores:
     """Per-candidate readings the planner has already computed (N = tasks x candidates)."""
 
     predicted_gaps: np.ndarray | None = None
+    values: np.ndarray | None = None          # J(tau^0, 0), where a value function is loaded
 
 
 class Selection:

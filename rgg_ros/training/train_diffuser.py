@@ -1,7 +1,11 @@
-"""Train a Diffuser model on a Maze2D dataset and write its bundle.
+"""Train a Diffuser model on a Maze2D or a locomotion dataset and write its bundle.
 
-Diffuser's recipe (x0-prediction, cosine schedule, clipping, start/goal inpainting, Adam 2e-4,
-EMA 0.995) on goal-conditioned strided windows; docs/methods.md gives the sizes we chose and why.
+Diffuser's recipe (x0-prediction, cosine schedule, Adam 2e-4, EMA 0.995); docs/methods.md and
+docs/locomotion-planning.md give the sizes we chose and why. Maze2D: observations only,
+goal-conditioned strided windows, LimitsNormalizer, clipping, start/goal inpainting. Locomotion
+(a model that plans actions): [action, observation] windows inside episodes, GaussianNormalizer
+over the transition, the start inpainted at knot 0 only, the first action's loss weighted by
+``action_weight``.
 """
 from __future__ import annotations
 
@@ -17,7 +21,7 @@ from rgg_ros.bundle import save_bundle
 from rgg_ros.bundle_schema import DIFFUSER_KIND, FieldError, check_diffuser_model
 from rgg_ros.data.windows import WindowSampler
 from rgg_ros.diffuser_model import build_diffusion, inpainting_conditions
-from rgg_ros.diffusion.normalizers import LimitsNormalizer, normalizer_from_dict
+from rgg_ros.diffusion.normalizers import GaussianNormalizer, LimitsNormalizer, normalizer_from_dict
 from rgg_ros.model_config import DiffuserConfig
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 from sim_bridge.data.dataset_io import load_dataset
@@ -31,6 +35,35 @@ def make_window_sampler(data_path: str | Path, knots: int, stride: int):
     return sampler, arrays, meta
 
 
+def make_transition_windows(data_path: str | Path, model_cfg: DiffuserConfig):
+    """Locomotion: [action, observation] windows of the model's horizon (stride 1)."""
+    from rgg_ros.data.transition_windows import TransitionWindows
+    from sim_bridge.data.locomotion_datasets import load_locomotion_dataset
+
+    if model_cfg.stride != 1:
+        raise ValueError(f"a model that plans actions plans every step (stride 1), got stride {model_cfg.stride}")
+    arrays, meta = load_locomotion_dataset(data_path)
+    windows = TransitionWindows(arrays, model_cfg.knots)
+    if windows.action_dim != model_cfg.action_dim or windows.transitions.shape[1] != model_cfg.transition_dim:
+        raise ValueError(f"{data_path}: dataset has {windows.action_dim} actions and "
+                         f"{windows.transitions.shape[1] - windows.action_dim} observations, the model "
+                         f"{model_cfg.action_dim} and {model_cfg.observation_dim}")
+    return windows, arrays, meta
+
+
+def dataset_name(meta: dict) -> str | None:
+    """The env a dataset is for, as models name it (maze2d-large, hopper-medium)."""
+    params = meta["params"]
+    if "kind" in params and "env" in params:
+        return f"{params['env']}-{params['kind']}"
+    return params.get("env")
+
+
+def start_condition(x0: torch.Tensor, action_dim: int) -> dict[int, torch.Tensor]:
+    """Locomotion's one condition: the first state, at knot 0."""
+    return {0: x0[:, 0, action_dim:]}
+
+
 def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: TrainConfig,
                    run_dir: str | Path, bundle_out: str | Path | None = None, resume: bool = False,
                    stop_at: int | None = None, time_budget_s: float | None = None,
@@ -39,11 +72,16 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     if not isinstance(train_cfg, TrainConfig):
         raise TypeError(f"train_cfg must be a TrainConfig, got {type(train_cfg).__name__}")
     check_model_config(model_cfg, fitted=False)
-    sampler, arrays, meta = make_window_sampler(data_path, model_cfg.knots, model_cfg.stride)
-    if meta["params"].get("env") not in (None, model_cfg.env):
-        raise ValueError(f"{data_path}: dataset is for {meta['params']['env']}, the model for {model_cfg.env}")
+    plans_actions = model_cfg.action_dim > 0
+    if plans_actions:
+        sampler, arrays, meta = make_transition_windows(data_path, model_cfg)
+    else:
+        sampler, arrays, meta = make_window_sampler(data_path, model_cfg.knots, model_cfg.stride)
+    if dataset_name(meta) not in (None, model_cfg.env):
+        raise ValueError(f"{data_path}: dataset is for {dataset_name(meta)}, the model for {model_cfg.env}")
     if not model_cfg.normalizer:
-        model_cfg.normalizer = LimitsNormalizer.fit(arrays["observations"]).to_dict()
+        model_cfg.normalizer = (GaussianNormalizer.fit(sampler.transitions) if plans_actions
+                                else LimitsNormalizer.fit(arrays["observations"])).to_dict()
     check_model_config(model_cfg, fitted=True)  # e.g. a dataset dimension that never varies
     normalizer = normalizer_from_dict(model_cfg.normalizer)
     Path(run_dir).mkdir(parents=True, exist_ok=True)
@@ -56,7 +94,8 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
         return torch.from_numpy(normalizer.normalize(sampler.sample(batch_size, rng)))
 
     def loss_fn(model, x0: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        loss, _ = model.loss(x0, inpainting_conditions(x0), generator=gen)
+        cond = start_condition(x0, model_cfg.action_dim) if plans_actions else inpainting_conditions(x0)
+        loss, _ = model.loss(x0, cond, generator=gen)
         return loss
 
     trainer = Trainer(diffusion, loss_fn, sample_batch, train_cfg, run_dir, desc=f"diffuser {model_cfg.env}")

@@ -10,13 +10,13 @@ from sim_bridge.envs.maze2d import Maze2DEnv
 def test_domains_are_found_by_their_env_prefix():
     d = domain_for("maze2d-umaze")
     assert isinstance(d, Maze2DDomain) and d.env == "maze2d-umaze" and d.layout.observation_dim == 4
-    with pytest.raises(ValueError, match="no planning domain for env 'hopper-medium'"):
-        domain_for("hopper-medium")
+    with pytest.raises(ValueError, match="no planning domain for env 'ant-medium'"):
+        domain_for("ant-medium")
 
 
 def test_conditioning_feasibility_and_execution():
     d = domain_for("maze2d-umaze")
-    assert d.condition_knots(24) == (0, 23)
+    assert d.condition_knots(24) == {"start": 0, "goal": 23}
     np.testing.assert_allclose(d.check_goal([1.0, 1.0]), [1.0, 1.0, 0.0, 0.0])   # at rest
     start, goal = [*d.geometry.cell_to_world((3, 1)), 0.0, 0.0], d.geometry.cell_to_world((1, 1))
     through_wall = np.linspace(np.r_[start[:2], 0, 0], np.r_[goal, 0, 0], 8)

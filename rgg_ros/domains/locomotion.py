@@ -1,0 +1,204 @@
+"""MuJoCo locomotion (Hopper, Walker2d, HalfCheetah; D4RL-style datasets) as a planning domain.
+
+Plans hold actions and observations ((K, A + O), actions first, as Diffuser's). There is no goal:
+the start state is inpainted at knot 0 only and a value function J says which plans are good (the
+reference planner is value-guided). A transition is infeasible when the simulator, put in the
+planned state and driven by the planned action, lands farther from the planned next state than a
+threshold measured on the dataset (``rgg_ros.domains.dynamics_check``). Episodes are closed loop:
+plan at every control step, execute the first planned action (receding horizon), up to 1,000 steps;
+a fall ends an episode early. Seeds 0-14 are the reference evaluation; the score is D4RL's
+normalized return.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Execution, PlanningInputError,
+                                  StateLayout)
+from rgg_ros.domains.dynamics_check import (DynamicsScale, OneStepSimulator, dynamic_error,
+                                            measure_dynamics_scale, plan_dynamic_errors)
+from rgg_ros.domains.receding_horizon import run_receding_horizon
+from sim_bridge.envs.locomotion import EPISODE_STEPS, locomotion_spec, normalized_score
+
+FAMILY = "locomotion"
+DATASET_KINDS = ("medium", "medium-replay", "medium-expert")
+REFERENCE_EPISODES = 15     # seeds 0-14
+
+_LEGS = ("thigh", "leg", "foot")
+_CHEETAH = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
+# gymnasium v5: observation = qpos without the root's x, then qvel; actions are joint torques
+JOINTS = {"hopper": _LEGS, "walker2d": _LEGS + tuple(f"{j}_left" for j in _LEGS), "halfcheetah": _CHEETAH}
+
+
+def layout_of(robot: str) -> StateLayout:
+    joints = JOINTS[robot]
+    positions = ("root_z", "root_angle", *joints)
+    velocities = ("root_vx", "root_vz", "root_vangle", *(f"{j}_vel" for j in joints))
+    return StateLayout(observations=positions + velocities, actions=tuple(f"{j}_torque" for j in joints))
+
+
+# Diffuser's locomotion planning settings (its config): the guide scale and t_stopgrad of value
+# guidance, and the model each robot plans with
+GUIDE = {"hopper": (0.1, 2), "walker2d": (0.1, 2), "halfcheetah": (0.001, 4)}
+MODEL = {"hopper": {"horizon": 32, "dim_mults": (1, 2, 4, 8)},
+         "walker2d": {"horizon": 32, "dim_mults": (1, 2, 4, 8)},
+         "halfcheetah": {"horizon": 4, "dim_mults": (1, 4, 8)}}
+DIFFUSION_STEPS = 20        # T
+REFERENCE_BATCH = 32        # Diffuser's locomotion training batch
+# RGG's Hopper/Walker2d/HalfCheetah-medium settings: beta 1, lambda 0.1, DeepLIFT attributions
+RGG_BETA, RGG_LAMBDA, RGG_ATTRIBUTION = 1.0, 0.1, "deeplift"
+# CPU deviations from the reference (64 candidates, DDPM over all 20 steps); docs/locomotion-planning.md
+CPU_CANDIDATES = 8
+CPU_DDIM_STEPS = 5
+# A Gaussian-normalized state this many dataset deviations out is no state the model has seen
+MAX_NORMALIZED_INPUT = 20.0
+
+
+def robot_of(env: str) -> str:
+    robot, _, kind = env.partition("-")
+    if robot not in JOINTS or kind not in DATASET_KINDS:
+        raise ValueError(f"unknown locomotion env {env!r}; expected <robot>-<dataset> with robot one of "
+                         f"{', '.join(JOINTS)} and dataset one of {', '.join(DATASET_KINDS)}")
+    return robot
+
+
+class LocomotionDomain(Domain):
+    family = FAMILY
+    has_goal = False
+    value_guided = True
+    closed_loop = True
+    default_episodes = REFERENCE_EPISODES
+    max_normalized_input = MAX_NORMALIZED_INPUT
+
+    def __init__(self, env: str, dynamics: DynamicsScale | None = None):
+        """``dynamics``: the check's scale; measured on the default dataset when first needed."""
+        self.env = env
+        self.robot = robot_of(env)
+        self.spec = locomotion_spec(self.robot)
+        self.layout = layout_of(self.robot)
+        self._dynamics = dynamics
+        self._dynamics_measured = dynamics is not None
+        self._check_sim: OneStepSimulator | None = None
+
+    # ------------------------------------------------------------------ inputs and conditioning
+    def check_start(self, start) -> np.ndarray:
+        try:
+            s = np.asarray(start, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError, OverflowError):
+            raise PlanningInputError(f"start must be numbers, got {start!r:.80}", INVALID_INPUT) from None
+        if s.size != self.layout.observation_dim:
+            raise PlanningInputError(f"start must have {self.layout.observation_dim} values "
+                                     f"({', '.join(self.layout.observations)}), got {s.size}", INVALID_INPUT)
+        if not np.all(np.isfinite(s)):
+            raise PlanningInputError(f"start contains NaN or inf: {s.tolist()}", INVALID_INPUT)
+        return s
+
+    def condition_knots(self, knots: int) -> dict[str, int]:
+        return {START: 0}
+
+    def planner_defaults(self):
+        from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
+
+        scale, t_stopgrad = GUIDE[self.robot]
+        return PlannerConfig(method="diffuser", sampler=SamplerConfig("ddim", CPU_DDIM_STEPS),
+                             guidance=GuidanceConfig(alpha=scale, t_stopgrad=t_stopgrad, beta=RGG_BETA,
+                                                     lambda_=RGG_LAMBDA, attribution=RGG_ATTRIBUTION),
+                             selection=SelectionConfig(n_samples=CPU_CANDIDATES))
+
+    def training_defaults(self) -> dict:
+        """The model ``rgg train diffuser`` builds for this env unless told otherwise."""
+        # Gaussian-normalized data is not bounded by [-1, 1], so x0 is not clipped (Diffuser's choice)
+        return {**MODEL[self.robot], "stride": 1, "n_timesteps": DIFFUSION_STEPS, "plan_actions": True,
+                "clip_denoised": False, "batch_size": REFERENCE_BATCH}
+
+    # ------------------------------------------------------------------ data
+    def load_dataset(self, path) -> dict:
+        from sim_bridge.data.locomotion_datasets import load_locomotion_dataset
+
+        arrays, _ = load_locomotion_dataset(path)
+        return arrays
+
+    @property
+    def dynamics(self) -> DynamicsScale | None:
+        """The check's scale, measured once on the default dataset; None without one."""
+        if not self._dynamics_measured:
+            self._dynamics_measured = True
+            try:
+                arrays = self.load_dataset(self.default_dataset())
+            except (FileNotFoundError, ValueError):
+                return None
+            self._dynamics = measure_dynamics_scale(self.check_simulator(), arrays)
+        return self._dynamics
+
+    def check_simulator(self) -> OneStepSimulator:
+        if self._check_sim is None:
+            self._check_sim = OneStepSimulator(self.robot)
+        return self._check_sim
+
+    # ------------------------------------------------------------------ plans
+    def plan_dynamic_errors(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray | None:
+        """(K - 1,) dynamic errors of a plan's transitions; None without a dataset to scale them."""
+        scale = self.dynamics
+        if scale is None:
+            return None
+        return plan_dynamic_errors(self.check_simulator(), states, actions, scale.std)
+
+    def infeasible_transitions(self, states: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray | None:
+        if actions is None:
+            raise ValueError(f"{self.env}: the dynamic feasibility check needs the planned actions")
+        errors = self.plan_dynamic_errors(states, actions)
+        return None if errors is None else errors > self.dynamics.threshold
+
+    def check_plan(self, states: np.ndarray, actions: np.ndarray | None) -> np.ndarray | None:
+        return self.infeasible_transitions(states, actions)
+
+    def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
+        if actions is None:
+            raise ValueError(f"{self.env}: plans must hold actions (a model trained with action_dim "
+                             f"{self.spec.action_dim})")
+        return Execution(waypoints=states, actions=actions)  # the first action is executed
+
+    # ------------------------------------------------------------------ evaluation protocol
+    def episode_tasks(self, seed: int, episodes: int, multi_task: bool = False) -> list[EpisodeTask]:
+        sim = self.open_simulator(multi_task)
+        try:
+            return [EpisodeTask(i, seed + i, sim.reset(seed + i), None) for i in range(episodes)]
+        finally:
+            sim.close()
+
+    def open_simulator(self, multi_task: bool = False):
+        from sim_bridge.envs.locomotion import LocomotionEnv  # MuJoCo: only when episodes are run
+
+        return LocomotionEnv(self.robot)
+
+    def run_closed_loop(self, planner, tasks: list[EpisodeTask], seed: int, progress=None,
+                        max_steps: int = EPISODE_STEPS) -> list[dict]:
+        scale = self.dynamics
+        if scale is None:
+            raise FileNotFoundError(f"{self.default_dataset()}: the dataset the dynamic check is scaled on is "
+                                    f"missing; make it with `rgg data {self.env}`")
+        sims = [self.open_simulator() for _ in tasks]
+        try:
+            logs = run_receding_horizon(planner, sims, tasks, seed, max_steps,
+                                        lambda reached, planned: dynamic_error(reached, planned, scale.std),
+                                        progress)
+        finally:
+            for sim in sims:
+                sim.close()
+        return [self._record(log) for log in logs]
+
+    def _record(self, log) -> dict:
+        return {"return": log.episode_return, "score": self.normalized_score(log.episode_return),
+                "steps": log.steps, "fell": log.fell, "refused": log.refused,
+                "dynamic_error": float(np.mean(log.dynamic_errors)) if log.dynamic_errors else None,
+                "infeasible_plan_rate": (log.infeasible_plans / log.checked_plans) if log.checked_plans else None,
+                "mean_value": float(np.mean(log.values)) if log.values else None,
+                "plan_ms": float(np.median(log.plan_ms)) if log.plan_ms else None}
+
+    def normalized_score(self, episode_return: float) -> float:
+        return normalized_score(self.robot, episode_return)
+
+    def close(self) -> None:
+        if self._check_sim is not None:
+            self._check_sim.close()
+            self._check_sim = None
