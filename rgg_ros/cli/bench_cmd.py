@@ -100,11 +100,14 @@ def run_plan(args) -> int:
     import torch
 
     from rgg_ros.bench.plan_bench import bench_plan
+    from rgg_ros.domains import domain_for
     from rgg_ros.methods import load_diffusion_bundle
 
     if args.threads:
         torch.set_num_threads(args.threads)
     bundle = args.bundle or args.env
+    if domain_for(args.env).closed_loop:
+        return run_control_step(args, bundle)
     c = load_diffusion_bundle(bundle).config
     print(f"{args.env}: shipped H={c.horizon} stride={c.stride} ({c.knots} knots) T={c.diffusion.n_timesteps} "
           f"dim_mults={tuple(c.unet.dim_mults)}; paper H={c.horizon} stride=1 dim_mults=(1, 4, 8); "
@@ -116,4 +119,25 @@ def run_plan(args) -> int:
     for r in rows:
         ratio = "" if base is None else f"{base.latency_ms[1] / r.latency_ms[1]:8.1f} {base.latency_ms[8] / r.latency_ms[8]:8.1f}"
         print(f"{r.name:28s} {r.sampler:10s} {r.latency_ms[1]:11.1f} {r.latency_ms[8]:11.1f} {ratio:>30s}")
+    return 0
+
+
+def run_control_step(args, bundle) -> int:
+    """Locomotion: latency per control step (one receding-horizon plan) at batch 1 and at the
+    candidate count, beside the reference planner's (random weights)."""
+    import torch
+
+    from rgg_ros.bench.control_step_bench import REFERENCE_CANDIDATES, REFERENCE_DIM, bench_control_step
+    from rgg_ros.methods import load_diffusion_bundle
+
+    c = load_diffusion_bundle(bundle).config
+    print(f"{args.env}: shipped H={c.horizon} T={c.diffusion.n_timesteps} dim={c.unet.dim} "
+          f"dim_mults={tuple(c.unet.dim_mults)}; reference dim={REFERENCE_DIM}, DDPM-{c.diffusion.n_timesteps}, "
+          f"{REFERENCE_CANDIDATES} value-guided candidates; torch threads {torch.get_num_threads()}")
+    rows = bench_control_step(bundle, repeats=args.repeats, include_reference=not args.no_paper)
+    print("ms per control step (one plan from the current state): batch 1 = one candidate; batch N = the method's "
+          "N candidates, the best kept")
+    print(f"{'configuration':32s} {'sampler':9s} {'batch 1 ms':>11s} {'N':>4s} {'batch N ms':>11s}")
+    for r in rows:
+        print(f"{r.name:32s} {r.sampler:9s} {r.latency_ms[1]:11.1f} {r.candidates:4d} {r.latency_ms[r.candidates]:11.1f}")
     return 0

@@ -1,0 +1,17 @@
+from rgg_ros.bench.control_step_bench import REFERENCE_CANDIDATES, bench_control_step, reference_planner
+from rgg_ros.methods import make_planner
+
+
+def test_control_steps_are_timed_at_batch_1_and_at_each_methods_candidate_count(tiny_hopper_bundle, in_hopper_data_dir):
+    rows = bench_control_step(tiny_hopper_bundle, repeats=1, include_reference=False)
+    assert [r.name for r in rows] == ["shipped diffuser", "shipped gap-rank", "shipped batch-gap"]
+    for r in rows:
+        assert r.candidates == 8 and set(r.latency_ms) == {1, 8} and all(v > 0 for v in r.latency_ms.values())
+        assert r.sampler == "ddim-5"
+
+
+def test_the_reference_planner_is_width_32_value_guided_ddpm_with_64_candidates(tiny_hopper_bundle, in_hopper_data_dir):
+    ref = reference_planner(make_planner(tiny_hopper_bundle))
+    assert ref.config.unet.dim == 32 and ref.n_samples == REFERENCE_CANDIDATES and ref.sampler.sampler == "ddpm"
+    plan = ref.plan(ref.domain.episode_tasks(0, 1)[0].start, n_samples=1)
+    assert plan.value is not None and plan.actions.shape == (8, 3)
