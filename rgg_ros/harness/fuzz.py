@@ -43,7 +43,7 @@ from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_u
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.domains import PlanningInputError, domain_for
 
 FUZZ_DOMAIN_ID = 79            # the demo uses 77, `rgg bench node` 78
 REPORT_EVERY = 100             # cases between memory samples
@@ -169,8 +169,8 @@ class FuzzClient(Node):
 
     def __init__(self, env: str, simulators: list[str], **kwargs):
         super().__init__("fuzz_client", **kwargs)
-        self.geometry = MazeGeometry(env)
-        self.home = tuple(float(v) for v in self.geometry.cell_to_world(self.geometry.open_cells[0]))
+        self.domain = domain_for(env)
+        self.home = tuple(float(v) for v in self.domain.episode_tasks(0, 1, multi_task=True)[0].start[:2])
         self._cond = threading.Condition()
         planner = f"/{itf.PLANNER_NODE_NAME}"
         # Inputs with default QoS, as any peer has.
@@ -227,8 +227,8 @@ class FuzzClient(Node):
         problem = None
         if not np.isfinite(xy).all():
             problem = "a pose is NaN or inf"
-        elif not self.geometry.in_map(xy[0]):
-            problem = f"its first pose {xy[0].round(3).tolist()} is outside the map"
+        elif (where := _position_problem(self.domain, xy[0])) is not None:
+            problem = f"its first pose: {where}"
         else:
             with self._cond:
                 start = self.known_starts.get(cv.stamp_to_ns(path.header.stamp))
@@ -276,6 +276,15 @@ class FuzzClient(Node):
     def state(self) -> str | None:
         response = call_service(self.get_state, GetState.Request(), QUICK_TIMEOUT_S)
         return None if response is None else response.current_state.label
+
+
+def _position_problem(domain, xy) -> str | None:
+    """Why ``xy`` is no place a plan may start (outside the map, in a wall), from the domain's checks."""
+    try:
+        domain.check_goal(xy)
+    except PlanningInputError as e:
+        return str(e)
+    return None
 
 
 @dataclass

@@ -14,11 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.domains import PlanningInputError, domain_for
 
 HUGE = 1e30
 HUGE_TEXT_CHARS = 100_000          # a frame id of this many characters
-JITTER = 0.25                      # a valid position: an open cell's centre +- this (the ball's radius is 0.1)
+VALID_POOL = 64                    # valid positions: the starts and goals of this many of the domain's episodes
+OUTSIDE_OFFSETS = (50.0, 1e3, 1e6) # beyond any map (map units) from a valid position
+WALL_SEARCH_RADIUS = 3.0           # wall positions: drawn around valid ones, kept when the domain says occupied
+WALL_POOL, WALL_TRIES = 16, 2000
 INT32_MIN, INT32_MAX, UINT32_MAX = -2**31, 2**31 - 1, 2**32 - 1
 BURST_CALLS = (4, 12)              # concurrent get_plan calls of a burst (inclusive range)
 
@@ -50,31 +53,47 @@ class Case:
 
 
 class CaseMaker:
-    """Draws cases of each kind from one seeded generator over one maze's geometry."""
+    """Draws cases of each kind from one seeded generator; positions come from the task's domain
+    (its episodes' starts and goals, and what its checks call occupied), so any map works."""
 
     def __init__(self, env: str, seed: int):
-        self.geometry = MazeGeometry(env)
+        self.domain = domain_for(env)
         self.rng = np.random.default_rng(seed)
+        tasks = self.domain.episode_tasks(seed, VALID_POOL, multi_task=True)
+        self._valid = [tuple(float(v) for v in t.start[:2]) for t in tasks]
+        self._valid += [tuple(float(v) for v in t.goal[:2]) for t in tasks if t.goal is not None]
+        self._walls = self._wall_positions()
         self._index = 0
+        self._stamps = 0
+
+    def _wall_positions(self) -> list[tuple[float, float]]:
+        found = []
+        for _ in range(WALL_TRIES):
+            x, y = np.asarray(self.valid_xy()) + self.rng.uniform(-WALL_SEARCH_RADIUS, WALL_SEARCH_RADIUS, 2)
+            try:
+                self.domain.check_goal((x, y))
+            except PlanningInputError as e:
+                if e.code.endswith("OCCUPIED"):
+                    found.append((float(x), float(y)))
+            if len(found) == WALL_POOL:
+                break
+        return found
 
     # ------------------------------------------------------------------ positions
     def valid_xy(self) -> tuple[float, float]:
-        cells = self.geometry.open_cells
-        centre = self.geometry.cell_to_world(cells[self.rng.integers(len(cells))])
-        return tuple(float(v) for v in centre + self.rng.uniform(-JITTER, JITTER, 2))
+        return self._valid[self.rng.integers(len(self._valid))]
 
     def bad_xy(self) -> tuple[str, tuple[float, float]]:
         """(what, position) the planner must refuse."""
         x, y = self.valid_xy()
-        xmin, xmax, ymin, ymax = self.geometry.bounds
-        wall = self.geometry.cell_to_world(self.geometry.wall_cells[self.rng.integers(len(self.geometry.wall_cells))])
-        far = float(self.rng.choice([1.0, 10.0, 1e3, 1e6]))
+        far = float(self.rng.choice(OUTSIDE_OFFSETS))
         options = [
             ("NaN", (math.nan, y)), ("NaN", (x, math.nan)), ("inf", (math.inf, y)), ("-inf", (x, -math.inf)),
             ("huge", (HUGE, y)), ("huge", (x, -HUGE)), ("1e300", (1e300, 1e300)),
-            ("outside the map", (xmax + far, y)), ("outside the map", (x, ymin - far)),
-            ("inside a wall", tuple(float(v) for v in wall)),
+            ("outside the map", (x + far, y)), ("outside the map", (x, y - far)),
         ]
+        if self._walls:
+            options.append(("inside a wall", self._walls[self.rng.integers(len(self._walls))]))
         return options[self.rng.integers(len(options))]
 
     def bad_frame(self) -> tuple[str, str]:
@@ -83,8 +102,10 @@ class CaseMaker:
         return options[self.rng.integers(len(options))]
 
     def odd_stamp(self) -> tuple[str, tuple[int, int]]:
-        """An odd but legal header stamp; the case index keeps each one distinct (results are matched by it)."""
-        i = self._index
+        """An odd but legal header stamp; a counter keeps each one distinct (results, and the start of
+        plans on the topic, are matched by it; a burst draws several in one case)."""
+        self._stamps += 1
+        i = self._stamps
         options = [("stamp 0", (0, i)), ("stamp at int32 min", (INT32_MIN, i)), ("stamp at int32 max", (INT32_MAX, i)),
                    ("nanosec beyond 1e9", (i, UINT32_MAX))]
         return options[self.rng.integers(len(options))]
