@@ -41,6 +41,7 @@ from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
 from rgg_ros.nodes.planner_parameters import PARAMETERS, coerce, planner_config, refusal, runtime_settings
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
+from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile, reader_profile
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
@@ -379,7 +380,7 @@ def main(args=None) -> int:
     try:
         if node.get_parameter("autostart").value and not node.autostart():
             node.get_logger().error("autostart: the node stays unconfigured; fix the parameters and configure it")
-        spin_containing_errors(executor, node)
+        spin_containing_errors(executor, node, report=node.report_error)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -388,21 +389,6 @@ def main(args=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
-
-
-def spin_containing_errors(executor, node: PlannerNode) -> None:
-    """Spin until shutdown. rclpy's executor re-raises a callback's exception from spin (an
-    invalid lifecycle transition, a failed response): report it on /diagnostics and go on."""
-    while rclpy.ok():
-        try:
-            executor.spin()
-            return
-        except (KeyboardInterrupt, ExternalShutdownException):
-            raise
-        except Exception as e:
-            reason = itf.clip(f"{type(e).__name__}: {e}", itf.MAX_ECHO_CHARS * 4)
-            node.get_logger().error(f"a callback failed (the node keeps running): {reason}")
-            node.report_error(f"callback failed: {reason}")
 
 
 if __name__ == "__main__":

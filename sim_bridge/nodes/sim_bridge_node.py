@@ -33,6 +33,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile, reader_profile
+from rgg_ros.interface.spinning import spin_containing_errors
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import (IGNORED, MAX_PLAN_EPISODES, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
@@ -246,20 +247,6 @@ def main(args=None) -> int:
         executor.shutdown()
         rclpy.try_shutdown()
     return 0
-
-
-def spin_containing_errors(executor, node: SimBridgeNode) -> None:
-    """Spin until shutdown. rclpy's executor re-raises a callback's exception from spin: log it
-    and go on, so one bad message never ends the simulation."""
-    while rclpy.ok():
-        try:
-            executor.spin()
-            return
-        except (KeyboardInterrupt, ExternalShutdownException):
-            raise
-        except Exception as e:
-            node.get_logger().error(f"a callback failed (the node keeps running): "
-                                    f"{itf.clip(f'{type(e).__name__}: {e}', 4 * itf.MAX_ECHO_CHARS)}")
 
 
 if __name__ == "__main__":
