@@ -72,7 +72,7 @@ def write_minari_dataset(name: str, arrays: dict[str, np.ndarray], params: dict,
     import minari
 
     spec = locomotion_spec(params["env"])
-    root = Path(root)
+    root = Path(root).resolve()   # Minari joins a relative datasets folder onto itself
     root.mkdir(parents=True, exist_ok=True)
     dataset_id = minari_id(name)
     staging = Path(tempfile.mkdtemp(prefix=f".{dataset_id}.", suffix=".tmp", dir=root))
@@ -104,5 +104,5 @@ def load_minari_dataset(dataset_id: str, root: str | os.PathLike):
     """``minari.load_dataset(dataset_id)`` with ``root`` as the datasets folder."""
     import minari
 
-    with _minari_root(Path(root)):
+    with _minari_root(Path(root).resolve()):
         return minari.load_dataset(dataset_id)

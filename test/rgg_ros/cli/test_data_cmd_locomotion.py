@@ -27,6 +27,15 @@ def test_rgg_data_hopper_medium_writes_both_formats(policies, tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
+def test_relative_out_and_minari_folders(policies, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MINARI_DATASETS_PATH", raising=False)
+    assert main(["data", "hopper-medium", "--steps", "120", "--policies", str(policies), "--out", "d",
+                 "--minari", "--no-progress"]) == 0
+    from sim_bridge.data.minari_export import load_minari_dataset
+    assert load_minari_dataset("hopper-medium-v0", "d/minari").total_steps == 120
+
+
 @pytest.mark.parametrize("argv,message", [
     (["hopper-medium", "--env", "hopper"], "--env do not apply to `rgg data hopper-medium`"),
     (["hopper-medium", "--noise", "0.3"], "--noise do not apply"),
