@@ -27,6 +27,7 @@ from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 from sim_bridge.data.dataset_io import load_dataset
 
 MODEL_CONFIG_NAME = "model_config.json"
+RUN_DATA_NAME = "data.json"   # the dataset a run trains on, pinned at its start
 
 
 def make_window_sampler(data_path: str | Path, knots: int, stride: int):
@@ -59,6 +60,20 @@ def dataset_name(meta: dict) -> str | None:
     return params.get("env")
 
 
+def pin_run_data(run_dir: str | Path, data_path, meta: dict, resume: bool) -> None:
+    """Record the dataset's hash in a new run; refuse to resume a run on other data (a dataset
+    regenerated under a run would silently change its normalizer and its windows mid-training)."""
+    pin = Path(run_dir) / RUN_DATA_NAME
+    if resume and pin.is_file():
+        pinned = json.loads(pin.read_text())["content_sha256"]
+        if pinned != meta["content_sha256"]:
+            raise ValueError(f"{data_path}: content hash {meta['content_sha256'][:12]} differs from the "
+                             f"{pinned[:12]} this run started on ({pin}); the dataset changed: start a new --run-dir")
+        return
+    Path(run_dir).mkdir(parents=True, exist_ok=True)
+    pin.write_text(json.dumps({"path": str(data_path), "content_sha256": meta["content_sha256"]}, indent=2))
+
+
 def start_condition(x0: torch.Tensor, action_dim: int) -> dict[int, torch.Tensor]:
     """Locomotion's one condition: the first state, at knot 0."""
     return {0: x0[:, 0, action_dim:]}
@@ -79,6 +94,7 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
         sampler, arrays, meta = make_window_sampler(data_path, model_cfg.knots, model_cfg.stride)
     if dataset_name(meta) not in (None, model_cfg.env):
         raise ValueError(f"{data_path}: dataset is for {dataset_name(meta)}, the model for {model_cfg.env}")
+    pin_run_data(run_dir, data_path, meta, resume)
     if not model_cfg.normalizer:
         model_cfg.normalizer = (GaussianNormalizer.fit(sampler.transitions) if plans_actions
                                 else LimitsNormalizer.fit(arrays["observations"])).to_dict()

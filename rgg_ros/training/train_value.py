@@ -18,7 +18,7 @@ from rgg_ros.data.transition_windows import DISCOUNT, TERMINATION_PENALTY, Trans
 from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
 from rgg_ros.guidance.value_bundle import plan_space_hash, save_value_bundle
 from rgg_ros.guidance.value_function import ValueConfig, ValueFunction
-from rgg_ros.training.train_diffuser import dataset_name, start_condition
+from rgg_ros.training.train_diffuser import dataset_name, pin_run_data, start_condition
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_WINDOWS = 2000   # windows kept out of training to report the fit
@@ -53,6 +53,7 @@ def train_value(base, data_path, train_cfg: TrainConfig, run_dir, bundle_out=Non
     arrays, meta = load_locomotion_dataset(data_path)
     if dataset_name(meta) != mc.env:
         raise ValueError(f"{data_path}: dataset is for {dataset_name(meta)}, the model for {mc.env}")
+    pin_run_data(run_dir, data_path, meta, resume)
     windows = value_windows(arrays, mc.knots, cfg)
     holdout = np.random.default_rng(train_cfg.seed).choice(len(windows), size=min(HOLDOUT_WINDOWS, len(windows) // 10),
                                                            replace=False)

@@ -52,3 +52,25 @@ def test_a_diffuser_and_its_value_function_train_on_transition_windows(tiny_hopp
     with pytest.raises(ValueError, match="plans every step"):
         bad, _ = model_config_from_args(args(horizon=8, stride=2, dim=8, dim_mults="1,2"))
         train_diffuser(data, bad, TrainConfig(steps=1, batch_size=2), tmp_path / "bad", None, progress=False)
+
+
+def test_a_run_refuses_to_resume_on_a_regenerated_dataset(tiny_hopper_data, tmp_path):
+    import shutil
+
+    from sim_bridge.data.dataset_io import save_dataset
+    from sim_bridge.data.locomotion_datasets import load_locomotion_dataset, locomotion_schema
+
+    data = tmp_path / "data" / "hopper-medium.npz"
+    data.parent.mkdir()
+    shutil.copy(tiny_hopper_data / "data" / "hopper-medium.npz", data)
+    shutil.copy(tiny_hopper_data / "data" / "hopper-medium.json", data.with_suffix(".json"))
+    cfg, _ = model_config_from_args(args(horizon=8, dim=8, dim_mults="1,2", n_timesteps=8))
+    train = TrainConfig(steps=4, batch_size=2, checkpoint_every=1)
+    train_diffuser(data, cfg, train, tmp_path / "run", None, stop_at=2, progress=False)
+    arrays, _ = load_locomotion_dataset(data)
+    arrays["rewards"] = arrays["rewards"] + 1.0          # the same name, other data
+    save_dataset(data.parent, "hopper-medium", arrays, {"env": "hopper", "kind": "medium"},
+                 schema=locomotion_schema("hopper"))
+    cfg, _ = model_config_from_args(args(horizon=8, dim=8, dim_mults="1,2", n_timesteps=8))
+    with pytest.raises(ValueError, match="the dataset changed"):
+        train_diffuser(data, cfg, train, tmp_path / "run", None, resume=True, progress=False)
