@@ -8,7 +8,7 @@ setup(
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
     include_package_data=True,
-    package_data={"rgg_ros": ["models/*/*.json", "models/*/*.safetensors"], "sim_bridge": ["envs/*.json"]},
+    package_data={"rgg_ros": ["models/*/*.json", "models/*/*.safetensors"], "sim_bridge": ["envs/*.json", "policies/*/*.json", "policies/*/*.safetensors", "policies/*/*.npz"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
