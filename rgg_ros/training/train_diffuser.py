@@ -162,5 +162,6 @@ def export_checkpoint_bundle(run_dir: str | Path, bundle_out: str | Path, comman
     training = {"command": command or " ".join(sys.argv), "exported_from": str(run_dir),
                 "steps": meta["step"], "seconds": round(meta["seconds"], 1),
                 "final_loss": meta["losses"][-1] if meta["losses"] else None,
+                "loss_curve": meta["losses"][:: max(1, len(meta["losses"]) // 50)],
                 "train_config": meta["train_config"]}
     return save_bundle(bundle_out, DIFFUSER_KIND, model_config, ema, training=training)
