@@ -238,6 +238,12 @@ def test_committed_bundles_are_signed_and_whole(folder):
 
     cfg = read_config(folder)
     assert file_sha256(weights_path(folder, cfg)) == cfg["weights"]["sha256"]
-    if cfg["kind"] != "diffuser":  # tied to a committed diffusion bundle by its identity
-        owners = {bundle_hash(f) for f in COMMITTED if read_config(f)["kind"] == "diffuser"}
-        assert cfg["model"]["diffusion_bundle_sha256"] in owners
+    diffusers = [f for f in COMMITTED if read_config(f)["kind"] == "diffuser"]
+    if cfg["kind"] == "value_function":  # tied to a committed diffusion bundle's plan space
+        from rgg_ros.guidance.value_bundle import plan_space_hash
+        from rgg_ros.model_config import DiffuserConfig
+
+        spaces = {plan_space_hash(DiffuserConfig.from_dict(read_config(f)["model"])) for f in diffusers}
+        assert cfg["model"]["plan_space_sha256"] in spaces
+    elif cfg["kind"] != "diffuser":  # tied to a committed diffusion bundle by its identity
+        assert cfg["model"]["diffusion_bundle_sha256"] in {bundle_hash(f) for f in diffusers}
