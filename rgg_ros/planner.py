@@ -109,12 +109,6 @@ class Planner:
         b = self.planner_config.selection.gap_threshold
         return b or getattr(self.gap_predictor, "calibrated_threshold", None) or FALLBACK_GAP_THRESHOLD
 
-    def describe(self) -> dict:
-        """What produced this planner's plans, for result files and diagnostics."""
-        out = {"bundle": self.bundle_id, "gap_bundle": self.gap_bundle_id, "env": self.domain.env,
-               "planner": self.planner_config.to_dict(), **self.selection.describe()}
-        return out | ({"value_bundle": self.value_bundle_id} if self.value_bundle_id else {})
-
     # ------------------------------------------------------------------ input checks
     def check_start(self, start) -> np.ndarray:
         return self._in_range("start", self.domain.check_start(start))

@@ -21,9 +21,6 @@ class RGGSelection(Selection):
             return scores.predicted_gaps
         return -rgg_objective(scores.predicted_gaps, self.guidance.beta, scores.values)  # -(J - beta G)
 
-    def describe(self) -> dict:
-        return {"lambda": self.lambda_}
-
 
 def build(name: str, ctx: MethodContext) -> Selection:
     if ctx.gap_predictor is None:

@@ -47,6 +47,3 @@ class Selection:
 
     def badness(self, x: torch.Tensor, n_samples: int, scores: CandidateScores) -> np.ndarray | None:
         return None
-
-    def describe(self) -> dict:
-        return {}

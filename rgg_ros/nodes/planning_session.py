@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from rgg_ros.methods.registry import candidates_for
-from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig
+from rgg_ros.planner_config import PlannerConfig
 from rgg_ros.interface.topics import MAX_ECHO_CHARS, RESULT_NAMES, PlanKeys, PlanResultCode, clip, result_code
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.planner import Plan, Planner, PlanningInputError
@@ -149,8 +149,8 @@ class PlanningSession:
         return replace(request, start=latest.state, start_frame=latest.frame_id, start_stamp_ns=latest.stamp_ns)
 
     def gap_threshold(self, settings: RuntimeSettings) -> float:
-        """b: the parameter when set (> 0), else the gap bundle's calibrated one, else a fallback."""
-        return settings.gap_threshold or self.planner.gap_threshold or FALLBACK_GAP_THRESHOLD
+        """b: the parameter when set (> 0), else the planner's (its gap bundle's calibrated b, else the fallback)."""
+        return settings.gap_threshold or self.planner.gap_threshold
 
     def assess(self, outcome: PlanOutcome) -> Assessment:
         settings, request = outcome.settings, outcome.request

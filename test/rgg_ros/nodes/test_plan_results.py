@@ -18,6 +18,9 @@ FAST = {"sampler": "ddim", "n_steps": 2}
 START, GOAL, WALL = (-1.0, -1.0), (1.0, 1.0), (0.0, 0.0)
 TIMEOUT_S = 30.0
 BURST = 30
+# A burst's last answers come after the others are planned, and the in-process client shares the
+# node's executor threads: on a loaded 2-core machine the slowest took over 30 s.
+BURST_TIMEOUT_S = 90.0
 
 
 class Results:
@@ -94,7 +97,7 @@ def test_a_burst_of_calls_is_answered_every_one_with_a_plan_or_busy(planner_in_p
         for f in futures:
             f.add_done_callback(lambda _: done.release())
         for _ in futures:
-            assert done.acquire(timeout=TIMEOUT_S), "a call was never answered"
+            assert done.acquire(timeout=BURST_TIMEOUT_S), "a call was never answered"
         codes = [int(results.wait(100 + i)[1][PlanKeys.CODE]) for i in range(BURST)]
         assert set(codes) <= {PlanResultCode.NONE, PlanResultCode.BUSY} and PlanResultCode.NONE in codes
         planned = [bool(f.result().plan.poses) for f in futures]
