@@ -18,13 +18,16 @@ def add_arguments(p) -> None:
     p.add_argument("--chunk-size", type=int, default=500)
     p.add_argument("--batch-size", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"), help="sampler of the labelled plans")
-    p.add_argument("--n-steps", type=int, default=8, help="ddim steps of the labelled plans")
+    p.add_argument("--sampler", choices=("ddpm", "ddim"),
+                   help="sampler of the labelled plans (default: the domain's planner's, Maze2D ddim)")
+    p.add_argument("--n-steps", type=int, help="ddim steps of the labelled plans (default: the domain's, Maze2D 8)")
     p.add_argument("--restore-steps", type=int, help="steps of the restoration (default: GapConfig's)")
     p.add_argument("--gap-samples", type=int, help="Monte Carlo samples per gap (default: GapConfig's)")
     p.add_argument("--gap-dims", choices=("all", "positions"), help="dims of the gap (default: GapConfig's)")
     p.add_argument("--gap-distance", choices=("whole", "worst_transition", "worst_step"),
                    help="whole plan or worst transition (default: GapConfig's)")
+    p.add_argument("--gap-reduction", choices=("mean_l2", "min_sq", "median_l2"),
+                   help="over the restorations: the paper's mean L2, the official code's min (default: the domain's)")
     p.add_argument("--candidates-per-task", type=int, default=1,
                    help="plans per start/goal pair (1: the paper's; >1 for --target task_relative)")
     p.add_argument("--guide-gap-bundle", help="label RGG-guided plans: the gap predictor that guides them")
@@ -40,25 +43,33 @@ def run(args) -> int:
     import torch
 
     from rgg_ros.guidance.labelling import LabelConfig, label_plans
-    from rgg_ros.guidance.restoration_gap import GapConfig
     from rgg_ros.planner import Planner, SamplerConfig
-    from sim_bridge.data.dataset_io import load_dataset
+
+    from rgg_ros.bundle import read_config, resolve_bundle
+    from rgg_ros.domains import domain_for
+    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
 
     torch.set_num_threads(args.threads)
-    sampler = SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None)
+    domain = domain_for(read_config(resolve_bundle(args.bundle))["model"]["env"])
+    defaults = domain.planner_defaults()
+    kind = args.sampler or defaults.sampler.sampler
+    steps = args.n_steps or (defaults.sampler.steps if kind == defaults.sampler.sampler else 8)
+    sampler = SamplerConfig(kind, steps if kind == "ddim" else None)
     if (args.guide_gap_bundle is None) != (args.guide_alpha is None):
         raise ValueError("--guide-gap-bundle and --guide-alpha go together (guided labels need both)")
     if args.guide_gap_bundle:
-        from rgg_ros.methods import make_planner
-        from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
-
-        guided = PlannerConfig(method="rgg", sampler=sampler, guidance=GuidanceConfig(alpha=args.guide_alpha))
+        guided = PlannerConfig(method="rgg", sampler=sampler, guidance=replace(defaults.guidance, alpha=args.guide_alpha))
         planner = make_planner(args.bundle, guided, gap_bundle=args.guide_gap_bundle)
+    elif domain.value_guided:  # RGG's locomotion labels: the value-guided Diffuser's own plans
+        planner = make_planner(args.bundle, replace(defaults, sampler=sampler), gap_bundle=None)
     else:
         planner = Planner.from_bundle(args.bundle, sampler)
-    arrays, meta = load_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps,
+    arrays, meta = planner.domain.read_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps,
                                                 progress=not args.no_progress))
-    gap_cfg = GapConfig()
+    gap_cfg = planner.domain.gap_config()
+    if args.gap_reduction:
+        gap_cfg = replace(gap_cfg, reduction=args.gap_reduction)
     if args.restore_steps:
         gap_cfg = replace(gap_cfg, n_steps=args.restore_steps)
     if args.gap_samples:

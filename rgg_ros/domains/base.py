@@ -106,14 +106,29 @@ class Domain(ABC):
 
         return PlannerConfig()
 
+    def gap_config(self):
+        """How this domain's restoration gap is read (``rgg_ros.guidance.restoration_gap.GapConfig``)."""
+        from rgg_ros.guidance.restoration_gap import GapConfig
+
+        return GapConfig()
+
     # ------------------------------------------------------------------ data
+    def labelling_tasks(self, arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:
+        """``n`` (starts, goals) drawn from the dataset for the gap predictor's labelled plans
+        (goals None in a domain without goals)."""
+        raise NotImplementedError(f"{self.env}: no labelling tasks defined")
+
     def default_dataset(self) -> str:
         """Where the commands keep this environment's offline dataset."""
         return f"data/{self.env}.npz"
 
     @abstractmethod
+    def read_dataset(self, path) -> tuple[dict, dict]:
+        """The offline dataset's arrays (D4RL keys), checked, and its sidecar (with ``content_sha256``)."""
+
     def load_dataset(self, path) -> dict:
         """The offline dataset's arrays (D4RL keys), checked."""
+        return self.read_dataset(path)[0]
 
     # ------------------------------------------------------------------ plans
     @abstractmethod
@@ -125,6 +140,11 @@ class Domain(ABC):
         """The feasibility check of one plan's (K, O) states and (K, A) planned actions (None when
         actions are not planned); None when the check cannot be made."""
         return self.infeasible_transitions(states)
+
+    def transition_errors(self, states: np.ndarray, actions: np.ndarray | None) -> np.ndarray | None:
+        """(K - 1,) how wrong each transition is, in the units of the domain's check; None where the
+        check is a yes/no answer (Maze2D's wall crossings)."""
+        return None
 
     @abstractmethod
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:

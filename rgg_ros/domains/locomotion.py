@@ -52,6 +52,10 @@ CPU_CANDIDATES = 8
 CPU_DDIM_STEPS = 5
 # A Gaussian-normalized state this many dataset deviations out is no state the model has seen
 MAX_NORMALIZED_INPUT = 20.0
+# The restoration gap of a locomotion plan (RGG's locomotion code): t_hat 0.9, every dimension,
+# actions included, over the whole plan. The paper restores 64 times per plan; 16 is the CPU
+# deviation (docs/locomotion-planning.md gives its cost and the spread it leaves).
+GAP_RESTORATIONS = 16
 
 
 def robot_of(env: str) -> str:
@@ -105,6 +109,11 @@ class LocomotionDomain(Domain):
                                                      lambda_=RGG_LAMBDA, attribution=RGG_ATTRIBUTION),
                              selection=SelectionConfig(n_samples=CPU_CANDIDATES))
 
+    def gap_config(self):
+        from rgg_ros.guidance.restoration_gap import GapConfig
+
+        return GapConfig(n_samples=GAP_RESTORATIONS, dims="all", distance="whole", include_actions=True)
+
     def training_defaults(self) -> dict:
         """The model ``rgg train diffuser`` builds for this env unless told otherwise."""
         # Gaussian-normalized data is not bounded by [-1, 1], so x0 is not clipped (Diffuser's choice)
@@ -112,11 +121,15 @@ class LocomotionDomain(Domain):
                 "clip_denoised": False, "batch_size": REFERENCE_BATCH}
 
     # ------------------------------------------------------------------ data
-    def load_dataset(self, path) -> dict:
+    def read_dataset(self, path) -> tuple[dict, dict]:
         from sim_bridge.data.locomotion_datasets import load_locomotion_dataset
 
-        arrays, _ = load_locomotion_dataset(path)
-        return arrays
+        return load_locomotion_dataset(path)
+
+    def labelling_tasks(self, arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, None]:
+        """Random recorded states as starts (RGG's labels: value-guided plans from dataset states)."""
+        obs = arrays["observations"]
+        return obs[rng.integers(0, len(obs), n)].astype(np.float64), None
 
     @property
     def dynamics(self) -> DynamicsScale | None:
@@ -142,6 +155,9 @@ class LocomotionDomain(Domain):
         if scale is None:
             return None
         return plan_dynamic_errors(self.check_simulator(), states, actions, scale.std)
+
+    def transition_errors(self, states: np.ndarray, actions: np.ndarray | None) -> np.ndarray | None:
+        return None if actions is None else self.plan_dynamic_errors(states, actions)
 
     def infeasible_transitions(self, states: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray | None:
         if actions is None:

@@ -110,11 +110,18 @@ class Maze2DDomain(Domain):
                                      occupied_code)
 
     # ------------------------------------------------------------------ data
-    def load_dataset(self, path) -> dict:
+    def read_dataset(self, path) -> tuple[dict, dict]:
         from sim_bridge.data.dataset_io import load_dataset
 
-        arrays, _ = load_dataset(path)
-        return arrays
+        return load_dataset(path)
+
+    def labelling_tasks(self, arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """A random recorded state as start, a random recorded expert goal (at rest) as goal, so
+        the pairs cover the situations the data covers."""
+        obs, goals = arrays["observations"], arrays["infos/goal"]
+        starts = obs[rng.integers(0, len(obs), n)].astype(np.float64)
+        ends = goals[rng.integers(0, len(goals), n)].astype(np.float64)
+        return starts, np.concatenate([ends, np.zeros_like(ends)], axis=1)
 
     # ------------------------------------------------------------------ plans
     def infeasible_transitions(self, states: np.ndarray, radius: float = 0.0) -> np.ndarray:

@@ -1,7 +1,11 @@
 """Synthetic training data for the gap predictor: Diffuser plans labelled with their restoration gap.
 
-Plans are drawn from dataset start/goal pairs: the start is a random recorded state, the goal a
-random recorded expert goal (at rest), so the pairs cover the situations the data covers. Each
+Plans are drawn from tasks the domain draws from its dataset (``Domain.labelling_tasks``): Maze2D
+pairs a random recorded state with a random recorded expert goal, locomotion takes random recorded
+states and plans them with its value-guided Diffuser (RGG's locomotion labels). Each plan is
+stored with the distance of every restoration (``gap_distances``, so another reduction over the
+same restorations can be read later), whether the domain's check flags it (``artifacts``) and,
+where the check measures how wrong a transition is, its worst transition (``worst_errors``). Each
 chunk is generated from its own seed and written atomically (temporary file, then rename), so a
 killed run loses at most the chunk in progress and a re-run skips every finished chunk; the same
 command always produces the same chunks, and a re-run with a larger ``plans`` extends the folder.
@@ -27,7 +31,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
+from rgg_ros.guidance.restoration_gap import GapConfig, plan_distances, reduce_samples, restore_samples
 
 MANIFEST = "labels.json"
 
@@ -59,18 +63,18 @@ def _write_atomic_npz(path: Path, **arrays) -> None:
     os.replace(tmp, path)
 
 
-def start_goal_pairs(arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    obs, goals = arrays["observations"], arrays["infos/goal"]
-    starts = obs[rng.integers(0, len(obs), n)].astype(np.float64)
-    ends = goals[rng.integers(0, len(goals), n)].astype(np.float64)
-    return starts, ends
-
-
 def guidance_record(planner) -> dict | None:
-    """What guided the labelled plans (None: unguided, the paper's labels)."""
+    """What guided the labelled plans (None: unguided, the paper's Maze2D labels)."""
     if planner.guide is None:
         return None
-    return {"method": planner.method, "gap_bundle_sha256": planner.gap_bundle_id} | asdict(planner.guidance)
+    record = {"method": planner.method, "gap_bundle_sha256": planner.gap_bundle_id}
+    if getattr(planner, "value_bundle_id", None):
+        record["value_bundle_sha256"] = planner.value_bundle_id
+    return record | asdict(planner.guidance)
+
+
+def _repeat(a: np.ndarray | None, m: int) -> np.ndarray | None:
+    return None if a is None else np.repeat(a, m, axis=0)
 
 
 def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: GapConfig) -> dict:
@@ -78,22 +82,38 @@ def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: Ga
     rng = np.random.default_rng([cfg.seed, index])
     m = cfg.candidates_per_task
     n_tasks = cfg.chunk_size // m
-    starts, goals = start_goal_pairs(arrays, n_tasks, rng)
-    starts, goals = np.repeat(starts, m, axis=0), np.repeat(goals, m, axis=0)
+    domain, a = planner.domain, planner.config.action_dim
+    starts, goals = domain.labelling_tasks(arrays, n_tasks, rng)
+    starts, goals = _repeat(starts, m), _repeat(goals, m)
     task = np.repeat(index * n_tasks + np.arange(n_tasks), m)
     gen = torch.Generator().manual_seed(int(rng.integers(2**31)))
-    plans, gaps, artifacts = [], [], []
+    parts: dict[str, list] = {"plans": [], "gaps": [], "gap_distances": [], "artifacts": [], "worst_errors": []}
     for b in range(0, cfg.chunk_size, cfg.batch_size):
         sl = slice(b, b + cfg.batch_size)
-        cond = planner.conditions(starts[sl], np.concatenate([goals[sl], np.zeros_like(goals[sl])], axis=1))
+        cond = planner.conditions(starts[sl], None if goals is None else goals[sl])
         x, _ = planner.sample_normalized(cond, len(starts[sl]), gen, guide=planner.guide)
-        gaps.append(restoration_gap(planner.diffusion, x, cond, gap_cfg, gen).numpy())
+        restored = restore_samples(planner.diffusion, x, cond, gap_cfg, gen)
+        distances = plan_distances(x, restored, gap_cfg, planner.diffusion.action_dim)
+        parts["gap_distances"].append(distances.numpy())
+        parts["gaps"].append(reduce_samples(distances, gap_cfg.reduction).numpy())
         world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
-        artifacts.append(planner.domain.geometry.plan_crossings(world).any(axis=1))
-        plans.append(x.numpy())
-    return {"plans": np.concatenate(plans).astype(np.float32), "gaps": np.concatenate(gaps).astype(np.float32),
-            "artifacts": np.concatenate(artifacts), "starts": starts.astype(np.float32),
-            "goals": goals.astype(np.float32), "task": task.astype(np.int64)}
+        for plan in world:
+            states, actions = plan[:, a:], (plan[:, :a] if a else None)
+            flagged = domain.check_plan(states, actions)
+            errors = domain.transition_errors(states, actions)
+            parts["artifacts"].append(bool(flagged is not None and np.any(flagged)))
+            parts["worst_errors"].append(np.nan if errors is None else float(np.max(errors)))
+        parts["plans"].append(x.numpy())
+    out = {"plans": np.concatenate(parts["plans"]).astype(np.float32),
+           "gaps": np.concatenate(parts["gaps"]).astype(np.float32),
+           "gap_distances": np.concatenate(parts["gap_distances"]).astype(np.float32),
+           "artifacts": np.array(parts["artifacts"], dtype=bool),
+           "starts": starts.astype(np.float32), "task": task.astype(np.int64)}
+    if goals is not None:
+        out["goals"] = goals[:, :goals.shape[1] // 2].astype(np.float32)  # positions, as before (at rest)
+    if not np.all(np.isnan(parts["worst_errors"])):
+        out["worst_errors"] = np.array(parts["worst_errors"], dtype=np.float32)
+    return out
 
 
 def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg: LabelConfig,
@@ -102,7 +122,7 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     manifest = {"bundle_sha256": planner.bundle_id, "data_sha256": data_hash, "label_config": asdict(cfg),
-                "gap_config": asdict(gap_cfg), "sampler": asdict(planner.sampler),
+                "gap_config": gap_cfg.to_dict(), "sampler": asdict(planner.sampler),
                 "guidance": guidance_record(planner), "chunks": {}}
     mpath = out / MANIFEST
     if mpath.is_file():
@@ -113,6 +133,7 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
         # smaller one with exactly the chunks it would have written itself
         old["label_config"]["plans"] = cfg.plans
         old.setdefault("guidance", None)  # folders written before guided labelling are unguided
+        old["gap_config"] = gap_config_of(old)
         for key in ("bundle_sha256", "data_sha256", "label_config", "gap_config", "sampler", "guidance"):
             if old[key] != manifest[key]:
                 raise ValueError(f"{out}: existing labels were made with another {key} "
@@ -135,6 +156,11 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
         bar.update(cfg.chunk_size)
     bar.close()
     return manifest
+
+
+def gap_config_of(manifest: dict) -> dict:
+    """The manifest's gap config with fields added later at their defaults (older folders)."""
+    return GapConfig.from_dict(manifest["gap_config"]).to_dict()
 
 
 def load_labels(out_dir: str | Path) -> tuple[dict, dict]:
@@ -171,6 +197,8 @@ def load_label_sets(out_dirs) -> tuple[dict, list[dict]]:
         raise ValueError("no labelling folder given")
     sets = [load_labels(d) for d in dirs]
     first = sets[0][1]
+    for _, m in sets:
+        m["gap_config"] = gap_config_of(m)
     for d, (_, m) in zip(dirs[1:], sets[1:]):
         for key in SHARED_LABEL_KEYS:
             if m[key] != first[key]:

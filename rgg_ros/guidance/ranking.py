@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from rgg_ros.data.windows import WindowSampler
-from rgg_ros.diffuser_model import inpainting_conditions
+from rgg_ros.diffuser_model import conditions_at, inpainting_conditions
 from rgg_ros.guidance.restoration_gap import GapConfig, batch_restoration_gap, restoration_gap
 from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, badness, real_windows, window_features
 
@@ -61,15 +61,21 @@ class GapRanker:
 
     score = GAP_RANKING
 
-    def __init__(self, diffusion, cfg: GapConfig = GapConfig(), seed: int = 0, normalizer=None):
+    def __init__(self, diffusion, cfg: GapConfig = GapConfig(), seed: int = 0, normalizer=None,
+                 condition_knots=None):
+        """``condition_knots``: the knots the candidates were inpainted at (default Maze2D's start
+        and goal; a domain's ``condition_knots(K).values()``)."""
         self.diffusion = diffusion
         self.cfg = cfg
         self.seed = seed
         self.normalizer = normalizer
+        self.condition_knots = condition_knots
 
     def badness(self, x: torch.Tensor, group_size: int | None = None) -> np.ndarray:
         x = x.detach()
-        cond = inpainting_conditions(x, self.diffusion.action_dim)  # what the candidates were drawn with
+        # restored under the conditions the candidates were drawn with
+        cond = inpainting_conditions(x, self.diffusion.action_dim) if self.condition_knots is None else \
+            conditions_at(x, self.condition_knots, self.diffusion.action_dim)
         gaps = restoration_gap(self.diffusion, x, cond, self.cfg, torch.Generator().manual_seed(self.seed),
                                normalizer=self.normalizer)
         return gaps.numpy().astype(np.float64)

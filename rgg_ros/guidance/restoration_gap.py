@@ -56,6 +56,7 @@ class GapConfig:
                                         # "worst_step": max over h of the error of the displacement
                                         # tau_{h+1} - tau_h (a jump the restoration smooths away)
     units: str = "normalized"     # "normalized" (the model's [-1, 1]) or "world" (needs normalizer)
+    include_actions: bool = False  # planned actions enter the distance too (locomotion plans them)
     chunk_size: int = 512         # plans x samples restored per denoise call (bounds memory)
 
     def __post_init__(self):
@@ -191,7 +192,12 @@ def restore_samples(diffusion, x0: torch.Tensor, cond: Conditions, cfg: GapConfi
 
 
 def _distance_view(x: torch.Tensor, cfg: GapConfig, action_dim: int, normalizer) -> torch.Tensor:
-    """The observation dims the distance is measured over, in the configured units."""
+    """The dims the distance is measured over (observations, and actions where included), in the
+    configured units."""
+    if cfg.include_actions and action_dim:
+        if cfg.units == "world" or cfg.dims != "all":
+            raise ValueError("GapConfig.include_actions needs dims='all' and normalized units")
+        return x
     obs = x[..., action_dim:]
     if cfg.units == "world":
         if normalizer is None:

@@ -19,10 +19,13 @@ class RankingSelection(Selection):
 
 
 def build(name: str, ctx: MethodContext) -> Selection:
+    gap_cfg = ctx.domain.gap_config()
     if name == GAP_RANKING:
-        return RankingSelection(GapRanker(ctx.diffusion, normalizer=ctx.normalizer), measured=True)
+        knots = ctx.domain.condition_knots(ctx.model_config.knots).values()
+        return RankingSelection(GapRanker(ctx.diffusion, gap_cfg, normalizer=ctx.normalizer, condition_knots=knots),
+                                measured=True)
     if name == BATCH_GAP_RANKING:
-        return RankingSelection(BatchGapRanker(action_dim=ctx.model_config.action_dim))
+        return RankingSelection(BatchGapRanker(gap_cfg, action_dim=ctx.model_config.action_dim))
     if ctx.load_dataset is None:
         raise ValueError(f"method {name!r} needs the dataset at planning time")
     c = ctx.model_config

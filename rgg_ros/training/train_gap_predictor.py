@@ -1,7 +1,8 @@
 """Train the gap predictor (eq. "objective for gap predictor") and write its bundle.
 
-Loss: || gap(tau^0) - G(tau^t, t) ||^2 with tau^t ~ q(tau^t | tau^0) at t uniform in [0, T),
-start and goal re-inpainted into tau^t. Batches take half their plans from below the median gap
+Loss: || gap(tau^0) - G(tau^t, t) ||^2 with tau^t ~ q(tau^t | tau^0) at t uniform in [0, T), the
+plan's conditions (Maze2D start and goal, locomotion the start) re-inpainted into tau^t. Batches
+take half their plans from below the median gap
 and half from above (the official code's balanced split), so rare high-gap plans are seen often.
 
 ``low_t_fraction`` (a deviation, default 0 = the paper's uniform t) draws that fraction of each
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rgg_ros.diffuser_model import inpainting_conditions
+from rgg_ros.diffuser_model import conditions_at
 from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
 from rgg_ros.guidance.gap_bundle import save_gap_bundle
 from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
@@ -81,6 +82,7 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
     low, high = train[labels["gaps"][train] <= median], train[labels["gaps"][train] > median]
     balanced = balanced and len(low) > 0 and len(high) > 0  # e.g. a 0/1 target with mostly ones
     diffusion = planner.diffusion
+    knots = list(planner.domain.condition_knots(planner.config.knots).values())
     torch.manual_seed(train_cfg.seed)
     predictor = GapPredictor(diffusion.model, cfg)
 
@@ -93,13 +95,14 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
         x0, target = batch
         t = training_timesteps(len(x0), diffusion.n_timesteps, low_t_fraction, x0.device, gen)
         x_t = diffusion.schedule.q_sample(x0, t, standard_normal(x0.shape, x0, gen))
-        x_t = diffusion.apply_conditioning(x_t, inpainting_conditions(x0, diffusion.action_dim))
+        x_t = diffusion.apply_conditioning(x_t, conditions_at(x0, knots, diffusion.action_dim))
         return torch.mean((model(x_t, t) - target) ** 2)
 
     trainer = Trainer(predictor, loss_fn, sample_batch, train_cfg, run_dir, desc="gap predictor")
     result = trainer.train(resume=resume, time_budget_s=time_budget_s, progress=progress)
     metrics = holdout_metrics(trainer.ema, diffusion, plans[holdout], gaps[holdout], labels["artifacts"][holdout],
-                              None if task is None else task[holdout])
+                              None if task is None else task[holdout],
+                              labels["worst_errors"][holdout] if "worst_errors" in labels else None)
     if not result.finished or bundle_out is None:
         return result, None, metrics
     recorded = ("bundle_sha256", "data_sha256", "gap_config", "sampler", "label_config", "guidance")
@@ -152,9 +155,10 @@ def within_task_auroc_of(pred: np.ndarray, artifacts: np.ndarray, task: np.ndarr
 
 
 @torch.no_grad()
-def holdout_metrics(predictor, diffusion, plans, gaps, artifacts, task=None) -> dict:
+def holdout_metrics(predictor, diffusion, plans, gaps, artifacts, task=None, worst_errors=None) -> dict:
     """Fit of G(tau^0, 0) on held-out plans: MSE, Spearman rank correlation, artifact AUROC
-    (pooled, and within tasks when the labels have several candidates per task)."""
+    (pooled, and within tasks when the labels have several candidates per task), and where the
+    domain measures how wrong a transition is, the rank correlation of G with the worst one."""
     if len(gaps) == 0:
         return {}
     pred = predictor(plans, torch.zeros(len(plans), dtype=torch.long)).numpy()
@@ -167,6 +171,8 @@ def holdout_metrics(predictor, diffusion, plans, gaps, artifacts, task=None) -> 
            "gap_threshold": float(np.quantile(clean, THRESHOLD_QUANTILE))}
     if 0 < artifacts.sum() < len(artifacts):
         out["holdout_artifact_auroc"] = auroc(pred, artifacts)
+    if worst_errors is not None and np.isfinite(worst_errors).all():
+        out["holdout_error_spearman"] = float(np.corrcoef(average_ranks(pred), average_ranks(worst_errors))[0, 1])
     if task is not None and len(np.unique(task)) < len(task):
         out["holdout_within_task_auroc"] = within_task_auroc_of(pred, artifacts, task)
     return out
