@@ -61,7 +61,7 @@ def time_step(planner: Planner, start, n_samples: int, repeats: int) -> float:
 
 def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
                        reference_repeats: int = 2) -> list[StepRow]:
-    planners = [(f"shipped {m}", make_planner(bundle, replace(_defaults(bundle), method=m)), repeats)
+    planners = [(f"shipped {m}", make_planner(bundle, _defaults(bundle, m)), repeats)
                 for m in available_methods(bundle)]
     if include_reference:
         planners.append(("reference diffuser (random w.)", reference_planner(planners[0][1]), reference_repeats))
@@ -76,8 +76,8 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
     return rows
 
 
-def _defaults(bundle):
+def _defaults(bundle, method: str):
     from rgg_ros.bundle import read_config, resolve_bundle
     from rgg_ros.domains import domain_for
 
-    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults()
+    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method)

@@ -53,7 +53,7 @@ def make_planner(args):
     bundle = args.bundle or args.env
     expert = args.method == EXPERT
     config = planner_config_from_args(args, method="diffuser" if expert else None,
-                                      base=domain_for(args.env).planner_defaults())
+                                      base=domain_for(args.env).planner_defaults(None if expert else args.method))
     gap = args.gap_bundle or (None if config.method == "diffuser" else AUTO_GAP_BUNDLE)
     data = None
     if DATASET in method_spec(config.method).needs:

@@ -100,11 +100,12 @@ class Domain(ABC):
         """Model settings ``rgg train diffuser`` uses for this env where no flag sets them."""
         return {}
 
-    def planner_defaults(self):
-        """The PlannerConfig this domain's plans are drawn with unless told otherwise."""
+    def planner_defaults(self, method: str | None = None):
+        """The PlannerConfig this domain's plans are drawn with unless told otherwise (for
+        ``method`` where given: a domain may set other guidance per method)."""
         from rgg_ros.planner_config import PlannerConfig
 
-        return PlannerConfig()
+        return PlannerConfig() if method is None else PlannerConfig(method=method)
 
     def gap_config(self):
         """How this domain's restoration gap is read (``rgg_ros.guidance.restoration_gap.GapConfig``)."""

@@ -38,15 +38,30 @@ def layout_of(robot: str) -> StateLayout:
 
 
 # Diffuser's locomotion planning settings (its config): the guide scale and t_stopgrad of value
-# guidance, and the model each robot plans with
+# guidance, per robot and where a dataset differs, and the model each robot plans with
 GUIDE = {"hopper": (0.1, 2), "walker2d": (0.1, 2), "halfcheetah": (0.001, 4)}
+GUIDE_BY_DATASET = {"hopper-medium-expert": (1e-4, 4)}
 MODEL = {"hopper": {"horizon": 32, "dim_mults": (1, 2, 4, 8)},
          "walker2d": {"horizon": 32, "dim_mults": (1, 2, 4, 8)},
          "halfcheetah": {"horizon": 4, "dim_mults": (1, 4, 8)}}
 DIFFUSION_STEPS = 20        # T
 REFERENCE_BATCH = 32        # Diffuser's locomotion training batch
-# RGG's Hopper/Walker2d/HalfCheetah-medium settings: beta 1, lambda 0.1, DeepLIFT attributions
-RGG_BETA, RGG_LAMBDA, RGG_ATTRIBUTION = 1.0, 0.1, "deeplift"
+# RGG's official settings per dataset: guide scale, t_stopgrad, beta, RGG+'s attribution and lambda.
+# RGG+ takes the first-order TV gradient of the official code, except with saliency: there the
+# first-order gradient of the TV of a saliency map is zero (the map's own gradient is not followed),
+# so RGG+ would equal RGG; saliency rows take the exact TV gradient instead.
+RGG_SETTINGS = {
+    "hopper-medium": (0.1, 2, 1.0, "saliency", 0.1),
+    "hopper-medium-replay": (0.1, 2, 10.0, "deeplift", 1.0),
+    "hopper-medium-expert": (0.1, 4, 1.0, "deeplift", 0.001),
+    "walker2d-medium": (0.01, 2, 10.0, "deeplift", 1.0),
+    "walker2d-medium-replay": (0.1, 2, 0.1, "saliency", 0.001),
+    "walker2d-medium-expert": (0.01, 2, 1.0, "deeplift", 1.0),
+    "halfcheetah-medium": (0.1, 2, 1.0, "deeplift", 1.0),
+    "halfcheetah-medium-replay": (0.01, 2, 10.0, "deeplift", 0.01),
+    "halfcheetah-medium-expert": (0.01, 4, 10.0, "saliency", 1.0),
+}
+RGG_METHODS = ("rgg", "rgg+")
 # CPU deviations from the reference (64 candidates, DDPM over all 20 steps); docs/locomotion-planning.md
 CPU_CANDIDATES = 8
 CPU_DDIM_STEPS = 5
@@ -100,13 +115,17 @@ class LocomotionDomain(Domain):
     def condition_knots(self, knots: int) -> dict[str, int]:
         return {START: 0}
 
-    def planner_defaults(self):
+    def planner_defaults(self, method: str | None = None):
+        """Value-guided Diffuser's settings; for ``rgg`` / ``rgg+`` RGG's own row of this dataset."""
         from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
 
-        scale, t_stopgrad = GUIDE[self.robot]
-        return PlannerConfig(method="diffuser", sampler=SamplerConfig("ddim", CPU_DDIM_STEPS),
-                             guidance=GuidanceConfig(alpha=scale, t_stopgrad=t_stopgrad, beta=RGG_BETA,
-                                                     lambda_=RGG_LAMBDA, attribution=RGG_ATTRIBUTION),
+        scale, t_stopgrad, beta, attribution, lambda_ = RGG_SETTINGS[self.env]
+        if method not in RGG_METHODS:
+            scale, t_stopgrad = GUIDE_BY_DATASET.get(self.env, GUIDE[self.robot])
+        tv_mode = "exact" if attribution == "saliency" else "first_order"
+        return PlannerConfig(method=method or "diffuser", sampler=SamplerConfig("ddim", CPU_DDIM_STEPS),
+                             guidance=GuidanceConfig(alpha=scale, t_stopgrad=t_stopgrad, beta=beta, lambda_=lambda_,
+                                                     attribution=attribution, tv_mode=tv_mode),
                              selection=SelectionConfig(n_samples=CPU_CANDIDATES))
 
     def gap_config(self):

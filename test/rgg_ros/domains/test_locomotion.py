@@ -37,8 +37,21 @@ def test_planner_defaults_are_the_reference_value_guidance():
     assert hop.method == "diffuser"
     assert (hop.guidance.alpha, hop.guidance.t_stopgrad, hop.guidance.n_guide_steps) == (0.1, 2, 2)
     assert (cheetah.guidance.alpha, cheetah.guidance.t_stopgrad) == (0.001, 4)
-    assert hop.guidance.attribution == "deeplift" and hop.guidance.lambda_ == 0.1
     assert domain_for("halfcheetah-medium").training_defaults()["horizon"] == 4
+    hme = domain_for("hopper-medium-expert").planner_defaults()
+    assert (hme.guidance.alpha, hme.guidance.t_stopgrad) == (1e-4, 4)
+
+
+def test_rgg_takes_its_own_row_of_settings_per_dataset():
+    rgg = domain_for("hopper-medium").planner_defaults("rgg+")
+    assert rgg.method == "rgg+"
+    g = rgg.guidance
+    assert (g.alpha, g.t_stopgrad, g.beta, g.attribution, g.lambda_) == (0.1, 2, 1.0, "saliency", 0.1)
+    assert g.tv_mode == "exact"       # first-order TV of a saliency map has no gradient: RGG+ would be RGG
+    w = domain_for("walker2d-medium").planner_defaults("rgg").guidance
+    assert (w.alpha, w.beta, w.attribution, w.tv_mode) == (0.01, 10.0, "deeplift", "first_order")
+    # Diffuser on the same dataset keeps Diffuser's value-guide scale
+    assert domain_for("walker2d-medium").planner_defaults("diffuser").guidance.alpha == 0.1
 
 
 def test_the_dynamics_check_passes_real_transitions_and_flags_a_teleport(in_hopper_data_dir):
