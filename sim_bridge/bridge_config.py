@@ -4,11 +4,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from sim_bridge.envs.locomotion import EPISODE_STEPS, LOCOMOTION_SPECS
 from sim_bridge.envs.maze_maps import MAZE_SPECS
 
 # How long an episode waits for the planner's first plan before it runs holding still: the
 # planner may still be starting (loading torch and its bundle takes seconds on a busy CPU).
 DEFAULT_PLAN_TIMEOUT_S = 60.0
+# Locomotion runs in lockstep: after the first step, how long a control step waits for its plan
+# before a zero action is applied (the shipped hopper-medium planner takes about 0.15 s).
+DEFAULT_STEP_TIMEOUT_S = 5.0
 
 
 FOLLOW_TOPICS = ("plan_trajectory", "plan")
@@ -27,10 +31,30 @@ class BridgeConfig:
     wait_for_plan: bool = True     # pause the simulated clock at each episode start until a plan arrives
     min_subscribers: int = 0       # each episode starts once every topic has this many matched readers
     plan_timeout: float = DEFAULT_PLAN_TIMEOUT_S
+    max_steps: int = 0             # locomotion: steps per episode; 0: the time limit (1,000)
+    step_timeout: float = DEFAULT_STEP_TIMEOUT_S   # locomotion: a later step's wait for its plan
+
+    @property
+    def robot(self) -> str | None:
+        """The locomotion robot of ``env`` (hopper-medium -> hopper); None for a maze."""
+        robot = self.env.partition("-")[0]
+        return robot if robot in LOCOMOTION_SPECS else None
+
+    @property
+    def episode_steps(self) -> int:
+        """Locomotion: the steps an episode runs at most."""
+        return self.max_steps or EPISODE_STEPS
 
     def __post_init__(self):
-        if self.env not in MAZE_SPECS:
-            raise ValueError(f"env must be one of {', '.join(MAZE_SPECS)}, got {self.env!r}")
+        if self.env not in MAZE_SPECS and self.robot is None:
+            raise ValueError(f"env must be one of {', '.join(MAZE_SPECS)} or <robot>-<dataset> with robot one of "
+                             f"{', '.join(LOCOMOTION_SPECS)} (e.g. hopper-medium), got {self.env!r}")
+        if self.robot is not None and not self.wait_for_plan:
+            raise ValueError(f"{self.env} runs in lockstep with the planner: wait_for_plan must be true")
+        if not 0 <= self.max_steps <= EPISODE_STEPS:
+            raise ValueError(f"max_steps must be in [0, {EPISODE_STEPS}] (0: the time limit), got {self.max_steps}")
+        if not (math.isfinite(self.step_timeout) and self.step_timeout > 0):
+            raise ValueError(f"step_timeout must be a number of seconds > 0, got {self.step_timeout}")
         if self.seed < 0:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
         if not (math.isfinite(self.rate) and self.rate >= 0):
@@ -48,7 +72,8 @@ class BridgeConfig:
 
 
 DESCRIPTIONS = {
-    "env": f"Maze2D task: {', '.join(MAZE_SPECS)}",
+    "env": f"Maze2D task ({', '.join(MAZE_SPECS)}) or locomotion <robot>-<dataset> ({', '.join(LOCOMOTION_SPECS)}; "
+           f"e.g. hopper-medium)",
     "multi_task": "Multi2D: a random goal cell each episode (default: the maze's fixed goal)",
     "seed": "episode i draws its start and goal from seed + i (the same episodes as rgg eval)",
     "rate": "simulator steps per second; 0 runs as fast as possible",
@@ -59,6 +84,9 @@ DESCRIPTIONS = {
               "(nav_msgs/Path: velocities from the poses' timing)",
     "wait_for_plan": "hold the simulated clock at each episode start until a plan (or an empty one) arrives",
     "plan_timeout": "seconds an episode start waits for a plan before it runs without one",
+    "max_steps": f"locomotion: steps per episode (0: the time limit, {EPISODE_STEPS})",
+    "step_timeout": "locomotion: seconds a control step after the first waits for its plan before a zero action is "
+                    "applied",
     "min_subscribers": "start each episode only once odom, goal_pose, episode and /diagnostics each have this many "
                        "matched subscribers (a planner, a recorder; 0: do not wait)",
 }

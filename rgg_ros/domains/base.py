@@ -78,6 +78,7 @@ class Domain(ABC):
     closed_loop: bool = False    # episodes replan every step (``run_closed_loop``), not once
     default_episodes: int = 200  # the evaluation's episode count when none is given
     max_normalized_input: float = 3.0  # a start farther out (in normalized units) is refused
+    control_dt: float | None = None    # simulated seconds between planned knots' steps, where the domain knows it
 
     # ------------------------------------------------------------------ inputs and conditioning
     @abstractmethod

@@ -99,6 +99,11 @@ class LocomotionDomain(Domain):
         self._dynamics_measured = dynamics is not None
         self._check_sim: OneStepSimulator | None = None
 
+    @property
+    def control_dt(self) -> float:
+        """Simulated seconds per control step (the planned knots are one step apart)."""
+        return self.spec.control_dt
+
     # ------------------------------------------------------------------ inputs and conditioning
     def check_start(self, start) -> np.ndarray:
         try:

@@ -84,6 +84,23 @@ DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosSp
 # score and success, and a custom message would need a compiled interface package.
 EPISODE = Topic("episode", "std_msgs/msg/String", QosSpec(EPISODE_DEPTH, transient_local=True))
 
+# ------------------------------------------------------------------ locomotion (closed loop)
+# The simulator's state at every control step: ``observation`` (the planner's input, labelled: see
+# rgg_ros.interface.locomotion_messages) and ``joint_states`` (every joint's position and velocity,
+# the root's included, as robot_state_publisher and RViz read them). Published latched like odom,
+# read best-effort and volatile like odom: default-QoS publishers from outside match.
+JOINT_STATES = Topic("joint_states", "sensor_msgs/msg/JointState", QosSpec(ODOM_DEPTH, transient_local=True),
+                     STATE_READER)
+# A locomotion plan: planned joint positions and velocities and the planned torques (effort) per
+# control step, stamped with the state it was planned from; a follower executes the first effort.
+PLAN_JOINT_TRAJECTORY = Topic("plan_joint_trajectory", "trajectory_msgs/msg/JointTrajectory",
+                              QosSpec(LATCHED_DEPTH, transient_local=True), PLAN_READER)
+# What `rgg demo --env hopper-medium` records: every state and every plan (at most 1,000 of each).
+LOCOMOTION_RECORDED_TOPICS = (JOINT_STATES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_ATTRIBUTION, DIAGNOSTICS, EPISODE)
+# One status per control step of a locomotion episode where something went wrong: no plan in
+# time (a zero action was applied), a plan refused, an action clipped.
+STEP_STATUS_NAME = "sim_bridge_node: step"
+
 GET_PLAN_SERVICE = "get_plan"      # nav_msgs/srv/GetPlan
 RESET_SERVICE = "reset"            # std_srvs/srv/Trigger
 
@@ -186,3 +203,4 @@ class PlanKeys:
     GOAL_STAMP = "goal_stamp"          # the request goal's header stamp, ns (to match a result)
     ATTEMPTS = "attempts"              # plans drawn (rejection with replanning)
     START_AGE_S = "start_age_s"        # age of the start state when planning began
+    START_STAMP = "start_stamp"        # the start state's stamp, ns (a goal-less request is matched by it)

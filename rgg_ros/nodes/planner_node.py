@@ -4,7 +4,9 @@ configure loads and checks the bundle, activate starts serving (subscriptions, t
 service, a planning thread), deactivate and cleanup release them; ``autostart`` walks the node to
 active by itself. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``plan`` (latched),
 ``plan_trajectory`` (the plan with its planned velocities), ``plan_attribution``, ``plan_markers``,
-``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan).
+``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan). A bundle of a goal-less domain
+(locomotion: ``planner.domain.closed_loop``) plans from every state received on ``observation``
+instead and publishes ``plan_joint_trajectory`` and the planned torso on ``plan``.
 
 The node only translates: requests go to a PlanningSession on the planning thread (newest goal
 wins a single slot), outcomes come back as messages (``conversions``).
@@ -30,21 +32,26 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from std_msgs.msg import Float32MultiArray
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from rgg_ros.methods import available_methods, make_planner
+from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.lifecycle_guard import transition_refusal
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
-from rgg_ros.nodes.planner_parameters import PARAMETERS, coerce, planner_config, refusal, runtime_settings
+from rgg_ros.nodes.closed_loop_outputs import ClosedLoopMessages
+from rgg_ros.nodes.planner_parameters import (PARAMETERS, bundle_planner_defaults, coerce, planner_config, refusal,
+                                              runtime_settings)
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
 from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile, reader_profile
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
+# A closed-loop domain's requests: one per received state, the newest wins
+OBSERVATION_SLOT = itf.OBSERVATION.name
 # A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes
 # about 4 s on 2 CPU cores; guidance multiplies that).
 PLAN_SERVICE_TIMEOUT_S = 60.0
@@ -83,6 +90,8 @@ class PlannerNode(LifecycleNode):
 
             torch.set_num_threads(threads)
         self._states = LatestState()
+        self._closed_loop: ClosedLoopMessages | None = None   # set at configure for a goal-less domain
+        self._last_state_stamp: int | None = None             # closed loop: each labelled state is planned once
         self._plan_ids = itertools.count(1)
         self._session: PlanningSession | None = None
         self._worker: LatestWinsWorker | None = None
@@ -149,7 +158,8 @@ class PlannerNode(LifecycleNode):
             reasons = [r for name, value in values.items() if (r := refusal(name, value, configured=False))]
             if reasons:
                 raise ValueError("; ".join(reasons))
-            planner = make_planner(values["bundle"], planner_config(values))
+            planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(values["bundle"])))
+            closed_loop = ClosedLoopMessages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
             reason = str(e) if isinstance(e, ValueError) else f"{type(e).__name__}: {e}"
@@ -165,6 +175,11 @@ class PlannerNode(LifecycleNode):
         self._trajectory_pub = self.create_lifecycle_publisher(
             MultiDOFJointTrajectory, itf.PLAN_TRAJECTORY.name, qos_profile(itf.PLAN_TRAJECTORY))
         self._outputs = [self._plan_pub, self._attribution_pub, self._markers_pub, self._trajectory_pub]
+        self._closed_loop = closed_loop
+        if closed_loop is not None:
+            self._joint_trajectory_pub = self.create_lifecycle_publisher(
+                JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, qos_profile(itf.PLAN_JOINT_TRAJECTORY))
+            self._outputs.append(self._joint_trajectory_pub)
         c = planner.config
         message = (f"configured: bundle {values['bundle']} ({c.env}, {c.knots} knots x stride {c.stride}, "
                    f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
@@ -176,7 +191,8 @@ class PlannerNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         result = super().on_activate(state)   # enables the lifecycle publishers first
-        self._worker = LatestWinsWorker(self._plan_request, (GET_PLAN_SLOT, GOAL_SLOT), after=self._publish,
+        self._worker = LatestWinsWorker(self._plan_request, (GET_PLAN_SLOT, GOAL_SLOT, OBSERVATION_SLOT),
+                                        after=self._publish,
                                         on_superseded=self._on_superseded, on_error=self._on_worker_error)
         self._worker.start()
         self._inputs = [
@@ -187,7 +203,8 @@ class PlannerNode(LifecycleNode):
             self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, reader_profile(itf.GOAL_POSE),
                                      callback_group=self._topic_group),
         ]
-        self.get_logger().info("active: planning on goal_pose and get_plan")
+        self.get_logger().info("active: planning from every state on observation" if self._closed_loop
+                               else "active: planning on goal_pose and get_plan")
         self._lifecycle_status("OK", "active")
         return result
 
@@ -225,12 +242,14 @@ class PlannerNode(LifecycleNode):
                 self.get_logger().warning("the planning thread did not finish its plan in time")
             self._worker = None
         self._states.clear()
+        self._last_state_stamp = None
 
     def _release_outputs(self) -> None:
         for pub in self._outputs:
             self.destroy_lifecycle_publisher(pub)
         self._outputs = []
         self._session = None
+        self._closed_loop = None
 
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
@@ -238,9 +257,36 @@ class PlannerNode(LifecycleNode):
                                          cv.stamp_to_ns(msg.header.stamp), itf.ODOM.name))
 
     def _on_observation(self, msg: Float32MultiArray) -> None:
+        if self._closed_loop is not None:
+            return self._on_closed_loop_state(msg)
         # No header: the observation is taken to be in the planner's frame, measured now.
         self._states.update(StampedState(np.asarray(msg.data, dtype=np.float64), self._settings().frame_id,
                                          self.get_clock().now().nanoseconds, itf.OBSERVATION.name))
+
+    def _on_closed_loop_state(self, msg: Float32MultiArray) -> None:
+        """A goal-less domain: the state is a request of its own. A labelled state (names, stamp)
+        is planned once per stamp and its plan carries that stamp; an unlabelled one is stamped now."""
+        frame, received = self._settings().frame_id, time.perf_counter()
+        try:
+            obs = lm.observation_from_msg(msg)
+        except ValueError as e:
+            stamp = self.get_clock().now().nanoseconds
+            request = PlanRequest(source=OBSERVATION_SLOT, goal=None, goal_frame="", goal_stamp_ns=stamp,
+                                  received_s=received, start_stamp_ns=stamp, plan_id=next(self._plan_ids))
+            self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT, str(e))
+            return
+        stamp = obs.stamp_ns if obs.stamp_ns is not None else self.get_clock().now().nanoseconds
+        if obs.stamp_ns is not None and stamp == self._last_state_stamp:
+            return   # the same state again (a simulator waiting for its plan repeats it)
+        self._last_state_stamp = stamp
+        self._states.update(StampedState(obs.values, frame, stamp, itf.OBSERVATION.name))
+        worker = self._worker
+        if worker is None:
+            return
+        worker.submit(OBSERVATION_SLOT, PlanRequest(
+            source=OBSERVATION_SLOT, goal=None, goal_frame="", goal_stamp_ns=stamp, received_s=received,
+            start=obs.values, start_frame=frame, start_stamp_ns=stamp, plan_id=next(self._plan_ids),
+            start_names=obs.names))
 
     def _on_goal(self, msg: PoseStamped) -> None:
         request = PlanRequest(source=GOAL_SLOT, goal=cv.pose_xy(msg), goal_frame=msg.header.frame_id,
@@ -286,7 +332,9 @@ class PlannerNode(LifecycleNode):
         session = self._session
         outcome = session.solve(request, self._settings(), self._states, now_ns=self.get_clock().now().nanoseconds)
         stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
-        path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp) if outcome.ok else None
+        path = None
+        if outcome.ok and request.source != OBSERVATION_SLOT:
+            path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp)
         if request.source == GET_PLAN_SLOT:   # the result goes out before the caller's response
             outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
             self._report(session, outcome)
@@ -296,6 +344,8 @@ class PlannerNode(LifecycleNode):
         """After the job is done (a GetPlan caller is already answered): topics and diagnostics."""
         session, outcome, path = job.result
         request, frame = outcome.request, outcome.settings.frame_id
+        if request.source == OBSERVATION_SLOT:
+            return self._report(session, outcome, self._publish_closed_loop(session, outcome))
         assessment = session.assess(outcome)
         assessment = self._publish_topics(session, outcome, assessment, path)
         if request.source == GOAL_SLOT:      # the result goes out once the plan is on its topics
@@ -328,6 +378,28 @@ class PlannerNode(LifecycleNode):
                 self._plan_pub.publish(cv.empty_path(frame, stamp))
                 self._attribution_pub.publish(cv.attribution_to_msg([], f"no plan: {outcome.error}"))
                 self._markers_pub.publish(cv.clear_markers(frame, stamp))
+        return assessment
+
+    def _publish_closed_loop(self, session, outcome):
+        """A state's plan: joint trajectory, torso path, attribution (or, for a state that cannot be
+        planned, an empty trajectory with its stamp: the simulator then knows there is none)."""
+        request, frame, messages = outcome.request, outcome.settings.frame_id, self._closed_loop
+        stamp = request.start_stamp_ns
+        if not outcome.ok:
+            self._joint_trajectory_pub.publish(messages.empty_trajectory(frame, stamp))
+            assessment = session.assess(outcome)
+            self.get_logger().error(f"plan {request.plan_id} (observation): {assessment.message}")
+            return assessment
+        plan = outcome.plan
+        self._joint_trajectory_pub.publish(messages.trajectory(plan, frame, stamp))
+        outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)   # what the simulator waited
+        self._plan_pub.publish(messages.torso(plan, frame, stamp))
+        values, available = cv.plan_attribution(plan)
+        label = cv.attribution_label(plan.method, session.planner.guidance.attribution, plan.stride, available)
+        self._attribution_pub.publish(cv.attribution_to_msg(values, label))
+        assessment = session.assess(outcome)
+        self.get_logger().debug(f"plan {request.plan_id} (observation): {len(plan.states)} knots in "
+                                f"{plan.timings.get('total_ms', 0):.1f} ms; {assessment.message}")
         return assessment
 
     def _report(self, session, outcome, assessment=None) -> None:

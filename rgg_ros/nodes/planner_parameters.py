@@ -164,12 +164,27 @@ def refusal(name: str, value, configured: bool, locked: bool = False) -> str | N
     return None
 
 
-def planner_config(values: dict) -> PlannerConfig:
-    """The PlannerConfig of the node's parameters (ValueError naming a bad combination)."""
-    return DEFAULTS.with_flat(method=values["method"], sampler=values["sampler"], n_steps=values["n_steps"],
-                              alpha=values["alpha"], beta=values["beta"], lambda_=values["lambda"],
-                              attribution=values["attribution"], n_samples=values["n_samples"],
-                              gap_threshold=values["gap_threshold"])
+# Parameter -> PlannerConfig's flat name, for the parameters that choose the planner
+PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_steps", "alpha": "alpha", "beta": "beta",
+                    "lambda": "lambda_", "attribution": "attribution", "n_samples": "n_samples",
+                    "gap_threshold": "gap_threshold"}
+
+
+def planner_config(values: dict, base: PlannerConfig = DEFAULTS) -> PlannerConfig:
+    """The PlannerConfig of the node's parameters (ValueError naming a bad combination). ``base``
+    is the bundle's domain's default planner (``Domain.planner_defaults``): a parameter left at
+    its declared default takes the domain's value, so ``bundle:=hopper-medium`` alone serves the
+    value-guided planner locomotion is evaluated with. Maze2D's defaults are the declared ones."""
+    given = {flat: values[name] for name, flat in PLANNER_SETTINGS.items() if values[name] != BY_NAME[name].default}
+    return base.with_flat(**given)
+
+
+def bundle_planner_defaults(bundle) -> PlannerConfig:
+    """The default planner of the domain ``bundle`` was trained for (BundleError if it is missing)."""
+    from rgg_ros.bundle import read_config, resolve_bundle
+    from rgg_ros.domains import domain_for
+
+    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults()
 
 
 def runtime_settings(values: dict) -> RuntimeSettings:

@@ -1,7 +1,9 @@
 """What the planner node does with one request, without ROS: check it, plan it, judge the result.
 
 A request carries a goal and either a start (GetPlan) or none (a goal on ``goal_pose``: the
-start is the newest odometry, waited for until it is at least as new as the goal). Any input
+start is the newest odometry, waited for until it is at least as new as the goal). In a domain
+without goals (locomotion, closed loop) every received state is a request of its own: a start
+and no goal. Any input
 the planner cannot use ends as an outcome with an error and no plan, never as an exception.
 ``assess`` turns an outcome into a diagnostics level, message and values.
 """
@@ -44,7 +46,7 @@ class RuntimeSettings:
 @dataclass(frozen=True)
 class PlanRequest:
     source: str                       # "goal_pose" or "get_plan"
-    goal: np.ndarray                  # (x, y) as received (checked by the planner)
+    goal: np.ndarray | None           # (x, y) as received (checked by the planner); None: a goal-less request
     goal_frame: str
     goal_stamp_ns: int
     received_s: float                 # time.perf_counter() at receipt
@@ -52,6 +54,7 @@ class PlanRequest:
     start_frame: str = ""
     start_stamp_ns: int = 0
     plan_id: int = 0
+    start_names: tuple[str, ...] | None = None   # the names a labelled start gives its values
 
 
 @dataclass
@@ -91,16 +94,26 @@ class PlanningSession:
         self.bundle = str(bundle)
         self.method = planner.method
         self.fresh_state_timeout_s = fresh_state_timeout_s
+        # Candidates per plan when the n_samples parameter is 0: the domain's default (Maze2D: 0,
+        # the method's own), as rgg eval draws them.
+        self.default_samples = planner.domain.planner_defaults().selection.n_samples
+
+    @property
+    def closed_loop(self) -> bool:
+        """Plans are made from every received state, without a goal (locomotion)."""
+        return bool(self.planner.domain.closed_loop)
 
     def samples(self, settings: RuntimeSettings) -> int:
-        return candidates_for(self.method, settings.n_samples)
+        return candidates_for(self.method, settings.n_samples or self.default_samples)
 
     def solve(self, request: PlanRequest, settings: RuntimeSettings, states: LatestState | None = None,
               now_ns: int | None = None) -> PlanOutcome:
         """``now_ns``: the clock the start states are stamped with (for their age)."""
         outcome = PlanOutcome(request, settings)
         try:
-            _check_frame("goal", request.goal_frame, settings.frame_id)   # before waiting for a start state
+            if request.goal is not None:
+                _check_frame("goal", request.goal_frame, settings.frame_id)   # before waiting for a start state
+            self._check_names(request.start_names)
             from_topic = request.start is None
             request = self._with_start(request, states)
             outcome.request = request
@@ -131,6 +144,12 @@ class PlanningSession:
             outcome.warnings.append(f"{what}: serving the best")
         return plan
 
+    def _check_names(self, names: tuple[str, ...] | None) -> None:
+        expected = tuple(self.planner.domain.layout.observations)
+        if names is not None and tuple(names) != expected:
+            raise PlanningInputError(f"the state names its values {clip(', '.join(names))}; {self.planner.domain.env} "
+                                     f"expects {', '.join(expected)}", "INVALID_INPUT")
+
     def _check_age(self, outcome: PlanOutcome, settings: RuntimeSettings, now_ns: int) -> None:
         age = (now_ns - outcome.request.start_stamp_ns) / 1e9
         outcome.start_age_s = age
@@ -157,7 +176,9 @@ class PlanningSession:
         b = self.gap_threshold(settings)
         values = {PlanKeys.METHOD: self.method, PlanKeys.BUNDLE: self.bundle,
                   PlanKeys.BUNDLE_HASH: self.planner.bundle_id, PlanKeys.SOURCE: request.source,
-                  PlanKeys.PLAN_ID: request.plan_id, PlanKeys.GOAL: _fmt(request.goal),
+                  PlanKeys.PLAN_ID: request.plan_id,
+                  **({PlanKeys.GOAL: _fmt(request.goal)} if request.goal is not None
+                     else {PlanKeys.START_STAMP: request.start_stamp_ns}),
                   PlanKeys.GOAL_STAMP: request.goal_stamp_ns, **result_values(outcome.code)}
         if request.start is not None:
             values[PlanKeys.START] = _fmt(request.start)

@@ -28,12 +28,13 @@ class LocomotionSpec:
     random_return: float   # D4RL's reference return of a uniformly random policy
     expert_return: float   # D4RL's reference return of its expert policy
     terminates: bool       # whether an episode can end before the time limit (falling)
+    control_dt: float      # simulated seconds per step (MuJoCo's timestep x the env's frame skip)
 
 
 LOCOMOTION_SPECS: dict[str, LocomotionSpec] = {
-    "hopper": LocomotionSpec("hopper", "Hopper-v5", 11, 3, -20.272305, 3234.3, True),
-    "walker2d": LocomotionSpec("walker2d", "Walker2d-v5", 17, 6, 1.629008, 4592.3, True),
-    "halfcheetah": LocomotionSpec("halfcheetah", "HalfCheetah-v5", 17, 6, -280.178953, 12135.0, False),
+    "hopper": LocomotionSpec("hopper", "Hopper-v5", 11, 3, -20.272305, 3234.3, True, 0.008),
+    "walker2d": LocomotionSpec("walker2d", "Walker2d-v5", 17, 6, 1.629008, 4592.3, True, 0.008),
+    "halfcheetah": LocomotionSpec("halfcheetah", "HalfCheetah-v5", 17, 6, -280.178953, 12135.0, False, 0.05),
 }
 
 
@@ -117,6 +118,18 @@ class LocomotionEnv:
         self.t += 1
         self._needs_reset = bool(terminated or truncated)
         return LocomotionStep(np.asarray(obs, dtype=np.float64), float(reward), bool(terminated), bool(truncated))
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(qpos, qvel) of every joint, the root's x included (the observation leaves it out)."""
+        data = self._env.unwrapped.data
+        return np.array(data.qpos, dtype=np.float64), np.array(data.qvel, dtype=np.float64)
+
+    def joint_names(self) -> tuple[str, ...]:
+        """MuJoCo's names of the joints, in qpos order (each of these models has 1-dof joints only)."""
+        import mujoco
+
+        model = self._env.unwrapped.model
+        return tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(model.njnt))
 
     def close(self) -> None:
         self._env.close()

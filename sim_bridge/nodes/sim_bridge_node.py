@@ -1,4 +1,5 @@
-"""sim_bridge_node: a headless Maze2D simulator on ROS 2 that follows the latest plan.
+"""sim_bridge_node: a headless Maze2D simulator on ROS 2 that follows the latest plan (a
+locomotion ``env`` runs in lockstep with the planner instead: ``sim_bridge.nodes.locomotion_bridge``).
 
 Publishes ``odom`` every simulator step and ``goal_pose`` at each episode start; follows the
 newest plan with Diffuser's waypoint controller (``plan_trajectory`` by default: the plan with
@@ -54,6 +55,12 @@ class SimBridgeNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=DESCRIPTIONS[name], read_only=True))
         # Invalid settings end the node here, with the reason (ValueError from BridgeConfig).
         self.config = BridgeConfig(**{name: self.get_parameter(name).value for name, _ in config_fields()})
+        self.locomotion = None
+        if self.config.robot is not None:
+            from sim_bridge.nodes.locomotion_bridge import LocomotionBridge
+
+            self.locomotion = LocomotionBridge(self, self.config)
+            return
 
         from sim_bridge.envs.maze2d import Maze2DEnv  # MuJoCo: imported once the settings are known good
         self.env = Maze2DEnv(self.config.env, multi_task=self.config.multi_task)
@@ -83,9 +90,13 @@ class SimBridgeNode(Node):
             f"rate {self.config.rate or 'as fast as possible'}{' Hz' if self.config.rate else ''}")
 
     def start(self) -> None:
+        if self.locomotion is not None:
+            return self.locomotion.start()
         self._thread.start()
 
     def stop(self) -> None:
+        if self.locomotion is not None:
+            return self.locomotion.stop()
         self._stop.set()
         self._thread.join(THREAD_JOIN_TIMEOUT_S)
         self.env.close()

@@ -1,0 +1,107 @@
+"""planner_node with a locomotion (goal-less) bundle: every state on ``observation`` is planned,
+and the plan comes back stamped with that state, to a client using default QoS."""
+import threading
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Path
+from std_msgs.msg import Float32MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from rgg_ros.harness.ros_waits import wait_for_subscribers
+from rgg_ros.interface import locomotion_messages as lm
+from rgg_ros.interface import topics as itf
+from rgg_ros.interface.messages import stamp_to_ns, status_values
+from rgg_ros.domains.locomotion import layout_of
+
+CLOSED_LOOP_PLANNER_DOMAIN = 160
+DEFAULT_DEPTH = 10     # what `create_publisher(type, topic, 10)` asks for
+REPUBLISH_S = 0.2
+TIMEOUT_S = 25.0
+HOPPER = layout_of("hopper")
+HOPPER_DT = 0.008
+# A Hopper standing still at its reset height
+STANDING = np.array([1.25, 0.0, 0.0, 0.0, 0.0] + [0.0] * 6)
+
+
+class Collected:
+    def __init__(self, client, msg_type, topic):
+        self.messages, self.changed = [], threading.Condition()
+        client.create_subscription(msg_type, topic, self._on, DEFAULT_DEPTH)
+
+    def _on(self, msg):
+        with self.changed:
+            self.messages.append(msg)
+            self.changed.notify_all()
+
+    def stamped(self, stamp_ns, stamp_of=lambda m: stamp_to_ns(m.header.stamp)):
+        with self.changed:
+            return [m for m in self.messages if stamp_of(m) == stamp_ns]
+
+
+def result_stamp(status: DiagnosticStatus) -> int:
+    values = status_values(status)
+    return int(values.get(itf.PlanKeys.START_STAMP, -1))
+
+
+def publish_until(pub, msg, done, timeout_s=TIMEOUT_S) -> bool:
+    """Publish as a robot does, again and again, until ``done()`` (a best-effort reader may lose one)."""
+    for _ in range(int(timeout_s / REPUBLISH_S)):
+        pub.publish(msg)
+        deadline = threading.Event()
+        if deadline.wait(REPUBLISH_S) or done():
+            return True
+    return done()
+
+
+def test_a_default_qos_state_gets_a_joint_trajectory_torso_path_and_result_with_its_stamp(
+        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir):
+    with planner_in_process(CLOSED_LOOP_PLANNER_DOMAIN, bundle=str(tiny_hopper_bundle)) as (ros, node, client):
+        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        paths = Collected(client, Path, itf.PLAN.name)
+        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
+        assert wait_for_subscribers(states, timeout_s=TIMEOUT_S), "the planner's observation reader did not match"
+        stamp = 1_700_000_000_123_456_789
+        msg = lm.observation_msg(STANDING, HOPPER.observations, stamp)
+        assert publish_until(states, msg, lambda: trajectories.stamped(stamp) and paths.stamped(stamp)
+                             and results.stamped(stamp, result_stamp))
+
+        (trajectory,) = trajectories.stamped(stamp)   # planned once, however often the state came
+        assert tuple(trajectory.joint_names) == ("thigh", "leg", "foot")
+        points = trajectory.points
+        assert len(points) == 8 and all(len(p.positions) == len(p.velocities) == len(p.effort) == 3 for p in points)
+        assert [stamp_to_ns(p.time_from_start) for p in points] == [round(h * HOPPER_DT * 1e9) for h in range(8)]
+        # Knot 0 is the state planned from (inpainted): its joint angles and velocities
+        np.testing.assert_allclose(points[0].positions, STANDING[2:5], atol=1e-5)
+        np.testing.assert_allclose(points[0].velocities, STANDING[8:11], atol=1e-5)
+        (path,) = paths.stamped(stamp)
+        torso = lm.path_xz_pitch(path)
+        assert torso.shape == (8, 3) and torso[0, 0] == 0.0 and abs(torso[0, 1] - 1.25) < 1e-5
+        (result,) = results.stamped(stamp, result_stamp)
+        values = status_values(result)
+        assert values[itf.PlanKeys.RESULT] == "NONE" and values[itf.PlanKeys.SOURCE] == "observation"
+        assert int(values[itf.PlanKeys.GOAL_STAMP]) == stamp and itf.PlanKeys.GOAL not in values
+        assert values[itf.PlanKeys.N_SAMPLES] == "8"      # the locomotion domain's default planner
+
+
+def test_a_state_with_other_names_or_nan_is_refused_with_an_empty_trajectory_and_the_node_stays_up(
+        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir):
+    with planner_in_process(CLOSED_LOOP_PLANNER_DOMAIN + 1, bundle=str(tiny_hopper_bundle)) as (ros, node, client):
+        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
+        assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
+        renamed = ("x",) + HOPPER.observations[1:]
+        nan = STANDING.copy()
+        nan[3] = np.nan
+        for stamp, msg in ((11, lm.observation_msg(STANDING, renamed, 11)),
+                           (12, lm.observation_msg(nan, HOPPER.observations, 12)),
+                           (13, lm.observation_msg(STANDING, HOPPER.observations, 13))):
+            assert publish_until(states, msg, lambda: trajectories.stamped(stamp) and results.stamped(stamp, result_stamp))
+        for stamp, reason in ((11, "expects root_z"), (12, "NaN")):
+            (trajectory,) = trajectories.stamped(stamp)
+            assert trajectory.points == []
+            values = status_values(results.stamped(stamp, result_stamp)[0])
+            assert values[itf.PlanKeys.RESULT] == "INVALID_INPUT" and reason in values[itf.PlanKeys.REASON]
+        assert len(trajectories.stamped(13)[0].points) == 8    # still planning

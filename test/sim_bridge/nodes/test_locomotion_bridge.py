@@ -1,0 +1,157 @@
+"""sim_bridge_node with a locomotion env: lockstep stepping driven by a test planner over DDS."""
+import json
+import threading
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, String
+from trajectory_msgs.msg import JointTrajectory
+
+from rgg_ros.harness.ros_context import spinning_context
+from rgg_ros.harness.ros_waits import wait_for_subscribers
+from rgg_ros.interface import locomotion_messages as lm
+from rgg_ros.interface import topics as itf
+from rgg_ros.interface.qos import qos_profile
+from sim_bridge.envs.locomotion import LocomotionEnv, normalized_score
+
+LOCOMOTION_BRIDGE_DOMAIN = 161
+STEPS = 3
+HOPPER_JOINTS = lm.JointLayout(("thigh", "leg", "foot"), (2, 3, 4), (8, 9, 10))
+HORIZON = 4
+DT = 0.008
+TIMEOUT_S = 20.0
+
+
+class Inbox:
+    """Messages of one topic as they arrive; ``wait(predicate)`` blocks until one satisfies it."""
+
+    def __init__(self, node, msg_type, topic, qos):
+        self.messages, self._cond = [], threading.Condition()
+        node.create_subscription(msg_type, topic, self._on, qos)
+
+    def _on(self, msg):
+        with self._cond:
+            self.messages.append(msg)
+            self._cond.notify_all()
+
+    def wait(self, predicate=lambda msgs: bool(msgs), timeout_s=TIMEOUT_S):
+        with self._cond:
+            assert self._cond.wait_for(lambda: predicate(self.messages), timeout_s), "timed out waiting for messages"
+            return list(self.messages)
+
+
+def ros_node(name, context):
+    import rclpy
+
+    return rclpy.create_node(name, context=context)
+
+
+def plan_for(observation: lm.LabelledObservation, actions: np.ndarray) -> JointTrajectory:
+    states = np.repeat(observation.values[None], HORIZON, 0)
+    return lm.plan_joint_trajectory(states, actions, HOPPER_JOINTS, DT, "map", observation.stamp_ns)
+
+
+def bridge_node(ros, **params):
+    from sim_bridge.nodes.sim_bridge_node import SimBridgeNode
+
+    node = SimBridgeNode(context=ros.context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    ros.add(node)
+    return node
+
+
+def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_the_episode():
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-0.5, 0.5, (HORIZON, 3)) for _ in range(STEPS)]
+    actions[1][0, 0] = 7.0   # out of the action space: clipped to 1 and reported
+    with spinning_context(LOCOMOTION_BRIDGE_DOMAIN) as ros:
+        client = ros.add(ros_node("test_planner", ros.context))
+        diagnostics = Inbox(client, DiagnosticArray,
+                            itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
+        episodes = Inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
+        joint_states = Inbox(client, JointState, itf.JOINT_STATES.name,
+                             qos_profile(itf.JOINT_STATES))
+        plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, qos_profile(itf.PLAN_JOINT_TRAJECTORY))
+        seen, lock, step = set(), threading.Lock(), [0]
+
+        def on_observation(msg):
+            obs = lm.observation_from_msg(msg)
+            with lock:
+                if obs.stamp_ns in seen:   # a repeat of a state already answered
+                    return
+                seen.add(obs.stamp_ns)
+                t = step[0]
+                step[0] += 1
+            if t == 0:   # two malformed plans first: refused, and the step keeps waiting
+                threading.Thread(target=bad_plans_then_a_good_one, args=(obs,), daemon=True).start()
+            else:
+                plans.publish(plan_for(obs, actions[t]))
+
+        def refusals(msgs):
+            return [s for a in msgs for s in a.status
+                    if s.name == itf.FOLLOW_STATUS_NAME and itf.level_name(s.level) == "ERROR"]
+
+        def bad_plans_then_a_good_one(obs):
+            # One at a time: the bridge keeps the newest plan only (depth 1), as a follower should.
+            nan = plan_for(obs, actions[0])
+            nan.points[1].effort = [float("nan")] * 3
+            short = plan_for(obs, actions[0])
+            short.points[0].effort = [0.1, 0.2]
+            for n, bad in enumerate((nan, short), start=1):
+                plans.publish(bad)
+                diagnostics.wait(lambda m: len(refusals(m)) >= n)
+            plans.publish(plan_for(obs, actions[0]))
+
+        client.create_subscription(Float32MultiArray, itf.OBSERVATION.name,
+                                   on_observation, qos_profile(itf.OBSERVATION))
+        node = bridge_node(ros, env="hopper-medium", max_steps=STEPS, episodes=1, min_subscribers=1,
+                           step_timeout=TIMEOUT_S)
+        assert wait_for_subscribers(plans, timeout_s=TIMEOUT_S)
+        node.start()
+        try:
+            (msg,) = episodes.wait(timeout_s=TIMEOUT_S)
+            record = json.loads(msg.data)
+            diags = diagnostics.wait(lambda m: len([s for a in m for s in a.status
+                                                    if s.name == itf.FOLLOW_STATUS_NAME]) >= 3)
+            states = joint_states.wait(lambda m: len(m) >= STEPS + 1)
+        finally:
+            node.stop()
+    assert record["steps"] == STEPS and record["plans_applied"] == STEPS and record["zero_actions"] == 0
+    assert record["refused_plans"] == 2 and record["clipped_actions"] == 1
+    follow = [s for a in diags for s in a.status if s.name == itf.FOLLOW_STATUS_NAME]
+    refusals = [s.message for s in follow if itf.level_name(s.level) == "ERROR"]
+    assert any("NaN" in m for m in refusals) and any("2 torques" in m for m in refusals)
+    assert any("clipped" in s.message for s in follow if itf.level_name(s.level) == "WARN")
+
+    # The episode is the simulator's own under the first planned actions (clipped).
+    env = LocomotionEnv("hopper")
+    env.reset(0)
+    ret = sum(env.step(np.clip(a[0], -1, 1)).reward for a in actions)
+    env.close()
+    assert abs(record["episode_return"] - ret) < 1e-9
+    assert abs(record["normalized_score"] - normalized_score("hopper", ret)) < 1e-9
+    names, positions, velocities, _ = lm.joint_state_arrays(states[0])
+    assert names == ("root_x", "root_z", "root_angle", "thigh", "leg", "foot") and len(positions) == len(velocities) == 6
+
+
+def test_without_plans_the_bridge_applies_zero_actions_and_says_so():
+    with spinning_context(LOCOMOTION_BRIDGE_DOMAIN + 1) as ros:
+        client = ros.add(ros_node("test_listener", ros.context))
+        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name,
+                            qos_profile(itf.DIAGNOSTICS))
+        episodes = Inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
+        client.create_subscription(Float32MultiArray, itf.OBSERVATION.name, lambda msg: None,
+                                   qos_profile(itf.OBSERVATION))   # a planner that never answers
+        node = bridge_node(ros, env="hopper-medium", max_steps=2, episodes=1, min_subscribers=1,
+                           plan_timeout=0.3, step_timeout=0.3)
+        node.start()
+        try:
+            record = json.loads(episodes.wait(timeout_s=TIMEOUT_S)[0].data)
+            diags = diagnostics.wait(lambda m: len([s for a in m for s in a.status
+                                                    if s.name == itf.STEP_STATUS_NAME]) >= 2)
+        finally:
+            node.stop()
+    assert record["steps"] == 2 and record["zero_actions"] == 2 and record["plans_applied"] == 0
+    steps = [s for a in diags for s in a.status if s.name == itf.STEP_STATUS_NAME]
+    assert all(itf.level_name(s.level) == "WARN" and "zero action" in s.message for s in steps)
