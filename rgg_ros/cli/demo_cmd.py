@@ -5,6 +5,8 @@ plan, plan_attribution, odom (every 10th message), goal_pose, /diagnostics and e
 
 The planner serves PlannerConfig's defaults (gap-rank, DDIM in 8 steps: the same Maze2D-Large
 score as the paper's full DDPM at a tenth of the time); --sampler ddpm --n-steps 0 is the paper's.
+A locomotion env (``--env hopper-medium``) runs one episode in lockstep with a plan per control
+step instead (``rgg_ros.cli.locomotion_demo``).
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from pathlib import Path
 HELP = "run the headless closed loop (planner node + simulator node over DDS), record a bag"
 DEFAULT_ENV = "maze2d-large"
 DEFAULT_EPISODES = 3
+DEFAULT_LOCOMOTION_EPISODES = 1
 
 
 def add_arguments(p) -> None:
@@ -24,22 +27,39 @@ def add_arguments(p) -> None:
     DEFAULTS = PlannerConfig()
     p.add_argument("--env", default=DEFAULT_ENV)
     p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle of --env)")
-    p.add_argument("--method", default=DEFAULTS.method, help=f"a method the node serves (default {DEFAULTS.method})")
-    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES)
+    p.add_argument("--method", default=None, help=f"a method the node serves (default {DEFAULTS.method}; "
+                                                  f"locomotion: the domain's, value-guided diffuser)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help=f"episodes (default {DEFAULT_EPISODES}; locomotion: {DEFAULT_LOCOMOTION_EPISODES})")
+    p.add_argument("--max-steps", type=int, default=0,
+                   help="locomotion: steps per episode (default 0: the time limit, 1000)")
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i, as rgg eval")
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
-    p.add_argument("--sampler", default=DEFAULTS.sampler.sampler, choices=SAMPLERS)
-    p.add_argument("--n-steps", type=int, default=DEFAULTS.sampler.n_steps, help="ddim steps (0: all)")
+    p.add_argument("--sampler", default=None, choices=SAMPLERS,
+                   help=f"default {DEFAULTS.sampler.sampler} (locomotion: the domain's)")
+    p.add_argument("--n-steps", type=int, default=None,
+                   help=f"ddim steps (0: all; default {DEFAULTS.sampler.n_steps}; locomotion: the domain's)")
     p.add_argument("--domain-id", type=int, default=DEMO_DOMAIN_ID, help="ROS_DOMAIN_ID of the demo's nodes")
     p.add_argument("--out", default="out/demo", help="folder for the bag, the PNG and the node logs")
 
 
 def run(args) -> int:
     from rgg_ros.bundle import bundle_hash
+    from rgg_ros.domains import domain_for
     from rgg_ros.methods import available_methods
-    from rgg_ros.planner_config import SamplerConfig
+    from rgg_ros.planner_config import PlannerConfig, SamplerConfig
     from rgg_ros.harness.closed_loop import ClosedLoopConfig, run_closed_loop
 
+    domain = domain_for(args.env)
+    if domain.closed_loop:
+        from rgg_ros.cli.locomotion_demo import run_locomotion_demo
+
+        return run_locomotion_demo(args, domain)
+    defaults = PlannerConfig()
+    args.method = args.method or defaults.method
+    args.episodes = DEFAULT_EPISODES if args.episodes is None else args.episodes
+    args.sampler = args.sampler or defaults.sampler.sampler
+    args.n_steps = defaults.sampler.n_steps if args.n_steps is None else args.n_steps
     if args.episodes < 1:
         raise ValueError("--episodes must be at least 1")
     bundle = args.bundle or args.env

@@ -1,6 +1,10 @@
 """The headless closed loop: planner_node and sim_bridge_node as separate processes over DDS on
 their own domain, watched (and optionally recorded to a bag) from this process.
 
+Two protocols: Maze2D (one plan per episode, odometry recorded every 10th message) and, with
+``closed_loop``, locomotion (the simulator steps in lockstep with a plan per control step; every
+state and plan is recorded, and the monitor counts the states as progress).
+
 Order: recorder and monitor first (so nothing they should see is missed), then the planner,
 waited for until active, then the simulator, which runs the episodes. Every child process is
 stopped again whatever happens.
@@ -17,6 +21,7 @@ from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rgg_ros.interface import topics as itf
@@ -26,6 +31,7 @@ from rgg_ros.harness.ros_waits import wait_until_active
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.harness.ros_context import spinning_context
 
+LOCOMOTION_EPISODE_STEPS = 1000   # the locomotion simulators' time limit
 DEMO_DOMAIN_ID = 77            # the demo's own ROS domain (override with --domain-id)
 PLANNER_STARTUP_TIMEOUT_S = 180.0   # import torch, load and check the bundle: slow on a busy CPU
 # An episode is 300-800 simulated steps (well under a second when nothing else runs) plus one
@@ -34,6 +40,11 @@ EPISODE_TIMEOUT_S = 180.0
 DRAIN_S = 1.0                  # after the last episode, time for its diagnostics to arrive
 POLL_S = 0.1
 HEARTBEAT_S = 10.0             # how often a slow start-up says it is still going
+# Locomotion: one plan per control step (about 0.15 s for the shipped hopper-medium planner on a
+# free core, several times that on a loaded one); an episode may take this long per step.
+STEP_TIMEOUT_S = 2.0
+# What a locomotion run records: every state, the planner's input and every plan (no decimation).
+CLOSED_LOOP_RECORDED_TOPICS = (itf.OBSERVATION, *itf.LOCOMOTION_RECORDED_TOPICS)
 
 
 @dataclass
@@ -50,10 +61,23 @@ class ClosedLoopConfig:
     out_dir: Path = Path("out/demo")
     record: bool = True
     planner_params: dict = field(default_factory=dict)   # more planner_node parameters
+    closed_loop: bool = False      # locomotion: lockstep, a plan per control step
+    max_steps: int = 0             # closed loop: steps per episode (0: the simulator's time limit)
 
     @property
     def bag_path(self) -> Path:
         return Path(self.out_dir) / "bag"
+
+    @property
+    def episode_timeout_s(self) -> float:
+        """How long one episode may take before the run is called stuck."""
+        if not self.closed_loop:
+            return EPISODE_TIMEOUT_S
+        return EPISODE_TIMEOUT_S + STEP_TIMEOUT_S * (self.max_steps or LOCOMOTION_EPISODE_STEPS)
+
+    @property
+    def recorded_topics(self) -> tuple:
+        return CLOSED_LOOP_RECORDED_TOPICS if self.closed_loop else itf.RECORDED_TOPICS
 
 
 @dataclass
@@ -78,14 +102,21 @@ EpisodeCallback = Callable[[dict, "dict | None"], None]   # (episode result, lat
 class LoopMonitor(Node):
     """Collects episode results and the planner's per-plan diagnostics as they arrive."""
 
-    def __init__(self, on_episode: EpisodeCallback, **kwargs):
+    def __init__(self, on_episode: EpisodeCallback, count_states: bool = False, **kwargs):
         super().__init__("closed_loop_monitor", **kwargs)
         self.episodes: list[dict] = []
+        self.states = 0        # joint_states received (closed loop: the control steps so far)
         self.plan_statuses: list[dict] = []
         self._lock = threading.Lock()
         self._on_episode = on_episode
         self.create_subscription(String, itf.EPISODE.name, self._episode, qos_profile(itf.EPISODE))
         self.create_subscription(DiagnosticArray, itf.DIAGNOSTICS.name, self._diagnostics, qos_profile(itf.DIAGNOSTICS))
+        if count_states:
+            self.create_subscription(JointState, itf.JOINT_STATES.name, self._state, qos_profile(itf.JOINT_STATES))
+
+    def _state(self, msg: JointState) -> None:
+        with self._lock:
+            self.states += 1
 
     def _episode(self, msg: String) -> None:
         result = json.loads(msg.data)
@@ -112,6 +143,15 @@ def planner_parameters(cfg: ClosedLoopConfig) -> dict:
 
 
 def sim_parameters(cfg: ClosedLoopConfig) -> dict:
+    if cfg.closed_loop:
+        # Every topic of the locomotion simulator has the recorder and one more reader (observation:
+        # the planner; joint_states, episode, /diagnostics: the monitor).
+        return {"env": cfg.env, "episodes": cfg.episodes, "seed": cfg.seed, "max_steps": cfg.max_steps,
+                "wait_for_plan": True, "min_subscribers": 2 if cfg.record else 1}
+    return _maze_sim_parameters(cfg)
+
+
+def _maze_sim_parameters(cfg: ClosedLoopConfig) -> dict:
     # Each of the simulator's topics has two readers here (odom, goal_pose: the planner and the
     # recorder; episode, /diagnostics: the monitor and the recorder), one without a recorder. The
     # simulator starts an episode only once they are all matched, so nothing is missed.
@@ -131,11 +171,12 @@ def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
                       out_dir / f"{itf.SIM_BRIDGE_NODE_NAME}.log")
     recorder = None
     with spinning_context(cfg.domain_id) as ros:
-        monitor = ros.add(LoopMonitor(on_episode, context=ros.context))
+        monitor = ros.add(LoopMonitor(on_episode, count_states=cfg.closed_loop, context=ros.context))
         if cfg.record:
             if cfg.bag_path.exists():
                 shutil.rmtree(cfg.bag_path)   # rosbags never overwrites; the demo owns out_dir
-            recorder = ros.add(BagRecorder(cfg.bag_path, context=ros.context))
+            recorder = ros.add(BagRecorder(cfg.bag_path, topics=cfg.recorded_topics,
+                                           decimate={} if cfg.closed_loop else None, context=ros.context))
             out.bag_path = cfg.bag_path
         try:
             say(f"starting {itf.PLANNER_NODE_NAME} (bundle {cfg.bundle}, method {cfg.method}, "
@@ -182,17 +223,17 @@ def _wait_active_saying(monitor: LoopMonitor, planner: NodeProcess, say) -> bool
 
 def _wait_for_episodes(cfg, monitor: LoopMonitor, planner: NodeProcess, sim: NodeProcess,
                        out: ClosedLoopResult) -> None:
-    seen, deadline = 0, time.monotonic() + EPISODE_TIMEOUT_S
+    seen, deadline = 0, time.monotonic() + cfg.episode_timeout_s
     while (n := monitor.count()) < cfg.episodes:
         if n > seen:
-            seen, deadline = n, time.monotonic() + EPISODE_TIMEOUT_S
+            seen, deadline = n, time.monotonic() + cfg.episode_timeout_s
         for proc in (planner, sim):
             if not proc.running:
                 out.failures.append(f"{proc.name} exited with code {proc.returncode} after {n} of "
                                     f"{cfg.episodes} episodes; its log ends:\n{proc.log_tail()}")
                 return
         if time.monotonic() > deadline:
-            out.failures.append(f"no episode result within {EPISODE_TIMEOUT_S:.0f} s after {n} of {cfg.episodes}; "
+            out.failures.append(f"no episode result within {cfg.episode_timeout_s:.0f} s after {n} of {cfg.episodes}; "
                                 f"{sim.name}'s log ends:\n{sim.log_tail()}")
             return
         time.sleep(POLL_S)

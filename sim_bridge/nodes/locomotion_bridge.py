@@ -30,6 +30,7 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.messages import cdr_header_stamp_ns, cdr_sequence_length, diagnostics_msg
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import BridgeConfig
+from sim_bridge.envs.locomotion import EPISODE_STEPS
 from sim_bridge.locomotion_stepper import EpisodeRecord, LockstepEpisode, first_action, layout_joint_names, observation_names
 from sim_bridge.plan_follower import MAX_PLAN_EPISODES, InvalidPlan
 
@@ -99,7 +100,8 @@ class LocomotionBridge:
         self.joints = layout_joint_names(self.env.joint_names())
         self.observation_names = observation_names(self.joints)
         self.action_dim = self.env.spec.action_dim
-        self.max_points = MAX_PLAN_EPISODES * config.episode_steps + 1
+        # A plan may be longer than a shortened episode (max_steps), never longer than two time limits.
+        self.max_points = MAX_PLAN_EPISODES * EPISODE_STEPS + 1
         self._mailbox = PlanMailbox()
         self._observation_pub = node.create_publisher(Float32MultiArray, itf.OBSERVATION.name,
                                                       qos_profile(itf.OBSERVATION))
@@ -255,14 +257,14 @@ class LocomotionBridge:
         return None
 
     def _wait_for_subscribers(self) -> bool:
-        publishers = (self._observation_pub, self._episode_pub, self._diagnostics)
+        publishers = (self._observation_pub, self._joint_pub, self._episode_pub, self._diagnostics)
         said = False
         while not self._stop.is_set():
             if all(p.get_subscription_count() >= self.config.min_subscribers for p in publishers):
                 return True
             if not said:
                 self.node.get_logger().info(f"waiting for {self.config.min_subscribers} subscriber(s) on "
-                                            f"observation, episode and /diagnostics")
+                                            f"observation, joint_states, episode and /diagnostics")
                 said = True
             self._stop.wait(IDLE_POLL_S)
         return False

@@ -143,6 +143,7 @@ def test_without_plans_the_bridge_applies_zero_actions_and_says_so():
         episodes = Inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
         client.create_subscription(Float32MultiArray, itf.OBSERVATION.name, lambda msg: None,
                                    qos_profile(itf.OBSERVATION))   # a planner that never answers
+        client.create_subscription(JointState, itf.JOINT_STATES.name, lambda msg: None, qos_profile(itf.JOINT_STATES))
         node = bridge_node(ros, env="hopper-medium", max_steps=2, episodes=1, min_subscribers=1,
                            plan_timeout=0.3, step_timeout=0.3)
         node.start()

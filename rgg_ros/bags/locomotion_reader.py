@@ -1,0 +1,98 @@
+"""Read a recorded locomotion bag back: the executed states, every plan, the planner's statuses
+and the episodes.
+
+Plans and states are tied together by stamps: a plan carries the stamp of the state it was
+planned from, and each state's joint_states message has that stamp. The planner publishes a
+plan's trajectory and then its attribution, so the attributions pair with the non-empty
+trajectories in order.
+"""
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from rgg_ros.bags.reader import RecordedStatus
+from rgg_ros.interface import locomotion_messages as lm
+from rgg_ros.interface import topics as itf
+
+
+@dataclass
+class LocomotionPlan:
+    stamp_ns: int                       # the stamp of the state it was planned from
+    joint_names: tuple[str, ...]
+    positions: np.ndarray               # (K, J) planned joint angles
+    velocities: np.ndarray              # (K, J)
+    efforts: np.ndarray                 # (K, J) planned torques
+    attribution: np.ndarray | None = None   # (K - 1,) where the planner had a gap predictor
+    attribution_available: bool = False
+    torso: np.ndarray | None = None     # (K, 3) planned torso x (from the start state), z, pitch
+
+
+@dataclass
+class LocomotionBag:
+    counts: Counter = field(default_factory=Counter)
+    msgtypes: dict = field(default_factory=dict)
+    joint_names: tuple[str, ...] = ()
+    state_stamps_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    qpos: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # (T, joints) every executed state
+    qvel: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    plans: list[LocomotionPlan] = field(default_factory=list)
+    statuses: list[RecordedStatus] = field(default_factory=list)
+    episodes: list[dict] = field(default_factory=list)
+
+    @property
+    def plan_statuses(self) -> list[RecordedStatus]:
+        return [s for s in self.statuses if s.name == itf.PLAN_STATUS_NAME]
+
+    def plan_at(self) -> dict[int, LocomotionPlan]:
+        """Plans by the stamp of the state they were planned from."""
+        return {p.stamp_ns: p for p in self.plans}
+
+
+def read_locomotion_bag(path: str | Path) -> LocomotionBag:
+    out = LocomotionBag()
+    attributions, stamps, qpos, qvel, torsos = [], [], [], [], {}
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for c in reader.connections:
+            out.msgtypes[c.topic] = c.msgtype
+        for connection, _, raw in reader.messages():
+            topic = connection.topic
+            out.counts[topic] += 1
+            msg = reader.deserialize(raw, connection.msgtype)
+            if topic == itf.JOINT_STATES.name:
+                names, q, v, stamp = lm.joint_state_arrays(msg)
+                out.joint_names = names
+                stamps.append(stamp)
+                qpos.append(q)
+                qvel.append(v)
+            elif topic == itf.PLAN_JOINT_TRAJECTORY.name and msg.points:
+                t = lm.joint_trajectory_arrays(msg)
+                out.plans.append(LocomotionPlan(t.stamp_ns, t.joint_names, np.asarray(t.positions),
+                                                np.asarray(t.velocities), np.asarray(t.efforts)))
+            elif topic == itf.PLAN.name and msg.poses:
+                torsos[lm.stamp_to_ns(msg.header.stamp)] = lm.path_xz_pitch(msg)
+            elif topic == itf.PLAN_ATTRIBUTION.name:
+                label = msg.layout.dim[0].label if msg.layout.dim else ""
+                attributions.append((np.asarray(msg.data, dtype=np.float64), not label.startswith("unavailable")))
+            elif topic == itf.DIAGNOSTICS.name:
+                for s in msg.status:
+                    out.statuses.append(RecordedStatus(0, s.name, itf.level_name(s.level), s.message,
+                                                       {kv.key: kv.value for kv in s.values}))
+            elif topic == itf.EPISODE.name:
+                out.episodes.append(json.loads(msg.data))
+    for plan, (values, available) in zip(out.plans, attributions):
+        plan.attribution, plan.attribution_available = values, available
+    for plan in out.plans:
+        plan.torso = torsos.get(plan.stamp_ns)
+    order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
+    out.state_stamps_ns = np.asarray(stamps, dtype=np.int64)[order]
+    out.qpos = np.asarray(qpos, dtype=np.float64).reshape(len(stamps), -1)[order]
+    out.qvel = np.asarray(qvel, dtype=np.float64).reshape(len(stamps), -1)[order]
+    out.episodes.sort(key=lambda e: e["episode"])
+    return out
