@@ -118,7 +118,8 @@ class GaussianDiffusion(nn.Module):
             t = torch.full((x.shape[0],), step, dtype=torch.long, device=x.device)
             if guide is not None:
                 variance = extract(self.schedule.posterior_variance, t, x)
-                x, values = guided_update(x, cond, t, guide, variance, self.action_dim)
+                x, step_values = guided_update(x, cond, t, guide, variance, self.action_dim)
+                values = values if step_values is None else step_values
             if sampler == "ddpm":
                 mean, _, log_variance = self.p_mean_variance(x, cond, t)
                 noise = standard_normal(x.shape, x, generator) if step > 0 else None

@@ -27,10 +27,13 @@ def guided_update(x: torch.Tensor, cond: Conditions, t: torch.Tensor, guide: Gui
 
     Repeats n_guide_steps times: x += scale * Sigma_t * grad, zero grad where t < t_stopgrad.
 
-    posterior_variance is Sigma_t shaped to broadcast against x. Returns (x, last guide values).
+    posterior_variance is Sigma_t shaped to broadcast against x. Returns (x, last guide values),
+    values None when no row is guided at this step.
     """
     values = None
     stop = (t < guide.t_stopgrad).reshape(-1, *([1] * (x.dim() - 1)))
+    if bool(stop.all()):   # every gradient would be zeroed: the same x, without computing them
+        return x, None
     for _ in range(guide.n_guide_steps):
         # the sampler runs under no_grad; the guide needs a graph from its own input
         with torch.enable_grad():
