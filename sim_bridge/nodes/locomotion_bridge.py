@@ -49,6 +49,7 @@ class Decision:
 
     action: np.ndarray | None
     note: str
+    level: str = "OK"      # how the plan is reported: OK (applied as planned) is not reported
 
 
 class PlanMailbox:
@@ -144,8 +145,7 @@ class LocomotionBridge:
                                           f"{awaited if awaited is not None else 'no state'}")
             else:
                 decision = self._decide(lm.joint_trajectory_arrays(deserialize_message(raw, JointTrajectory)))
-                level = "OK" if decision.note == "applied" else "WARN"
-                outcome = decision.note
+                level, outcome = decision.level, decision.note
                 if not self._mailbox.post(stamp, decision):
                     level, outcome = "WARN", "ignored: the step stopped waiting for it"
         except InvalidPlan as e:
@@ -157,12 +157,12 @@ class LocomotionBridge:
 
     def _decide(self, plan: lm.TrajectoryArrays) -> Decision:
         if not plan.efforts:
-            return Decision(None, "empty plan (the planner could not plan this state): zero action")
+            return Decision(None, "empty plan (the planner could not plan this state): zero action", "WARN")
         action, clipped = first_action(plan.efforts, self.action_dim, self.env.action_low, self.env.action_high)
         if clipped:
             if self._record is not None:
                 self._record.clipped_actions += 1
-            return Decision(action, f"applied, clipped to the action space: {np.round(action, 4).tolist()}")
+            return Decision(action, f"applied, clipped to the action space: {np.round(action, 4).tolist()}", "WARN")
         return Decision(action, "applied")
 
     def _report_plan(self, level: str, stamp: int, points: int, outcome: str) -> None:

@@ -156,3 +156,30 @@ def test_without_plans_the_bridge_applies_zero_actions_and_says_so():
     assert record["steps"] == 2 and record["zero_actions"] == 2 and record["plans_applied"] == 0
     steps = [s for a in diags for s in a.status if s.name == itf.STEP_STATUS_NAME]
     assert all(itf.level_name(s.level) == "WARN" and "zero action" in s.message for s in steps)
+
+
+def test_an_empty_plan_for_the_state_means_no_plan_a_zero_action_at_once():
+    with spinning_context(LOCOMOTION_BRIDGE_DOMAIN + 2) as ros:
+        client = ros.add(ros_node("test_planner", ros.context))
+        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
+        episodes = Inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
+        client.create_subscription(JointState, itf.JOINT_STATES.name, lambda msg: None, qos_profile(itf.JOINT_STATES))
+        plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name,
+                                        qos_profile(itf.PLAN_JOINT_TRAJECTORY))
+        client.create_subscription(
+            Float32MultiArray, itf.OBSERVATION.name,
+            lambda msg: plans.publish(lm.empty_joint_trajectory(HOPPER_JOINTS, "map",
+                                                                lm.observation_from_msg(msg).stamp_ns)),
+            qos_profile(itf.OBSERVATION))
+        node = bridge_node(ros, env="hopper-medium", max_steps=1, episodes=1, min_subscribers=1,
+                           plan_timeout=TIMEOUT_S)
+        assert wait_for_subscribers(plans, timeout_s=TIMEOUT_S)
+        node.start()
+        try:
+            record = json.loads(episodes.wait()[0].data)
+            diags = diagnostics.wait(lambda m: any(s.name == itf.FOLLOW_STATUS_NAME for a in m for s in a.status))
+        finally:
+            node.stop()
+    assert record["steps"] == 1 and record["zero_actions"] == 1 and record["plans_applied"] == 0
+    (status,) = [s for a in diags for s in a.status if s.name == itf.FOLLOW_STATUS_NAME]
+    assert itf.level_name(status.level) == "WARN" and "empty plan" in status.message
