@@ -40,6 +40,7 @@ EPISODE_TIMEOUT_S = 180.0
 DRAIN_S = 1.0                  # after the last episode, time for its diagnostics to arrive
 POLL_S = 0.1
 HEARTBEAT_S = 10.0             # how often a slow start-up says it is still going
+PROGRESS_EVERY_S = 30.0        # how often a running locomotion episode says how far it is
 # Locomotion: one plan per control step (about 0.15 s for the shipped hopper-medium planner on a
 # free core, several times that on a loaded one); an episode may take this long per step.
 STEP_TIMEOUT_S = 2.0
@@ -191,7 +192,7 @@ def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
             say(f"{itf.PLANNER_NODE_NAME} active after {out.planner_startup_s:.1f} s; starting "
                 f"{itf.SIM_BRIDGE_NODE_NAME} ({cfg.env}, {cfg.episodes} episode(s), seed {cfg.seed})")
             sim.start()
-            _wait_for_episodes(cfg, monitor, planner, sim, out)
+            _wait_for_episodes(cfg, monitor, planner, sim, out, say)
             if recorder is not None:
                 time.sleep(DRAIN_S)
         finally:
@@ -222,9 +223,14 @@ def _wait_active_saying(monitor: LoopMonitor, planner: NodeProcess, say) -> bool
 
 
 def _wait_for_episodes(cfg, monitor: LoopMonitor, planner: NodeProcess, sim: NodeProcess,
-                       out: ClosedLoopResult) -> None:
+                       out: ClosedLoopResult, say: Callable[[str], None] = lambda text: None) -> None:
     seen, deadline = 0, time.monotonic() + cfg.episode_timeout_s
+    t0 = next_heartbeat = time.monotonic()
     while (n := monitor.count()) < cfg.episodes:
+        if cfg.closed_loop and time.monotonic() >= next_heartbeat + PROGRESS_EVERY_S:
+            # A locomotion episode takes minutes: say how far it is
+            next_heartbeat = time.monotonic()
+            say(f"  ... {monitor.states} states so far ({next_heartbeat - t0:.0f} s)")
         if n > seen:
             seen, deadline = n, time.monotonic() + cfg.episode_timeout_s
         for proc in (planner, sim):

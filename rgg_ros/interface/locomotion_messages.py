@@ -5,7 +5,9 @@ then ``root_vx, root_vz, root_vangle, <joint>_vel...``; actions are ``<joint>_to
 
 - observation: std_msgs/Float32MultiArray whose ``layout.dim[0].label`` lists the value names
   (comma-separated) and ``layout.dim[1].label`` is ``stamp_ns=<ns>``, the time the state was
-  measured: a Float32MultiArray has no header, and the planner stamps its plan with it.
+  measured: a Float32MultiArray has no header, and the planner stamps its plan with it. A third,
+  ``step=<t>``, says which control step of its episode the state is: the planner then draws the
+  plan with the seed ``rgg eval`` uses at that step, so an episode over ROS is the same episode.
 - joint_states: sensor_msgs/JointState with every joint of the body (the root's x, z and angle
   first), positions and velocities.
 - plan_joint_trajectory: trajectory_msgs/JointTrajectory over the actuated joints; point h holds
@@ -30,14 +32,15 @@ from rgg_ros.interface.messages import NS_PER_S, header, stamp_to_ns
 
 NAME_SEPARATOR = ","
 STAMP_LABEL_PREFIX = "stamp_ns="
+STEP_LABEL_PREFIX = "step="
 VELOCITY_SUFFIX = "_vel"
 TORQUE_SUFFIX = "_torque"
 ROOT_Z, ROOT_ANGLE, ROOT_VX = "root_z", "root_angle", "root_vx"
 
 
 # ------------------------------------------------------------------ observation
-def observation_msg(values, names, stamp_ns: int) -> Float32MultiArray:
-    """A labelled observation: the value names, then the stamp of the state."""
+def observation_msg(values, names, stamp_ns: int, step: int | None = None) -> Float32MultiArray:
+    """A labelled observation: the value names, the stamp of the state, its step (when given)."""
     values = np.asarray(values, dtype=np.float32).reshape(-1)
     names = tuple(names)
     if len(names) != len(values):
@@ -45,6 +48,8 @@ def observation_msg(values, names, stamp_ns: int) -> Float32MultiArray:
     msg = Float32MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=NAME_SEPARATOR.join(names), size=len(values), stride=len(values)),
                       MultiArrayDimension(label=f"{STAMP_LABEL_PREFIX}{int(stamp_ns)}", size=1, stride=1)]
+    if step is not None:
+        msg.layout.dim.append(MultiArrayDimension(label=f"{STEP_LABEL_PREFIX}{int(step)}", size=1, stride=1))
     msg.data = values.tolist()
     return msg
 
@@ -54,24 +59,32 @@ class LabelledObservation:
     values: np.ndarray              # float64
     names: tuple[str, ...] | None   # None: the message names no values
     stamp_ns: int | None            # None: the message carries no stamp
+    step: int | None = None         # the control step of its episode, where the message says it
 
 
 def observation_from_msg(msg) -> LabelledObservation:
     """The values, names and stamp of an observation. A plain Float32MultiArray (no layout, as
     ``ros2 topic pub`` sends one) has neither names nor stamp; a label that is not ours is ignored."""
-    names, stamp = None, None
+    names, stamp, step = None, None, None
     for dim in msg.layout.dim:
         label = str(dim.label)
         if label.startswith(STAMP_LABEL_PREFIX):
-            try:
-                stamp = int(label[len(STAMP_LABEL_PREFIX):])
-            except ValueError:
-                raise ValueError(f"observation stamp label {label[:80]!r} is not {STAMP_LABEL_PREFIX}<integer>") from None
-            if stamp < 0:
-                raise ValueError(f"observation stamp must be >= 0 ns, got {stamp}")
+            stamp = _label_integer(label, STAMP_LABEL_PREFIX, "stamp")
+        elif label.startswith(STEP_LABEL_PREFIX):
+            step = _label_integer(label, STEP_LABEL_PREFIX, "step")
         elif NAME_SEPARATOR in label and names is None:
             names = tuple(n.strip() for n in label.split(NAME_SEPARATOR))
-    return LabelledObservation(np.asarray(msg.data, dtype=np.float64), names, stamp)
+    return LabelledObservation(np.asarray(msg.data, dtype=np.float64), names, stamp, step)
+
+
+def _label_integer(label: str, prefix: str, what: str) -> int:
+    try:
+        value = int(label[len(prefix):])
+    except ValueError:
+        raise ValueError(f"observation {what} label {label[:80]!r} is not {prefix}<integer>") from None
+    if value < 0:
+        raise ValueError(f"observation {what} must be >= 0, got {value}")
+    return value
 
 
 # ------------------------------------------------------------------ joint states

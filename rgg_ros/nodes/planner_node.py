@@ -286,7 +286,7 @@ class PlannerNode(LifecycleNode):
         worker.submit(OBSERVATION_SLOT, PlanRequest(
             source=OBSERVATION_SLOT, goal=None, goal_frame="", goal_stamp_ns=stamp, received_s=received,
             start=obs.values, start_frame=frame, start_stamp_ns=stamp, plan_id=next(self._plan_ids),
-            start_names=obs.names))
+            start_names=obs.names, step=obs.step))
 
     def _on_goal(self, msg: PoseStamped) -> None:
         request = PlanRequest(source=GOAL_SLOT, goal=cv.pose_xy(msg), goal_frame=msg.header.frame_id,

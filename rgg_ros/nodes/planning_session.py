@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from rgg_ros.methods.registry import candidates_for
+from rgg_ros.domains.receding_horizon import step_seed
 from rgg_ros.planner_config import PlannerConfig
 from rgg_ros.interface.topics import MAX_ECHO_CHARS, RESULT_NAMES, PlanKeys, PlanResultCode, clip, result_code
 from rgg_ros.nodes.latest_state import LatestState
@@ -55,6 +56,7 @@ class PlanRequest:
     start_stamp_ns: int = 0
     plan_id: int = 0
     start_names: tuple[str, ...] | None = None   # the names a labelled start gives its values
+    step: int | None = None           # closed loop: the state's control step (seeded as rgg eval seeds it)
 
 
 @dataclass
@@ -130,9 +132,10 @@ class PlanningSession:
 
     def _plan(self, outcome: PlanOutcome, settings: RuntimeSettings) -> Plan:
         request, b = outcome.request, self.gap_threshold(settings)
+        seed = settings.seed if request.step is None else step_seed(settings.seed, request.step)
         result = plan_with_rejection(
             lambda seed: self.planner.plan(request.start, request.goal, seed=seed, n_samples=self.samples(settings)),
-            settings.seed, b, settings.max_replans)
+            seed, b, settings.max_replans)
         plan, outcome.attempts = result.plan, result.attempts
         if not plan.is_finite:
             raise PlanningInputError("the planner returned a plan with NaN or inf", "NO_VALID_PATH")

@@ -205,12 +205,13 @@ class LocomotionBridge:
                 if self._remaining == 0:
                     self.node.get_logger().info(f"all {self.config.episodes} episode(s) done; idle until reset")
 
-    def _publish_state(self, observation: np.ndarray, with_observation: bool = True) -> tuple[int, Float32MultiArray]:
+    def _publish_state(self, observation: np.ndarray, step: int,
+                       with_observation: bool = True) -> tuple[int, Float32MultiArray]:
         """The state under one new stamp: joint_states, and (unless the episode ended) the observation."""
         stamp = self._now_ns()
         qpos, qvel = self.env.joint_state()
         self._joint_pub.publish(lm.joint_state_msg(self.joints, qpos, qvel, stamp))
-        msg = lm.observation_msg(observation, self.observation_names, stamp)
+        msg = lm.observation_msg(observation, self.observation_names, stamp, step)
         if with_observation:
             self._observation_pub.publish(msg)
         return stamp, msg
@@ -225,7 +226,7 @@ class LocomotionBridge:
         self.node.get_logger().info(f"episode {index} (seed {cfg.seed + index}): start "
                                     f"{np.round(episode.observation, 3).tolist()}")
         while not episode.done:
-            stamp, msg = self._publish_state(episode.observation)
+            stamp, msg = self._publish_state(episode.observation, episode.t)
             timeout = cfg.plan_timeout if episode.t == 0 else cfg.step_timeout
             decision = self._wait_for_plan(stamp, msg, timeout)
             if self._stop.is_set() or self._reset.is_set():
@@ -239,7 +240,7 @@ class LocomotionBridge:
             else:
                 episode.record.plans_applied += 1
                 episode.apply(decision.action)
-        self._publish_state(episode.observation, with_observation=False)   # where the episode ended
+        self._publish_state(episode.observation, episode.t, with_observation=False)   # where the episode ended
         return episode.result()
 
     def _wait_for_plan(self, stamp: int, msg: Float32MultiArray, timeout_s: float) -> Decision | None:

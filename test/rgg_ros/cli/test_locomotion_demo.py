@@ -1,5 +1,7 @@
 """`rgg demo --env hopper-medium` end to end on a tiny random model: two processes over DDS,
 a few lockstep control steps, the bag read back and the picture drawn."""
+import json
+
 from rgg_ros.bags.locomotion_reader import read_locomotion_bag
 from rgg_ros.cli.main import main
 from rgg_ros.interface import topics as itf
@@ -27,3 +29,10 @@ def test_the_locomotion_demo_runs_an_episode_records_every_state_and_plan_and_dr
     assert bag.counts[itf.JOINT_STATES.name] == steps + 1          # every state, the last one included
     assert len(bag.plans) == steps and all(p.torso is not None for p in bag.plans)
     assert set(p.stamp_ns for p in bag.plans) <= set(bag.state_stamps_ns.tolist())   # plans name their states
+
+    # Over ROS the episode is rgg eval's episode of the same seed: the same states, seeds and plans.
+    assert main(["eval", "--env", "hopper-medium", "--bundle", str(tiny_hopper_bundle), "--planner", "diffuser",
+                 "--episodes", "1", "--max-steps", str(STEPS), "--out", str(out / "eval.json"), "--no-progress"]) == 0
+    (python_episode,) = json.loads((out / "eval.json").read_text())["per_episode"]
+    assert python_episode["steps"] == steps and python_episode["fell"] == episode["fell"]
+    assert abs(python_episode["return"] - episode["episode_return"]) < 1e-6

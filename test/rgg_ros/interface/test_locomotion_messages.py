@@ -19,7 +19,8 @@ def test_an_observation_keeps_its_names_and_stamp():
     back = lm.observation_from_msg(msg)
     np.testing.assert_allclose(back.values, values, atol=1e-6)
     assert back.names == HOPPER.observations and back.stamp_ns == 1_700_000_000_000_000_001
-    assert msg.layout.dim[0].size == 11
+    assert msg.layout.dim[0].size == 11 and back.step is None
+    assert lm.observation_from_msg(lm.observation_msg(values, HOPPER.observations, 5, step=17)).step == 17
 
 
 def test_a_plain_float32_multi_array_has_neither_names_nor_stamp():
