@@ -20,6 +20,7 @@ PLAN_EVERY = 10            # draw every this-many-th plan: a plan per step would
 PLAN_LINE_WIDTH = 1.2
 EXECUTED_COLOR = "black"
 COLORMAP = "viridis"
+COLOR_RANGE_PERCENTILES = (2, 98)
 ROOT_Z = "root_z"
 
 
@@ -83,7 +84,10 @@ def draw_locomotion_episode(bag: LocomotionBag, robot: str, path: str | Path, ti
     colour_by = "attribution" if attributed else "first-step error (executed vs planned knot 1, RMS)"
     values = (np.concatenate([p.attribution for p in bag.plans if p.attribution is not None])
               if attributed else np.array(list(errors.values())))
-    lo, hi = (float(np.min(values)), float(np.max(values))) if values.size else (0.0, 1.0)
+    # The colour scale spans the middle of the values: a few outlying transitions would leave
+    # every other plan in the scale's darkest shade.
+    lo, hi = (float(np.percentile(values, COLOR_RANGE_PERCENTILES[0])),
+              float(np.percentile(values, COLOR_RANGE_PERCENTILES[1]))) if values.size else (0.0, 1.0)
     norm = plt.Normalize(lo, hi if hi > lo else lo + 1e-9)
     index = {s: i for i, s in enumerate(bag.state_stamps_ns.tolist())}
     t_exec = np.arange(len(bag.qpos))
@@ -115,7 +119,8 @@ def draw_locomotion_episode(bag: LocomotionBag, robot: str, path: str | Path, ti
         ax.autoscale_view()
     axes[-1].set_xlabel("control step")
     axes[0].legend(loc="upper right", fontsize=8)
-    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=COLORMAP), ax=list(axes), label=colour_by, shrink=0.8)
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=COLORMAP), ax=list(axes), label=colour_by, shrink=0.8,
+                 extend="both")
     note = "" if frames is not None else f" (no filmstrip: {steps})"
     fig.suptitle(f"{title or f'{robot}: executed (black) and every {PLAN_EVERY}th plan'}; plans coloured by "
                  f"{colour_by}{note}", fontsize=10)
