@@ -74,6 +74,9 @@ class PlannerNode(LifecycleNode):
             self.declare_parameter(p.name, p.default, ParameterDescriptor(
                 description=f"{p.description} ({p.type_name})", read_only=p.read_only, dynamic_typing=True,
                 additional_constraints="read at configure" if p.configure_time else "read for every plan"))
+        # The parameters someone gave (start-up overrides, then successful sets): the others take
+        # the bundle's domain defaults at configure. rclpy keeps the start-up ones in this attribute.
+        self._given = set(getattr(self, "_parameter_overrides", {}))
         self.add_pre_set_parameters_callback(self._as_declared_types)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._guard_change_state()
@@ -121,6 +124,7 @@ class PlannerNode(LifecycleNode):
             if reason:
                 self.get_logger().warning(f"parameter refused: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
+        self._given |= {p.name for p in params}
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ lifecycle
@@ -158,7 +162,7 @@ class PlannerNode(LifecycleNode):
             reasons = [r for name, value in values.items() if (r := refusal(name, value, configured=False))]
             if reasons:
                 raise ValueError("; ".join(reasons))
-            planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(values["bundle"])))
+            planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(values["bundle"]), self._given))
             closed_loop = ClosedLoopMessages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.

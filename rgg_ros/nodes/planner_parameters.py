@@ -170,13 +170,14 @@ PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_step
                     "gap_threshold": "gap_threshold"}
 
 
-def planner_config(values: dict, base: PlannerConfig = DEFAULTS) -> PlannerConfig:
+def planner_config(values: dict, base: PlannerConfig = DEFAULTS, given: set[str] | None = None) -> PlannerConfig:
     """The PlannerConfig of the node's parameters (ValueError naming a bad combination). ``base``
-    is the bundle's domain's default planner (``Domain.planner_defaults``): a parameter left at
-    its declared default takes the domain's value, so ``bundle:=hopper-medium`` alone serves the
-    value-guided planner locomotion is evaluated with. Maze2D's defaults are the declared ones."""
-    given = {flat: values[name] for name, flat in PLANNER_SETTINGS.items() if values[name] != BY_NAME[name].default}
-    return base.with_flat(**given)
+    is the bundle's domain's default planner (``Domain.planner_defaults``) and ``given`` the
+    parameters someone set (at start-up or since; None: all of them): a parameter never given
+    takes the domain's value, so ``bundle:=hopper-medium`` alone serves the value-guided planner
+    locomotion is evaluated with. Maze2D's defaults are the declared ones."""
+    chosen = {flat: values[name] for name, flat in PLANNER_SETTINGS.items() if given is None or name in given}
+    return base.with_flat(**chosen)
 
 
 def bundle_planner_defaults(bundle) -> PlannerConfig:

@@ -105,3 +105,16 @@ def test_a_state_with_other_names_or_nan_is_refused_with_an_empty_trajectory_and
             values = status_values(results.stamped(stamp, result_stamp)[0])
             assert values[itf.PlanKeys.RESULT] == "INVALID_INPUT" and reason in values[itf.PlanKeys.REASON]
         assert len(trajectories.stamped(13)[0].points) == 8    # still planning
+
+
+def test_parameters_nobody_gave_take_the_domains_defaults_and_given_ones_are_kept():
+    from rgg_ros.domains.locomotion import LocomotionDomain
+    from rgg_ros.nodes.planner_parameters import PARAMETERS, planner_config
+
+    values = {p.name: p.default for p in PARAMETERS}
+    hopper = LocomotionDomain("hopper-medium").planner_defaults()
+    assert planner_config(values, hopper, given={"bundle"}) == hopper
+    values["method"] = "gap-rank"          # the declared default, given on purpose
+    chosen = planner_config(values, hopper, given={"bundle", "method"})
+    assert chosen.method == "gap-rank" and chosen.sampler == hopper.sampler and chosen.guidance == hopper.guidance
+    assert planner_config(values) == planner_config(values, given=None)   # Maze2D: every parameter as declared
