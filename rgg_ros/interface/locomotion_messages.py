@@ -13,7 +13,8 @@ then ``root_vx, root_vz, root_vangle, <joint>_vel...``; actions are ``<joint>_to
 - plan_joint_trajectory: trajectory_msgs/JointTrajectory over the actuated joints; point h holds
   the planned positions, velocities and torques (effort) of control step h, at ``h * dt``.
 - plan (torso): nav_msgs/Path of the planned torso in the x-z plane: x integrated from root_vx
-  (0 at the start state: the observation has no x), z = root_z, the pitch as a rotation about y.
+  (0 at the start state: the observation has no x), z = root_z, the pitch as a rotation about y;
+  plan_markers: a line strip through it, coloured by attribution.
 Readers accept rclpy messages and the ones rosbags deserializes (same field names).
 """
 from __future__ import annotations
@@ -22,13 +23,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float32MultiArray, MultiArrayDimension
+from std_msgs.msg import ColorRGBA, Float32MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
-from rgg_ros.interface.messages import NS_PER_S, header, stamp_to_ns
+from rgg_ros.interface.messages import (MARKER_LINE_WIDTH, MARKER_NAMESPACE, NS_PER_S, attribution_colors, header,
+                                       stamp_to_ns)
 
 NAME_SEPARATOR = ","
 STAMP_LABEL_PREFIX = "stamp_ns="
@@ -186,6 +189,17 @@ def torso_path(states: np.ndarray, observations, dt: float, frame_id: str, stamp
         p.x, p.z, q.y, q.w = px, pz, qy, qw
         poses.append(pose)
     return Path(header=header(frame_id, stamp_ns), poses=poses)
+
+
+def torso_markers(path: Path, values: np.ndarray, available: bool) -> MarkerArray:
+    """A LINE_STRIP through the planned torso positions, one colour per knot from the attribution."""
+    marker = Marker(header=path.header, ns=MARKER_NAMESPACE, id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
+    marker.pose.orientation.w = 1.0
+    marker.scale.x = MARKER_LINE_WIDTH
+    marker.points = [Point(x=p.pose.position.x, y=0.0, z=p.pose.position.z) for p in path.poses]
+    marker.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for r, g, b, a in attribution_colors(values, available)]
+    marker.color = marker.colors[0]
+    return MarkerArray(markers=[marker])
 
 
 def path_xz_pitch(path) -> np.ndarray:

@@ -397,10 +397,12 @@ class PlannerNode(LifecycleNode):
         plan = outcome.plan
         self._joint_trajectory_pub.publish(messages.trajectory(plan, frame, stamp))
         outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)   # what the simulator waited
-        self._plan_pub.publish(messages.torso(plan, frame, stamp))
+        torso = messages.torso(plan, frame, stamp)
+        self._plan_pub.publish(torso)
         values, available = cv.plan_attribution(plan)
         label = cv.attribution_label(plan.method, session.planner.guidance.attribution, plan.stride, available)
         self._attribution_pub.publish(cv.attribution_to_msg(values, label))
+        self._markers_pub.publish(lm.torso_markers(torso, values, available))
         assessment = session.assess(outcome)
         self.get_logger().debug(f"plan {request.plan_id} (observation): {len(plan.states)} knots in "
                                 f"{plan.timings.get('total_ms', 0):.1f} ms; {assessment.message}")

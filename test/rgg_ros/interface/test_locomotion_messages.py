@@ -80,3 +80,12 @@ def test_joint_states_carry_every_joint():
     msg = lm.joint_state_msg(("root_x", "thigh"), [0.5, 0.1], [1.0, -1.0], 7)
     names, q, v, stamp = lm.joint_state_arrays(msg)
     assert names == ("root_x", "thigh") and q.tolist() == [0.5, 0.1] and v.tolist() == [1.0, -1.0] and stamp == 7
+
+
+def test_the_torso_markers_follow_the_path_in_the_x_z_plane_coloured_per_knot():
+    states = np.zeros((3, 11))
+    states[:, 0], states[:, 5] = 1.25, 1.0
+    path = lm.torso_path(states, HOPPER.observations, DT, "map", 0)
+    (marker,) = lm.torso_markers(path, np.array([0.0, 1.0]), True).markers
+    assert [(p.x, p.y, p.z) for p in marker.points] == [(0.0, 0.0, 1.25), (0.008, 0.0, 1.25), (0.016, 0.0, 1.25)]
+    assert len(marker.colors) == 3 and marker.colors[0].b > marker.colors[2].b   # low blue, high red
