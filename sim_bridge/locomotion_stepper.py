@@ -49,6 +49,15 @@ def first_action(efforts: list, action_dim: int, low: np.ndarray, high: np.ndarr
     return action, bool(np.any(action != a[0]))
 
 
+def check_joint_values(positions: list, velocities: list) -> None:
+    """InvalidPlan if a planned joint position or velocity is NaN or inf: the planner is broken,
+    whatever its torques say."""
+    for what, rows in (("position", positions), ("velocity", velocities)):
+        for i, row in enumerate(rows):
+            if not np.isfinite(np.asarray(row, dtype=np.float64)).all():
+                raise InvalidPlan(f"a planned joint {what} is NaN or inf (point {i})")
+
+
 @dataclass
 class EpisodeRecord:
     episode: int

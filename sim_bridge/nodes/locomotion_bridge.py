@@ -31,7 +31,8 @@ from rgg_ros.interface.messages import cdr_header_stamp_ns, cdr_sequence_length,
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import BridgeConfig
 from sim_bridge.envs.locomotion import EPISODE_STEPS
-from sim_bridge.locomotion_stepper import EpisodeRecord, LockstepEpisode, first_action, layout_joint_names, observation_names
+from sim_bridge.locomotion_stepper import (EpisodeRecord, LockstepEpisode, check_joint_values, first_action,
+                                           layout_joint_names, observation_names)
 from sim_bridge.plan_follower import MAX_PLAN_EPISODES, InvalidPlan
 
 IDLE_POLL_S = 0.1
@@ -159,6 +160,7 @@ class LocomotionBridge:
         if not plan.efforts:
             return Decision(None, "empty plan (the planner could not plan this state): zero action", "WARN")
         action, clipped = first_action(plan.efforts, self.action_dim, self.env.action_low, self.env.action_high)
+        check_joint_values(plan.positions, plan.velocities)
         if clipped:
             if self._record is not None:
                 self._record.clipped_actions += 1

@@ -4,7 +4,8 @@ import pytest
 
 from rgg_ros.domains.locomotion import layout_of
 from sim_bridge.envs.locomotion import LOCOMOTION_SPECS, LocomotionEnv, make_gym_env
-from sim_bridge.locomotion_stepper import LockstepEpisode, first_action, layout_joint_names, observation_names
+from sim_bridge.locomotion_stepper import (LockstepEpisode, check_joint_values, first_action, layout_joint_names,
+                                           observation_names)
 from sim_bridge.plan_follower import InvalidPlan
 
 LOW, HIGH = -np.ones(3), np.ones(3)
@@ -34,6 +35,14 @@ def test_the_first_action_is_clipped_and_bad_plans_are_refused_by_name():
     for efforts, reason in (([], "no points"), ([[0.1, 0.2]], "2 torques"), ([[0.1, 0.2, 0.3], [np.nan] * 3], "NaN")):
         with pytest.raises(InvalidPlan, match=reason):
             first_action(efforts, 3, LOW, HIGH)
+
+
+def test_a_plan_with_a_non_finite_joint_position_or_velocity_is_refused():
+    check_joint_values([[0.1, 0.2]], [[0.0, 0.0]])
+    with pytest.raises(InvalidPlan, match="position is NaN"):
+        check_joint_values([[0.1, np.inf]], [[0.0, 0.0]])
+    with pytest.raises(InvalidPlan, match="velocity is NaN"):
+        check_joint_values([[0.1, 0.2]], [[np.nan, 0.0]])
 
 
 def test_an_episode_ends_at_max_steps_with_its_score():
