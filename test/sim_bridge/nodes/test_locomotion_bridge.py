@@ -3,6 +3,7 @@ import json
 import threading
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -16,7 +17,7 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from sim_bridge.envs.locomotion import LocomotionEnv, normalized_score
 
-LOCOMOTION_BRIDGE_DOMAIN = 161
+LOCOMOTION_BRIDGE_DOMAIN = 167
 STEPS = 3
 HOPPER_JOINTS = lm.JointLayout(("thigh", "leg", "foot"), (2, 3, 4), (8, 9, 10))
 HORIZON = 4
@@ -135,7 +136,8 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
     assert names == ("root_x", "root_z", "root_angle", "thigh", "leg", "foot") and len(positions) == len(velocities) == 6
 
 
-def test_without_plans_the_bridge_applies_zero_actions_and_says_so():
+@pytest.mark.parametrize("env", ["hopper-medium", "walker2d-medium", "halfcheetah-medium-replay"])
+def test_without_plans_the_bridge_applies_zero_actions_and_says_so(env):
     with spinning_context(LOCOMOTION_BRIDGE_DOMAIN + 1) as ros:
         client = ros.add(ros_node("test_listener", ros.context))
         diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name,
@@ -144,7 +146,7 @@ def test_without_plans_the_bridge_applies_zero_actions_and_says_so():
         client.create_subscription(Float32MultiArray, itf.OBSERVATION.name, lambda msg: None,
                                    qos_profile(itf.OBSERVATION))   # a planner that never answers
         client.create_subscription(JointState, itf.JOINT_STATES.name, lambda msg: None, qos_profile(itf.JOINT_STATES))
-        node = bridge_node(ros, env="hopper-medium", max_steps=2, episodes=1, min_subscribers=1,
+        node = bridge_node(ros, env=env, max_steps=2, episodes=1, min_subscribers=1,
                            plan_timeout=0.3, step_timeout=0.3)
         node.start()
         try:
@@ -154,6 +156,7 @@ def test_without_plans_the_bridge_applies_zero_actions_and_says_so():
         finally:
             node.stop()
     assert record["steps"] == 2 and record["zero_actions"] == 2 and record["plans_applied"] == 0
+    assert record["env"] == env
     steps = [s for a in diags for s in a.status if s.name == itf.STEP_STATUS_NAME]
     assert all(itf.level_name(s.level) == "WARN" and "zero action" in s.message for s in steps)
 
