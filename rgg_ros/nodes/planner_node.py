@@ -162,7 +162,8 @@ class PlannerNode(LifecycleNode):
             reasons = [r for name, value in values.items() if (r := refusal(name, value, configured=False))]
             if reasons:
                 raise ValueError("; ".join(reasons))
-            planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(values["bundle"]), self._given))
+            planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(
+                values["bundle"], values["method"] if "method" in self._given else None), self._given))
             closed_loop = ClosedLoopMessages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.

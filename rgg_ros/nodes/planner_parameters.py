@@ -180,12 +180,14 @@ def planner_config(values: dict, base: PlannerConfig = DEFAULTS, given: set[str]
     return base.with_flat(**chosen)
 
 
-def bundle_planner_defaults(bundle) -> PlannerConfig:
-    """The default planner of the domain ``bundle`` was trained for (BundleError if it is missing)."""
+def bundle_planner_defaults(bundle, method: str | None = None) -> PlannerConfig:
+    """The default planner of the domain ``bundle`` was trained for, for ``method`` where one was
+    given (a domain may guide each method its own way: RGG's settings per locomotion dataset);
+    BundleError if the bundle is missing."""
     from rgg_ros.bundle import read_config, resolve_bundle
     from rgg_ros.domains import domain_for
 
-    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults()
+    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method)
 
 
 def runtime_settings(values: dict) -> RuntimeSettings:

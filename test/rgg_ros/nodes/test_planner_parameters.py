@@ -80,3 +80,15 @@ def test_a_transition_the_state_lacks_is_refused_naming_the_available_ones():
     assert "'fly' is not available" in transition_refusal(4, "fly", "active", available)
     assert "available: none" in transition_refusal(1, "", "finalized", [])
     assert len(transition_refusal(1, "x" * 10_000, "active", available)) < 500
+
+
+def test_a_given_method_takes_its_own_domain_defaults_and_other_given_values_stay(tiny_hopper_bundle):
+    from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
+
+    values = {p.name: p.default for p in PARAMETERS} | {"method": "rgg+", "n_samples": 4}
+    config = planner_config(values, bundle_planner_defaults(tiny_hopper_bundle, "rgg+"), given={"method", "n_samples"})
+    g = config.guidance
+    assert config.method == "rgg+" and config.selection.n_samples == 4
+    assert (g.attribution, g.tv_mode, g.beta, g.lambda_) == ("saliency", "exact", 1.0, 0.1)   # RGG's hopper-medium row
+    plain = planner_config(values, bundle_planner_defaults(tiny_hopper_bundle), given=set())
+    assert plain.method == "diffuser" and plain.selection.n_samples == 8
