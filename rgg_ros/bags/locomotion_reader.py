@@ -14,10 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
 
-from rgg_ros.bags.reader import RecordedStatus
+from rgg_ros.bags.reader import RecordedStatus, bag_messages
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import topics as itf
 
@@ -58,34 +56,28 @@ class LocomotionBag:
 def read_locomotion_bag(path: str | Path) -> LocomotionBag:
     out = LocomotionBag()
     attributions, stamps, qpos, qvel, torsos = [], [], [], [], {}
-    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        for c in reader.connections:
-            out.msgtypes[c.topic] = c.msgtype
-        for connection, _, raw in reader.messages():
-            topic = connection.topic
-            out.counts[topic] += 1
-            msg = reader.deserialize(raw, connection.msgtype)
-            if topic == itf.JOINT_STATES.name:
-                names, q, v, stamp = lm.joint_state_arrays(msg)
-                out.joint_names = names
-                stamps.append(stamp)
-                qpos.append(q)
-                qvel.append(v)
-            elif topic == itf.PLAN_JOINT_TRAJECTORY.name and msg.points:
-                t = lm.joint_trajectory_arrays(msg)
-                out.plans.append(LocomotionPlan(t.stamp_ns, t.joint_names, np.asarray(t.positions),
-                                                np.asarray(t.velocities), np.asarray(t.efforts)))
-            elif topic == itf.PLAN.name and msg.poses:
-                torsos[lm.stamp_to_ns(msg.header.stamp)] = lm.path_xz_pitch(msg)
-            elif topic == itf.PLAN_ATTRIBUTION.name:
-                label = msg.layout.dim[0].label if msg.layout.dim else ""
-                attributions.append((np.asarray(msg.data, dtype=np.float64), not label.startswith("unavailable")))
-            elif topic == itf.DIAGNOSTICS.name:
-                for s in msg.status:
-                    out.statuses.append(RecordedStatus(0, s.name, itf.level_name(s.level), s.message,
-                                                       {kv.key: kv.value for kv in s.values}))
-            elif topic == itf.EPISODE.name:
-                out.episodes.append(json.loads(msg.data))
+    for topic, _, msg in bag_messages(path, out.counts, out.msgtypes):
+        if topic == itf.JOINT_STATES.name:
+            names, q, v, stamp = lm.joint_state_arrays(msg)
+            out.joint_names = names
+            stamps.append(stamp)
+            qpos.append(q)
+            qvel.append(v)
+        elif topic == itf.PLAN_JOINT_TRAJECTORY.name and msg.points:
+            t = lm.joint_trajectory_arrays(msg)
+            out.plans.append(LocomotionPlan(t.stamp_ns, t.joint_names, np.asarray(t.positions),
+                                            np.asarray(t.velocities), np.asarray(t.efforts)))
+        elif topic == itf.PLAN.name and msg.poses:
+            torsos[lm.stamp_to_ns(msg.header.stamp)] = lm.path_xz_pitch(msg)
+        elif topic == itf.PLAN_ATTRIBUTION.name:
+            label = msg.layout.dim[0].label if msg.layout.dim else ""
+            attributions.append((np.asarray(msg.data, dtype=np.float64), not label.startswith("unavailable")))
+        elif topic == itf.DIAGNOSTICS.name:
+            for s in msg.status:
+                out.statuses.append(RecordedStatus(0, s.name, itf.level_name(s.level), s.message,
+                                                   {kv.key: kv.value for kv in s.values}))
+        elif topic == itf.EPISODE.name:
+            out.episodes.append(json.loads(msg.data))
     for plan, (values, available) in zip(out.plans, attributions):
         plan.attribution, plan.attribution_available = values, available
     for plan in out.plans:

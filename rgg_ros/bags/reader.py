@@ -81,34 +81,39 @@ class BagContents:
         return self.odom_xy[keep]
 
 
+def bag_messages(path: str | Path, counts: Counter, msgtypes: dict):
+    """Every message of the bag at ``path`` in bag order, deserialized, as (topic, bag time in ns,
+    message); ``counts`` (messages per topic) and ``msgtypes`` (type per topic) are filled in."""
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for c in reader.connections:
+            msgtypes[c.topic] = c.msgtype
+        for connection, bag_time, raw in reader.messages():
+            counts[connection.topic] += 1
+            yield connection.topic, bag_time, reader.deserialize(raw, connection.msgtype)
+
+
 def read_bag(path: str | Path) -> BagContents:
     out = BagContents()
     attributions = []
     odom_t, odom_xy = [], []
-    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        for c in reader.connections:
-            out.msgtypes[c.topic] = c.msgtype
-        for connection, bag_time, raw in reader.messages():
-            topic = connection.topic
-            out.counts[topic] += 1
-            msg = reader.deserialize(raw, connection.msgtype)
-            if topic == itf.PLAN.name:
-                xy = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses]).reshape(-1, 2)
-                out.plans.append(RecordedPlan(bag_time, _stamp_ns(msg.header.stamp), xy))
-            elif topic == itf.PLAN_ATTRIBUTION.name:
-                label = msg.layout.dim[0].label if msg.layout.dim else ""
-                attributions.append((np.asarray(msg.data, dtype=np.float64), label))
-            elif topic == itf.ODOM.name:
-                odom_t.append(_stamp_ns(msg.header.stamp))
-                odom_xy.append([msg.pose.pose.position.x, msg.pose.pose.position.y])
-            elif topic == itf.GOAL_POSE.name:
-                out.goals.append((_stamp_ns(msg.header.stamp), np.array([msg.pose.position.x, msg.pose.position.y])))
-            elif topic == itf.DIAGNOSTICS.name:
-                for s in msg.status:
-                    out.statuses.append(RecordedStatus(bag_time, s.name, itf.level_name(s.level), s.message,
-                                                       {kv.key: kv.value for kv in s.values}))
-            elif topic == itf.EPISODE.name:
-                out.episodes.append(json.loads(msg.data))
+    for topic, bag_time, msg in bag_messages(path, out.counts, out.msgtypes):
+        if topic == itf.PLAN.name:
+            xy = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses]).reshape(-1, 2)
+            out.plans.append(RecordedPlan(bag_time, _stamp_ns(msg.header.stamp), xy))
+        elif topic == itf.PLAN_ATTRIBUTION.name:
+            label = msg.layout.dim[0].label if msg.layout.dim else ""
+            attributions.append((np.asarray(msg.data, dtype=np.float64), label))
+        elif topic == itf.ODOM.name:
+            odom_t.append(_stamp_ns(msg.header.stamp))
+            odom_xy.append([msg.pose.pose.position.x, msg.pose.pose.position.y])
+        elif topic == itf.GOAL_POSE.name:
+            out.goals.append((_stamp_ns(msg.header.stamp), np.array([msg.pose.position.x, msg.pose.position.y])))
+        elif topic == itf.DIAGNOSTICS.name:
+            for s in msg.status:
+                out.statuses.append(RecordedStatus(bag_time, s.name, itf.level_name(s.level), s.message,
+                                                   {kv.key: kv.value for kv in s.values}))
+        elif topic == itf.EPISODE.name:
+            out.episodes.append(json.loads(msg.data))
     # The planner publishes a plan and then its attribution: pair them in order.
     for plan, (values, label) in zip(out.plans, attributions):
         plan.attribution, plan.attribution_label = values, label

@@ -48,7 +48,7 @@ def run(args) -> int:
     from rgg_ros.domains import domain_for
     from rgg_ros.methods import available_methods
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
-    from rgg_ros.harness.closed_loop import ClosedLoopConfig, run_closed_loop
+    from rgg_ros.harness.closed_loop import ClosedLoopConfig
 
     domain = domain_for(args.env)
     if domain.closed_loop:
@@ -77,21 +77,42 @@ def run(args) -> int:
     cfg = ClosedLoopConfig(env=args.env, bundle=bundle, method=method, episodes=args.episodes, seed=args.seed,
                            multi_task=args.multi_task, sampler=args.sampler, n_steps=args.n_steps,
                            domain_id=args.domain_id, out_dir=Path(args.out))
+    return run_demo(cfg, _episode_printer(args.episodes), _summarize, _report_bag)
+
+
+def run_demo(cfg, on_episode, summarize, report_bag) -> int:
+    """Run the closed loop and say how it went: 0 where every episode finished, nothing failed and
+    ``report_bag`` found the bag usable; 130 on Ctrl-C."""
+    from rgg_ros.harness.closed_loop import run_closed_loop
+
     try:
-        result = run_closed_loop(cfg, say=say, on_episode=_episode_printer(args.episodes))
+        result = run_closed_loop(cfg, say=say, on_episode=on_episode)
     except KeyboardInterrupt:   # the nodes were stopped on the way out
         say("interrupted")
         return 130
     for failure in result.failures:
         say(f"FAILED: {failure}")
-    _summarize(result)
-    bag_ok = _report_bag(result, cfg)
+    summarize(result)
+    bag_ok = report_bag(result, cfg)
     say(f"node logs: {cfg.out_dir}/planner_node.log, {cfg.out_dir}/sim_bridge_node.log")
-    return 0 if result.ok and len(result.episodes) == args.episodes and bag_ok else 1
+    return 0 if result.ok and len(result.episodes) == cfg.episodes and bag_ok else 1
 
 
 def say(text: str) -> None:
     print(text, flush=True)
+
+
+def read_back_bag(bag_path: Path | None, read):
+    """The demo's bag as ``read`` returns it, or None, said as FAILED, where no bag was written or
+    it does not read back: a demo must leave a usable bag."""
+    if bag_path is None or not (bag_path / "metadata.yaml").is_file():
+        say("FAILED: no bag was written")
+        return None
+    try:
+        return read(bag_path)
+    except Exception as e:  # a bag we cannot read back is a failed demo, whatever the reason
+        say(f"FAILED: the bag {bag_path} does not read back: {type(e).__name__}: {e}")
+        return None
 
 
 def _episode_printer(episodes: int):
@@ -130,13 +151,8 @@ def _report_bag(result, cfg) -> bool:
     from rgg_ros.bags.reader import read_bag
     from rgg_ros.interface.topics import ODOM, ODOM_RECORD_EVERY
 
-    if result.bag_path is None or not (result.bag_path / "metadata.yaml").is_file():
-        say("FAILED: no bag was written")
-        return False
-    try:
-        contents = read_bag(result.bag_path)
-    except Exception as e:  # a bag we cannot read back is a failed demo, whatever the reason
-        say(f"FAILED: the bag {result.bag_path} does not read back: {type(e).__name__}: {e}")
+    contents = read_back_bag(result.bag_path, read_bag)
+    if contents is None:
         return False
     counts = ", ".join(f"{t} {n}" for t, n in contents.counts.items())
     say(f"bag {result.bag_path}: {counts} (odom: every {ODOM_RECORD_EVERY}th of "

@@ -11,12 +11,12 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from rgg_ros.cli.demo_cmd import DEFAULT_LOCOMOTION_EPISODES, say
+from rgg_ros.cli.demo_cmd import DEFAULT_LOCOMOTION_EPISODES, read_back_bag, run_demo, say
 
 
 def run_locomotion_demo(args, domain) -> int:
     from rgg_ros.bundle import bundle_hash
-    from rgg_ros.harness.closed_loop import ClosedLoopConfig, run_closed_loop
+    from rgg_ros.harness.closed_loop import ClosedLoopConfig
     from rgg_ros.methods import available_methods
     from rgg_ros.planner_config import SamplerConfig
 
@@ -41,17 +41,7 @@ def run_locomotion_demo(args, domain) -> int:
     cfg = ClosedLoopConfig(env=args.env, bundle=bundle, method=method, episodes=episodes, seed=args.seed,
                            sampler=sampler, n_steps=n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
                            closed_loop=True, max_steps=args.max_steps)
-    try:
-        result = run_closed_loop(cfg, say=say, on_episode=_episode_printer(episodes))
-    except KeyboardInterrupt:
-        say("interrupted")
-        return 130
-    for failure in result.failures:
-        say(f"FAILED: {failure}")
-    _summarize(result)
-    bag_ok = _report_bag(result, cfg)
-    say(f"node logs: {cfg.out_dir}/planner_node.log, {cfg.out_dir}/sim_bridge_node.log")
-    return 0 if result.ok and len(result.episodes) == episodes and bag_ok else 1
+    return run_demo(cfg, _episode_printer(episodes), _summarize, _report_bag)
 
 
 def _episode_printer(episodes: int):
@@ -90,13 +80,8 @@ def _report_bag(result, cfg) -> bool:
     from rgg_ros.bags.locomotion_figures import draw_locomotion_episode
     from rgg_ros.bags.locomotion_reader import read_locomotion_bag
 
-    if result.bag_path is None or not (result.bag_path / "metadata.yaml").is_file():
-        say("FAILED: no bag was written")
-        return False
-    try:
-        bag = read_locomotion_bag(result.bag_path)
-    except Exception as e:  # a bag we cannot read back is a failed demo, whatever the reason
-        say(f"FAILED: the bag {result.bag_path} does not read back: {type(e).__name__}: {e}")
+    bag = read_back_bag(result.bag_path, read_locomotion_bag)
+    if bag is None:
         return False
     say(f"bag {result.bag_path}: " + ", ".join(f"{t} {n}" for t, n in sorted(bag.counts.items())))
     robot = cfg.env.partition("-")[0]

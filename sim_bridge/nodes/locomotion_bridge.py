@@ -30,12 +30,12 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.messages import cdr_header_stamp_ns, cdr_sequence_length, diagnostics_msg
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import BridgeConfig
+from sim_bridge.episode_loop import EpisodeLoop
 from sim_bridge.envs.locomotion import EPISODE_STEPS
 from sim_bridge.locomotion_stepper import (EpisodeRecord, LockstepEpisode, check_joint_values, first_action,
                                            layout_joint_names, observation_names)
 from sim_bridge.plan_follower import MAX_PLAN_EPISODES, InvalidPlan
 
-IDLE_POLL_S = 0.1
 # While a step waits for its plan, its state goes out again this often: the planner reads states
 # best-effort and may have lost it (it plans each stamp once, so a repeat costs no plan).
 REPUBLISH_S = 0.25
@@ -113,13 +113,13 @@ class LocomotionBridge:
         # Taken serialized: the point count is bounded before the message is turned into Python.
         node.create_subscription(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, self._on_plan,
                                  reader_profile(itf.PLAN_JOINT_TRAJECTORY), raw=True)
-        node.create_service(Trigger, itf.RESET_SERVICE, self._on_reset)
         self._stop = threading.Event()
         self._reset = threading.Event()
-        self._episode = 0
-        self._remaining = config.episodes or None
+        self._episodes = EpisodeLoop(config.episodes, self._run_episode, self._report_episode, node.get_logger(),
+                                     self._stop, self._reset)
+        node.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
         self._record: EpisodeRecord | None = None
-        self._thread = threading.Thread(target=self._simulate, name="simulator", daemon=True)
+        self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
         node.get_logger().info(
             f"{config.env} ({self.env.spec.gym_id}), seed {config.seed}, {config.episodes or 'unlimited'} episode(s) "
             f"of at most {config.episode_steps} steps in lockstep with the planner; joints {', '.join(self.joints)}")
@@ -178,34 +178,9 @@ class LocomotionBridge:
         self._diagnostics.publish(diagnostics_msg(itf.FOLLOW_STATUS_NAME, self.config.env, level, text, values,
                                                   self._now_ns()))
 
-    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self._reset.set()
-        response.success = True
-        response.message = f"episode {self._episode} starts now (an unfinished episode is abandoned, not scored)"
-        self.node.get_logger().info(f"reset: {response.message}")
-        return response
-
     # ------------------------------------------------------------------ simulator thread
     def _now_ns(self) -> int:
         return self.node.get_clock().now().nanoseconds
-
-    def _simulate(self) -> None:
-        while not self._stop.is_set():
-            if self._reset.is_set():
-                self._reset.clear()
-                if self._remaining == 0:
-                    self._remaining = 1      # a reset after the last episode runs one more
-            if self._remaining == 0:
-                self._stop.wait(IDLE_POLL_S)
-                continue
-            record = self._run_episode(self._episode)
-            self._episode += 1
-            if record is not None:
-                if self._remaining is not None:
-                    self._remaining -= 1
-                self._report_episode(record)
-                if self._remaining == 0:
-                    self.node.get_logger().info(f"all {self.config.episodes} episode(s) done; idle until reset")
 
     def _publish_state(self, observation: np.ndarray, step: int,
                        with_observation: bool = True) -> tuple[int, Float32MultiArray]:
@@ -261,16 +236,8 @@ class LocomotionBridge:
 
     def _wait_for_subscribers(self) -> bool:
         publishers = (self._observation_pub, self._joint_pub, self._episode_pub, self._diagnostics)
-        said = False
-        while not self._stop.is_set():
-            if all(p.get_subscription_count() >= self.config.min_subscribers for p in publishers):
-                return True
-            if not said:
-                self.node.get_logger().info(f"waiting for {self.config.min_subscribers} subscriber(s) on "
-                                            f"observation, joint_states, episode and /diagnostics")
-                said = True
-            self._stop.wait(IDLE_POLL_S)
-        return False
+        return self._episodes.wait_for_subscribers(publishers, self.config.min_subscribers,
+                                                   "observation, joint_states, episode and /diagnostics")
 
     def _report_step(self, step: int, stamp: int, what: str) -> None:
         text = f"step {step}: {what}"

@@ -36,11 +36,11 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from rgg_ros.interface.spinning import spin_containing_errors
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
+from sim_bridge.episode_loop import IDLE_POLL_S, EpisodeLoop
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import (IGNORED, MAX_PLAN_EPISODES, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
                                       episode_start_goal)
 
-IDLE_POLL_S = 0.1               # how often an idle simulator thread checks for reset or shutdown
 THREAD_JOIN_TIMEOUT_S = 5.0
 # Flow control at rate 0: every this many steps wait (at most ACK_TIMEOUT_S) until reliable
 # readers acknowledged the odometry; half the writer's depth, so none is overwritten unread.
@@ -77,13 +77,13 @@ class SimBridgeNode(Node):
                                      reader_profile(itf.PLAN_TRAJECTORY), raw=True)
         else:
             self.create_subscription(Path, itf.PLAN.name, self._on_plan, reader_profile(itf.PLAN), raw=True)
-        self.create_service(Trigger, itf.RESET_SERVICE, self._on_reset)
 
         self._stop = threading.Event()
         self._reset = threading.Event()
-        self._episode = 0                   # index of the next episode to run
-        self._remaining = self.config.episodes or None   # None: no limit
-        self._thread = threading.Thread(target=self._simulate, name="simulator", daemon=True)
+        self._episodes = EpisodeLoop(self.config.episodes, self._run_episode, self._report, self.get_logger(),
+                                     self._stop, self._reset)
+        self.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
+        self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
         self.get_logger().info(
             f"{self.config.env}{' multi-task' if self.config.multi_task else ''}, seed {self.config.seed}, "
             f"{self.config.episodes or 'unlimited'} episode(s) of {self.env.episode_steps} steps, "
@@ -133,34 +133,9 @@ class SimBridgeNode(Node):
         self._diagnostics.publish(cv.diagnostics_msg(itf.FOLLOW_STATUS_NAME, self.config.env, level, text, values,
                                                      self._now_ns()))
 
-    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self._reset.set()
-        response.success = True
-        response.message = f"episode {self._episode} starts now (an unfinished episode is abandoned, not scored)"
-        self.get_logger().info(f"reset: {response.message}")
-        return response
-
     # ------------------------------------------------------------------ simulator thread
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
-
-    def _simulate(self) -> None:
-        while not self._stop.is_set():
-            if self._reset.is_set():
-                self._reset.clear()
-                if self._remaining == 0:
-                    self._remaining = 1      # a reset after the last episode runs one more
-            if self._remaining == 0:
-                self._stop.wait(IDLE_POLL_S)
-                continue
-            result = self._run_episode(self._episode)
-            self._episode += 1
-            if result is not None:
-                if self._remaining is not None:
-                    self._remaining -= 1
-                self._report(result)
-                if self._remaining == 0:
-                    self.get_logger().info(f"all {self.config.episodes} episode(s) done; idle until reset")
 
     def _publish_state(self, state, step: int) -> int:
         stamp = self._now_ns()
@@ -205,15 +180,7 @@ class SimBridgeNode(Node):
     def _wait_for_subscribers(self) -> bool:
         """Until every topic of ours has ``min_subscribers`` matched readers (False if stopped)."""
         publishers = (self._odom_pub, self._goal_pub, self._episode_pub, self._diagnostics)
-        said = False
-        while not self._stop.is_set():
-            if all(p.get_subscription_count() >= self.config.min_subscribers for p in publishers):
-                return True
-            if not said:
-                self.get_logger().info(f"waiting for {self.config.min_subscribers} subscriber(s) on each topic")
-                said = True
-            self._stop.wait(IDLE_POLL_S)
-        return False
+        return self._episodes.wait_for_subscribers(publishers, self.config.min_subscribers, "each topic")
 
     def _wait_for_plan(self, state, stamp_ns: int) -> bool:
         """Wait (simulated clock stopped) for the planner's answer; False if abandoned meanwhile.
