@@ -62,6 +62,10 @@ RGG_SETTINGS = {
     "halfcheetah-medium-expert": (0.01, 4, 10.0, "saliency", 1.0),
 }
 RGG_METHODS = ("rgg", "rgg+")
+# A deviation, measured (docs/locomotion-planning.md): with our shortly trained J the reference guide
+# scale wrecks walker2d-medium-replay's plans (Diffuser 3.8, RGG 4.8 over 15 episodes; at 0.01:
+# 28.3 and 27.4), so every method there guides at this scale unless told otherwise
+MEASURED_GUIDE_SCALE = {"walker2d-medium-replay": 0.01}
 # CPU deviations from the reference (64 candidates, DDPM over all 20 steps); docs/locomotion-planning.md
 CPU_CANDIDATES = 8
 CPU_DDIM_STEPS = 5
@@ -127,6 +131,7 @@ class LocomotionDomain(Domain):
         scale, t_stopgrad, beta, attribution, lambda_ = RGG_SETTINGS[self.env]
         if method not in RGG_METHODS:
             scale, t_stopgrad = GUIDE_BY_DATASET.get(self.env, GUIDE[self.robot])
+        scale = MEASURED_GUIDE_SCALE.get(self.env, scale)
         tv_mode = "exact" if attribution == "saliency" else "first_order"
         return PlannerConfig(method=method or "diffuser", sampler=SamplerConfig("ddim", CPU_DDIM_STEPS),
                              guidance=GuidanceConfig(alpha=scale, t_stopgrad=t_stopgrad, beta=beta, lambda_=lambda_,
