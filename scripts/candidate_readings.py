@@ -19,16 +19,15 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rgg_ros.guidance.sample_quality import average_ranks
+from rgg_ros.guidance.sample_quality import average_ranks, spearman
 from rgg_ros.methods import make_planner
 
 
 def within(a: np.ndarray, b: np.ndarray) -> float:
     """Spearman of two readings of one state's candidates (nan when either is constant)."""
-    ra, rb = average_ranks(a), average_ranks(b)
-    if ra.std() == 0 or rb.std() == 0:
+    if average_ranks(a).std() == 0 or average_ranks(b).std() == 0:
         return float("nan")
-    return float(np.corrcoef(ra, rb)[0, 1])
+    return spearman(a, b)
 
 
 def main() -> int:

@@ -18,13 +18,9 @@ import torch
 
 from rgg_ros.guidance.labelling import load_labels
 from rgg_ros.guidance.restoration_gap import REDUCTIONS, reduce_samples
-from rgg_ros.guidance.sample_quality import auroc, average_ranks
+from rgg_ros.guidance.sample_quality import auroc, spearman
 
 BOOTSTRAP = 1000
-
-
-def spearman(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.corrcoef(average_ranks(a), average_ranks(b))[0, 1])
 
 
 def spearman_ci(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float]:

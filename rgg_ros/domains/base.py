@@ -148,6 +148,11 @@ class Domain(ABC):
         check is a yes/no answer (Maze2D's wall crossings)."""
         return None
 
+    def judge_plan(self, states: np.ndarray, actions: np.ndarray | None) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(``check_plan``, ``transition_errors``) of one plan; a domain whose flags come from its
+        errors overrides it to simulate the plan once."""
+        return self.check_plan(states, actions), self.transition_errors(states, actions)
+
     @abstractmethod
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
         """What the controller follows for planned knots (K, O) spaced ``stride`` steps apart,

@@ -197,6 +197,10 @@ class LocomotionDomain(Domain):
     def check_plan(self, states: np.ndarray, actions: np.ndarray | None) -> np.ndarray | None:
         return self.infeasible_transitions(states, actions)
 
+    def judge_plan(self, states: np.ndarray, actions: np.ndarray | None) -> tuple[np.ndarray | None, np.ndarray | None]:
+        errors = self.transition_errors(states, actions)     # the flags are these errors, thresholded
+        return (None, None) if errors is None else (errors > self.dynamics.threshold, errors)
+
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
         if actions is None:
             raise ValueError(f"{self.env}: plans must hold actions (a model trained with action_dim "

@@ -99,8 +99,7 @@ def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: Ga
         world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
         for plan in world:
             states, actions = plan[:, a:], (plan[:, :a] if a else None)
-            flagged = domain.check_plan(states, actions)
-            errors = domain.transition_errors(states, actions)
+            flagged, errors = domain.judge_plan(states, actions)
             parts["artifacts"].append(bool(flagged is not None and np.any(flagged)))
             parts["worst_errors"].append(np.nan if errors is None else float(np.max(errors)))
         parts["plans"].append(x.numpy())

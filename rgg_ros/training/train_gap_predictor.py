@@ -35,6 +35,7 @@ from rgg_ros.guidance.gap_bundle import save_gap_bundle
 from rgg_ros.guidance.gap_predictor import GapPredictor, GapPredictorConfig
 from rgg_ros.guidance.labelling import load_label_sets
 from rgg_ros.guidance.sample_quality import auroc, average_ranks, within_task_auroc
+from rgg_ros.guidance.sample_quality import spearman as rank_correlation
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
@@ -172,7 +173,7 @@ def holdout_metrics(predictor, diffusion, plans, gaps, artifacts, task=None, wor
     if 0 < artifacts.sum() < len(artifacts):
         out["holdout_artifact_auroc"] = auroc(pred, artifacts)
     if worst_errors is not None and np.isfinite(worst_errors).all():
-        out["holdout_error_spearman"] = float(np.corrcoef(average_ranks(pred), average_ranks(worst_errors))[0, 1])
+        out["holdout_error_spearman"] = rank_correlation(pred, worst_errors)
     if task is not None and len(np.unique(task)) < len(task):
         out["holdout_within_task_auroc"] = within_task_auroc_of(pred, artifacts, task)
     return out

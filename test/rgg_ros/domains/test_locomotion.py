@@ -69,6 +69,8 @@ def test_the_dynamics_check_passes_real_transitions_and_flags_a_teleport(in_hopp
     bent[3, 0] += 10 * scale.std[0]          # knot 3 lifted by ten standard deviations of the height
     flags = d.check_plan(bent, actions)
     assert flags.tolist() == [False, False, True, True, False]   # into and out of the lifted knot
+    judged, errors = d.judge_plan(bent, actions)      # one simulation, the same flags and their errors
+    assert judged.tolist() == flags.tolist() and errors.shape == (5,) and errors[2] > scale.threshold
     with pytest.raises(ValueError, match="needs the planned actions"):
         d.infeasible_transitions(states)
     ex = d.execution(states, 1, actions)
