@@ -4,6 +4,8 @@
 - ``rgg data hopper-medium | hopper-medium-replay | hopper-medium-expert`` (and walker2d-*,
   halfcheetah-* once their policies exist): D4RL-style locomotion data from the committed
   behaviour policies in sim_bridge/policies (``--minari`` also writes a Minari dataset);
+- ``rgg data kuka-stacking --demos N``: scripted Kuka block-stacking towers (PyBullet), collected in
+  resumable chunks (serves kuka-stacking and kuka-stacking-conditional);
 - ``rgg data policy --env hopper --steps N --time-budget-min M``: train (or resume) the SAC
   behaviour policy in runs/policy/<env>/ and publish its medium and best checkpoints.
 
@@ -15,19 +17,21 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-HELP = "generate an offline dataset (Maze2D, locomotion) or train a behaviour policy"
+HELP = "generate an offline dataset (Maze2D, locomotion, stacking) or train a behaviour policy"
 DEFAULT_STEPS = 1_000_000
 DEFAULT_SEED = 0
 DEFAULT_OUT = "data"
 DEFAULT_NOISE = 0.1
 POLICY_TARGET = "policy"
+STACKING_TARGET = "kuka-stacking"
+DEFAULT_DEMOS = 2_000
 DEFAULT_POLICY_STEPS = 300_000
 DEFAULT_RUNS = "runs/policy"
 
 
 def add_arguments(p) -> None:
     p.add_argument("env", help="maze2d-umaze | maze2d-medium | maze2d-large | <locomotion>-medium | "
-                               "<locomotion>-medium-replay | <locomotion>-medium-expert | policy "
+                               "<locomotion>-medium-replay | <locomotion>-medium-expert | kuka-stacking | policy "
                                "(locomotion: hopper, walker2d, halfcheetah)")
     p.add_argument("--steps", type=int, default=None,
                    help=f"dataset: simulator steps (default {DEFAULT_STEPS:,}; D4RL: 1M / 2M / 4M; for "
@@ -44,6 +48,9 @@ def add_arguments(p) -> None:
     loco.add_argument("--policies", default=None, help="behaviour policies folder (default sim_bridge/policies)")
     loco.add_argument("--deterministic", action="store_true",
                       help="roll out the policy's mean action instead of sampling it (D4RL sampled)")
+    stack = p.add_argument_group("stacking demonstrations (rgg data kuka-stacking)")
+    stack.add_argument("--demos", type=int, default=None, help=f"towers to script (default {DEFAULT_DEMOS:,})")
+    stack.add_argument("--chunk-demos", type=int, default=50, help="demonstrations per resumable chunk (default 50)")
     pol = p.add_argument_group("policy training (rgg data policy)")
     pol.add_argument("--env", dest="policy_env", default=None, help="hopper | walker2d | halfcheetah")
     pol.add_argument("--time-budget-min", type=float, default=None, help="stop at a checkpoint after this long")
@@ -157,10 +164,25 @@ def _run_locomotion(args) -> int:
     return 0
 
 
+def _run_stacking(args) -> int:
+    from sim_bridge.data.stacking_datasets import generate_stacking_dataset
+
+    _refuse_flags(args, args.env, {**_LOCO_FLAGS, **_POLICY_FLAGS, "--noise": DEFAULT_NOISE, "--steps": None})
+    path, summary = generate_stacking_dataset(args.demos or DEFAULT_DEMOS, args.seed, args.out,
+                                              per_chunk=args.chunk_demos, progress=not args.no_progress)
+    print(f"wrote {path} ({summary['demos']:,} demonstrations, {summary['steps']:,} steps; "
+          f"{summary['full_towers']:,} full towers, mean final height {summary['mean_final_height']:.2f})")
+    return 0 if summary["full_towers"] > 0 else 1
+
+
 def run(args) -> int:
     _check_common(args)
+    if args.env != STACKING_TARGET and (args.demos is not None or args.chunk_demos != 50):
+        raise ValueError("--demos and --chunk-demos apply to `rgg data kuka-stacking` only")
     if args.env == POLICY_TARGET:
         return _run_policy(args)
+    if args.env == STACKING_TARGET:
+        return _run_stacking(args)
     if args.env.startswith("maze2d"):
         return _run_maze(args)
     from sim_bridge.data.locomotion_datasets import is_locomotion_dataset

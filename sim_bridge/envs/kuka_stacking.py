@@ -1,0 +1,239 @@
+"""Kuka iiwa block stacking in PyBullet (DIRECT mode, headless), as Diffuser's stacking task.
+
+Four 0.2 x 0.2 x 0.06 blocks lie on the table (the ground plane) at radius 0.6 around the arm's
+base, at random angles without overlap. The state is 39 numbers: the 7 joint angles, then per
+block its position (3), quaternion (4, x y z w) and attached flag (1). A control step sets
+position targets for the joints and the blocks to attach, then runs ``substeps`` physics steps.
+A grasp is a fixed constraint between the end effector and a block, held while the block's
+attach value is > 0.5 (no gripper is simulated, as in the reference task).
+
+Score: a block is stacked on another when their xy distance is < 0.2, the upper one is more than
+0.05 higher, and neither is attached. Unconditional reward: the height of the tallest tower (in
+blocks above the lowest, at most 3). Conditional reward: +1 for each adjacent pair of the goal
+order (goal[i + 1] on goal[i]) that is stacked. Score = reward / 3 in percent. The reference code
+tests the upper block's attached flag twice where it means the lower one's; here both are tested.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+N_JOINTS = 7
+N_BLOCKS = 4
+BLOCK_FIELDS = 8  # position 3, quaternion 4, attached 1
+STATE_DIM = N_JOINTS + N_BLOCKS * BLOCK_FIELDS
+EE_LINK = 6
+ATTACH_THRESHOLD = 0.5
+REWARD_MAX = N_BLOCKS - 1
+
+
+@dataclass(frozen=True)
+class StackingConfig:
+    """The task's geometry and timing (the reference stacking environment's values)."""
+
+    block_half_extents: tuple[float, float, float] = (0.1, 0.1, 0.03)
+    block_mass: float = 0.2
+    placement_radius: float = 0.6
+    substeps: int = 10               # physics steps per control step (240 Hz physics)
+    episode_steps: int = 384
+    stack_xy: float = 0.2            # xy distance under which one block is on another
+    stack_dz: float = 0.05           # height difference over which one block is above another
+    joint_force: float = 300.0       # position-control force limit per joint (the URDF's effort)
+    min_block_gap: float = 0.05      # extra clearance between blocks when placing them
+
+    @property
+    def block_height(self) -> float:
+        return 2 * self.block_half_extents[2]
+
+
+def state_names() -> tuple[str, ...]:
+    """One name per state dimension."""
+    names = [f"joint_{j + 1}" for j in range(N_JOINTS)]
+    for b in range(N_BLOCKS):
+        names += [f"block{b}_{f}" for f in ("x", "y", "z", "qx", "qy", "qz", "qw", "attached")]
+    return tuple(names)
+
+
+def block_slice(b: int, field: str = "all") -> slice:
+    """The state columns of block ``b`` (``field``: all, pos, quat, attached)."""
+    start = N_JOINTS + b * BLOCK_FIELDS
+    return {"all": slice(start, start + 8), "pos": slice(start, start + 3),
+            "quat": slice(start + 3, start + 7), "attached": slice(start + 7, start + 8)}[field]
+
+
+def block_positions(states: np.ndarray) -> np.ndarray:
+    """(..., 4, 3) block positions of (..., 39) states."""
+    s = np.asarray(states)
+    return np.stack([s[..., block_slice(b, "pos")] for b in range(N_BLOCKS)], axis=-2)
+
+
+def attached_flags(states: np.ndarray) -> np.ndarray:
+    """(..., 4) attached values of (..., 39) states."""
+    s = np.asarray(states)
+    return np.stack([s[..., block_slice(b, "attached")][..., 0] for b in range(N_BLOCKS)], axis=-1)
+
+
+def stacked_on(states: np.ndarray, cfg: StackingConfig = StackingConfig()) -> np.ndarray:
+    """(..., 4, 4) bool: block i rests on block j (upper i, lower j)."""
+    pos = block_positions(states)
+    free = attached_flags(states) <= ATTACH_THRESHOLD
+    d = pos[..., :, None, :] - pos[..., None, :, :]
+    xy = np.linalg.norm(d[..., :2], axis=-1)
+    on = (xy < cfg.stack_xy) & (d[..., 2] > cfg.stack_dz) & free[..., :, None] & free[..., None, :]
+    on &= ~np.eye(N_BLOCKS, dtype=bool)
+    return on
+
+
+def tower_height(states: np.ndarray, cfg: StackingConfig = StackingConfig()) -> int:
+    """The unconditional reward of one state: blocks in the tallest chain of 'rests on', minus one."""
+    on = stacked_on(states, cfg)
+    depth = {}
+
+    def height(i: int, seen: frozenset) -> int:  # longest chain below block i
+        if i in depth:
+            return depth[i]
+        below = [j for j in range(N_BLOCKS) if on[i, j] and j not in seen]
+        h = 0 if not below else 1 + max(height(j, seen | {j}) for j in below)
+        depth[i] = h
+        return h
+
+    return max(height(i, frozenset({i})) for i in range(N_BLOCKS))
+
+
+def order_reward(states: np.ndarray, goal_order, cfg: StackingConfig = StackingConfig()) -> int:
+    """The conditional reward: adjacent pairs of ``goal_order`` (bottom first) that are stacked."""
+    on = stacked_on(states, cfg)
+    order = [int(b) for b in goal_order]
+    return int(sum(on[order[i + 1], order[i]] for i in range(len(order) - 1)))
+
+
+def stacking_score(reward: float) -> float:
+    """Reward as a percentage of the most a 4-block tower can gain (3)."""
+    return 100.0 * reward / REWARD_MAX
+
+
+class KukaStackingEnv:
+    """One PyBullet client with the arm, the table and four blocks."""
+
+    def __init__(self, cfg: StackingConfig = StackingConfig()):
+        import pybullet as p
+        import pybullet_data
+
+        self.cfg = cfg
+        self.p = p
+        self.client = p.connect(p.DIRECT)
+        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self.client)
+        p.setGravity(0, 0, -9.81, physicsClientId=self.client)
+        self.plane = p.loadURDF("plane.urdf", physicsClientId=self.client)
+        self.robot = p.loadURDF("kuka_iiwa/model.urdf", useFixedBase=True, physicsClientId=self.client)
+        info = [p.getJointInfo(self.robot, j, physicsClientId=self.client) for j in range(N_JOINTS)]
+        self.lower = np.array([i[8] for i in info])
+        self.upper = np.array([i[9] for i in info])
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=cfg.block_half_extents, physicsClientId=self.client)
+        colours = [(0.85, 0.2, 0.2, 1), (0.2, 0.6, 0.9, 1), (0.25, 0.75, 0.3, 1), (0.95, 0.8, 0.2, 1)]
+        self.blocks = []
+        for b in range(N_BLOCKS):
+            visual = p.createVisualShape(p.GEOM_BOX, halfExtents=cfg.block_half_extents, rgbaColor=colours[b],
+                                         physicsClientId=self.client)
+            self.blocks.append(p.createMultiBody(cfg.block_mass, shape, visual, [b, 0, 1], physicsClientId=self.client))
+        self.constraints: dict[int, int] = {}
+        self.t = 0
+        self.goal_order: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, seed: int, joints: np.ndarray | None = None) -> np.ndarray:
+        """Place the blocks at random angles on the placement circle; the arm at ``joints`` (zeros)."""
+        p, c = self.p, self.client
+        rng = np.random.default_rng(seed)
+        for cid in self.constraints.values():
+            p.removeConstraint(cid, physicsClientId=c)
+        self.constraints = {}
+        q = np.zeros(N_JOINTS) if joints is None else np.asarray(joints, float)
+        for j in range(N_JOINTS):
+            p.resetJointState(self.robot, j, q[j], 0.0, physicsClientId=c)
+        for b, angle in enumerate(self.draw_angles(rng)):
+            r = self.cfg.placement_radius
+            yaw = rng.uniform(-math.pi, math.pi)
+            pos = [r * math.cos(angle), r * math.sin(angle), self.cfg.block_half_extents[2]]
+            p.resetBasePositionAndOrientation(self.blocks[b], pos, p.getQuaternionFromEuler([0, 0, yaw]),
+                                              physicsClientId=c)
+            p.resetBaseVelocity(self.blocks[b], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        self.goal_order = rng.permutation(N_BLOCKS)
+        self.hold(q)
+        self.t = 0
+        return self.state()
+
+    def draw_angles(self, rng: np.random.Generator) -> np.ndarray:
+        """Four angles on the placement circle whose blocks do not overlap (whatever their yaw)."""
+        diag = 2 * math.hypot(*self.cfg.block_half_extents[:2]) + self.cfg.min_block_gap
+        min_sep = 2 * math.asin(min(1.0, diag / (2 * self.cfg.placement_radius)))
+        while True:
+            a = rng.uniform(-math.pi, math.pi, N_BLOCKS)
+            d = np.abs((a[:, None] - a[None, :] + math.pi) % (2 * math.pi) - math.pi)
+            if np.all(d[~np.eye(N_BLOCKS, dtype=bool)] > min_sep):
+                return a
+
+    def hold(self, joints: np.ndarray) -> None:
+        """Position targets at ``joints`` without stepping (after a reset)."""
+        self.p.setJointMotorControlArray(self.robot, list(range(N_JOINTS)), self.p.POSITION_CONTROL,
+                                         targetPositions=list(joints), forces=[self.cfg.joint_force] * N_JOINTS,
+                                         physicsClientId=self.client)
+
+    def step(self, joint_targets: np.ndarray, attach: np.ndarray) -> np.ndarray:
+        """One control step: joint position targets (7,), attach values (4,); the new state."""
+        q = np.clip(np.asarray(joint_targets, float), self.lower, self.upper)
+        self.set_attachments(np.asarray(attach, float) > ATTACH_THRESHOLD)
+        self.hold(q)
+        for _ in range(self.cfg.substeps):
+            self.p.stepSimulation(physicsClientId=self.client)
+        self.t += 1
+        return self.state()
+
+    def set_attachments(self, want: np.ndarray) -> None:
+        """Create or remove the fixed constraints so that exactly the ``want`` blocks are held."""
+        p, c = self.p, self.client
+        for b in range(N_BLOCKS):
+            if want[b] and b not in self.constraints:
+                ee_pos, ee_orn = p.getLinkState(self.robot, EE_LINK, computeForwardKinematics=True,
+                                                physicsClientId=c)[4:6]
+                pos, orn = p.getBasePositionAndOrientation(self.blocks[b], physicsClientId=c)
+                inv_pos, inv_orn = p.invertTransform(ee_pos, ee_orn)
+                rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, pos, orn)
+                self.constraints[b] = p.createConstraint(
+                    self.robot, EE_LINK, self.blocks[b], -1, p.JOINT_FIXED, [0, 0, 0], rel_pos, [0, 0, 0],
+                    parentFrameOrientation=rel_orn, physicsClientId=c)
+            elif not want[b] and b in self.constraints:
+                p.removeConstraint(self.constraints.pop(b), physicsClientId=c)
+
+    # ------------------------------------------------------------------ readings
+    def joints(self) -> np.ndarray:
+        return np.array([s[0] for s in self.p.getJointStates(self.robot, list(range(N_JOINTS)),
+                                                              physicsClientId=self.client)])
+
+    def state(self) -> np.ndarray:
+        s = np.empty(STATE_DIM, np.float32)
+        s[:N_JOINTS] = self.joints()
+        for b, body in enumerate(self.blocks):
+            pos, orn = self.p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            s[block_slice(b, "pos")] = pos
+            s[block_slice(b, "quat")] = orn
+            s[block_slice(b, "attached")] = float(b in self.constraints)
+        return s
+
+    def end_effector(self) -> tuple[np.ndarray, np.ndarray]:
+        """The end effector's world position and quaternion."""
+        pos, orn = self.p.getLinkState(self.robot, EE_LINK, computeForwardKinematics=True,
+                                       physicsClientId=self.client)[4:6]
+        return np.array(pos), np.array(orn)
+
+    def reward(self, goal_order=None) -> int:
+        """Unconditional (tower height) or, given ``goal_order``, conditional reward of now."""
+        s = self.state()
+        return tower_height(s, self.cfg) if goal_order is None else order_reward(s, goal_order, self.cfg)
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.p.disconnect(physicsClientId=self.client)
+            self.client = None
