@@ -139,3 +139,15 @@ def in_hopper_data_dir(tiny_hopper_data, monkeypatch):
     """Run in the folder whose data/hopper-medium.npz is the tiny dataset."""
     monkeypatch.chdir(tiny_hopper_data)
     return tiny_hopper_data
+
+
+# ---------------------------------------------------------------------- Ray (scale-out tests)
+@pytest.fixture(scope="session")
+def ray_local():
+    """One local Ray of 2 CPUs for every scale-out test (starting one takes seconds); shut down at
+    the end of the session. Commands given --workers 2 join it instead of starting their own."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR",
+             runtime_env={"env_vars": {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}})
+    yield ray
+    ray.shutdown()

@@ -34,8 +34,11 @@ def add_arguments(p) -> None:
     p.add_argument("--batch-size", type=int, default=50)
     add_dataset_arguments(p, "the realism / rarity / knn rankings")
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (per worker with --workers)")
     p.add_argument("--no-progress", action="store_true")
+    from rgg_ros.scale.ray_chunks import add_scale_arguments
+
+    add_scale_arguments(p)   # the chunks are the --batch-size batches of episodes
 
 
 def make_planner(args):
@@ -68,20 +71,40 @@ def make_planner(args):
     return model
 
 
-def run(args) -> int:
+KEEP_PATHS = 8   # episodes drawn in the PNG
+
+
+def eval_context(args):
+    """(planner, EvalConfig) of the flags."""
     import torch
 
-    from rgg_ros.evaluation.figures import plot_plans
-    from rgg_ros.evaluation.episodes import EvalConfig, evaluate
+    from rgg_ros.evaluation.episodes import EvalConfig
 
     torch.set_num_threads(args.threads)
     planner = make_planner(args)
-    n_samples = planner.n_samples
     episodes = args.episodes or planner.domain.default_episodes
     cfg = EvalConfig(env=args.env, episodes=episodes, seed=args.seed, multi_task=args.multi_task,
-                     strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=n_samples,
+                     strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=planner.n_samples,
                      max_steps=args.max_steps)
-    results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=8)
+    return planner, cfg
+
+
+def worker_context(spec):
+    """What a Ray worker runs batches of episodes with."""
+    from rgg_ros.evaluation.episodes import EpisodeContext
+
+    return EpisodeContext(*eval_context(spec), keep_paths=KEEP_PATHS)
+
+
+def run(args) -> int:
+    from rgg_ros.evaluation.episodes import evaluate
+    from rgg_ros.evaluation.figures import plot_plans
+    from rgg_ros.scale.ray_chunks import ChunkRunner, scale_from_args, worker_spec
+
+    planner, cfg = eval_context(args)
+    runner = ChunkRunner(scale_from_args(args), setup=worker_context, spec=worker_spec(args))
+
+    results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=KEEP_PATHS, runner=runner)
     drawn = results.pop("_drawn")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -63,7 +63,7 @@ def quality_config(args):
     return QualityConfig(k=args.k, n_real=args.n_real, features=args.features)
 
 
-def derived_seeds(seed: int) -> dict[str, int]:
+def derived_seeds(seed) -> dict[str, int]:
     """Independent streams for pairs, plan samples and gap noise, all derived from --seed."""
     import numpy as np
 
@@ -81,11 +81,11 @@ class GapPlans:
     data: Path
 
 
-def load_gap_plans(args) -> GapPlans:
-    import numpy as np
+def open_gap_source(args) -> tuple:
+    """(planner, dataset path, arrays, plans of --from-plans or None) of the flags."""
     import torch
 
-    from rgg_ros.evaluation.gap_detection import dataset_start_goal_pairs, generate_plans, load_plans
+    from rgg_ros.evaluation.gap_detection import load_plans
     from rgg_ros.planner import Planner, SamplerConfig
     from sim_bridge.data.dataset_io import load_dataset
 
@@ -93,17 +93,99 @@ def load_gap_plans(args) -> GapPlans:
     planner = Planner.from_bundle(args.bundle, SamplerConfig(args.plan_sampler, args.plan_steps))
     data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
     arrays, _ = load_dataset(data)
-    seeds = derived_seeds(args.seed)
+    loaded = None
     if args.from_plans:
-        plans = load_plans(args.from_plans)
-        if plans.normalized.shape[1] != planner.config.knots:
-            raise ValueError(f"{args.from_plans}: plans of {plans.normalized.shape[1]} knots, "
+        loaded = load_plans(args.from_plans)
+        if loaded.normalized.shape[1] != planner.config.knots:
+            raise ValueError(f"{args.from_plans}: plans of {loaded.normalized.shape[1]} knots, "
                              f"{args.bundle} plans {planner.config.knots}")
-    else:
-        starts, goals = dataset_start_goal_pairs(arrays, planner.domain.geometry, args.plans,
-                                                 np.random.default_rng(seeds["pairs"]))
-        plans = generate_plans(planner, starts, goals, seeds["plans"], progress=not args.no_progress)
+    return planner, data, arrays, loaded
+
+
+def draw_study_plans(planner, arrays, n: int, seeds: dict, progress: bool = False):
+    """n Diffuser plans from dataset start/goal pairs, with the pair and sample streams of ``seeds``."""
+    import numpy as np
+
+    from rgg_ros.evaluation.gap_detection import dataset_start_goal_pairs, generate_plans
+
+    starts, goals = dataset_start_goal_pairs(arrays, planner.domain.geometry, n, np.random.default_rng(seeds["pairs"]))
+    return generate_plans(planner, starts, goals, seeds["plans"], progress=progress)
+
+
+def load_gap_plans(args) -> GapPlans:
+    planner, data, arrays, loaded = open_gap_source(args)
+    seeds = derived_seeds(args.seed)
+    plans = loaded if loaded is not None else draw_study_plans(planner, arrays, args.plans, seeds,
+                                                               progress=not args.no_progress)
     return GapPlans(planner, arrays, seeds, plans, data)
+
+
+# ---------------------------------------------------------------------- chunks (rgg gaps --plan-chunk)
+def chunk_seeds(seed: int, index: int) -> dict[str, int]:
+    """The streams of chunk ``index``: chunk 0 has --seed's own (so one chunk of all plans is the
+    unchunked run), chunk i > 0 those of SeedSequence([seed, i])."""
+    return derived_seeds(seed) if index == 0 else derived_seeds([seed, index])
+
+
+def plan_chunks(n: int, chunk: int | None) -> list[tuple[int, int, int]]:
+    """(index, first plan, end) of every chunk; ``chunk`` None: one chunk of all n."""
+    size = n if not chunk else chunk
+    return [(i, a, min(a + size, n)) for i, a in enumerate(range(0, n, max(size, 1)))]
+
+
+@dataclass
+class GapChunkContext:
+    planner: object
+    arrays: dict
+    loaded: object          # plans of --from-plans, or None
+    gap_cfg: object
+    seed: int
+    execute: bool
+    data: Path
+
+
+def gap_chunk_context(args) -> GapChunkContext:
+    planner, data, arrays, loaded = open_gap_source(args)
+    return GapChunkContext(planner, arrays, loaded, gap_config(args), args.seed, not args.no_execute, data)
+
+
+def gap_chunk(ctx: GapChunkContext, job: tuple[int, int, int]) -> dict:
+    """Plans [a, b) with their gaps (and executions): chunk i depends only on the seed and i."""
+    import time
+
+    from rgg_ros.evaluation import gap_detection as gd
+
+    i, a, b = job
+    seeds = chunk_seeds(ctx.seed, i)
+    t0 = time.perf_counter()
+    plans = gd.slice_plans(ctx.loaded, a, b) if ctx.loaded is not None else \
+        draw_study_plans(ctx.planner, ctx.arrays, b - a, seeds)
+    t1 = time.perf_counter()
+    gaps, _ = gd.compute_gaps(ctx.planner, plans.normalized, ctx.gap_cfg, seeds["gap"])
+    t2 = time.perf_counter()
+    executed = gd.execute_plans(ctx.planner.config.env, plans, ctx.planner.config.stride) if ctx.execute else None
+    return {"plans": plans, "gaps": gaps, "executed": executed,
+            "seconds": {"plan": t1 - t0, "gap": t2 - t1, "execute": time.perf_counter() - t2}}
+
+
+def measure_chunked(args, runner=None) -> tuple[GapPlans, object, dict | None, dict]:
+    """(plans, gaps, executions or None, seconds per stage) of every chunk, in plan order."""
+    import numpy as np
+
+    from rgg_ros.evaluation import gap_detection as gd
+    from rgg_ros.scale.ray_chunks import ChunkRunner
+
+    ctx = gap_chunk_context(args)
+    n = len(ctx.loaded.starts) if ctx.loaded is not None else args.plans
+    jobs = plan_chunks(n, getattr(args, "plan_chunk", None))
+    parts = (runner or ChunkRunner()).map(gap_chunk, jobs, context=ctx, desc="gaps", unit="plan",
+                                          weights=[b - a for _, a, b in jobs], progress=not args.no_progress)
+    plans = gd.concat_plans([p["plans"] for p in parts])
+    executed = None if not ctx.execute else {k: np.concatenate([p["executed"][k] for p in parts])
+                                             for k in parts[0]["executed"]}
+    seconds = {k: sum(p["seconds"][k] for p in parts) for k in ("plan", "gap", "execute")}
+    common = GapPlans(ctx.planner, ctx.arrays, derived_seeds(args.seed), plans, ctx.data)
+    return common, np.concatenate([p["gaps"] for p in parts]), executed, seconds
 
 
 def save_plans_file(path, plans, **extra) -> None:

@@ -8,7 +8,10 @@ rgg gaps --bundle maze2d-large --plans N --seed S --out gaps.json [--save-plans 
     for detecting artifacts with bootstrap 95% intervals, throughput in plans/s, and PNGs beside
     --out: score densities (normal vs artifact), top-K% score curves, example plans.
 
---from-plans plans.npz reuses plans written by --save-plans instead of drawing new ones. The
+--from-plans plans.npz reuses plans written by --save-plans instead of drawing new ones.
+--plan-chunk C draws, measures and executes the plans in chunks of C, chunk i from the seed and i
+alone (chunk 0 from --seed itself: without --plan-chunk the one chunk is every plan); --workers N /
+--ray-address run the chunks as Ray tasks, with the same results. The
 gap's option selection and Proposition 1 are studies: `rgg research gap-options`, `gap-threshold`.
 """
 from __future__ import annotations
@@ -16,8 +19,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from rgg_ros.cli.gap_plans import (add_plan_arguments, gap_config, header, load_gap_plans, quality_config,
+from rgg_ros.cli.gap_plans import (add_plan_arguments, gap_config, header, measure_chunked, quality_config,
                                    save_plans_file, write_json)
+from rgg_ros.scale.ray_chunks import add_scale_arguments
 
 HELP = "restoration gap: artifact detection (AUROC against realism / rarity, top-K scores)"
 DEFAULT_PLANS = 2000
@@ -26,6 +30,8 @@ DEFAULT_PLANS = 2000
 def add_arguments(p) -> None:
     add_plan_arguments(p, DEFAULT_PLANS)
     p.add_argument("--no-execute", action="store_true", help="skip the simulator (no top-K figure)")
+    p.add_argument("--plan-chunk", type=int, help="plans per chunk (default: all plans in one chunk)")
+    add_scale_arguments(p)
 
 
 def run(args) -> int:
@@ -37,11 +43,17 @@ def run_detect(args) -> int:
     from rgg_ros.evaluation import gap_detection as gd
     from rgg_ros.evaluation.gap_figures import plot_gap_examples, plot_score_densities, plot_top_k
 
+    from rgg_ros.cli.gap_plans import gap_chunk_context
+    from rgg_ros.scale.ray_chunks import ChunkRunner, scale_from_args, worker_spec
+
     progress = not args.no_progress
-    common = load_gap_plans(args)
-    planner, arrays, seeds, plans = common.planner, common.arrays, common.seeds, common.plans
+    if args.plan_chunk is not None and args.plan_chunk < 1:
+        raise ValueError(f"--plan-chunk must be >= 1, got {args.plan_chunk}")
+    runner = ChunkRunner(scale_from_args(args), setup=gap_chunk_context, spec=worker_spec(args))
+    common, gaps, executed, seconds = measure_chunked(args, runner)
+    planner, arrays, plans = common.planner, common.arrays, common.plans
+    n = len(gaps)
     cfg, qcfg = gap_config(args), quality_config(args)
-    gaps, gap_rate = gd.compute_gaps(planner, plans.normalized, cfg, seeds["gap"], progress)
     t0 = time.perf_counter()
     manifold = gd.fit_real_manifold(planner, arrays, qcfg, progress)
     fit_s = time.perf_counter() - t0
@@ -49,20 +61,18 @@ def run_detect(args) -> int:
     metrics = {"restoration_gap": gaps, "realism": quality["realism"], "rarity": quality["rarity"],
                "knn_distance": quality["knn_distance"], "path_cells": gd.path_cells(planner.domain.geometry, plans)}
     artifact = plans.artifact
-    t0 = time.perf_counter()
-    executed = None if args.no_execute else gd.execute_plans(planner.config.env, plans, planner.config.stride,
-                                                             progress)
-    execute_rate = None if executed is None else len(gaps) / (time.perf_counter() - t0)
-    results = header(args, common) | {
+    results = header(args, common) | {"plan_chunk": args.plan_chunk} | {
         "gap_config": cfg.to_dict(), "quality_config": qcfg.to_dict(), "n_plans": len(gaps),
         "artifact_rate": float(artifact.mean()),
         "auroc": gd.detection_aurocs(metrics, artifact, args.n_boot, args.seed),
         "auroc_note": "artifact detection by each metric's badness: gap, rarity, k-NN distance and path "
                       "length as they are, realism negated; 95% intervals from a stratified bootstrap",
-        "throughput": {"planning_plans_per_s": plans.plans_per_s, "restoration_gap_plans_per_s": gap_rate,
+        "throughput": {"planning_plans_per_s": None if args.from_plans else n / max(seconds["plan"], 1e-9),
+                       "restoration_gap_plans_per_s": n / max(seconds["gap"], 1e-9),
                        "realism_rarity_plans_per_s": quality_rate, "real_manifold_fit_s": fit_s,
-                       "execution_plans_per_s": execute_rate,
-                       "note": f"torch threads {args.threads}; the 2-core machine may be shared"},
+                       "execution_plans_per_s": None if executed is None else n / max(seconds["execute"], 1e-9),
+                       "note": f"torch threads {args.threads} (per worker); per-stage time summed over chunks; "
+                               f"the 2-core machine may be shared"},
         "on_real_manifold_rate": float(quality["on_real_manifold"].mean()),
     }
     if executed is not None:

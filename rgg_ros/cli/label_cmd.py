@@ -7,6 +7,7 @@ RGG guidance with predictor G produces (a named deviation: data from where the g
 from __future__ import annotations
 
 from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+from rgg_ros.scale.ray_chunks import add_scale_arguments
 
 HELP = "label Diffuser plans with their restoration gap (chunked, resumable)"
 
@@ -33,16 +34,40 @@ def add_arguments(p) -> None:
     p.add_argument("--guide-gap-bundle", help="label RGG-guided plans: the gap predictor that guides them")
     p.add_argument("--guide-alpha", type=float, help="alpha of that guidance (needs --guide-gap-bundle)")
     p.add_argument("--out", required=True)
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (per worker with --workers)")
     p.add_argument("--no-progress", action="store_true")
+    add_scale_arguments(p)
 
 
 def run(args) -> int:
+    from rgg_ros.guidance.labelling import label_plans
+    from rgg_ros.scale.ray_chunks import ChunkRunner, scale_from_args, worker_spec
+
+    planner, arrays, meta, data, cfg, gap_cfg = label_context(args)
+    runner = ChunkRunner(scale_from_args(args), setup=worker_context, spec=worker_spec(args, data=str(data)))
+    manifest = label_plans(planner, arrays, meta["content_sha256"], args.out, cfg, gap_cfg,
+                           progress=not args.no_progress, runner=runner)
+    chunks = manifest["chunks"].values()
+    secs = sum(c["seconds"] for c in chunks)
+    done = len(manifest["chunks"]) * cfg.chunk_size
+    print(f"{done} plans labelled in {args.out} ({done / max(secs, 1e-9):.1f} plans/s while labelling), "
+          f"artifact rate {sum(c['artifact_rate'] for c in chunks) / max(len(chunks), 1):.3f}")
+    return 0
+
+
+def worker_context(spec) -> tuple:
+    """What a Ray worker labels chunks with: (planner, arrays, label config, gap config)."""
+    planner, arrays, _, _, cfg, gap_cfg = label_context(spec)
+    return planner, arrays, cfg, gap_cfg
+
+
+def label_context(args) -> tuple:
+    """(planner, arrays, dataset meta, dataset path, LabelConfig, GapConfig) of the flags."""
     from dataclasses import replace
 
     import torch
 
-    from rgg_ros.guidance.labelling import LabelConfig, label_plans
+    from rgg_ros.guidance.labelling import LabelConfig
     from rgg_ros.planner import Planner, SamplerConfig
 
     from rgg_ros.bundle import read_config, resolve_bundle
@@ -65,8 +90,8 @@ def run(args) -> int:
         planner = make_planner(args.bundle, replace(defaults, sampler=sampler), gap_bundle=None)
     else:
         planner = Planner.from_bundle(args.bundle, sampler)
-    arrays, meta = planner.domain.read_dataset(ensure_dataset(planner.config.env, args.data, args.data_steps,
-                                                progress=not args.no_progress))
+    data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
+    arrays, meta = planner.domain.read_dataset(data)
     gap_cfg = planner.domain.gap_config()
     if args.gap_reduction:
         gap_cfg = replace(gap_cfg, reduction=args.gap_reduction)
@@ -80,11 +105,4 @@ def run(args) -> int:
         gap_cfg = replace(gap_cfg, distance=args.gap_distance)
     cfg = LabelConfig(plans=args.plans, chunk_size=args.chunk_size, seed=args.seed, batch_size=args.batch_size,
                       candidates_per_task=args.candidates_per_task)
-    manifest = label_plans(planner, arrays, meta["content_sha256"], args.out, cfg, gap_cfg,
-                           progress=not args.no_progress)
-    chunks = manifest["chunks"].values()
-    secs = sum(c["seconds"] for c in chunks)
-    done = len(manifest["chunks"]) * cfg.chunk_size
-    print(f"{done} plans labelled in {args.out} ({done / max(secs, 1e-9):.1f} plans/s while labelling), "
-          f"artifact rate {sum(c['artifact_rate'] for c in chunks) / max(len(chunks), 1):.3f}")
-    return 0
+    return planner, arrays, meta, data, cfg, gap_cfg

@@ -7,24 +7,28 @@ plan is infeasible (artifact) and whether execution touched a wall. ``strict`` e
 its first wall contact. With ``max_replans`` > 0, a plan whose gap exceeds b is drawn again
 (``rgg_ros.rejection``). Closed-loop domains (locomotion) run every episode themselves, calling
 the planner at every control step, and record the fall rate and the plans' dynamic error.
+Episodes run in batches of ``batch_size`` (closed loop: in lockstep); a batch depends only on the
+seed and its first episode, so batches may run on other processes (``runner``) with the same results.
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from tqdm import tqdm
 
 from rgg_ros.rejection import accepts, plan_with_rejection
 from sim_bridge.controllers.rollout import mean_se
 
 # Boolean per-episode keys averaged into rates, when the domain records them
 RATES = {"success_rate": "success", "artifact_rate": "artifact", "artifact_rate_inflated": "artifact_inflated",
-         "collision_rate": "wall_contact", "rejected_rate": "rejected", "fall_rate": "fell"}
+         "collision_rate": "wall_contact", "rejected_rate": "rejected", "fall_rate": "fell",
+         # block stacking's artifact kinds (rgg_ros.domains.stacking_checks)
+         "joint_limit_rate": "joint_limit", "arm_collision_rate": "arm_collision",
+         "block_overlap_rate": "block_overlap", "block_drift_rate": "block_drift"}
 SCORES = {"score": "score", "score_paper_protocol": "score_paper", "score_strict_walls": "score_strict"}
 # Per-episode numbers of closed-loop domains, summarized as mean +- SE where every episode has one
 MEANS = {"dynamic_error": "dynamic_error", "infeasible_plan_rate": "infeasible_plan_rate", "steps": "steps",
-         "mean_value": "mean_value"}
+         "mean_value": "mean_value", "tower_height": "tower_height", "correct_pairs": "correct_pairs"}
 
 
 @dataclass
@@ -63,64 +67,100 @@ def draw_plans(planner, tasks, cfg: EvalConfig, first: int) -> tuple[list, list[
     return plans, attempts, replan_ms
 
 
-def evaluate_closed_loop(planner, cfg: EvalConfig, progress: bool = True) -> dict:
-    """Every episode run by the domain, the planner called at each control step."""
-    domain = planner.domain
-    tasks = domain.episode_tasks(cfg.seed, cfg.episodes, cfg.multi_task)
-    bar = tqdm(total=cfg.episodes, desc=f"eval {planner.method} {cfg.env}", disable=not progress, unit="ep")
-    try:
-        limit = {} if cfg.max_steps is None else {"max_steps": cfg.max_steps}
-        records = domain.run_closed_loop(planner, tasks, cfg.seed, progress=bar.update, **limit)
-    finally:
-        bar.close()
-    episodes = [{"episode": t.index, "seed": t.seed, **rec, "latency_ms": rec.get("plan_ms")}
-                for t, rec in zip(tasks, records)]
-    out = summarize(cfg, planner, episodes, None)
-    out["latency_ms"]["note"] = (f"per control step: one batch of plans for the {len(tasks)} episodes running in "
-                                 f"lockstep, {planner.n_samples} candidates each (median over steps)")
-    scale = getattr(domain, "dynamics", None)
-    if scale is not None:
-        out["dynamics_check"] = scale.to_dict()
+class EpisodeContext:
+    """What a batch of episodes runs with: the planner, the config, the own-score references and
+    (opened on first use, one per process) the domain's simulator."""
+
+    def __init__(self, planner, cfg: EvalConfig, keep_paths: int = 0):
+        self.planner, self.cfg, self.keep_paths = planner, cfg, keep_paths
+        domain = planner.domain
+        self.tasks = domain.episode_tasks(cfg.seed, cfg.episodes, cfg.multi_task)
+        self.refs = None if domain.closed_loop or not hasattr(domain, "own_references") else \
+            domain.own_references(cfg.multi_task)
+        self._sim = None
+
+    @property
+    def sim(self):
+        if self._sim is None:
+            self._sim = self.planner.domain.open_simulator(self.cfg.multi_task)
+        return self._sim
+
+    def close(self) -> None:
+        if self._sim is not None:
+            self._sim.close()
+            self._sim = None
+
+
+def batch_starts(cfg: EvalConfig) -> list[int]:
+    """The first episode of every batch: the chunks of an evaluation (episode i's task and a
+    batch's plan seed depend only on the seed and the episode index)."""
+    return list(range(0, cfg.episodes, cfg.batch_size))
+
+
+def closed_loop_batch(ctx: EpisodeContext, first: int) -> list[dict]:
+    """One batch of closed-loop episodes, run in lockstep by the domain."""
+    cfg, planner = ctx.cfg, ctx.planner
+    tasks = ctx.tasks[first:first + cfg.batch_size]
+    limit = {} if cfg.max_steps is None else {"max_steps": cfg.max_steps}
+    records = planner.domain.run_closed_loop(planner, tasks, cfg.seed, **limit)
+    return [{"episode": t.index, "seed": t.seed, **rec, "latency_ms": rec.get("plan_ms")}
+            for t, rec in zip(tasks, records)]
+
+
+def open_loop_batch(ctx: EpisodeContext, first: int) -> list[dict]:
+    """One batch of open-loop episodes: plans drawn together, then each executed; the first
+    ``keep_paths`` episodes carry what the figure draws (``_drawn``)."""
+    cfg, planner, domain, refs = ctx.cfg, ctx.planner, ctx.planner.domain, ctx.refs
+    b = planner.gap_threshold if planner.planner_config.selection.max_replans else None
+    batch = ctx.tasks[first:first + cfg.batch_size]
+    plans, attempts, replan_ms = draw_plans(planner, batch, cfg, first)
+    first_plan_ms = plans[0].timings.get("per_plan_ms", 0.0) if plans else 0.0
+    out = []
+    for task, plan, n_attempts, extra_ms in zip(batch, plans, attempts, replan_ms):
+        rec = domain.run_episode(ctx.sim, task, plan, cfg.strict_walls)
+        executed = rec.pop("_executed", None)
+        rec = {"episode": task.index, "seed": task.seed, "start": np.round(task.start, 4).tolist(),
+               "goal": np.round(task.goal, 4).tolist(), **rec}
+        rec["own_score"] = (None if refs is None else
+                            100 * (rec["return"] - refs["random"]) / (refs["expert"] - refs["random"]))
+        # the batch's amortized time per plan, plus this episode's replans
+        rec["latency_ms"] = (first_plan_ms + extra_ms) if b is not None else plan.timings.get("per_plan_ms")
+        rec["predicted_gap"] = plan.predicted_gap
+        if b is not None:
+            rec["attempts"] = n_attempts
+            rec["rejected"] = not accepts(plan.gap, b)
+        if task.index < ctx.keep_paths:
+            rec["_drawn"] = {"plan": plan.states[:, :2], "crossings": plan.infeasible, "executed": executed,
+                             "attribution": plan.attribution}
+        out.append(rec)
     return out
 
 
-def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 0) -> dict:
+def evaluate(planner, cfg: EvalConfig, progress: bool = True, keep_paths: int = 0, runner=None) -> dict:
+    """Every episode, in batches of ``cfg.batch_size`` (the chunks ``runner`` may hand to Ray
+    workers: ``rgg eval --workers N``); the results are the same however the batches are run."""
+    from rgg_ros.scale.ray_chunks import ChunkRunner
+
+    runner = runner or ChunkRunner()
     domain = planner.domain
-    if domain.closed_loop:
-        return evaluate_closed_loop(planner, cfg, progress) | ({"_drawn": []} if keep_paths else {})
-    tasks = domain.episode_tasks(cfg.seed, cfg.episodes, cfg.multi_task)
-    refs = domain.own_references(cfg.multi_task) if hasattr(domain, "own_references") else None
-    sim = domain.open_simulator(cfg.multi_task)
-    b = planner.gap_threshold if planner.planner_config.selection.max_replans else None
-    episodes, drawn = [], []
-    bar = tqdm(total=cfg.episodes, desc=f"eval {planner.method} {cfg.env}", disable=not progress, unit="ep")
+    ctx = EpisodeContext(planner, cfg, keep_paths)
+    firsts = batch_starts(cfg)
+    work = closed_loop_batch if domain.closed_loop else open_loop_batch
     try:
-        for first in range(0, cfg.episodes, cfg.batch_size):
-            batch = tasks[first:first + cfg.batch_size]
-            plans, attempts, replan_ms = draw_plans(planner, batch, cfg, first)
-            first_plan_ms = plans[0].timings.get("per_plan_ms", 0.0) if plans else 0.0
-            for task, plan, n_attempts, extra_ms in zip(batch, plans, attempts, replan_ms):
-                rec = domain.run_episode(sim, task, plan, cfg.strict_walls)
-                executed = rec.pop("_executed", None)
-                rec = {"episode": task.index, "seed": task.seed, "start": np.round(task.start, 4).tolist(),
-                       "goal": np.round(task.goal, 4).tolist(), **rec}
-                rec["own_score"] = (None if refs is None else
-                                    100 * (rec["return"] - refs["random"]) / (refs["expert"] - refs["random"]))
-                # the batch's amortized time per plan, plus this episode's replans
-                rec["latency_ms"] = (first_plan_ms + extra_ms) if b is not None else plan.timings.get("per_plan_ms")
-                rec["predicted_gap"] = plan.predicted_gap
-                if b is not None:
-                    rec["attempts"] = n_attempts
-                    rec["rejected"] = not accepts(plan.gap, b)
-                episodes.append(rec)
-                if len(drawn) < keep_paths:
-                    drawn.append({"plan": plan.states[:, :2], "crossings": plan.infeasible, "executed": executed,
-                                  "attribution": plan.attribution})
-                bar.update(1)
+        batches = runner.map(work, firsts, context=ctx, desc=f"eval {planner.method} {cfg.env}", unit="ep",
+                             weights=[min(cfg.batch_size, cfg.episodes - f) for f in firsts], progress=progress)
     finally:
-        bar.close()
-        sim.close()
-    return summarize(cfg, planner, episodes, refs) | ({"_drawn": drawn} if keep_paths else {})
+        ctx.close()
+    episodes = [rec for batch in batches for rec in batch]
+    drawn = [rec.pop("_drawn") for rec in episodes if "_drawn" in rec]
+    out = summarize(cfg, planner, episodes, ctx.refs)
+    if domain.closed_loop:
+        out["latency_ms"]["note"] = (f"per control step: one batch of plans for up to {cfg.batch_size} episodes "
+                                     f"running in lockstep, {planner.n_samples} candidates each (median over steps)")
+        scale = getattr(domain, "dynamics", None)
+        if scale is not None:
+            out["dynamics_check"] = scale.to_dict()
+    return out | ({"_drawn": drawn} if keep_paths else {})
 
 
 def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:

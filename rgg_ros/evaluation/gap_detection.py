@@ -83,6 +83,19 @@ def generate_plans(planner, starts: np.ndarray, goals: np.ndarray, seed: int,
     return StudyPlans(starts, goals[:, :2], x, world, crossings, len(starts) / seconds)
 
 
+def slice_plans(plans: StudyPlans, a: int, b: int) -> StudyPlans:
+    """Plans [a, b) (a chunk of plans loaded from a file)."""
+    return StudyPlans(plans.starts[a:b], plans.goals[a:b], plans.normalized[a:b], plans.world[a:b],
+                      plans.crossings[a:b], plans.plans_per_s)
+
+
+def concat_plans(parts: list[StudyPlans]) -> StudyPlans:
+    """Chunks of plans joined in order (their sampling throughput is the caller's to measure)."""
+    return StudyPlans(np.concatenate([p.starts for p in parts]), np.concatenate([p.goals for p in parts]),
+                      torch.cat([p.normalized for p in parts]), np.concatenate([p.world for p in parts]),
+                      np.concatenate([p.crossings for p in parts]), None)
+
+
 def save_plans(path, plans: StudyPlans, **extra: np.ndarray) -> None:
     """The plans (normalized and world), their labels and any per-plan arrays, as a plain .npz."""
     np.savez(path, normalized=plans.normalized.numpy(), world=plans.world, starts=plans.starts,

@@ -9,6 +9,9 @@ where the check measures how wrong a transition is, its worst transition (``wors
 chunk is generated from its own seed and written atomically (temporary file, then rename), so a
 killed run loses at most the chunk in progress and a re-run skips every finished chunk; the same
 command always produces the same chunks, and a re-run with a larger ``plans`` extends the folder.
+A ``runner`` (``rgg_ros.scale.ray_chunks.ChunkRunner``, ``rgg label --workers N``) computes the
+chunks on several processes or hosts; this process still writes every chunk and the manifest, so
+the folder is byte-for-byte the one a serial run writes (the manifest's per-chunk ``seconds`` aside).
 
 ``candidates_per_task`` > 1 draws several plans for each start/goal pair (a "task", recorded per
 plan), so a gap predictor can be taught how plans *of one task* differ (``rgg train gap-predictor
@@ -24,12 +27,12 @@ from __future__ import annotations
 import json
 import os
 import time
+import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from rgg_ros.guidance.restoration_gap import GapConfig, plan_distances, reduce_samples, restore_samples
 
@@ -55,9 +58,15 @@ def chunk_path(out_dir: Path, index: int) -> Path:
 
 
 def _write_atomic_npz(path: Path, **arrays) -> None:
+    """An .npz (np.load reads it) whose bytes depend on the arrays only: np.savez stamps each
+    member with the time of writing, so the same chunk written twice would differ."""
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
+        with zipfile.ZipFile(f, "w", zipfile.ZIP_STORED, allowZip64=True) as z:
+            for name, a in arrays.items():
+                with z.open(zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0)), "w",
+                            force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.asanyarray(a), allow_pickle=False)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
@@ -115,9 +124,18 @@ def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: Ga
     return out
 
 
+def timed_label_chunk(context: tuple, index: int) -> tuple[dict, float]:
+    """``label_chunk`` of ``context`` = (planner, arrays, cfg, gap_cfg), and its seconds (a runner's work)."""
+    planner, arrays, cfg, gap_cfg = context
+    t0 = time.perf_counter()
+    chunk = label_chunk(planner, arrays, index, cfg, gap_cfg)
+    return chunk, round(time.perf_counter() - t0, 2)
+
+
 def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg: LabelConfig,
-                gap_cfg: GapConfig, progress: bool = True) -> dict:
-    """Write (or complete) the chunks of a labelling run; returns the manifest."""
+                gap_cfg: GapConfig, progress: bool = True, runner=None) -> dict:
+    """Write (or complete) the chunks of a labelling run; returns the manifest. ``runner``
+    (default: this process) computes the missing chunks; each is written here as it arrives."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     manifest = {"bundle_sha256": planner.bundle_id, "data_sha256": data_hash, "label_config": asdict(cfg),
@@ -140,20 +158,26 @@ def label_plans(planner, arrays: dict, data_hash: str, out_dir: str | Path, cfg:
         manifest["chunks"] = old.get("chunks", {})
     n_chunks = -(-cfg.plans // cfg.chunk_size)
     todo = [i for i in range(n_chunks) if not chunk_path(out, i).is_file()]
-    bar = tqdm(total=n_chunks * cfg.chunk_size, initial=(n_chunks - len(todo)) * cfg.chunk_size,
-               desc="label", unit="plan", disable=not progress)
-    for i in todo:
-        t0 = time.perf_counter()
-        chunk = label_chunk(planner, arrays, i, cfg, gap_cfg)
+
+    def write(j: int, result: tuple[dict, float]) -> None:
+        chunk, seconds = result
+        i = todo[j]
         _write_atomic_npz(chunk_path(out, i), **chunk)
-        manifest["chunks"][str(i)] = {"seconds": round(time.perf_counter() - t0, 2),
-                                      "artifact_rate": float(chunk["artifacts"].mean()),
+        manifest["chunks"][str(i)] = {"seconds": seconds, "artifact_rate": float(chunk["artifacts"].mean()),
                                       "mean_gap": float(chunk["gaps"].mean())}
+        # chunks in index order, whatever order the workers finished them in
+        manifest["chunks"] = dict(sorted(manifest["chunks"].items(), key=lambda kv: int(kv[0])))
         tmp = mpath.with_name(MANIFEST + ".tmp")
         tmp.write_text(json.dumps(manifest, indent=1))
         os.replace(tmp, mpath)
-        bar.update(cfg.chunk_size)
-    bar.close()
+
+    if runner is None:
+        from rgg_ros.scale.ray_chunks import ChunkRunner
+
+        runner = ChunkRunner()
+    runner.map(timed_label_chunk, todo, context=(planner, arrays, cfg, gap_cfg), on_result=write, desc="label",
+               unit="plan", weights=[cfg.chunk_size] * len(todo), initial=(n_chunks - len(todo)) * cfg.chunk_size,
+               progress=progress)
     return manifest
 
 

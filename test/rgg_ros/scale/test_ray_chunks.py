@@ -1,0 +1,53 @@
+"""The chunk fan-out: serial without Ray, the same results on 2 Ray workers, a killed worker's
+chunk rerun and delivered once."""
+import os
+import signal
+import sys
+
+import pytest
+
+from rgg_ros.scale.ray_chunks import ChunkRunner, ScaleConfig
+
+
+def _square(context, job):
+    return context["offset"] + job * job
+
+
+def _setup(spec):
+    return {"offset": spec}
+
+
+def test_serial_runs_in_process_without_importing_ray():
+    seen = []
+    out = ChunkRunner().map(_square, range(4), context={"offset": 1}, on_result=lambda i, r: seen.append(i),
+                            progress=False)
+    assert out == [1, 2, 5, 10] and seen == [0, 1, 2, 3]
+    assert "ray" not in sys.modules or pytest.skip("ray imported by another test in this process")
+
+
+def test_bad_scale_settings_are_refused_by_flag():
+    with pytest.raises(ValueError, match="--workers"):
+        ScaleConfig(workers=-1)
+    with pytest.raises(ValueError, match="setup"):
+        ChunkRunner(ScaleConfig(workers=2))
+
+
+def test_two_workers_give_the_serial_results_and_a_killed_worker_is_rerun(tmp_path, ray_local):
+    ray_local.cloudpickle.register_pickle_by_value(sys.modules[__name__])   # workers cannot import test/
+    marker_dir = str(tmp_path)
+
+    def flaky(context, job):
+        # first attempt at job 2: the worker process dies mid-chunk (as if killed or out of memory)
+        marker = os.path.join(marker_dir, f"attempt-{job}")
+        if job == 2 and not os.path.exists(marker):
+            open(marker, "w").close()
+            os.kill(os.getpid(), signal.SIGKILL)
+        return context["offset"] + job * job
+
+    written = []
+    runner = ChunkRunner(ScaleConfig(workers=2), setup=_setup, spec=1)
+    out = runner.map(flaky, range(5), on_result=lambda i, r: written.append(i), progress=False)
+    assert out == [1, 2, 5, 10, 17]
+    assert sorted(written) == [0, 1, 2, 3, 4]          # every chunk delivered exactly once
+    assert os.path.exists(os.path.join(marker_dir, "attempt-2"))   # the kill really happened
+    assert ChunkRunner().map(_square, range(5), context={"offset": 1}, progress=False) == out
