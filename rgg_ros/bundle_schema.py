@@ -105,8 +105,12 @@ def first_non_finite(obj, field: str = "") -> str | None:
 
 # ---------------------------------------------------------------------- the model sections
 def known_env(env) -> bool:
-    """A Maze2D map or a locomotion robot-dataset pair (``hopper-medium``)."""
+    """A Maze2D map, a locomotion robot-dataset pair (``hopper-medium``) or a stacking task."""
     if env in MAZE_SPECS:
+        return True
+    from rgg_ros.domains.stacking import ENVS as STACKING_ENVS
+
+    if env in STACKING_ENVS:
         return True
     from rgg_ros.domains.locomotion import robot_of  # the domain owns the names it accepts
 
@@ -141,8 +145,9 @@ def check_diffuser_model(model: dict, field: str = "model") -> None:
     m = fields(model, field, {"env", "horizon", "stride", "observation_dim", "action_dim",
                                            "unet", "diffusion", "normalizer"})
     if not known_env(m["env"]):
-        raise FieldError(f"{field}.env", f"must be a known maze ({', '.join(MAZE_SPECS)}) or locomotion "
-                                         f"dataset (hopper-medium, ...), got {m['env']!r}")
+        raise FieldError(f"{field}.env", f"must be a known maze ({', '.join(MAZE_SPECS)}), locomotion "
+                                         f"dataset (hopper-medium, ...) or stacking task (kuka-stacking, "
+                                         f"kuka-stacking-conditional), got {m['env']!r}")
     horizon = int_at_least(m["horizon"], 1, f"{field}.horizon")
     stride = int_at_least(m["stride"], 1, f"{field}.stride")
     if horizon % stride:

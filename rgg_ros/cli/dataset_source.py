@@ -19,7 +19,13 @@ def add_dataset_arguments(p, what: str = "start/goal pairs") -> None:
 
 
 def default_dataset_path(env: str) -> Path:
-    return Path(DEFAULT_OUT) / f"{env}.npz"
+    """The env's default dataset (its domain's: ``kuka-stacking-conditional`` reads ``kuka-stacking``)."""
+    from rgg_ros.domains import domain_for
+
+    try:
+        return Path(domain_for(env).default_dataset())
+    except ValueError:       # no domain: the maze layer names the unknown env when generating
+        return Path(DEFAULT_OUT) / f"{env}.npz"
 
 
 def make_command(env: str, steps: int, out: Path) -> str:
@@ -39,6 +45,8 @@ def ensure_dataset(env: str, data: str | Path | None = None, steps: int = DEFAUL
                                     f"`{make_command(env, steps, path.parent)}`{note}")
         return path
     path = default_dataset_path(env)
+    if not path.is_file() and not env.startswith("maze2d"):
+        raise FileNotFoundError(f"{path}: dataset file not found; make it with `rgg data {path.stem}`")
     if not path.is_file():
         from rgg_ros.cli.data_cmd import generate
 

@@ -131,9 +131,22 @@ def run(args) -> int:
 
 
 def print_closed_loop(results: dict) -> None:
+    if "fall_rate" not in results:
+        return print_plan_sequence(results)
     s, d, inf = results["score"], results.get("dynamic_error"), results.get("infeasible_plan_rate")
     dyn = f"dynamic error {d['mean']:.3f} +- {d['se']:.3f}" if d else "dynamic error n/a"
     infeasible = f"{100 * inf['mean']:.1f}%" if inf else "n/a"
     print(f"{results['planner']} {results['env']}: score {s['mean']:.1f} +- {s['se']:.1f} over {results['episodes']} "
           f"episodes, falls {100 * results['fall_rate']:.0f}%, {dyn} (dataset std units), "
           f"infeasible plans {infeasible}, latency p50 {results['latency_ms']['p50']:.0f} ms per control step")
+
+
+def print_plan_sequence(results: dict) -> None:
+    """Block stacking: the score beside each artifact kind's rate."""
+    from rgg_ros.domains.stacking_checks import KINDS
+
+    s, h = results["score"], results["tower_height"]
+    kinds = ", ".join(f"{k.replace('_', ' ')} {100 * results[k + '_rate']:.0f}%" for k in KINDS)
+    print(f"{results['planner']} {results['env']}: score {s['mean']:.1f} +- {s['se']:.1f} over {results['episodes']} "
+          f"episodes (tower height {h['mean']:.2f} +- {h['se']:.2f}), episodes with an artifact "
+          f"{100 * results['artifact_rate']:.0f}% ({kinds}), latency p50 {results['latency_ms']['p50']:.0f} ms per plan batch")

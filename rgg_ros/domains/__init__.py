@@ -16,6 +16,7 @@ FAMILIES = {
     "hopper-": ("rgg_ros.domains.locomotion", "LocomotionDomain"),
     "walker2d-": ("rgg_ros.domains.locomotion", "LocomotionDomain"),
     "halfcheetah-": ("rgg_ros.domains.locomotion", "LocomotionDomain"),
+    "kuka-stacking": ("rgg_ros.domains.stacking", "StackingDomain"),
 }
 
 

@@ -128,6 +128,18 @@ class Domain(ABC):
     def read_dataset(self, path) -> tuple[dict, dict]:
         """The offline dataset's arrays (D4RL keys), checked, and its sidecar (with ``content_sha256``)."""
 
+    def training_windows(self, arrays: dict, model_cfg):
+        """The sampler of Diffuser training windows for ``model_cfg`` (``sample(batch, rng)`` gives
+        (B, K, C) in world units), cut from the dataset's arrays."""
+        raise NotImplementedError(f"{self.env}: no training windows defined")
+
+    def fit_normalizer(self, windows, arrays: dict):
+        """The normalizer a new model of this domain is fitted with: each observation's data limits
+        mapped to [-1, 1] (Diffuser's choice for state-only plans)."""
+        from rgg_ros.diffusion.normalizers import LimitsNormalizer
+
+        return LimitsNormalizer.fit(arrays["observations"])
+
     def load_dataset(self, path) -> dict:
         """The offline dataset's arrays (D4RL keys), checked."""
         return self.read_dataset(path)[0]

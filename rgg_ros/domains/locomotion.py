@@ -155,6 +155,25 @@ class LocomotionDomain(Domain):
 
         return load_locomotion_dataset(path)
 
+    def training_windows(self, arrays: dict, model_cfg):
+        """[action, observation] windows of the model's horizon inside episodes (stride 1)."""
+        from rgg_ros.data.transition_windows import TransitionWindows
+
+        if model_cfg.stride != 1:
+            raise ValueError(f"a model that plans actions plans every step (stride 1), got stride {model_cfg.stride}")
+        windows = TransitionWindows(arrays, model_cfg.knots)
+        if windows.action_dim != model_cfg.action_dim or windows.transitions.shape[1] != model_cfg.transition_dim:
+            raise ValueError(f"dataset has {windows.action_dim} actions and "
+                             f"{windows.transitions.shape[1] - windows.action_dim} observations, the model "
+                             f"{model_cfg.action_dim} and {model_cfg.observation_dim}")
+        return windows
+
+    def fit_normalizer(self, windows, arrays: dict):
+        """Gaussian over the transitions (Diffuser's locomotion choice: the data is unbounded)."""
+        from rgg_ros.diffusion.normalizers import GaussianNormalizer
+
+        return GaussianNormalizer.fit(windows.transitions)
+
     def labelling_tasks(self, arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, None]:
         """Random recorded states as starts (RGG's labels: value-guided plans from dataset states)."""
         obs = arrays["observations"]

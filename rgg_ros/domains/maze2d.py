@@ -115,6 +115,13 @@ class Maze2DDomain(Domain):
 
         return load_dataset(path)
 
+    def training_windows(self, arrays: dict, model_cfg):
+        """Strided windows inside the expert's goal segments (``rgg_ros.data.windows``)."""
+        from rgg_ros.data.windows import WindowSampler
+
+        return WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], model_cfg.knots,
+                             model_cfg.stride)
+
     def labelling_tasks(self, arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """A random recorded state as start, a random recorded expert goal (at rest) as goal, so
         the pairs cover the situations the data covers."""

@@ -1,11 +1,12 @@
-"""Train a Diffuser model on a Maze2D or a locomotion dataset and write its bundle.
+"""Train a Diffuser model on a domain's dataset and write its bundle.
 
-Diffuser's recipe (x0-prediction, cosine schedule, Adam 2e-4, EMA 0.995); docs/methods.md and
-docs/locomotion-planning.md give the sizes we chose and why. Maze2D: observations only,
-goal-conditioned strided windows, LimitsNormalizer, clipping, start/goal inpainting. Locomotion
-(a model that plans actions): [action, observation] windows inside episodes, GaussianNormalizer
-over the transition, the start inpainted at knot 0 only, the first action's loss weighted by
-``action_weight``.
+Diffuser's recipe (x0-prediction, cosine schedule, Adam 2e-4, EMA 0.995); docs/methods.md,
+docs/locomotion-planning.md and docs/stacking.md give the sizes we chose and why. The domain cuts
+the training windows, fits the normalizer and names the knots its conditions are inpainted at:
+Maze2D goal-conditioned strided windows, LimitsNormalizer, start/goal inpainting; locomotion
+[action, observation] windows inside episodes, GaussianNormalizer, the start at knot 0 only (the
+first action's loss weighted by ``action_weight``); stacking strided state windows inside each
+demonstration, widened limits, the start at knot 0.
 """
 from __future__ import annotations
 
@@ -19,37 +20,14 @@ import torch
 
 from rgg_ros.bundle import save_bundle
 from rgg_ros.bundle_schema import DIFFUSER_KIND, FieldError, check_diffuser_model
-from rgg_ros.data.windows import WindowSampler
-from rgg_ros.diffuser_model import build_diffusion, inpainting_conditions
-from rgg_ros.diffusion.normalizers import GaussianNormalizer, LimitsNormalizer, normalizer_from_dict
+from rgg_ros.diffuser_model import build_diffusion, conditions_at
+from rgg_ros.diffusion.normalizers import LimitsNormalizer, normalizer_from_dict
+from rgg_ros.domains import domain_for
 from rgg_ros.model_config import DiffuserConfig
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
-from sim_bridge.data.dataset_io import load_dataset
 
 MODEL_CONFIG_NAME = "model_config.json"
 RUN_DATA_NAME = "data.json"   # the dataset a run trains on, pinned at its start
-
-
-def make_window_sampler(data_path: str | Path, knots: int, stride: int):
-    arrays, meta = load_dataset(data_path)
-    sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], knots, stride)
-    return sampler, arrays, meta
-
-
-def make_transition_windows(data_path: str | Path, model_cfg: DiffuserConfig):
-    """Locomotion: [action, observation] windows of the model's horizon (stride 1)."""
-    from rgg_ros.data.transition_windows import TransitionWindows
-    from sim_bridge.data.locomotion_datasets import load_locomotion_dataset
-
-    if model_cfg.stride != 1:
-        raise ValueError(f"a model that plans actions plans every step (stride 1), got stride {model_cfg.stride}")
-    arrays, meta = load_locomotion_dataset(data_path)
-    windows = TransitionWindows(arrays, model_cfg.knots)
-    if windows.action_dim != model_cfg.action_dim or windows.transitions.shape[1] != model_cfg.transition_dim:
-        raise ValueError(f"{data_path}: dataset has {windows.action_dim} actions and "
-                         f"{windows.transitions.shape[1] - windows.action_dim} observations, the model "
-                         f"{model_cfg.action_dim} and {model_cfg.observation_dim}")
-    return windows, arrays, meta
 
 
 def dataset_name(meta: dict) -> str | None:
@@ -87,17 +65,17 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     if not isinstance(train_cfg, TrainConfig):
         raise TypeError(f"train_cfg must be a TrainConfig, got {type(train_cfg).__name__}")
     check_model_config(model_cfg, fitted=False)
-    plans_actions = model_cfg.action_dim > 0
-    if plans_actions:
-        sampler, arrays, meta = make_transition_windows(data_path, model_cfg)
-    else:
-        sampler, arrays, meta = make_window_sampler(data_path, model_cfg.knots, model_cfg.stride)
-    if dataset_name(meta) not in (None, model_cfg.env):
+    domain = domain_for(model_cfg.env)
+    arrays, meta = domain.read_dataset(data_path)
+    try:
+        sampler = domain.training_windows(arrays, model_cfg)
+    except ValueError as e:
+        raise ValueError(f"{data_path}: {e}") from None
+    if dataset_name(meta) not in (None, model_cfg.env, Path(domain.default_dataset()).stem):
         raise ValueError(f"{data_path}: dataset is for {dataset_name(meta)}, the model for {model_cfg.env}")
     pin_run_data(run_dir, data_path, meta, resume)
     if not model_cfg.normalizer:
-        model_cfg.normalizer = (GaussianNormalizer.fit(sampler.transitions) if plans_actions
-                                else LimitsNormalizer.fit(arrays["observations"])).to_dict()
+        model_cfg.normalizer = domain.fit_normalizer(sampler, arrays).to_dict()
     check_model_config(model_cfg, fitted=True)  # e.g. a dataset dimension that never varies
     normalizer = normalizer_from_dict(model_cfg.normalizer)
     Path(run_dir).mkdir(parents=True, exist_ok=True)
@@ -105,12 +83,13 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     (Path(run_dir) / MODEL_CONFIG_NAME).write_text(json.dumps(model_cfg.to_dict(), indent=2))
     torch.manual_seed(train_cfg.seed)  # weight initialisation
     diffusion = build_diffusion(model_cfg)
+    condition_knots = list(domain.condition_knots(model_cfg.knots).values())
 
     def sample_batch(batch_size: int, rng: np.random.Generator) -> torch.Tensor:
         return torch.from_numpy(normalizer.normalize(sampler.sample(batch_size, rng)))
 
     def loss_fn(model, x0: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        cond = start_condition(x0, model_cfg.action_dim) if plans_actions else inpainting_conditions(x0)
+        cond = conditions_at(x0, condition_knots, model_cfg.action_dim)
         loss, _ = model.loss(x0, cond, generator=gen)
         return loss
 

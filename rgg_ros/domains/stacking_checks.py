@@ -1,0 +1,83 @@
+"""What makes a planned stacking trajectory physically impossible: the artifact kinds.
+
+Each check reads a plan's (K, 39) states and flags its transitions (K - 1,): a transition is
+flagged when either of its knots shows the problem (joints, arm, overlap), or when what happens
+between them is impossible (a block that moves while nothing holds it).
+
+- ``joint_limit``: a planned joint angle beyond the arm's limits;
+- ``arm_collision``: an arm link point below the table or inside a block that is not held;
+- ``block_overlap``: two planned blocks interpenetrate;
+- ``block_drift``: a block that is not attached at either knot moves more than settling allows.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_bridge.envs.kuka_stacking import (ATTACH_THRESHOLD, N_BLOCKS, N_JOINTS, attached_flags,
+                                           block_positions)
+
+KINDS = ("joint_limit", "arm_collision", "block_overlap", "block_drift")
+
+
+@dataclass(frozen=True)
+class StackingCheckConfig:
+    """Tolerances of the artifact checks (metres, radians)."""
+
+    joint_margin: float = 0.01       # beyond a limit by more than this
+    table_margin: float = 0.02       # a link point this far below the table surface
+    link_radius: float = 0.04        # link points are spheres of this radius against blocks
+    overlap: float = 0.75            # blocks closer than this fraction of their size in xy and z
+    drift: float = 0.03              # free block displacement between knots (a release drops ~5 mm)
+    block_half: tuple[float, float, float] = (0.1, 0.1, 0.03)
+
+
+def joint_limit_knots(states: np.ndarray, lower: np.ndarray, upper: np.ndarray, cfg: StackingCheckConfig) -> np.ndarray:
+    """(..., K) a knot's joints leave their limits."""
+    q = states[..., :N_JOINTS]
+    return np.any((q < lower - cfg.joint_margin) | (q > upper + cfg.joint_margin), axis=-1)
+
+
+def arm_collision_knots(states: np.ndarray, links: np.ndarray, cfg: StackingCheckConfig) -> np.ndarray:
+    """(K,) a knot's arm link points (K, L, 3) are under the table or inside a free block."""
+    below = np.any(links[..., 2] < -cfg.table_margin, axis=-1)
+    pos = block_positions(states)                                   # (K, 4, 3)
+    free = attached_flags(states) <= ATTACH_THRESHOLD               # (K, 4)
+    d = np.abs(links[:, :, None, :] - pos[:, None, :, :])           # (K, L, 4, 3)
+    half = np.asarray(cfg.block_half) + cfg.link_radius * 0.5
+    inside = np.all(d < half, axis=-1) & free[:, None, :]
+    return below | np.any(inside, axis=(-1, -2))
+
+
+def block_overlap_knots(states: np.ndarray, cfg: StackingCheckConfig) -> np.ndarray:
+    """(..., K) two blocks of a knot interpenetrate."""
+    pos = block_positions(states)
+    d = np.abs(pos[..., :, None, :] - pos[..., None, :, :])
+    size = 2 * np.asarray(cfg.block_half) * cfg.overlap
+    hit = (np.linalg.norm(d[..., :2], axis=-1) < size[0]) & (d[..., 2] < size[2])
+    hit &= ~np.eye(N_BLOCKS, dtype=bool)
+    return np.any(hit, axis=(-1, -2))
+
+
+def block_drift_transitions(states: np.ndarray, cfg: StackingCheckConfig) -> np.ndarray:
+    """(..., K - 1) a block moves between two knots while attached at neither."""
+    pos = block_positions(states)
+    moved = np.linalg.norm(np.diff(pos, axis=-3), axis=-1) > cfg.drift           # (..., K-1, 4)
+    att = attached_flags(states) > ATTACH_THRESHOLD
+    free = ~att[..., 1:, :] & ~att[..., :-1, :]
+    return np.any(moved & free, axis=-1)
+
+
+def knot_to_transition(flags: np.ndarray) -> np.ndarray:
+    """(..., K) knot flags as (..., K - 1) transition flags (either end)."""
+    return flags[..., 1:] | flags[..., :-1]
+
+
+def artifact_kinds(states: np.ndarray, links: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                   cfg: StackingCheckConfig = StackingCheckConfig()) -> dict[str, np.ndarray]:
+    """Each kind's (K - 1,) transition flags for one plan (K, 39) with its link points (K, L, 3)."""
+    return {"joint_limit": knot_to_transition(joint_limit_knots(states, lower, upper, cfg)),
+            "arm_collision": knot_to_transition(arm_collision_knots(states, links, cfg)),
+            "block_overlap": knot_to_transition(block_overlap_knots(states, cfg)),
+            "block_drift": block_drift_transitions(states, cfg)}
