@@ -106,6 +106,8 @@ def run_plan(args) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     bundle = args.bundle or args.env
+    if domain_for(args.env).family == "stacking":
+        return run_stacking_plan(args, bundle)
     if domain_for(args.env).closed_loop:
         return run_control_step(args, bundle)
     c = load_diffusion_bundle(bundle).config
@@ -119,6 +121,31 @@ def run_plan(args) -> int:
     for r in rows:
         ratio = "" if base is None else f"{base.latency_ms[1] / r.latency_ms[1]:8.1f} {base.latency_ms[8] / r.latency_ms[8]:8.1f}"
         print(f"{r.name:28s} {r.sampler:10s} {r.latency_ms[1]:11.1f} {r.latency_ms[8]:11.1f} {ratio:>30s}")
+    return 0
+
+
+def run_stacking_plan(args, bundle) -> int:
+    """Block stacking: one 128-step plan from an episode's first state, beside the reference model."""
+    import torch
+
+    from rgg_ros.bench.stacking_bench import REFERENCE_DIM, REFERENCE_T, bench_stacking_plan
+    from rgg_ros.domains import domain_for
+    from rgg_ros.methods import load_diffusion_bundle
+
+    c = load_diffusion_bundle(bundle).config
+    domain = domain_for(args.env)
+    start = domain.episode_tasks(0, 1)[0].start
+    print(f"{args.env}: shipped H={c.horizon} stride={c.stride} ({c.knots} knots) T={c.diffusion.n_timesteps} "
+          f"dim={c.unet.dim} dim_mults={tuple(c.unet.dim_mults)}; reference H={c.horizon} stride=1 dim={REFERENCE_DIM} "
+          f"T={REFERENCE_T}; torch threads {torch.get_num_threads()}")
+    rows = bench_stacking_plan(bundle, start, repeats=args.repeats, fast_steps=args.fast_steps,
+                               include_reference=not args.no_paper)
+    base = rows[-1] if not args.no_paper else None
+    print("* the reference's DDPM is timed over 10 of its 1,000 steps and scaled (one network call per step)")
+    print(f"{'configuration':32s} {'sampler':10s} {'one plan ms':>12s} {'x faster than reference':>24s}")
+    for r in rows:
+        ratio = "" if base is None else f"{base.latency_ms[1] / r.latency_ms[1]:.1f}"
+        print(f"{r.name:32s} {r.sampler:10s} {r.latency_ms[1]:12.1f} {ratio:>24s}")
     return 0
 
 
