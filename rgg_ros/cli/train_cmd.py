@@ -3,6 +3,8 @@
 Checkpoints atomically every --checkpoint-every steps into --run-dir; --resume continues exactly
 where a run stopped; --time-budget-min stops cleanly (checkpoint written) when time runs out, and a
 later --resume finishes the run. The bundle (EMA weights) is written when the run reaches --steps.
+--nproc N trains on N processes with DistributedDataParallel (gloo), --batch-size split between
+them; under torchrun each process is one rank (several hosts: docs/scale-out.md).
 """
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ def add_arguments(p) -> None:
     d.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     d.add_argument("--resume", action="store_true")
     d.add_argument("--no-progress", action="store_true")
+    add_nproc_argument(d)
 
     e = sub.add_parser("export", help="write a bundle from a diffuser run's latest checkpoint")
     e.add_argument("--run-dir", required=True)
@@ -62,6 +65,11 @@ def add_arguments(p) -> None:
     v.add_argument("--threads", type=int, default=0)
     v.add_argument("--resume", action="store_true")
     v.add_argument("--no-progress", action="store_true")
+
+
+def add_nproc_argument(p) -> None:
+    p.add_argument("--nproc", type=int, default=1,
+                   help="training processes on this machine (DistributedDataParallel, gloo; default 1)")
 
 
 # the product's gap-predictor targets; `rgg research train-gap-predictor` adds the study's
@@ -86,6 +94,7 @@ def add_gap_predictor_arguments(g, targets: tuple[str, ...] = GAP_TARGETS) -> No
     g.add_argument("--threads", type=int, default=0)
     g.add_argument("--resume", action="store_true")
     g.add_argument("--no-progress", action="store_true")
+    add_nproc_argument(g)
 
 def run(args) -> int:
     from rgg_ros.training.arguments import check_train_arguments
@@ -114,10 +123,12 @@ def run(args) -> int:
     run_dir = Path(args.run_dir or f"runs/{args.env}")
     bundle_out = Path(args.bundle_out) if args.bundle_out else run_dir / "bundle"
     command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
-    result, bundle = train_diffuser(
-        data, model_cfg, train_cfg, run_dir, bundle_out, resume=args.resume,
-        time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
-        progress=not args.no_progress, command=command)
+    from rgg_ros.scale.ddp import run_ranks
+
+    result, bundle = run_ranks(train_diffuser, args.nproc, dict(
+        data_path=data, model_cfg=model_cfg, train_cfg=train_cfg, run_dir=run_dir, bundle_out=bundle_out,
+        resume=args.resume, time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
+        progress=not args.no_progress, command=command), threads=args.threads or None)
     print(f"step {result.step}/{train_cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min")
     if bundle:
         print(f"bundle written to {bundle}")
@@ -189,25 +200,32 @@ def run_gap_predictor(args, low_t_fraction: float = 0.0, train_backbone: bool = 
     import torch
 
     from rgg_ros.guidance.gap_predictor import GapPredictorConfig
-    from rgg_ros.planner import Planner
-    from rgg_ros.training.train_gap_predictor import train_gap_predictor
+    from rgg_ros.scale.ddp import run_ranks
     from rgg_ros.training.trainer import TrainConfig
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    planner = Planner.from_bundle(args.bundle)
     run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-gap")
     bundle_out = Path(args.bundle_out) if args.bundle_out else run_dir / "bundle"
     cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
                       checkpoint_every=args.checkpoint_every, seed=args.seed)
     command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
-    result, bundle, metrics = train_gap_predictor(
-        planner, args.labels, cfg, run_dir, bundle_out, balanced=not args.no_balance, resume=args.resume,
+    result, bundle, metrics = run_ranks(train_gap_predictor_of, getattr(args, "nproc", 1), dict(
+        bundle=args.bundle, labels_dir=args.labels, train_cfg=cfg, run_dir=run_dir, bundle_out=bundle_out,
+        balanced=not args.no_balance, resume=args.resume,
         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
         progress=not args.no_progress, command=command, target=args.target,
-        cfg=GapPredictorConfig(train_backbone=train_backbone), low_t_fraction=low_t_fraction)
+        cfg=GapPredictorConfig(train_backbone=train_backbone), low_t_fraction=low_t_fraction),
+        threads=args.threads or None)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
     print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
     return 0
 
+
+def train_gap_predictor_of(bundle, **kwargs):
+    """``train_gap_predictor`` with the planner of ``bundle`` (what each training process loads)."""
+    from rgg_ros.planner import Planner
+    from rgg_ros.training.train_gap_predictor import train_gap_predictor
+
+    return train_gap_predictor(Planner.from_bundle(bundle), **kwargs)

@@ -7,7 +7,7 @@ from argparse import Namespace
 
 # argparse attribute -> the smallest value it may take; None values are "not given"
 MINIMUM_INTS = {"steps": 1, "batch_size": 1, "checkpoint_every": 1, "stride": 1, "horizon": 1,
-                "n_timesteps": 1, "dim": 1, "data_steps": 1, "seed": 0, "threads": 0}
+                "n_timesteps": 1, "dim": 1, "data_steps": 1, "seed": 0, "threads": 0, "nproc": 1}
 POSITIVE_FLOATS = ("lr", "time_budget_min")
 FRACTIONS = ("low_t_fraction",)
 

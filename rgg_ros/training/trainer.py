@@ -5,6 +5,12 @@ before step 2000), a tqdm bar with the loss, an atomic checkpoint every ``checkp
 and at the end. Resuming restores weights, EMA, optimizer and both RNG streams (numpy for batch
 indices, torch for diffusion noise), so an interrupted run ends with the same weights as an
 uninterrupted one.
+
+Inside a torch.distributed process group (``rgg_ros.scale.ddp``: ``rgg train ... --nproc N`` or
+torchrun) the model is wrapped in DistributedDataParallel: each of the N ranks draws ``batch_size /
+N`` samples from its own streams (numpy ``[seed, rank]``, torch ``seed + rank``), the gradients are
+averaged, the logged loss is the mean over ranks, and rank 0 alone writes the checkpoint, holding
+every rank's RNG state; a checkpoint resumes on the same number of ranks only.
 """
 from __future__ import annotations
 
@@ -79,6 +85,23 @@ SampleBatch = Callable[[int, np.random.Generator], object]
 LossFn = Callable[[torch.nn.Module, object, torch.Generator], torch.Tensor]
 
 
+class _LossModule(torch.nn.Module):
+    """The loss as a module's forward, so DistributedDataParallel sees the pass it synchronizes."""
+
+    def __init__(self, model: torch.nn.Module, loss_fn: LossFn):
+        super().__init__()
+        self.model, self.loss_fn = model, loss_fn
+
+    def forward(self, batch, gen: torch.Generator) -> torch.Tensor:
+        return self.loss_fn(self.model, batch, gen)
+
+
+def _process_group():
+    import torch.distributed as dist
+
+    return dist if dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1 else None
+
+
 class Trainer:
     """Train ``model`` on ``loss_fn(model, sample_batch(batch_size, rng), gen)``."""
 
@@ -92,8 +115,19 @@ class Trainer:
         self.params = [p for p in model.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.learning_rate)
         self.ema = copy.deepcopy(model).requires_grad_(False)
-        self.rng = np.random.default_rng(cfg.seed)
-        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.dist = _process_group()
+        self.rank, self.world = (self.dist.get_rank(), self.dist.get_world_size()) if self.dist else (0, 1)
+        if cfg.batch_size % self.world:
+            raise ValueError(f"--batch-size {cfg.batch_size} must be a multiple of the {self.world} processes")
+        self.local_batch = cfg.batch_size // self.world
+        self.rng = np.random.default_rng(cfg.seed if self.dist is None else [cfg.seed, self.rank])
+        self.gen = torch.Generator().manual_seed(cfg.seed + self.rank)
+        if self.dist is None:
+            self.forward = lambda batch, gen: self.loss_fn(self.model, batch, gen)
+        else:
+            from torch.nn.parallel import DistributedDataParallel
+
+            self.forward = DistributedDataParallel(_LossModule(model, loss_fn))
         self.step = 0
         self.seconds = 0.0
         self.losses: list[float] = []
@@ -103,7 +137,25 @@ class Trainer:
         return self.run_dir / CHECKPOINT_NAME
 
     # ------------------------------------------------------------------ checkpoints
+    def _gather_rng(self) -> list:
+        """Every rank's (numpy, torch) RNG state, on every rank (one collective)."""
+        mine = (self.rng.bit_generator.state, self.gen.get_state())
+        if self.dist is None:
+            return [mine]
+        states = [None] * self.world
+        self.dist.all_gather_object(states, mine)
+        return states
+
     def save(self) -> None:
+        states = self._gather_rng()
+        if self.rank != 0:
+            self.dist.barrier()   # rank 0 writes; everyone goes on once the file is in place
+            return
+        self._write(states)
+        if self.dist is not None:
+            self.dist.barrier()
+
+    def _write(self, states: list) -> None:
         opt_tensors, opt_meta = optimizer_to_tensors(self.optimizer)
         tensors = {f"model.{k}": v for k, v in self.model.state_dict().items()}
         tensors |= {f"ema.{k}": v for k, v in self.ema.state_dict().items()}
@@ -112,6 +164,10 @@ class Trainer:
         meta = {"step": self.step, "seconds": self.seconds, "losses": self.losses,
                 "numpy_rng": self.rng.bit_generator.state, "optimizer": opt_meta,
                 "train_config": asdict(self.cfg)}
+        if self.world > 1:
+            meta["world_size"] = self.world
+            meta["rank_numpy_rng"] = [s[0] for s in states]
+            tensors |= {f"torch_rng.rank{r}": s[1] for r, s in enumerate(states)}
         save_checkpoint(self.checkpoint_path, tensors, meta)
 
     def load(self) -> None:
@@ -134,10 +190,37 @@ class Trainer:
             raise ValueError(f"{self.checkpoint_path}: checkpoint is at step {meta['step']}, past --steps {self.cfg.steps}")
         self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
         self.ema.load_state_dict({k[4:]: v for k, v in tensors.items() if k.startswith("ema.")})
+        saved_world = meta.get("world_size", 1)
+        if saved_world != self.world:
+            raise ValueError(f"{self.checkpoint_path}: checkpoint was written by {saved_world} training "
+                             f"process(es); resume it with --nproc {saved_world}, not {self.world}")
         optimizer_from_tensors(self.optimizer, tensors, meta["optimizer"])
-        self.gen.set_state(tensors["torch_rng"])
-        self.rng.bit_generator.state = meta["numpy_rng"]
+        if self.world > 1:
+            self.gen.set_state(tensors[f"torch_rng.rank{self.rank}"])
+            self.rng.bit_generator.state = meta["rank_numpy_rng"][self.rank]
+        else:
+            self.gen.set_state(tensors["torch_rng"])
+            self.rng.bit_generator.state = meta["numpy_rng"]
         self.step, self.seconds, self.losses = meta["step"], meta["seconds"], meta["losses"]
+
+    # ------------------------------------------------------------------ ranks agree
+    def _all_ranks_finite(self, loss: torch.Tensor) -> bool:
+        finite = bool(torch.isfinite(loss.detach()).all())
+        return finite if self.dist is None else not self._any_rank(not finite)
+
+    def _any_rank(self, flag: bool) -> bool:
+        if self.dist is None:
+            return bool(flag)
+        t = torch.tensor([float(flag)])
+        self.dist.all_reduce(t, op=self.dist.ReduceOp.MAX)
+        return bool(t.item() > 0)
+
+    def _mean_over_ranks(self, value: float) -> float:
+        if self.dist is None:
+            return value
+        t = torch.tensor([value], dtype=torch.float64)
+        self.dist.all_reduce(t)
+        return float(t.item() / self.world)
 
     # ------------------------------------------------------------------ the loop
     def _update_ema(self) -> None:
@@ -161,9 +244,9 @@ class Trainer:
         bar = tqdm(total=self.cfg.steps, initial=self.step, desc=self.desc, disable=not progress,
                    mininterval=1.0, unit="step")
         while self.step < target:
-            batch = self.sample_batch(self.cfg.batch_size, self.rng)
-            loss = self.loss_fn(self.model, batch, self.gen)
-            if not torch.isfinite(loss.detach()).all():
+            batch = self.sample_batch(self.local_batch, self.rng)
+            loss = self.forward(batch, self.gen)
+            if not self._all_ranks_finite(loss):
                 bar.close()
                 raise TrainingDiverged(f"{self.desc}: loss is {loss.item()} at step {self.step + 1}; stopped "
                                        f"without saving it (the last checkpoint in {self.run_dir} is kept); "
@@ -176,12 +259,12 @@ class Trainer:
             if self.step % self.cfg.ema_every == 0:
                 self._update_ema()
             if self.step % self.LOG_EVERY == 0:
-                self.losses.append(float(np.mean(window)))
+                self.losses.append(self._mean_over_ranks(float(np.mean(window))))
                 window = []
                 bar.set_postfix(loss=f"{self.losses[-1]:.4f}")
             bar.update(1)
             self.seconds = seconds_at_start + time.perf_counter() - t0
-            out_of_time = time_budget_s is not None and self.seconds >= time_budget_s
+            out_of_time = time_budget_s is not None and self._any_rank(self.seconds >= time_budget_s)
             if self.step % self.cfg.checkpoint_every == 0 or self.step == target or out_of_time:
                 self.save()
             if out_of_time:
