@@ -16,6 +16,9 @@ DEFAULT_STEP_TIMEOUT_S = 5.0
 
 
 FOLLOW_TOPICS = ("plan_trajectory", "plan")
+# Kuka iiwa block stacking (PyBullet): three plans of 128 control steps per episode
+STACKING_ENVS = ("kuka-stacking", "kuka-stacking-conditional")
+STACKING_EPISODE_STEPS = 384
 
 
 @dataclass(frozen=True)
@@ -41,18 +44,30 @@ class BridgeConfig:
         return robot if robot in LOCOMOTION_SPECS else None
 
     @property
+    def stacking(self) -> bool:
+        """Kuka block stacking (lockstep, a plan every 128 control steps)."""
+        return self.env in STACKING_ENVS
+
+    @property
+    def lockstep(self) -> bool:
+        """The simulator waits for a plan of each state it asks about (locomotion, stacking)."""
+        return self.robot is not None or self.stacking
+
+    @property
     def episode_steps(self) -> int:
-        """Locomotion: the steps an episode runs at most."""
-        return self.max_steps or EPISODE_STEPS
+        """Locomotion and stacking: the steps an episode runs at most."""
+        return self.max_steps or (STACKING_EPISODE_STEPS if self.stacking else EPISODE_STEPS)
 
     def __post_init__(self):
-        if self.env not in MAZE_SPECS and self.robot is None:
-            raise ValueError(f"env must be one of {', '.join(MAZE_SPECS)} or <robot>-<dataset> with robot one of "
-                             f"{', '.join(LOCOMOTION_SPECS)} (e.g. hopper-medium), got {self.env!r}")
-        if self.robot is not None and not self.wait_for_plan:
+        if self.env not in MAZE_SPECS and self.robot is None and not self.stacking:
+            raise ValueError(f"env must be one of {', '.join((*MAZE_SPECS, *STACKING_ENVS))} or <robot>-<dataset> with "
+                             f"robot one of {', '.join(LOCOMOTION_SPECS)} (e.g. hopper-medium), got {self.env!r}")
+        if self.lockstep and not self.wait_for_plan:
             raise ValueError(f"{self.env} runs in lockstep with the planner: wait_for_plan must be true")
-        if not 0 <= self.max_steps <= EPISODE_STEPS:
-            raise ValueError(f"max_steps must be in [0, {EPISODE_STEPS}] (0: the time limit), got {self.max_steps}")
+        limit = STACKING_EPISODE_STEPS if self.stacking else EPISODE_STEPS
+        if not 0 <= self.max_steps <= limit:
+            raise ValueError(f"max_steps must be in [0, {limit}] (0: the {'episode length' if self.stacking else 'time limit'}), "
+                             f"got {self.max_steps}")
         if not (math.isfinite(self.step_timeout) and self.step_timeout > 0):
             raise ValueError(f"step_timeout must be a number of seconds > 0, got {self.step_timeout}")
         if self.seed < 0:
@@ -72,8 +87,8 @@ class BridgeConfig:
 
 
 DESCRIPTIONS = {
-    "env": f"Maze2D task ({', '.join(MAZE_SPECS)}) or locomotion <robot>-<dataset> ({', '.join(LOCOMOTION_SPECS)}; "
-           f"e.g. hopper-medium)",
+    "env": f"Maze2D task ({', '.join(MAZE_SPECS)}), locomotion <robot>-<dataset> ({', '.join(LOCOMOTION_SPECS)}; "
+           f"e.g. hopper-medium) or block stacking ({', '.join(STACKING_ENVS)})",
     "multi_task": "Multi2D: a random goal cell each episode (default: the maze's fixed goal)",
     "seed": "episode i draws its start and goal from seed + i (the same episodes as rgg eval)",
     "rate": "simulator steps per second; 0 runs as fast as possible",
@@ -84,9 +99,10 @@ DESCRIPTIONS = {
               "(nav_msgs/Path: velocities from the poses' timing)",
     "wait_for_plan": "hold the simulated clock at each episode start until a plan (or an empty one) arrives",
     "plan_timeout": "seconds an episode start waits for a plan before it runs without one",
-    "max_steps": f"locomotion: steps per episode (0: the time limit, {EPISODE_STEPS})",
+    "max_steps": f"locomotion: steps per episode (0: the time limit, {EPISODE_STEPS}); stacking: control steps "
+                 f"(0: the episode, {STACKING_EPISODE_STEPS})",
     "step_timeout": "locomotion: seconds a control step after the first waits for its plan before a zero action is "
-                    "applied",
+                    "applied; stacking: seconds a plan after the first is waited for before the arm holds still",
     "min_subscribers": "start each episode only once odom, goal_pose, episode and /diagnostics each have this many "
                        "matched subscribers (a planner, a recorder; 0: do not wait)",
 }

@@ -151,3 +151,36 @@ def ray_local():
              runtime_env={"env_vars": {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}})
     yield ray
     ray.shutdown()
+
+
+# ---------------------------------------------------------------------- Kuka block stacking
+@pytest.fixture(scope="session")
+def tiny_stacking_data(tmp_path_factory):
+    """Two scripted demonstrations (``kuka-stacking.npz``, about a second to collect)."""
+    from sim_bridge.data.stacking_datasets import generate_stacking_dataset
+
+    path, _ = generate_stacking_dataset(demos=2, seed=0, out=tmp_path_factory.mktemp("stacking-data"), per_chunk=2,
+                                        progress=False)
+    return path
+
+
+@pytest.fixture(scope="session")
+def tiny_stacking_bundle(tiny_stacking_data, tmp_path_factory):
+    """A random-weight kuka-stacking Diffuser bundle (32 knots at stride 4, as the domain plans),
+    its normalizer fitted to the tiny dataset as training fits it."""
+    from rgg_ros.bundle import save_bundle
+    from rgg_ros.diffuser_model import build_diffusion
+    from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
+    from rgg_ros.diffusion.unet import UNetConfig
+    from rgg_ros.domains import domain_for
+    from rgg_ros.model_config import DiffuserConfig
+
+    domain = domain_for("kuka-stacking")
+    arrays, _ = domain.read_dataset(tiny_stacking_data)
+    normalizer = domain.fit_normalizer(None, arrays)
+    cfg = DiffuserConfig(env="kuka-stacking", horizon=128, stride=4, observation_dim=39, action_dim=0,
+                         unet=UNetConfig(dim=8, dim_mults=(1, 2)), diffusion=DiffusionConfig(n_timesteps=8),
+                         normalizer=normalizer.to_dict())
+    torch.manual_seed(0)
+    return save_bundle(tmp_path_factory.mktemp("stacking-bundles") / "tiny-stacking", "diffuser", cfg.to_dict(),
+                       build_diffusion(cfg).state_dict(), training={"command": "test fixture"})

@@ -45,6 +45,7 @@ class StackingDomain(Domain):
     has_goal = False
     closed_loop = True
     default_episodes = REFERENCE_EPISODES
+    plan_steps = PLAN_STEPS       # control steps per plan (the ROS planner seeds plan k of an episode as rgg eval)
 
     def __init__(self, env: str, checks: StackingCheckConfig = StackingCheckConfig()):
         if env not in ENVS:

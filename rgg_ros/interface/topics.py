@@ -97,6 +97,13 @@ PLAN_JOINT_TRAJECTORY = Topic("plan_joint_trajectory", "trajectory_msgs/msg/Join
                               QosSpec(LATCHED_DEPTH, transient_local=True), PLAN_READER)
 # What `rgg demo --env hopper-medium` records: every state and every plan (at most 1,000 of each).
 LOCOMOTION_RECORDED_TOPICS = (JOINT_STATES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_ATTRIBUTION, DIAGNOSTICS, EPISODE)
+# Block stacking: the blocks' poses at every control step (geometry_msgs/PoseArray, block 0 first),
+# published latched beside joint_states and read as joint_states is.
+BLOCK_POSES = Topic("block_poses", "geometry_msgs/msg/PoseArray", QosSpec(ODOM_DEPTH, transient_local=True),
+                    STATE_READER)
+# What `rgg demo --env kuka-stacking` records: every state (384 per episode) and every plan (3).
+STACKING_RECORDED_TOPICS = (OBSERVATION, JOINT_STATES, BLOCK_POSES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_ATTRIBUTION,
+                            PLAN_MARKERS, DIAGNOSTICS, EPISODE)
 # One status per control step of a locomotion episode where something went wrong: no plan in
 # time (a zero action was applied), a plan refused, an action clipped.
 STEP_STATUS_NAME = "sim_bridge_node: step"

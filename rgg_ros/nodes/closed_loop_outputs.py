@@ -1,25 +1,43 @@
-"""What planner_node publishes for a plan of a goal-less (closed-loop, locomotion) domain: the
-planned joints as a JointTrajectory, the planned torso as a Path, both stamped with the state the
-plan was made from. Names and the control step come from the planner's domain."""
+"""What planner_node publishes for a plan of a goal-less (closed-loop) domain, stamped with the
+state the plan was made from. Locomotion: the planned joints as a JointTrajectory, the planned
+torso as a Path. Block stacking: the planned arm joints and attach values as a JointTrajectory,
+the planned end effector (forward kinematics of the planned joints) as a Path. Names and the
+control step come from the planner's domain; ``closed_loop_messages`` picks the builder."""
 from __future__ import annotations
 
+import numpy as np
 from nav_msgs.msg import Path
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from rgg_ros.interface import locomotion_messages as lm
+from rgg_ros.interface import stacking_messages as sm
+
+STACKING_FAMILY = "stacking"
+
+
+def closed_loop_messages(domain):
+    """The message builders of a closed-loop domain (ValueError if it cannot say what they need)."""
+    if domain.family == STACKING_FAMILY:
+        return StackingMessages(domain)
+    return ClosedLoopMessages(domain)
+
+
+def _control_dt(domain) -> float:
+    if domain.control_dt is None:
+        raise ValueError(f"{domain.env}: the domain does not say its control step (control_dt)")
+    return float(domain.control_dt)
 
 
 class ClosedLoopMessages:
-    """Message builders bound to one planner's domain (ValueError if the domain cannot say its
-    joints or its control step)."""
+    """Message builders bound to one locomotion planner's domain (ValueError if the domain cannot
+    say its joints or its control step)."""
 
     def __init__(self, domain):
         layout = domain.layout
-        if domain.control_dt is None:
-            raise ValueError(f"{domain.env}: the domain does not say its control step (control_dt)")
+        self.dt = _control_dt(domain)
         self.observations = tuple(layout.observations)
         self.joints = lm.JointLayout.of(layout.observations, layout.actions)
-        self.dt = float(domain.control_dt)
 
     def trajectory(self, plan, frame_id: str, stamp_ns: int) -> JointTrajectory:
         return lm.plan_joint_trajectory(plan.states, plan.actions, self.joints, self.dt, frame_id, stamp_ns)
@@ -27,5 +45,43 @@ class ClosedLoopMessages:
     def empty_trajectory(self, frame_id: str, stamp_ns: int) -> JointTrajectory:
         return lm.empty_joint_trajectory(self.joints, frame_id, stamp_ns)
 
-    def torso(self, plan, frame_id: str, stamp_ns: int) -> Path:
+    def path(self, plan, frame_id: str, stamp_ns: int) -> Path:
+        """The planned torso in the x-z plane."""
         return lm.torso_path(plan.states, self.observations, self.dt, frame_id, stamp_ns)
+
+    torso = path
+
+    def markers(self, path: Path, values: np.ndarray, available: bool) -> MarkerArray:
+        return lm.torso_markers(path, values, available)
+
+
+class StackingMessages:
+    """Message builders of the Kuka stacking domain. The end-effector path needs forward
+    kinematics: the domain's own (a PyBullet client of the arm alone), used from the planning
+    thread only, where the domain's checks use it too."""
+
+    def __init__(self, domain):
+        self.dt = _control_dt(domain)
+        self.domain = domain
+        names = tuple(domain.layout.observations)
+        if len(names) < sm.N_ARM_JOINTS + sm.N_BLOCKS * sm.BLOCK_FIELDS:
+            raise ValueError(f"{domain.env}: {len(names)} state values, stacking plans need 39")
+
+    def trajectory(self, plan, frame_id: str, stamp_ns: int) -> JointTrajectory:
+        return sm.plan_joint_trajectory(plan.states, plan.stride, self.dt, frame_id, stamp_ns)
+
+    def empty_trajectory(self, frame_id: str, stamp_ns: int) -> JointTrajectory:
+        return sm.empty_joint_trajectory(frame_id, stamp_ns)
+
+    def path(self, plan, frame_id: str, stamp_ns: int) -> Path:
+        """The planned end effector, one pose per knot."""
+        positions, quaternions = end_effector_poses(self.domain, plan.states)
+        return sm.end_effector_path(positions, quaternions, plan.stride * self.dt, frame_id, stamp_ns)
+
+    def markers(self, path: Path, values: np.ndarray, available: bool) -> MarkerArray:
+        return sm.end_effector_markers(path, values, available)
+
+
+def end_effector_poses(domain, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 3) positions and (K, 4) quaternions of the end effector at the planned joints."""
+    return domain.kinematics.end_effector_poses(np.asarray(states, np.float64)[:, :sm.N_ARM_JOINTS])

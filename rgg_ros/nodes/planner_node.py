@@ -5,8 +5,9 @@ service, a planning thread), deactivate and cleanup release them; ``autostart`` 
 active by itself. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``plan`` (latched),
 ``plan_trajectory`` (the plan with its planned velocities), ``plan_attribution``, ``plan_markers``,
 ``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan). A bundle of a goal-less domain
-(locomotion: ``planner.domain.closed_loop``) plans from every state received on ``observation``
-instead and publishes ``plan_joint_trajectory`` and the planned torso on ``plan``.
+(locomotion, block stacking: ``planner.domain.closed_loop``) plans from every state received on
+``observation`` instead and publishes ``plan_joint_trajectory`` and on ``plan`` the planned torso
+(locomotion) or end effector (stacking).
 
 The node only translates: requests go to a PlanningSession on the planning thread (newest goal
 wins a single slot), outcomes come back as messages (``conversions``).
@@ -42,7 +43,7 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.lifecycle_guard import transition_refusal
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
-from rgg_ros.nodes.closed_loop_outputs import ClosedLoopMessages
+from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
 from rgg_ros.nodes.planner_parameters import (PARAMETERS, bundle_planner_defaults, coerce, planner_config, refusal,
                                               runtime_settings)
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
@@ -93,7 +94,7 @@ class PlannerNode(LifecycleNode):
 
             torch.set_num_threads(threads)
         self._states = LatestState()
-        self._closed_loop: ClosedLoopMessages | None = None   # set at configure for a goal-less domain
+        self._closed_loop = None   # message builders, set at configure for a goal-less domain
         self._last_state_stamp: int | None = None             # closed loop: each labelled state is planned once
         self._plan_ids = itertools.count(1)
         self._session: PlanningSession | None = None
@@ -164,7 +165,7 @@ class PlannerNode(LifecycleNode):
                 raise ValueError("; ".join(reasons))
             planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(
                 values["bundle"], values["method"] if "method" in self._given else None), self._given))
-            closed_loop = ClosedLoopMessages(planner.domain) if planner.domain.closed_loop else None
+            closed_loop = closed_loop_messages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
             reason = str(e) if isinstance(e, ValueError) else f"{type(e).__name__}: {e}"
@@ -398,12 +399,12 @@ class PlannerNode(LifecycleNode):
         plan = outcome.plan
         self._joint_trajectory_pub.publish(messages.trajectory(plan, frame, stamp))
         outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)   # what the simulator waited
-        torso = messages.torso(plan, frame, stamp)
-        self._plan_pub.publish(torso)
+        path = messages.path(plan, frame, stamp)   # locomotion: the torso; stacking: the end effector
+        self._plan_pub.publish(path)
         values, available = cv.plan_attribution(plan)
         label = cv.attribution_label(plan.method, session.planner.guidance.attribution, plan.stride, available)
         self._attribution_pub.publish(cv.attribution_to_msg(values, label))
-        self._markers_pub.publish(lm.torso_markers(torso, values, available))
+        self._markers_pub.publish(messages.markers(path, values, available))
         assessment = session.assess(outcome)
         self.get_logger().debug(f"plan {request.plan_id} (observation): {len(plan.states)} knots in "
                                 f"{plan.timings.get('total_ms', 0):.1f} ms; {assessment.message}")

@@ -99,6 +99,7 @@ class PlanningSession:
         # Candidates per plan when the n_samples parameter is 0: the domain's default (Maze2D: 0,
         # the method's own), as rgg eval draws them.
         self.default_samples = planner.domain.planner_defaults().selection.n_samples
+        self.plan_steps = max(1, int(getattr(planner.domain, "plan_steps", 1)))
 
     @property
     def closed_loop(self) -> bool:
@@ -132,7 +133,9 @@ class PlanningSession:
 
     def _plan(self, outcome: PlanOutcome, settings: RuntimeSettings) -> Plan:
         request, b = outcome.request, self.gap_threshold(settings)
-        seed = settings.seed if request.step is None else step_seed(settings.seed, request.step)
+        # rgg eval's seed of the step: a plan per control step (locomotion), or per plan of an
+        # episode of consecutive plans (stacking: ``plan_steps`` control steps each)
+        seed = settings.seed if request.step is None else step_seed(settings.seed, request.step // self.plan_steps)
         result = plan_with_rejection(
             lambda seed: self.planner.plan(request.start, request.goal, seed=seed, n_samples=self.samples(settings)),
             seed, b, settings.max_replans)

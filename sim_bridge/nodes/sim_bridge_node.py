@@ -1,5 +1,6 @@
 """sim_bridge_node: a headless Maze2D simulator on ROS 2 that follows the latest plan (a
-locomotion ``env`` runs in lockstep with the planner instead: ``sim_bridge.nodes.locomotion_bridge``).
+locomotion ``env`` runs in lockstep with the planner instead: ``sim_bridge.nodes.locomotion_bridge``;
+block stacking, ``kuka-stacking``, plan by plan: ``sim_bridge.nodes.stacking_bridge``).
 
 Publishes ``odom`` every simulator step and ``goal_pose`` at each episode start; follows the
 newest plan with Diffuser's waypoint controller (``plan_trajectory`` by default: the plan with
@@ -55,11 +56,16 @@ class SimBridgeNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=DESCRIPTIONS[name], read_only=True))
         # Invalid settings end the node here, with the reason (ValueError from BridgeConfig).
         self.config = BridgeConfig(**{name: self.get_parameter(name).value for name, _ in config_fields()})
-        self.locomotion = None
+        self.locomotion = None   # the lockstep side (locomotion or stacking), where env names one
         if self.config.robot is not None:
             from sim_bridge.nodes.locomotion_bridge import LocomotionBridge
 
             self.locomotion = LocomotionBridge(self, self.config)
+            return
+        if self.config.stacking:
+            from sim_bridge.nodes.stacking_bridge import StackingBridge
+
+            self.locomotion = StackingBridge(self, self.config)
             return
 
         from sim_bridge.envs.maze2d import Maze2DEnv  # MuJoCo: imported once the settings are known good

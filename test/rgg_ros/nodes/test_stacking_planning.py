@@ -1,0 +1,139 @@
+"""planner_node with a kuka-stacking bundle: every labelled state on ``observation`` is planned; the
+plan comes back as a JointTrajectory of the 7 iiwa joints and 4 attach values per knot, a Path of
+the planned end effector (forward kinematics), attribution and a result, to a default-QoS client.
+Bad states (NaN, wrong size, joints outside their limits) get an ERROR result and the node stays up."""
+import threading
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Path
+from std_msgs.msg import Float32MultiArray
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from rgg_ros.harness.ros_waits import wait_for_subscribers
+from rgg_ros.interface import locomotion_messages as lm
+from rgg_ros.interface import stacking_messages as sm
+from rgg_ros.interface import topics as itf
+from rgg_ros.interface.messages import stamp_to_ns, status_values
+
+STACKING_PLANNER_DOMAIN, STACKING_BAD_INPUT_DOMAIN = 151, 152
+DEFAULT_DEPTH = 10
+REPUBLISH_S = 0.2
+TIMEOUT_S = 25.0
+KNOTS, STRIDE, DT = 32, 4, 10 / 240
+
+
+class Collected:
+    def __init__(self, client, msg_type, topic):
+        self.messages, self.changed = [], threading.Condition()
+        client.create_subscription(msg_type, topic, self._on, DEFAULT_DEPTH)
+
+    def _on(self, msg):
+        with self.changed:
+            self.messages.append(msg)
+            self.changed.notify_all()
+
+    def stamped(self, stamp_ns, stamp_of=lambda m: stamp_to_ns(m.header.stamp)):
+        with self.changed:
+            return [m for m in self.messages if stamp_of(m) == stamp_ns]
+
+
+def result_stamp(status: DiagnosticStatus) -> int:
+    return int(status_values(status).get(itf.PlanKeys.START_STAMP, -1))
+
+
+def publish_until(pub, msg, done, timeout_s=TIMEOUT_S) -> bool:
+    for _ in range(int(timeout_s / REPUBLISH_S)):
+        pub.publish(msg)
+        if threading.Event().wait(REPUBLISH_S) or done():
+            return True
+    return done()
+
+
+def first_state(data_path) -> np.ndarray:
+    from rgg_ros.domains import domain_for
+
+    arrays, _ = domain_for("kuka-stacking").read_dataset(data_path)
+    return arrays["observations"][0].astype(np.float64)
+
+
+def test_a_state_gets_a_joint_trajectory_end_effector_path_attribution_and_result(
+        planner_in_process, tiny_stacking_bundle, tiny_stacking_data):
+    from sim_bridge.envs.kuka_kinematics import KukaKinematics
+    from sim_bridge.envs.kuka_stacking import state_names
+
+    state = first_state(tiny_stacking_data)
+    with planner_in_process(STACKING_PLANNER_DOMAIN, bundle=str(tiny_stacking_bundle)) as (ros, node, client):
+        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        paths = Collected(client, Path, itf.PLAN.name)
+        markers = Collected(client, MarkerArray, itf.PLAN_MARKERS.name)
+        attributions = Collected(client, Float32MultiArray, itf.PLAN_ATTRIBUTION.name)
+        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
+        assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
+        stamp = 1_700_000_000_000_000_007
+        msg = lm.observation_msg(state, state_names(), stamp, step=0)
+        assert publish_until(states, msg, lambda: trajectories.stamped(stamp) and paths.stamped(stamp)
+                             and results.stamped(stamp, result_stamp) and markers.messages
+                             and attributions.messages)
+        (trajectory,) = trajectories.stamped(stamp)
+        (path,) = paths.stamped(stamp)
+        values = status_values(results.stamped(stamp, result_stamp)[0])
+        marker = markers.messages[-1].markers[0]
+        attribution = attributions.messages[-1]
+    assert tuple(trajectory.joint_names) == sm.ARM_JOINTS + sm.ATTACH_JOINTS
+    assert tuple(sm.ARM_JOINTS) == tuple(f"lbr_iiwa_joint_{j}" for j in range(1, 8))
+    points = trajectory.points
+    assert len(points) == KNOTS and all(len(p.positions) == 11 for p in points)
+    assert [stamp_to_ns(p.time_from_start) for p in points] == [k * round(STRIDE * DT * 1e9) for k in range(KNOTS)]
+    np.testing.assert_allclose(points[0].positions[:7], state[:7], atol=1e-5)   # knot 0: the state planned from
+    # the path is the end effector at the planned joints, a pose per knot at the knots' times
+    planned = np.array([p.positions[:7] for p in points])
+    kin = KukaKinematics()
+    try:
+        expected, _ = kin.end_effector_poses(planned)
+    finally:
+        kin.close()
+    np.testing.assert_allclose(sm.path_positions(path), expected, atol=1e-6)
+    assert [stamp_to_ns(p.header.stamp) - stamp for p in path.poses] == [
+        k * round(STRIDE * DT * 1e9) for k in range(KNOTS)]
+    assert len(marker.points) == len(marker.colors) == KNOTS
+    assert len(attribution.data) == KNOTS - 1
+    assert values[itf.PlanKeys.RESULT] == "NONE" and values[itf.PlanKeys.SOURCE] == "observation"
+
+
+def test_nan_wrong_size_and_joints_outside_limits_are_refused_and_the_node_stays_up(
+        planner_in_process, tiny_stacking_bundle, tiny_stacking_data):
+    from sim_bridge.envs.kuka_stacking import state_names
+
+    state = first_state(tiny_stacking_data)
+    nan, outside = state.copy(), state.copy()
+    nan[9] = np.nan
+    outside[1] = 3.0          # joint 2's limit is 2.09 rad
+    with planner_in_process(STACKING_BAD_INPUT_DOMAIN, bundle=str(tiny_stacking_bundle)) as (ros, node, client):
+        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        diagnostics = Collected(client, DiagnosticArray, itf.DIAGNOSTICS.name)
+        states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
+        assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
+        names = state_names()
+        cases = ((21, lm.observation_msg(nan, names, 21)), (22, lm.observation_msg(state[:38], names[:38], 22)),
+                 (23, lm.observation_msg(outside, names, 23)), (24, lm.observation_msg(state, names, 24)))
+        for stamp, msg in cases:
+            assert publish_until(states, msg, lambda: trajectories.stamped(stamp)
+                                 and results.stamped(stamp, result_stamp))
+        reasons = {}
+        for stamp, _ in cases[:3]:
+            (trajectory,) = trajectories.stamped(stamp)
+            assert trajectory.points == []       # the simulator learns there is no plan for that state
+            values = status_values(results.stamped(stamp, result_stamp)[0])
+            assert values[itf.PlanKeys.RESULT] == "INVALID_INPUT"
+            reasons[stamp] = values[itf.PlanKeys.REASON]
+        errors = [s.message for m in diagnostics.messages for s in m.status
+                  if s.name == itf.PLAN_STATUS_NAME and itf.level_name(s.level) == "ERROR"]
+        assert len(trajectories.stamped(24)[0].points) == KNOTS     # still planning
+    assert "NaN" in reasons[21]
+    assert "names its values" in reasons[22] or "39 values" in reasons[22]
+    assert "joint_2" in reasons[23] and "outside its limits" in reasons[23]
+    assert len(errors) >= 3 and any("outside its limits" in e for e in errors)

@@ -1,0 +1,126 @@
+"""sim_bridge_node with env kuka-stacking: plan-by-plan execution driven by a test planner over DDS
+(an outside node with default QoS), here the scripted demonstrator's own moves as plans."""
+import json
+import threading
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, String
+from trajectory_msgs.msg import JointTrajectory
+
+from rgg_ros.harness.ros_context import spinning_context
+from rgg_ros.harness.ros_waits import wait_for_subscribers
+from rgg_ros.interface import locomotion_messages as lm
+from rgg_ros.interface import stacking_messages as sm
+from rgg_ros.interface import topics as itf
+from sim_bridge.envs.kuka_stacking import state_names
+from sim_bridge.stacking_lockstep import PLAN_STEPS, control_dt
+
+STACKING_BRIDGE_DOMAIN = 150
+DEFAULT_DEPTH = 10
+STATES_DEPTH = 500
+STRIDE = 4
+TIMEOUT_S = 30.0
+
+
+class Inbox:
+    def __init__(self, node, msg_type, topic, depth=DEFAULT_DEPTH):
+        self.messages, self._cond = [], threading.Condition()
+        node.create_subscription(msg_type, topic, self._on, depth)
+
+    def _on(self, msg):
+        with self._cond:
+            self.messages.append(msg)
+            self._cond.notify_all()
+
+    def wait(self, predicate=lambda msgs: bool(msgs), timeout_s=TIMEOUT_S):
+        with self._cond:
+            assert self._cond.wait_for(lambda: predicate(self.messages), timeout_s), "timed out waiting for messages"
+            return list(self.messages)
+
+
+def follow_statuses(msgs, level=None):
+    return [s for a in msgs for s in a.status if s.name == itf.FOLLOW_STATUS_NAME
+            and (level is None or itf.level_name(s.level) == level)]
+
+
+def test_the_demonstrators_moves_as_plans_build_a_tower_and_bad_plans_are_refused():
+    import rclpy
+    from sim_bridge.data.stacking_datasets import DemoRun, collect_chunk, demo_seed
+    from sim_bridge.nodes.sim_bridge_node import SimBridgeNode
+
+    demo = collect_chunk(DemoRun(demos=1, seed=0, per_chunk=1), 0)["observations"].astype(np.float64)
+    moves = [demo[k * PLAN_STEPS:(k + 1) * PLAN_STEPS + 1:STRIDE] for k in range(3)]   # 33 knots each
+    dt = control_dt()
+    with spinning_context(STACKING_BRIDGE_DOMAIN) as ros:
+        client = ros.add(rclpy.create_node("test_planner", context=ros.context))
+        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name)
+        episodes = Inbox(client, String, itf.EPISODE.name)
+        # default QoS (reliable, volatile), deep enough to keep all of a plan's 128 states
+        joint_states = Inbox(client, JointState, itf.JOINT_STATES.name, depth=STATES_DEPTH)
+        blocks = Inbox(client, PoseArray, itf.BLOCK_POSES.name, depth=STATES_DEPTH)
+        plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, DEFAULT_DEPTH)
+        seen, lock, observations = set(), threading.Lock(), []
+
+        def on_observation(msg):
+            obs = lm.observation_from_msg(msg)
+            with lock:
+                if obs.stamp_ns in seen:   # the bridge repeats a state while it waits
+                    return
+                seen.add(obs.stamp_ns)
+                observations.append(obs)
+                k = len(observations) - 1
+            threading.Thread(target=answer, args=(k, obs), daemon=True).start()
+
+        def answer(k, obs):
+            knots = moves[k].copy()
+            knots[0] = obs.values
+            good = sm.plan_joint_trajectory(knots, STRIDE, dt, "map", obs.stamp_ns)
+            if k == 0:   # malformed plans first: refused one by one, and the bridge keeps waiting
+                nan = sm.plan_joint_trajectory(knots, STRIDE, dt, "map", obs.stamp_ns)
+                nan.points[3].positions = [float("nan")] * 11
+                renamed = sm.plan_joint_trajectory(knots, STRIDE, dt, "map", obs.stamp_ns)
+                renamed.joint_names = [f"joint_{j}" for j in range(11)]
+                for n, bad in enumerate((nan, renamed), start=1):
+                    plans.publish(bad)
+                    diagnostics.wait(lambda m: len(follow_statuses(m, "ERROR")) >= n)
+            plans.publish(good)
+
+        client.create_subscription(Float32MultiArray, itf.OBSERVATION.name, on_observation, DEFAULT_DEPTH)
+        node = SimBridgeNode(context=ros.context, parameter_overrides=[
+            Parameter("env", value="kuka-stacking"), Parameter("episodes", value=1),
+            Parameter("seed", value=demo_seed(0, 0)), Parameter("min_subscribers", value=1)])
+        ros.add(node)
+        assert wait_for_subscribers(plans, timeout_s=TIMEOUT_S)
+        node.start()
+        try:
+            (msg,) = episodes.wait(timeout_s=2 * TIMEOUT_S)
+            record = json.loads(msg.data)
+            states = joint_states.wait(lambda m: len(m) >= 3 * PLAN_STEPS + 1)
+            poses = blocks.wait(lambda m: len(m) >= 3 * PLAN_STEPS + 1)
+            diags = diagnostics.wait(lambda m: len(follow_statuses(m)) >= 5)
+        finally:
+            node.stop()
+    assert record["tower_height"] == 3 and record["normalized_score"] == 100.0 and record["episode_return"] == 3
+    assert record["steps"] == 3 * PLAN_STEPS and record["plans_applied"] == 3 and record["refused_plans"] == 2
+    assert record["held_plans"] == 0 and len(record["goal_order"]) == 4
+    # three observations, at steps 0, 128, 256, labelled with the domain's names
+    assert [o.step for o in observations] == [0, PLAN_STEPS, 2 * PLAN_STEPS]
+    assert all(o.names == state_names() for o in observations)
+    # joint_states: the 7 iiwa joints, every control step (and the start), stamped as the observation
+    assert len(states) == 3 * PLAN_STEPS + 1
+    assert all(tuple(s.name) == sm.ARM_JOINTS and len(s.position) == len(s.velocity) == 7 for s in states)
+    stamps = [lm.stamp_to_ns(s.header.stamp) for s in states]
+    assert [o.stamp_ns for o in observations] == [stamps[0], stamps[PLAN_STEPS], stamps[2 * PLAN_STEPS]]
+    np.testing.assert_allclose(states[0].position, observations[0].values[:7], atol=1e-5)
+    # block_poses with the same stamps; the last shows the tower: three blocks above the lowest
+    assert [lm.stamp_to_ns(p.header.stamp) for p in poses] == stamps
+    positions, quaternions, _ = sm.block_poses_arrays(poses[-1])
+    assert positions.shape == (4, 3) and np.allclose(np.linalg.norm(quaternions, axis=1), 1, atol=1e-4)
+    assert np.ptp(positions[:, 2]) > 0.15
+    errors = [s.message for s in follow_statuses(diags, "ERROR")]
+    assert "NaN" in errors[0] and "joint_names" in errors[1]
+    assert len(follow_statuses(diags, "OK")) == 3 and record["clipped_targets"] == 0
