@@ -41,6 +41,11 @@ def add_arguments(p) -> None:
     p.add_argument("--noise", type=float, default=DEFAULT_NOISE,
                    help=f"Maze2D only: expert action noise std (default {DEFAULT_NOISE})")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--chunk-steps", type=int, default=None,
+                   help="Maze2D / locomotion: collect in independent segments of this many steps (default: one)")
+    from rgg_ros.scale.ray_chunks import add_scale_arguments
+
+    add_scale_arguments(p)   # the segments of --chunk-steps as Ray tasks
     loco = p.add_argument_group("locomotion datasets")
     loco.add_argument("--minari", action="store_true", help="also write a Minari dataset (under --minari-dir)")
     loco.add_argument("--minari-dir", default=None,
@@ -64,13 +69,15 @@ def add_arguments(p) -> None:
 
 
 def generate(env: str, steps: int, seed: int, out: str | Path, noise: float = DEFAULT_NOISE,
-             progress: bool = True) -> tuple[Path, object]:
+             progress: bool = True, chunk_steps: int | None = None, runner=None) -> tuple[Path, object]:
     """Collect and save one Maze2D dataset; returns its .npz path and the collection statistics."""
+    from rgg_ros.cli.data_segments import collect_maze2d_segments
+    from rgg_ros.scale.ray_chunks import ChunkRunner
     from sim_bridge.controllers.expert import ExpertConfig
-    from sim_bridge.data.collect import collect_maze2d
     from sim_bridge.data.dataset_io import save_dataset
 
-    arrays, stats, params = collect_maze2d(env, steps, seed, ExpertConfig(action_noise=noise), progress=progress)
+    arrays, stats, params = collect_maze2d_segments(env, steps, seed, ExpertConfig(action_noise=noise), chunk_steps,
+                                                    runner or ChunkRunner(), progress=progress)
     params["collection"] = {"steps_per_second": round(stats.steps_per_second, 1),
                             "goals_reached": stats.goals_reached, "goals_stuck": stats.goals_stuck,
                             "reach_rate": stats.reach_rate, "states_in_wall": stats.states_in_wall}
@@ -143,8 +150,10 @@ def _default_policies() -> Path:
 
 def _run_maze(args) -> int:
     _refuse_flags(args, args.env, {**_LOCO_FLAGS, **_POLICY_FLAGS})
+    from rgg_ros.cli.data_segments import runner_of
+
     path, stats = generate(args.env, args.steps or DEFAULT_STEPS, args.seed, args.out, args.noise,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, chunk_steps=args.chunk_steps, runner=runner_of(args))
     print(f"wrote {path} ({stats.steps:,} steps, {stats.steps_per_second:,.0f} steps/s)")
     print(f"expert: {stats.goals_reached} goals reached, {stats.goals_stuck} stuck "
           f"(reach rate {100 * stats.reach_rate:.1f}%), {stats.states_in_wall} states inside walls, "
@@ -153,13 +162,15 @@ def _run_maze(args) -> int:
 
 
 def _run_locomotion(args) -> int:
+    from rgg_ros.cli.data_segments import SegmentedRollout, runner_of
     from sim_bridge.data.locomotion_datasets import generate_locomotion_dataset
 
     _refuse_flags(args, args.env, {**_POLICY_FLAGS, "--noise": DEFAULT_NOISE})
     result = generate_locomotion_dataset(
         args.env, steps=args.steps or DEFAULT_STEPS, seed=args.seed, out=args.out,
         policies_dir=args.policies or _default_policies(), sample=not args.deterministic,
-        minari_dir=(args.minari_dir or True) if args.minari else None, progress=not args.no_progress)
+        minari_dir=(args.minari_dir or True) if args.minari else None, progress=not args.no_progress,
+        rollout=SegmentedRollout(args.chunk_steps, runner_of(args)))
     print(result.summary())
     return 0
 
@@ -177,6 +188,9 @@ def _run_stacking(args) -> int:
 
 def run(args) -> int:
     _check_common(args)
+    from rgg_ros.cli.data_segments import check_chunk_steps
+
+    check_chunk_steps(args)
     if args.env != STACKING_TARGET and (args.demos is not None or args.chunk_demos != 50):
         raise ValueError("--demos and --chunk-demos apply to `rgg data kuka-stacking` only")
     if args.env == POLICY_TARGET:

@@ -130,9 +130,10 @@ def _policy_record(policy: MlpPolicy) -> dict:
 
 
 def build_locomotion_dataset(name: str, steps: int, seed: int, policies_dir: str | os.PathLike,
-                             sample: bool = True, progress: bool = True
+                             sample: bool = True, progress: bool = True, rollout=rollout_policy
                              ) -> tuple[dict[str, np.ndarray], dict, dict[str, RolloutStats | dict]]:
-    """The arrays, the generation params and per-part statistics of one locomotion dataset."""
+    """The arrays, the generation params and per-part statistics of one locomotion dataset.
+    ``rollout`` (``rollout_policy``'s signature) may collect a part in segments (``segments``)."""
     env, kind = parse_dataset_name(name)
     params = {"env": env, "kind": kind, "gym_id": locomotion_spec(env).gym_id, "seed": seed,
               "collector_version": LOCOMOTION_COLLECTOR_VERSION, "sampled_actions": bool(sample)}
@@ -151,14 +152,13 @@ def build_locomotion_dataset(name: str, steps: int, seed: int, policies_dir: str
                             int(arrays["terminals"].sum() + arrays["timeouts"].sum())}}
         return arrays, params, stats
     medium = load_role_policy(policies_dir, env, "medium")
-    arrays, medium_stats = rollout_policy(env, medium.act, steps, seed, sample, progress, f"{name}: medium")
+    arrays, medium_stats = rollout(env, medium.act, steps, seed, sample, progress, f"{name}: medium")
     params.update(steps=steps, policy=_policy_record(medium))
     stats: dict = {"medium": medium_stats}
     if kind == "medium-expert":
         best = load_role_policy(policies_dir, env, "best")
         expert_seed = int(np.random.SeedSequence([seed, EXPERT_PART_STREAM]).generate_state(1)[0])
-        expert_arrays, expert_stats = rollout_policy(env, best.act, steps, expert_seed, sample, progress,
-                                                     f"{name}: best")
+        expert_arrays, expert_stats = rollout(env, best.act, steps, expert_seed, sample, progress, f"{name}: best")
         arrays = _concat([arrays, expert_arrays])
         params.update(expert_policy=_policy_record(best), expert_part_seed=expert_seed,
                       expert_part="rollouts of the best policy reached in training (not a D4RL-level expert)")
@@ -169,14 +169,14 @@ def build_locomotion_dataset(name: str, steps: int, seed: int, policies_dir: str
 def generate_locomotion_dataset(name: str, steps: int, seed: int, out: str | os.PathLike,
                                 policies_dir: str | os.PathLike, sample: bool = True,
                                 minari_dir: str | os.PathLike | bool | None = None,
-                                progress: bool = True) -> LocomotionDatasetResult:
+                                progress: bool = True, rollout=rollout_policy) -> LocomotionDatasetResult:
     """Build and save ``<out>/<name>.npz`` (+ .json); with ``minari_dir`` also a Minari dataset
     (``True``: ``$MINARI_DATASETS_PATH``, else ``<out>/minari``)."""
     import time
 
     t0 = time.perf_counter()
     env, _ = parse_dataset_name(name)
-    arrays, params, stats = build_locomotion_dataset(name, steps, seed, policies_dir, sample, progress)
+    arrays, params, stats = build_locomotion_dataset(name, steps, seed, policies_dir, sample, progress, rollout)
     parts = {k: (v.to_json() if isinstance(v, RolloutStats) else v) for k, v in stats.items()}
     params["collection"] = parts
     path = Path(save_dataset(out, name, arrays, params, schema=locomotion_schema(env)))
