@@ -9,6 +9,9 @@ the ROS overhead is visible.
 
 ``rgg bench fuzz``: seeded bad-but-legal inputs against planner_node and sim_bridge_node in their
 own processes (cases, answered, crashes, silent wrong plans, RSS); exits 1 on any failure.
+
+``rgg bench scale``: labels / hour and eval episodes / hour serially, on 1 and on 2 Ray workers
+in one run, with the speed-up and what start-up and serialization cost (rgg_ros/bench/scale_bench.py).
 """
 from __future__ import annotations
 
@@ -34,6 +37,16 @@ def add_arguments(p) -> None:
     nd.add_argument("--warmup", type=int, default=3)
     nd.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the benchmark's own)")
     nd.add_argument("--out", default="out/bench-node", help="folder for the node's log")
+    sc = sub.add_parser("scale", help="labels and eval episodes per hour: serial, 1 and 2 Ray workers")
+    sc.add_argument("--bundle", default="maze2d-large")
+    sc.add_argument("--env", default="maze2d-large")
+    sc.add_argument("--data", help="dataset for the labels' start/goal pairs (default data/<env>.npz)")
+    sc.add_argument("--plans", type=int, default=128)
+    sc.add_argument("--chunk-size", type=int, default=16)
+    sc.add_argument("--episodes", type=int, default=64)
+    sc.add_argument("--batch-size", type=int, default=8, help="episodes per eval chunk")
+    sc.add_argument("--planner", default="diffuser", help="eval method (default diffuser)")
+    sc.add_argument("--out", default="results/scale", help="folder for bench-scale.txt")
     fz = sub.add_parser("fuzz", help="seeded bad-but-legal inputs against planner_node and sim_bridge_node")
     fz.add_argument("--bundle", default="maze2d-large", help="shipped bundle name or bundle folder")
     fz.add_argument("--method", help="default: PlannerConfig's (gap-rank)")
@@ -49,7 +62,27 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    return {"node": run_node, "fuzz": run_fuzz_cmd}.get(args.what, run_plan)(args)
+    return {"node": run_node, "fuzz": run_fuzz_cmd, "scale": run_scale}.get(args.what, run_plan)(args)
+
+
+def run_scale(args) -> int:
+    import shlex
+    import sys
+    from pathlib import Path
+
+    from rgg_ros.bench.scale_bench import bench_scale, format_table
+
+    command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else "rgg bench scale"
+    print(f"{args.env}: label {args.plans} plans in chunks of {args.chunk_size}, eval {args.episodes} episodes of "
+          f"{args.planner} in batches of {args.batch_size}: in this process, then on 1 and 2 Ray workers", flush=True)
+    table = format_table(bench_scale(args.bundle, args.env, args.data, args.plans, args.chunk_size, args.episodes,
+                                     args.batch_size, args.planner, say=lambda t: print(t, flush=True)), command)
+    print(table)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench-scale.txt").write_text(table + "\n")
+    print(f"wrote {out / 'bench-scale.txt'}")
+    return 0
 
 
 def run_fuzz_cmd(args) -> int:
