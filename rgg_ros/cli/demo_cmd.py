@@ -6,7 +6,8 @@ plan, plan_attribution, odom (every 10th message), goal_pose, /diagnostics and e
 The planner serves PlannerConfig's defaults (gap-rank, DDIM in 8 steps: the same Maze2D-Large
 score as the paper's full DDPM at a tenth of the time); --sampler ddpm --n-steps 0 is the paper's.
 A locomotion env (``--env hopper-medium``) runs one episode in lockstep with a plan per control
-step instead (``rgg_ros.cli.locomotion_demo``).
+step instead (``rgg_ros.cli.locomotion_demo``); block stacking (``--env kuka-stacking``) one
+episode of three plans, each executed whole (``rgg_ros.cli.stacking_demo``).
 """
 from __future__ import annotations
 
@@ -32,7 +33,8 @@ def add_arguments(p) -> None:
     p.add_argument("--episodes", type=int, default=None,
                    help=f"episodes (default {DEFAULT_EPISODES}; locomotion: {DEFAULT_LOCOMOTION_EPISODES})")
     p.add_argument("--max-steps", type=int, default=0,
-                   help="locomotion: steps per episode (default 0: the time limit, 1000)")
+                   help="locomotion: steps per episode (default 0: the time limit, 1000); stacking: control "
+                        "steps (default 0: the episode, 384)")
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i, as rgg eval")
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
     p.add_argument("--sampler", default=None, choices=SAMPLERS,
@@ -51,6 +53,10 @@ def run(args) -> int:
     from rgg_ros.harness.closed_loop import ClosedLoopConfig
 
     domain = domain_for(args.env)
+    if domain.family == "stacking":
+        from rgg_ros.cli.stacking_demo import run_stacking_demo
+
+        return run_stacking_demo(args, domain)
     if domain.closed_loop:
         from rgg_ros.cli.locomotion_demo import run_locomotion_demo
 

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -64,6 +65,8 @@ class ClosedLoopConfig:
     planner_params: dict = field(default_factory=dict)   # more planner_node parameters
     closed_loop: bool = False      # locomotion: lockstep, a plan per control step
     max_steps: int = 0             # closed loop: steps per episode (0: the simulator's time limit)
+    topics: tuple | None = None    # what to record (None: the protocol's own list)
+    sim_params: dict = field(default_factory=dict)       # more sim_bridge_node parameters
 
     @property
     def bag_path(self) -> Path:
@@ -78,6 +81,8 @@ class ClosedLoopConfig:
 
     @property
     def recorded_topics(self) -> tuple:
+        if self.topics is not None:
+            return tuple(self.topics)
         return CLOSED_LOOP_RECORDED_TOPICS if self.closed_loop else itf.RECORDED_TOPICS
 
 
@@ -103,7 +108,8 @@ EpisodeCallback = Callable[[dict, "dict | None"], None]   # (episode result, lat
 class LoopMonitor(Node):
     """Collects episode results and the planner's per-plan diagnostics as they arrive."""
 
-    def __init__(self, on_episode: EpisodeCallback, count_states: bool = False, **kwargs):
+    def __init__(self, on_episode: EpisodeCallback, count_states: bool = False, watch_blocks: bool = False,
+                 **kwargs):
         super().__init__("closed_loop_monitor", **kwargs)
         self.episodes: list[dict] = []
         self.states = 0        # joint_states received (closed loop: the control steps so far)
@@ -114,6 +120,8 @@ class LoopMonitor(Node):
         self.create_subscription(DiagnosticArray, itf.DIAGNOSTICS.name, self._diagnostics, qos_profile(itf.DIAGNOSTICS))
         if count_states:
             self.create_subscription(JointState, itf.JOINT_STATES.name, self._state, qos_profile(itf.JOINT_STATES))
+        if watch_blocks:   # stacking: the simulator waits for a reader of every topic of its own
+            self.create_subscription(PoseArray, itf.BLOCK_POSES.name, lambda msg: None, qos_profile(itf.BLOCK_POSES))
 
     def _state(self, msg: JointState) -> None:
         with self._lock:
@@ -148,7 +156,7 @@ def sim_parameters(cfg: ClosedLoopConfig) -> dict:
         # Every topic of the locomotion simulator has the recorder and one more reader (observation:
         # the planner; joint_states, episode, /diagnostics: the monitor).
         return {"env": cfg.env, "episodes": cfg.episodes, "seed": cfg.seed, "max_steps": cfg.max_steps,
-                "wait_for_plan": True, "min_subscribers": 2 if cfg.record else 1}
+                "wait_for_plan": True, "min_subscribers": 2 if cfg.record else 1, **cfg.sim_params}
     return _maze_sim_parameters(cfg)
 
 
@@ -172,7 +180,8 @@ def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
                       out_dir / f"{itf.SIM_BRIDGE_NODE_NAME}.log")
     recorder = None
     with spinning_context(cfg.domain_id) as ros:
-        monitor = ros.add(LoopMonitor(on_episode, count_states=cfg.closed_loop, context=ros.context))
+        monitor = ros.add(LoopMonitor(on_episode, count_states=cfg.closed_loop,
+                                      watch_blocks=itf.BLOCK_POSES in cfg.recorded_topics, context=ros.context))
         if cfg.record:
             if cfg.bag_path.exists():
                 shutil.rmtree(cfg.bag_path)   # rosbags never overwrites; the demo owns out_dir
