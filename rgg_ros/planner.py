@@ -115,7 +115,9 @@ class Planner:
 
     def check_goal(self, goal) -> np.ndarray | None:
         g = self.domain.check_goal(goal)
-        return None if g is None else self._in_range("goal", g)
+        if g is None or GOAL not in self.domain.condition_knots(self.config.knots):
+            return g     # a goal that is not a state (a stacking order) is the domain's to check
+        return self._in_range("goal", g)
 
     def _in_range(self, what: str, state: np.ndarray) -> np.ndarray:
         """Refuse what the model cannot condition on: values far beyond the data's range, which
@@ -158,6 +160,8 @@ class Planner:
             if len(starts) != len(goals):
                 raise PlanningInputError(f"{len(starts)} starts but {len(goals)} goals")
         n = len(starts)
+        if goals is not None and hasattr(self.value_function, "bind_goals"):
+            self.value_function.bind_goals(np.repeat(goals, n_samples, 0))   # J depends on each plan's goal
         cond = self.conditions(np.repeat(starts, n_samples, 0),
                                None if goals is None else np.repeat(goals, n_samples, 0))
         gen = torch.Generator().manual_seed(int(seed))

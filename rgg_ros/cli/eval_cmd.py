@@ -53,7 +53,7 @@ def make_planner(args):
 
     from rgg_ros.domains import domain_for
 
-    bundle = args.bundle or args.env
+    bundle = args.bundle or domain_for(args.env).shipped_model
     expert = args.method == EXPERT
     config = planner_config_from_args(args, method="diffuser" if expert else None,
                                       base=domain_for(args.env).planner_defaults(None if expert else args.method))
@@ -63,9 +63,7 @@ def make_planner(args):
         from rgg_ros.cli.dataset_source import ensure_dataset
 
         data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
-    model = build(bundle, config, gap_bundle=gap, data=data)
-    if model.config.env != args.env:
-        raise ValueError(f"bundle {bundle} was trained for {model.config.env}, not {args.env}")
+    model = build(bundle, config, gap_bundle=gap, data=data, env=args.env)
     if expert:
         return ExpertPlanner(args.env, model.config.horizon, model.config.stride)
     return model

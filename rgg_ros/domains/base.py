@@ -79,6 +79,7 @@ class Domain(ABC):
     default_episodes: int = 200  # the evaluation's episode count when none is given
     max_normalized_input: float = 3.0  # a start farther out (in normalized units) is refused
     control_dt: float | None = None    # simulated seconds between planned knots' steps, where the domain knows it
+    has_task_value: bool = False       # J is computed exactly by ``task_value_function``, not learned
 
     # ------------------------------------------------------------------ inputs and conditioning
     @abstractmethod
@@ -108,6 +109,11 @@ class Domain(ABC):
 
         return PlannerConfig() if method is None else PlannerConfig(method=method)
 
+    def task_value_function(self, normalizer):
+        """A value function J this domain computes exactly from the plan (instead of a learned
+        ``<bundle>-value``), or None. Its ``bind_goals`` takes the goals of the plans to draw."""
+        return None
+
     def gap_config(self):
         """How this domain's restoration gap is read (``rgg_ros.guidance.restoration_gap.GapConfig``)."""
         from rgg_ros.guidance.restoration_gap import GapConfig
@@ -123,6 +129,11 @@ class Domain(ABC):
     def default_dataset(self) -> str:
         """Where the commands keep this environment's offline dataset."""
         return f"data/{self.env}.npz"
+
+    @property
+    def shipped_model(self) -> str:
+        """The name of the shipped Diffuser bundle that plans this environment."""
+        return self.env
 
     @abstractmethod
     def read_dataset(self, path) -> tuple[dict, dict]:

@@ -46,10 +46,11 @@ def run_plan_sequence(planner, sims, tasks: list[EpisodeTask], seed: int, plans_
     for k in range(plans_per_episode):
         if not active or k * plan_steps >= limit:
             break
+        goals = None if tasks[0].goal is None else np.stack([tasks[i].goal for i in active])
         try:
-            plans = planner.plan_batch(np.stack([state[i] for i in active]), seed=plan_seed(seed, k))
+            plans = planner.plan_batch(np.stack([state[i] for i in active]), goals, seed=plan_seed(seed, k))
         except PlanningInputError:
-            plans = _plan_one_by_one(planner, state, active, plan_seed(seed, k), logs)
+            plans = _plan_one_by_one(planner, state, tasks, active, plan_seed(seed, k), logs)
         for i, plan in zip(list(active), plans):
             log = logs[i]
             if plan is None:
@@ -73,11 +74,11 @@ def run_plan_sequence(planner, sims, tasks: list[EpisodeTask], seed: int, plans_
     return logs
 
 
-def _plan_one_by_one(planner, state, active, seed, logs) -> list:
+def _plan_one_by_one(planner, state, tasks, active, seed, logs) -> list:
     plans = []
     for j, i in enumerate(active):
         try:
-            plans.append(planner.plan(state[i], seed=seed + j))
+            plans.append(planner.plan(state[i], tasks[i].goal, seed=seed + j))
         except PlanningInputError as e:
             logs[i].refused = str(e)
             plans.append(None)

@@ -36,6 +36,7 @@ MIN_NORMALIZER_RANGE = 0.2
 # RGG's stacking rows (paper): alpha, beta, lambda; Grad-CAM attribution on the mid block
 RGG_SETTINGS = {"kuka-stacking": (0.02, 1.0, 0.3), "kuka-stacking-conditional": (0.5, 0.01, 0.003)}
 RGG_METHODS = ("rgg", "rgg+")
+CANDIDATES = 8                # plans drawn per call where a criterion chooses among them
 GAP_RESTORATIONS = 5          # the paper's Monte-Carlo restorations for stacking
 LABEL_PLAN_STARTS = (0, PLAN_STEPS, 2 * PLAN_STEPS)   # steps of an episode the evaluation plans from
 
@@ -52,6 +53,8 @@ class StackingDomain(Domain):
             raise ValueError(f"unknown stacking env {env!r}; expected one of {', '.join(ENVS)}")
         self.env = env
         self.conditional = env.endswith("-conditional")
+        # conditional stacking is guided by the goal-order objective J (``stacking_goal``)
+        self.value_guided = self.has_task_value = self.conditional
         self.task = StackingConfig()
         self.checks = checks
         self.layout = StateLayout(observations=state_names())
@@ -90,19 +93,41 @@ class StackingDomain(Domain):
         return s
 
     def condition_knots(self, knots: int) -> dict[str, int]:
-        return {START: 0}
+        return {START: 0}   # the goal order of the conditional task guides (J); it is not inpainted
+
+    def check_goal(self, goal) -> np.ndarray | None:
+        """Conditional: the goal order, bottom block first (a permutation of 0..3)."""
+        if not self.conditional:
+            return super().check_goal(goal)
+        try:
+            g = np.asarray(goal, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError, OverflowError):
+            raise PlanningInputError(f"goal order must be numbers, got {goal!r:.80}", INVALID_INPUT) from None
+        if g.size != N_BLOCKS or not np.all(np.isfinite(g)) or sorted(g.tolist()) != list(range(N_BLOCKS)):
+            raise PlanningInputError(f"goal order must be a permutation of 0..{N_BLOCKS - 1} (bottom block first), "
+                                     f"got {g.tolist()}", INVALID_INPUT)
+        return g
+
+    def task_value_function(self, normalizer):
+        if not self.conditional:
+            return None
+        from rgg_ros.domains.stacking_goal import GoalPairValue
+
+        return GoalPairValue(normalizer, self.task)
 
     def training_defaults(self) -> dict:
         return {"horizon": PLAN_STEPS, "stride": STRIDE, "dim_mults": (1, 2, 4, 8), "n_timesteps": DIFFUSION_STEPS,
                 "batch_size": 32}
 
     def planner_defaults(self, method: str | None = None):
-        from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig
+        from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
 
         alpha, beta, lambda_ = RGG_SETTINGS[self.env]
         guidance = GuidanceConfig(alpha=alpha, beta=beta, lambda_=lambda_, attribution="gradcam")
+        # conditional: J guides every method and picks among candidates (unconditional: the methods' own counts)
+        selection = SelectionConfig(n_samples=CANDIDATES if self.conditional else 0)
         return PlannerConfig(method=method or "diffuser", sampler=SamplerConfig("ddim", DDIM_STEPS),
-                             guidance=guidance)
+                             guidance=guidance, selection=selection)
 
     def gap_config(self):
         from rgg_ros.guidance.restoration_gap import GapConfig
@@ -121,6 +146,10 @@ class StackingDomain(Domain):
     # ------------------------------------------------------------------ data
     def default_dataset(self) -> str:
         return "data/kuka-stacking.npz"   # one dataset serves both tasks (the tower order is recorded)
+
+    @property
+    def shipped_model(self) -> str:
+        return "kuka-stacking"            # one model plans both tasks
 
     def read_dataset(self, path) -> tuple[dict, dict]:
         from sim_bridge.data.dataset_io import load_dataset

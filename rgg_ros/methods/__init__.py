@@ -53,7 +53,10 @@ def available_methods(bundle, served_only: bool = True) -> list[str]:
     # the bundles a method may need beside this one (datasets and research nets are not checked here)
     beside = {GAP_PREDICTOR: gap_bundle_for(bundle), VALUE_FUNCTION: value_bundle_for(bundle)}
     missing = {need for need, found in beside.items() if found is None}
-    value_domain = domain_for(read_config(path)["model"]["env"]).value_guided
+    domain = domain_for(read_config(path)["model"]["env"])
+    value_domain = domain.value_guided
+    if domain.has_task_value:
+        missing.discard(VALUE_FUNCTION)   # the domain computes its own J
     return [name for name, spec in METHODS.items()
             if (spec.served or not served_only) and not spec.needs_on(value_domain) & missing]
 
@@ -86,7 +89,7 @@ def load_diffusion_bundle(name_or_path) -> LoadedDiffusion:
 
 
 def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None,
-                 value_bundle=AUTO_VALUE_BUNDLE):
+                 value_bundle=AUTO_VALUE_BUNDLE, env: str | None = None):
     """A planner for ``bundle`` configured by ``config`` (default: the domain's
     ``planner_defaults()``, ``PlannerConfig()`` for Maze2D).
 
@@ -94,8 +97,10 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     predictor) or a bundle path. With a gap predictor, plans of every method carry its predicted
     gap and attribution. ``value_bundle``: the same for the value function J of a value domain
     (``<bundle>-value``), loaded when the method needs it there. ``data``: the dataset of the
-    methods that need one (default: the domain's). Raises ValueError naming what is missing, or
-    the steps the bundle does not have.
+    methods that need one (default: the domain's). ``env``: plan for this task with a model trained
+    for another on the same dataset (``kuka-stacking-conditional`` with the ``kuka-stacking``
+    model); default the bundle's own. Raises ValueError naming what is missing, or the steps the
+    bundle does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
@@ -114,12 +119,15 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     n_timesteps = model_config.diffusion.n_timesteps
     if config.sampler.steps is not None and not 1 <= config.sampler.steps <= n_timesteps:
         raise ValueError(f"n_steps={config.sampler.steps}: bundle {bundle!s} has {n_timesteps} diffusion steps")
-    domain = domain_for(model_config.env)
+    domain = task_domain(model_config.env, env)
     predictor = gap_id = None
     if gap is not None:
         predictor, gap_id = load_gap_predictor(gap, base)
     value = value_id = None
-    if VALUE_FUNCTION in spec.needs_on(domain.value_guided):
+    task_value = domain.task_value_function(normalizer_from_dict(model_config.normalizer))
+    if task_value is not None and VALUE_FUNCTION in spec.needs_on(domain.value_guided):
+        value, value_id = task_value, f"{model_config.env}:task-objective"
+    elif VALUE_FUNCTION in spec.needs_on(domain.value_guided):
         named = value_bundle_for(bundle) if value_bundle == AUTO_VALUE_BUNDLE else value_bundle
         if named is None:
             raise ValueError(f"method {spec.name!r} on {model_config.env} is value-guided and needs a value function "
@@ -133,6 +141,15 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     selection = spec.build(ctx)
     return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id,
                    value, value_id)
+
+
+def task_domain(model_env: str, env: str | None):
+    """The domain of ``env`` for a model trained for ``model_env``: they must share a dataset."""
+    domain = domain_for(model_env if env is None else env)
+    if env is not None and env != model_env and \
+            Path(domain.default_dataset()) != Path(domain_for(model_env).default_dataset()):
+        raise ValueError(f"a model trained for {model_env} cannot plan {env} (another dataset)")
+    return domain
 
 
 def planner_from(base, config: PlannerConfig, gap_predictor=None, gap_bundle_id: str | None = None,

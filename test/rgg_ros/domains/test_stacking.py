@@ -52,7 +52,7 @@ class ScriptedPlanner:
     def __init__(self, moves):
         self.moves, self.domain = moves, domain_for("kuka-stacking")
 
-    def plan_batch(self, starts, seed=0):
+    def plan_batch(self, starts, goals=None, seed=0):
         from rgg_ros.planner import Plan
 
         plans = []

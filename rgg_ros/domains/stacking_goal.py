@@ -1,0 +1,64 @@
+"""The conditional stacking objective J: the next pair of the goal order, stacked at the plan's end.
+
+The reference guides conditional stacking with a learned, time-conditioned classifier of the 12
+ordered block pairs. The state holds every block's position, so the same question has an exact,
+differentiable answer (a DEVIATION, named in docs/stacking.md): from the plan's first knot (the
+inpainted current state) find the first pair of the goal order that is not yet stacked; J is
+minus the squared distance, at the plan's last knot, between its upper block and the spot one
+block height above its lower block. J = 0 once the whole order stands. It plugs in where a value
+function would (value guidance, and the candidate with the highest J is kept).
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from sim_bridge.envs.kuka_stacking import ATTACH_THRESHOLD, BLOCK_FIELDS, N_BLOCKS, N_JOINTS, StackingConfig
+
+
+class GoalPairValue(torch.nn.Module):
+    """J(tau, t) for a batch of plans whose goal orders were given by ``bind_goals``."""
+
+    def __init__(self, normalizer, task: StackingConfig = StackingConfig()):
+        super().__init__()
+        self.center = torch.as_tensor(normalizer._center, dtype=torch.float32)
+        self.half_range = torch.as_tensor(normalizer._half_range, dtype=torch.float32)
+        self.task = task
+        self.goals: torch.Tensor | None = None
+
+    def bind_goals(self, goals) -> None:
+        """(B, 4) goal orders, bottom first, one per plan of the next batch."""
+        self.goals = torch.as_tensor(np.asarray(goals), dtype=torch.long)
+
+    def blocks(self, states: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, 4, 3) positions and (B, 4) attached values of (B, 39) world states."""
+        b = states[:, N_JOINTS:].reshape(len(states), N_BLOCKS, BLOCK_FIELDS)
+        return b[..., :3], b[..., 7]
+
+    def next_pair(self, start: torch.Tensor, goals: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(lower, upper, done) per row: the first pair of the goal order not stacked at ``start``."""
+        pos, att = self.blocks(start)
+        rows = torch.arange(len(start))
+        stacked = []
+        for i in range(N_BLOCKS - 1):
+            lo, up = goals[:, i], goals[:, i + 1]
+            d = pos[rows, up] - pos[rows, lo]
+            free = (att[rows, up] <= ATTACH_THRESHOLD) & (att[rows, lo] <= ATTACH_THRESHOLD)
+            stacked.append((d[:, :2].norm(dim=-1) < self.task.stack_xy) & (d[:, 2] > self.task.stack_dz) & free)
+        stacked = torch.stack(stacked, dim=1)                       # (B, 3)
+        done = stacked.all(dim=1)
+        first = torch.where(done, torch.zeros_like(done, dtype=torch.long), (~stacked).long().argmax(dim=1))
+        return goals[rows, first], goals[rows, first + 1], done
+
+    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        if self.goals is None or len(self.goals) != len(x):
+            raise ValueError(f"goal orders for {len(x)} plans are needed (bind_goals), got "
+                             f"{None if self.goals is None else len(self.goals)}")
+        world = x * self.half_range + self.center
+        with torch.no_grad():
+            lower, upper, done = self.next_pair(world[:, 0], self.goals)
+        pos, _ = self.blocks(world[:, -1])
+        rows = torch.arange(len(x))
+        target = pos[rows, lower] + torch.tensor([0.0, 0.0, self.task.block_height])
+        cost = ((pos[rows, upper] - target) ** 2).sum(dim=-1)
+        return torch.where(done, torch.zeros_like(cost), -cost)
