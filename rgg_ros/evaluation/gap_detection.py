@@ -124,7 +124,8 @@ def compute_gaps(planner, x: torch.Tensor, cfg: GapConfig, seed: int, progress: 
 def fit_real_manifold(planner, arrays: dict, cfg: QualityConfig, progress: bool = False) -> RealManifold:
     """k-NN hyperspheres of up to cfg.n_real real windows, shaped like the planner's plans."""
     c = planner.config
-    return ranking.fit_real_manifold(arrays, c.knots, c.stride, planner.normalizer, cfg, progress)
+    return ranking.fit_real_manifold(arrays, c.knots, c.stride, planner.normalizer, cfg, progress,
+                                     sampler=planner.domain.training_windows(arrays, c))
 
 
 def quality_scores(manifold: RealManifold, x: torch.Tensor, action_dim: int = 0):

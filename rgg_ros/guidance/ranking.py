@@ -28,9 +28,11 @@ BATCH_GAP_RANKING = "batch-gap"
 
 
 def fit_real_manifold(arrays: dict, knots: int, stride: int, normalizer, cfg: QualityConfig = QualityConfig(),
-                      progress: bool = False) -> RealManifold:
-    """k-NN hyperspheres of up to cfg.n_real real dataset windows shaped like the plans."""
-    sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], knots, stride)
+                      progress: bool = False, sampler=None) -> RealManifold:
+    """k-NN hyperspheres of up to cfg.n_real real dataset windows shaped like the plans (cut by
+    ``sampler``, a domain's training windows; default Maze2D's goal segments)."""
+    if sampler is None:
+        sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], knots, stride)
     real = real_windows(sampler, normalizer, cfg.n_real, cfg.real_seed)
     return RealManifold(window_features(real, cfg.features), cfg, progress)
 

@@ -29,5 +29,7 @@ def build(name: str, ctx: MethodContext) -> Selection:
     if ctx.load_dataset is None:
         raise ValueError(f"method {name!r} needs the dataset at planning time")
     c = ctx.model_config
-    manifold = fit_real_manifold(ctx.load_dataset(), c.knots, c.stride, ctx.normalizer)
+    arrays = ctx.load_dataset()
+    manifold = fit_real_manifold(arrays, c.knots, c.stride, ctx.normalizer,
+                                 sampler=ctx.domain.training_windows(arrays, c))
     return RankingSelection(QualityRanker(manifold, name, c.action_dim))
