@@ -86,7 +86,8 @@ class StackingRecord:
     correct_pairs: int = 0
     steps: int = 0
     plans_applied: int = 0
-    held_plans: int = 0             # plan slots without a plan in time (or an empty plan): the arm held still
+    held_plans: int = 0             # plan slots without a plan in time: the arm held still
+    planner_refused: bool = False   # the planner refused a state (an empty plan): the episode ended there
     clipped_targets: int = 0        # planned joint targets outside the joint limits (clipped)
     refused_plans: int = 0
 

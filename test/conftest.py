@@ -167,20 +167,38 @@ def tiny_stacking_data(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_stacking_bundle(tiny_stacking_data, tmp_path_factory):
     """A random-weight kuka-stacking Diffuser bundle (32 knots at stride 4, as the domain plans),
-    its normalizer fitted to the tiny dataset as training fits it."""
+    its normalizer the tiny dataset's limits widened to the whole task."""
+    return _tiny_stacking_bundle("kuka-stacking", tiny_stacking_data, tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def tiny_conditional_stacking_bundle(tiny_stacking_data, tmp_path_factory):
+    """As ``tiny_stacking_bundle``, for kuka-stacking-conditional."""
+    return _tiny_stacking_bundle("kuka-stacking-conditional", tiny_stacking_data, tmp_path_factory)
+
+
+def _tiny_stacking_bundle(env, data, tmp_path_factory):
     from rgg_ros.bundle import save_bundle
     from rgg_ros.diffuser_model import build_diffusion
     from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
     from rgg_ros.diffusion.unet import UNetConfig
     from rgg_ros.domains import domain_for
+    import numpy as np
+
+    from rgg_ros.diffusion.normalizers import LimitsNormalizer
     from rgg_ros.model_config import DiffuserConfig
 
-    domain = domain_for("kuka-stacking")
-    arrays, _ = domain.read_dataset(tiny_stacking_data)
-    normalizer = domain.fit_normalizer(None, arrays)
-    cfg = DiffuserConfig(env="kuka-stacking", horizon=128, stride=4, observation_dim=39, action_dim=0,
+    domain = domain_for(env)
+    arrays, _ = domain.read_dataset(data)
+    fitted = domain.fit_normalizer(None, arrays).to_dict()
+    # widened to the whole task (two demonstrations do not cover other episodes' blocks): joints
+    # within their limits, blocks anywhere on the table, any orientation, either flag
+    block = ([-1.0, -1.0, 0.0, -1.0, -1.0, -1.0, -1.0, 0.0], [1.0, 1.0, 0.6, 1.0, 1.0, 1.0, 1.0, 1.0])
+    mins, maxs = [-3.05] * 7 + block[0] * 4, [3.05] * 7 + block[1] * 4
+    normalizer = LimitsNormalizer(np.minimum(mins, fitted["mins"]), np.maximum(maxs, fitted["maxs"]))
+    cfg = DiffuserConfig(env=env, horizon=128, stride=4, observation_dim=39, action_dim=0,
                          unet=UNetConfig(dim=8, dim_mults=(1, 2)), diffusion=DiffusionConfig(n_timesteps=8),
                          normalizer=normalizer.to_dict())
     torch.manual_seed(0)
-    return save_bundle(tmp_path_factory.mktemp("stacking-bundles") / "tiny-stacking", "diffuser", cfg.to_dict(),
+    return save_bundle(tmp_path_factory.mktemp("stacking-bundles") / f"tiny-{env}", "diffuser", cfg.to_dict(),
                        build_diffusion(cfg).state_dict(), training={"command": "test fixture"})

@@ -63,7 +63,8 @@ def _episode_printer(episodes: int):
             what = f"tower height {e['tower_height']} of 3"
         say(f"episode {e['episode'] + 1}/{episodes} (seed {e['seed']}): score {e['normalized_score']:.1f} ({what}), "
             f"{e['steps']} steps; {e['plans_applied']} plans executed, {e['held_plans']} held (no plan in time), "
-            f"{e['refused_plans']} refused, {e['clipped_targets']} joint targets clipped")
+            f"{e['refused_plans']} refused, {e['clipped_targets']} joint targets clipped"
+            + ("; ended at a state the planner refused (see plan_result)" if e.get("planner_refused") else ""))
     return on_episode
 
 

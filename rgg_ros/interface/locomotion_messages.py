@@ -36,14 +36,16 @@ from rgg_ros.interface.messages import (MARKER_LINE_WIDTH, MARKER_NAMESPACE, NS_
 NAME_SEPARATOR = ","
 STAMP_LABEL_PREFIX = "stamp_ns="
 STEP_LABEL_PREFIX = "step="
+GOAL_LABEL_PREFIX = "goal="       # a task's goal where the state has none (stacking: the goal order)
 VELOCITY_SUFFIX = "_vel"
 TORQUE_SUFFIX = "_torque"
 ROOT_Z, ROOT_ANGLE, ROOT_VX = "root_z", "root_angle", "root_vx"
 
 
 # ------------------------------------------------------------------ observation
-def observation_msg(values, names, stamp_ns: int, step: int | None = None) -> Float32MultiArray:
-    """A labelled observation: the value names, the stamp of the state, its step (when given)."""
+def observation_msg(values, names, stamp_ns: int, step: int | None = None, goal=None) -> Float32MultiArray:
+    """A labelled observation: the value names, the stamp of the state, its step and the episode's
+    goal (when given: comma-separated numbers, e.g. a stacking goal order)."""
     values = np.asarray(values, dtype=np.float32).reshape(-1)
     names = tuple(names)
     if len(names) != len(values):
@@ -53,6 +55,10 @@ def observation_msg(values, names, stamp_ns: int, step: int | None = None) -> Fl
                       MultiArrayDimension(label=f"{STAMP_LABEL_PREFIX}{int(stamp_ns)}", size=1, stride=1)]
     if step is not None:
         msg.layout.dim.append(MultiArrayDimension(label=f"{STEP_LABEL_PREFIX}{int(step)}", size=1, stride=1))
+    if goal is not None:
+        text = NAME_SEPARATOR.join(str(int(g)) if float(g).is_integer() else repr(float(g))
+                                   for g in np.asarray(goal, dtype=np.float64).reshape(-1))
+        msg.layout.dim.append(MultiArrayDimension(label=f"{GOAL_LABEL_PREFIX}{text}", size=1, stride=1))
     msg.data = values.tolist()
     return msg
 
@@ -63,21 +69,37 @@ class LabelledObservation:
     names: tuple[str, ...] | None   # None: the message names no values
     stamp_ns: int | None            # None: the message carries no stamp
     step: int | None = None         # the control step of its episode, where the message says it
+    goal: np.ndarray | None = None  # the episode's goal, where the message says it (stacking: the goal order)
 
 
 def observation_from_msg(msg) -> LabelledObservation:
     """The values, names and stamp of an observation. A plain Float32MultiArray (no layout, as
     ``ros2 topic pub`` sends one) has neither names nor stamp; a label that is not ours is ignored."""
-    names, stamp, step = None, None, None
+    names, stamp, step, goal = None, None, None, None
     for dim in msg.layout.dim:
         label = str(dim.label)
-        if label.startswith(STAMP_LABEL_PREFIX):
+        if label.startswith(GOAL_LABEL_PREFIX):
+            goal = _label_numbers(label, GOAL_LABEL_PREFIX)
+        elif label.startswith(STAMP_LABEL_PREFIX):
             stamp = _label_integer(label, STAMP_LABEL_PREFIX, "stamp")
         elif label.startswith(STEP_LABEL_PREFIX):
             step = _label_integer(label, STEP_LABEL_PREFIX, "step")
         elif NAME_SEPARATOR in label and names is None:
             names = tuple(n.strip() for n in label.split(NAME_SEPARATOR))
-    return LabelledObservation(np.asarray(msg.data, dtype=np.float64), names, stamp, step)
+    return LabelledObservation(np.asarray(msg.data, dtype=np.float64), names, stamp, step, goal)
+
+
+MAX_GOAL_VALUES = 64
+
+
+def _label_numbers(label: str, prefix: str) -> np.ndarray:
+    parts = label[len(prefix):].split(NAME_SEPARATOR)
+    if len(parts) > MAX_GOAL_VALUES:
+        raise ValueError(f"observation goal label holds {len(parts)} values, more than {MAX_GOAL_VALUES}")
+    try:
+        return np.array([float(p) for p in parts], dtype=np.float64)
+    except ValueError:
+        raise ValueError(f"observation goal label {label[:80]!r} is not {prefix}<number>,<number>,...") from None
 
 
 def _label_integer(label: str, prefix: str, what: str) -> int:

@@ -33,6 +33,8 @@ class ClosedLoopMessages:
     """Message builders bound to one locomotion planner's domain (ValueError if the domain cannot
     say its joints or its control step)."""
 
+    takes_goal = False     # a locomotion state is the whole task
+
     def __init__(self, domain):
         layout = domain.layout
         self.dt = _control_dt(domain)
@@ -61,8 +63,13 @@ class StackingMessages:
     thread only, where the domain's checks use it too."""
 
     def __init__(self, domain):
+        from rgg_ros.domains.base import Domain
+
         self.dt = _control_dt(domain)
         self.domain = domain
+        # The conditional task's goal order (labelled on the observation) goes to the planner where
+        # the domain takes a goal (it checks one); otherwise the plans are drawn without it.
+        self.takes_goal = type(domain).check_goal is not Domain.check_goal
         names = tuple(domain.layout.observations)
         if len(names) < sm.N_ARM_JOINTS + sm.N_BLOCKS * sm.BLOCK_FIELDS:
             raise ValueError(f"{domain.env}: {len(names)} state values, stacking plans need 39")

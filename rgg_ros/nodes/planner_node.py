@@ -289,8 +289,10 @@ class PlannerNode(LifecycleNode):
         worker = self._worker
         if worker is None:
             return
+        # a task goal the state does not hold (the conditional stacking order), where the domain takes one
+        goal = obs.goal if obs.goal is not None and getattr(self._closed_loop, "takes_goal", False) else None
         worker.submit(OBSERVATION_SLOT, PlanRequest(
-            source=OBSERVATION_SLOT, goal=None, goal_frame="", goal_stamp_ns=stamp, received_s=received,
+            source=OBSERVATION_SLOT, goal=goal, goal_frame=frame, goal_stamp_ns=stamp, received_s=received,
             start=obs.values, start_frame=frame, start_stamp_ns=stamp, plan_id=next(self._plan_ids),
             start_names=obs.names, step=obs.step))
 

@@ -183,8 +183,9 @@ class PlanningSession:
         values = {PlanKeys.METHOD: self.method, PlanKeys.BUNDLE: self.bundle,
                   PlanKeys.BUNDLE_HASH: self.planner.bundle_id, PlanKeys.SOURCE: request.source,
                   PlanKeys.PLAN_ID: request.plan_id,
-                  **({PlanKeys.GOAL: _fmt(request.goal)} if request.goal is not None
-                     else {PlanKeys.START_STAMP: request.start_stamp_ns}),
+                  **({PlanKeys.GOAL: _fmt(request.goal)} if request.goal is not None else {}),
+                  **({PlanKeys.START_STAMP: request.start_stamp_ns} if request.goal is None or self.closed_loop
+                     else {}),
                   PlanKeys.GOAL_STAMP: request.goal_stamp_ns, **result_values(outcome.code)}
         if request.start is not None:
             values[PlanKeys.START] = _fmt(request.start)

@@ -2,12 +2,14 @@
 the Kuka iiwa and four blocks in PyBullet (DIRECT, headless), driven plan by plan.
 
 At each plan start (steps 0, 128, 256): publish the state (``observation``, labelled with its
-stamp and step; ``joint_states`` and ``block_poses`` with the same stamp), hold the simulated
+stamp and step, and for kuka-stacking-conditional the episode's goal order, bottom block first;
+``joint_states`` and ``block_poses`` with the same stamp), hold the simulated
 clock until a plan stamped with that stamp arrives on ``plan_joint_trajectory`` (the first plan
 waits up to ``plan_timeout``, later ones ``step_timeout``), then execute the whole plan: 128
 control steps of per-step joint targets and attach values (``stacking_lockstep.plan_actions``),
-publishing ``joint_states`` and ``block_poses`` after every step. No plan in time, or an empty
-plan: the arm holds still for the plan's 128 steps (WARN). A plan that fails the checks is refused
+publishing ``joint_states`` and ``block_poses`` after every step. No plan in time: the arm holds
+still for the plan's 128 steps (WARN); an empty plan (the planner refused the state) ends the
+episode there, as rgg eval does (WARN). A plan that fails the checks is refused
 (ERROR) and the wait goes on; joint targets outside the limits are clipped (WARN). After three
 plans the episode's record goes out on ``episode`` (JSON) and /diagnostics.
 """
@@ -74,6 +76,7 @@ class StackingBridge:
         node.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
         self._record: StackingRecord | None = None
         self._steps_awaited = 0          # control steps the awaited plan is executed for
+        self._goal = None                # conditional: the episode's goal order, labelled on the observation
         self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
         node.get_logger().info(
             f"{config.env} (Kuka iiwa, {N_BLOCKS} blocks, PyBullet), seed {config.seed}, "
@@ -113,7 +116,7 @@ class StackingBridge:
 
     def _decide(self, plan: sm.StackingTrajectory) -> Decision:
         if not plan.positions:
-            return Decision(None, "empty plan (the planner could not plan this state): holding still", "WARN")
+            return Decision(None, "empty plan (the planner could not plan this state): the episode ends here", "WARN")
         actions, clipped = plan_actions(plan, self.dt, self._steps_awaited, self.env.lower, self.env.upper)
         if clipped:
             if self._record is not None:
@@ -147,7 +150,7 @@ class StackingBridge:
         positions = [state[block_slice(b, "pos")] for b in range(N_BLOCKS)]
         quaternions = [state[block_slice(b, "quat")] for b in range(N_BLOCKS)]
         self._blocks_pub.publish(sm.block_poses_msg(positions, quaternions, self.config.frame_id, stamp))
-        msg = lm.observation_msg(state, self.names, stamp, step)
+        msg = lm.observation_msg(state, self.names, stamp, step, goal=self._goal)
         if with_observation:
             self._observation_pub.publish(msg)
         return stamp, msg
@@ -159,6 +162,7 @@ class StackingBridge:
             return None
         episode = StackingEpisode(self.stepper, cfg.env, index, cfg.seed + index, cfg.episode_steps)
         self._record = episode.record
+        self._goal = episode.record.goal_order if episode.conditional else None
         self.node.get_logger().info(f"episode {index} (seed {cfg.seed + index}): goal order "
                                     f"{episode.record.goal_order} (bottom first)")
         plans = 0
@@ -172,11 +176,13 @@ class StackingBridge:
             if self._stop.is_set() or self._reset.is_set():
                 self._mailbox.give_up()
                 return None
-            if decision is None or decision.action is None:
+            if decision is not None and decision.action is None:
+                # the planner cannot plan this state: the episode ends here, as in rgg eval
+                episode.record.planner_refused = True
+                break
+            if decision is None:
                 episode.record.held_plans += 1
-                if decision is None:
-                    self._report_step(episode.t, stamp, f"no plan within {timeout:g} s: holding still for "
-                                                        f"{steps} steps")
+                self._report_step(episode.t, stamp, f"no plan within {timeout:g} s: holding still for {steps} steps")
                 actions = hold_actions(episode.state, steps)
             else:
                 episode.record.plans_applied += 1
@@ -190,7 +196,8 @@ class StackingBridge:
                     self._publish_state(state, episode.t, with_observation=False)
                 if (i + 1) % ACK_EVERY_STEPS == 0:
                     self._wait_acked()
-        self._publish_state(episode.state, episode.t, with_observation=False)   # where the episode ended
+        if not episode.record.planner_refused:   # (a refused state went out already)
+            self._publish_state(episode.state, episode.t, with_observation=False)   # where the episode ended
         self._wait_acked()
         return episode.result()
 
@@ -229,11 +236,12 @@ class StackingBridge:
     def _report_episode(self, record: StackingRecord) -> None:
         result = record.to_dict()
         self._episode_pub.publish(String(data=json.dumps(result)))
-        level = "OK" if record.held_plans == 0 and record.refused_plans == 0 else "WARN"
+        level = "OK" if not (record.held_plans or record.refused_plans or record.planner_refused) else "WARN"
         what = (f"{record.correct_pairs} correct pairs of the goal order {record.goal_order}"
                 if record.env.endswith("-conditional") else f"tower height {record.tower_height}")
         message = (f"episode {record.episode}: score {record.normalized_score:.1f} ({what}), {record.steps} steps, "
-                   f"{record.plans_applied} plans executed, {record.held_plans} held")
+                   f"{record.plans_applied} plans executed, {record.held_plans} held"
+                   + (", ended at a state the planner refused" if record.planner_refused else ""))
         self._diagnostics.publish(diagnostics_msg(itf.EPISODE_STATUS_NAME, record.env, level, message, result,
                                                   self._now_ns()))
         self.node.get_logger().info(f"episode {record.episode} done: {json.dumps(result)}")

@@ -137,3 +137,25 @@ def test_nan_wrong_size_and_joints_outside_limits_are_refused_and_the_node_stays
     assert "names its values" in reasons[22] or "39 values" in reasons[22]
     assert "joint_2" in reasons[23] and "outside its limits" in reasons[23]
     assert len(errors) >= 3 and any("outside its limits" in e for e in errors)
+
+
+def test_the_conditional_tasks_goal_order_reaches_a_planner_that_takes_it(
+        planner_in_process, tiny_conditional_stacking_bundle, tiny_stacking_data):
+    from rgg_ros.domains import domain_for
+    from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
+    from sim_bridge.envs.kuka_stacking import state_names
+
+    state = first_state(tiny_stacking_data)
+    takes_goal = closed_loop_messages(domain_for("kuka-stacking-conditional")).takes_goal
+    with planner_in_process(STACKING_BAD_INPUT_DOMAIN + 1, bundle=str(tiny_conditional_stacking_bundle)) as (
+            ros, node, client):
+        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
+        assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
+        msg = lm.observation_msg(state, state_names(), 31, step=0, goal=[2, 0, 3, 1])
+        assert publish_until(states, msg, lambda: trajectories.stamped(31) and results.stamped(31, result_stamp))
+        values = status_values(results.stamped(31, result_stamp)[0])
+        assert values[itf.PlanKeys.RESULT] == "NONE" and len(trajectories.stamped(31)[0].points) == KNOTS
+    # the goal order goes to a domain that checks goals; one that takes none plans without it
+    assert (values.get(itf.PlanKeys.GOAL) == "[2.0000, 0.0000, 3.0000, 1.0000]") == takes_goal

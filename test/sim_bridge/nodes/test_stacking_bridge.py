@@ -124,3 +124,40 @@ def test_the_demonstrators_moves_as_plans_build_a_tower_and_bad_plans_are_refuse
     errors = [s.message for s in follow_statuses(diags, "ERROR")]
     assert "NaN" in errors[0] and "joint_names" in errors[1]
     assert len(follow_statuses(diags, "OK")) == 3 and record["clipped_targets"] == 0
+
+
+def test_the_conditional_task_labels_its_goal_order_and_an_empty_plan_ends_the_episode():
+    import rclpy
+    from sim_bridge.nodes.sim_bridge_node import SimBridgeNode
+
+    with spinning_context(STACKING_BRIDGE_DOMAIN + 1) as ros:
+        client = ros.add(rclpy.create_node("test_planner", context=ros.context))
+        episodes = Inbox(client, String, itf.EPISODE.name)
+        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name)
+        Inbox(client, JointState, itf.JOINT_STATES.name)   # the bridge starts once every topic has a reader
+        Inbox(client, PoseArray, itf.BLOCK_POSES.name)
+        plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, DEFAULT_DEPTH)
+        observations = []
+
+        def on_observation(msg):
+            obs = lm.observation_from_msg(msg)
+            observations.append(obs)
+            plans.publish(sm.empty_joint_trajectory("map", obs.stamp_ns))   # "I cannot plan this state"
+
+        client.create_subscription(Float32MultiArray, itf.OBSERVATION.name, on_observation, DEFAULT_DEPTH)
+        node = SimBridgeNode(context=ros.context, parameter_overrides=[
+            Parameter("env", value="kuka-stacking-conditional"), Parameter("episodes", value=1),
+            Parameter("min_subscribers", value=1)])
+        ros.add(node)
+        assert wait_for_subscribers(plans, timeout_s=TIMEOUT_S)
+        node.start()
+        try:
+            (msg,) = episodes.wait()
+            diags = diagnostics.wait(lambda m: follow_statuses(m, "WARN"))
+        finally:
+            node.stop()
+    record = json.loads(msg.data)
+    assert record["planner_refused"] and record["steps"] == 0 and record["plans_applied"] == 0
+    assert sorted(record["goal_order"]) == [0, 1, 2, 3]
+    assert observations[0].goal.tolist() == record["goal_order"] and observations[0].step == 0
+    assert "episode ends here" in follow_statuses(diags, "WARN")[0].message
