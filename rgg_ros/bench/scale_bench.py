@@ -26,6 +26,7 @@ class ScaleRow:
     worker_start_s: float = 0.0    # w fresh worker processes importing torch and the planner
     label_s: float = 0.0
     eval_s: float = 0.0
+    busy_cores: float = float("nan")   # the machine's busy cores over the row (every process, ours or not)
     extra: dict = field(default_factory=dict)
 
 
@@ -42,6 +43,16 @@ class ScaleBench:
     chunk_pickle_ms: float         # pickling + unpickling it
     task_overhead_ms: float        # one empty Ray task, round trip (2 workers)
     load_average: tuple
+
+
+def _cpu_ticks() -> tuple[int, int] | None:
+    """(busy, total) jiffies of all cores from /proc/stat (Linux), None elsewhere."""
+    try:
+        values = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    idle = values[3] + (values[4] if len(values) > 4 else 0)
+    return sum(values) - idle, sum(values)
 
 
 def _time(fn) -> float:
@@ -111,11 +122,15 @@ def bench_scale(bundle: str, env: str, data: str | None, plans: int, chunk_size:
             t0 = time.perf_counter()
             ChunkRunner(ScaleConfig(workers=w), setup=_none).map(_import_probe, range(w), progress=False)
             row.worker_start_s = time.perf_counter() - t0
+        ticks = _cpu_ticks()
         try:
             say(f"  {row.mode}: label {plans} plans ...")
             row.label_s = _time(lambda: main([*label_argv, *scale, "--out", str(tmp / f"labels-{w}")]))
             say(f"  {row.mode}: eval {episodes} episodes ...")
             row.eval_s = _time(lambda: main([*eval_argv, *scale, "--out", str(tmp / f"eval-{w}.json")]))
+            after = _cpu_ticks()
+            if ticks and after and after[1] > ticks[1]:
+                row.busy_cores = (os.cpu_count() or 1) * (after[0] - ticks[0]) / (after[1] - ticks[1])
             if w == max(workers):
                 runner = ChunkRunner(ScaleConfig(workers=w), setup=_none)
                 runner.map(_noop, range(20), progress=False)    # warm
@@ -156,6 +171,7 @@ def format_table(b: ScaleBench, command: str) -> str:
     lines.append(row("eval command wall s", [r.eval_s for r in b.rows], ".1f", ratio=False))
     lines.append(row("Ray start s", [r.ray_start_s for r in b.rows], ".1f", ratio=False))
     lines.append(row("worker processes start s", [r.worker_start_s for r in b.rows], ".1f", ratio=False))
+    lines.append(row("busy cores (all processes)", [r.busy_cores for r in b.rows], ".2f", ratio=False))
     ideal = serial.label_s / 2
     lines += [
         "",
@@ -168,5 +184,7 @@ def format_table(b: ScaleBench, command: str) -> str:
         f"processes have imported torch and the planner (paid once per command; joining a running cluster with "
         f"--ray-address skips the first)" if two else "",
         f"  ideal 2-worker label time {ideal:.1f} s against {two.label_s:.1f} s measured" if two else "",
+        f"  busy cores: {os.cpu_count()} would be every core working; a row whose workers find a core taken by "
+        f"another process (load average above) cannot reach 2x" if two else "",
     ]
     return "\n".join(x for x in lines if x is not None)
