@@ -51,3 +51,30 @@ def test_two_workers_give_the_serial_results_and_a_killed_worker_is_rerun(tmp_pa
     assert sorted(written) == [0, 1, 2, 3, 4]          # every chunk delivered exactly once
     assert os.path.exists(os.path.join(marker_dir, "attempt-2"))   # the kill really happened
     assert ChunkRunner().map(_square, range(5), context={"offset": 1}, progress=False) == out
+
+
+def test_ray_is_imported_inside_functions_only():
+    """Commands without --workers / --ray-address never import Ray: no module imports it at load time."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3]
+    found = []
+    for f in sorted((root / "rgg_ros").rglob("*.py")) + sorted((root / "sim_bridge").rglob("*.py")):
+        for node in ast.parse(f.read_text()).body:   # module level only
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            if any(n == "ray" or n.startswith("ray.") for n in names):
+                found.append(str(f.relative_to(root)))
+    assert found == []
+
+
+def test_the_bench_table_puts_1_and_2_workers_side_by_side():
+    from rgg_ros.bench.scale_bench import ScaleBench, ScaleRow, format_table
+
+    rows = [ScaleRow("serial (no Ray)", 0, label_s=10, eval_s=4), ScaleRow("1 worker", 1, 4.0, 2.0, 10, 4),
+            ScaleRow("2 workers", 2, 4.0, 3.0, 5, 2)]
+    text = format_table(ScaleBench(100, 10, 40, 5, rows, 0.3, 1.0, 2000, 0.1, 1.2, (1.0, 1.0, 1.0)), "rgg bench scale")
+    assert text.startswith("$ rgg bench scale")
+    line = next(x for x in text.splitlines() if x.startswith("labels / hour (100 plans)"))
+    assert line.split()[-2:] == ["2.00x", "2.00x"] and "36,000" in line and "72,000" in line
