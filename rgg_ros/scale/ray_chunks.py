@@ -57,6 +57,11 @@ def add_scale_arguments(p) -> None:
                    help="run the chunks on an existing Ray cluster (e.g. HEAD:6379, or auto)")
 
 
+# the flags (argparse names) that hold a file or folder
+PATH_FLAGS = frozenset({"bundle", "data", "out", "from_plans", "save_plans", "gap_bundle", "guide_gap_bundle",
+                        "value_bundle", "policies", "labels"})
+
+
 def worker_spec(args, **overrides):
     """A copy of a command's parsed arguments for its workers: ``overrides`` (e.g. the dataset the
     driver resolved) applied, and every path that exists here made absolute, so a worker resolves
@@ -67,8 +72,8 @@ def worker_spec(args, **overrides):
     for k, v in vars(spec).items():
         if k.startswith("_"):
             setattr(spec, k, None)   # the parser's own callables stay on the driver
-        elif isinstance(v, (str, os.PathLike)) and k not in ("ray_address",) and os.path.exists(v):
-            setattr(spec, k, os.path.abspath(v))
+        elif k in PATH_FLAGS and isinstance(v, (str, os.PathLike)) and os.path.exists(v):
+            setattr(spec, k, os.path.abspath(v))   # a bundle may also be a shipped name: kept as it is
     return spec
 
 

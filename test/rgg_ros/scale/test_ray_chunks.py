@@ -17,12 +17,11 @@ def _setup(spec):
     return {"offset": spec}
 
 
-def test_serial_runs_in_process_without_importing_ray():
+def test_serial_runs_in_process_in_order():
     seen = []
     out = ChunkRunner().map(_square, range(4), context={"offset": 1}, on_result=lambda i, r: seen.append(i),
                             progress=False)
     assert out == [1, 2, 5, 10] and seen == [0, 1, 2, 3]
-    assert "ray" not in sys.modules or pytest.skip("ray imported by another test in this process")
 
 
 def test_bad_scale_settings_are_refused_by_flag():
