@@ -8,7 +8,7 @@ score is the reward (tower height gained, or correct pairs of the goal order) ov
 
 CPU deviations from the reference model (dim 128, T 1000, every step planned): a temporal stride
 of 4 (32 knots cover the 128 steps; the controller interpolates the joints between knots), width
-32 and T 64, sampled with 8 DDIM steps. ``training_defaults`` and ``planner_defaults`` carry them;
+64 at three levels and T 64, sampled with 8 DDIM steps. ``training_defaults`` and ``planner_defaults`` carry them;
 docs/stacking.md gives what each costs and buys.
 """
 from __future__ import annotations
@@ -28,6 +28,12 @@ PLAN_STEPS = 128              # control steps one plan covers (Diffuser's stacki
 REFERENCE_EPISODES = 100
 # CPU deviations (see the module docstring)
 STRIDE = 4
+# The first U-Net level must be wider than the 39-dim state: at width 32 every path through the
+# network narrows the state to 32 channels, and a model trained 5,000 steps could not even copy a
+# nearly clean plan (x0 error on block positions 0.16 at t = 1); 64 channels at three levels
+# cost about what 32 at four did
+UNET_DIM = 64
+UNET_MULTS = (1, 2, 4)
 DIFFUSION_STEPS = 64
 DDIM_STEPS = 8
 # A quaternion component the data barely moves (a lying block's x/y tilt) is not stretched to
@@ -116,8 +122,8 @@ class StackingDomain(Domain):
         return GoalPairValue(normalizer, self.task)
 
     def training_defaults(self) -> dict:
-        return {"horizon": PLAN_STEPS, "stride": STRIDE, "dim_mults": (1, 2, 4, 8), "n_timesteps": DIFFUSION_STEPS,
-                "batch_size": 32}
+        return {"horizon": PLAN_STEPS, "stride": STRIDE, "dim": UNET_DIM, "dim_mults": UNET_MULTS,
+                "n_timesteps": DIFFUSION_STEPS, "batch_size": 32}
 
     def planner_defaults(self, method: str | None = None):
         from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
