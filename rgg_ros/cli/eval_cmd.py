@@ -8,6 +8,9 @@ Locomotion (hopper-medium, ...): closed loop, receding horizon: plan at every co
 the current state, execute the first planned action, up to 1,000 steps or a fall; 15 episodes
 (seeds 0-14) by default. Reports the D4RL-normalized score +- SE, the fall rate and the dynamic
 error of the plans (their first planned next state against the simulator's).
+
+Episodes run in chunks of --batch-size (closed loop: in lockstep); --workers N / --ray-address
+run the chunks as Ray tasks with the same results (docs/scale-out.md).
 """
 from __future__ import annotations
 

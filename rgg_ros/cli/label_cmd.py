@@ -3,6 +3,8 @@
 Chunks are written atomically into --out; re-running the same command skips finished chunks, so
 a killed run loses at most one chunk. --guide-gap-bundle G --guide-alpha A labels the plans that
 RGG guidance with predictor G produces (a named deviation: data from where the guidance goes).
+--workers N / --ray-address compute the chunks as Ray tasks; this process writes them, the same
+files as a serial run (docs/scale-out.md).
 """
 from __future__ import annotations
 
