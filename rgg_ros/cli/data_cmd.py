@@ -178,9 +178,13 @@ def _run_locomotion(args) -> int:
 def _run_stacking(args) -> int:
     from sim_bridge.data.stacking_datasets import generate_stacking_dataset
 
-    _refuse_flags(args, args.env, {**_LOCO_FLAGS, **_POLICY_FLAGS, "--noise": DEFAULT_NOISE, "--steps": None})
+    _refuse_flags(args, args.env, {**_LOCO_FLAGS, **_POLICY_FLAGS, "--noise": DEFAULT_NOISE, "--steps": None,
+                                   "--chunk-steps": None})
+    from rgg_ros.cli.data_segments import runner_of, stacking_chunk_mapper
+
     path, summary = generate_stacking_dataset(args.demos or DEFAULT_DEMOS, args.seed, args.out,
-                                              per_chunk=args.chunk_demos, progress=not args.no_progress)
+                                              per_chunk=args.chunk_demos, progress=not args.no_progress,
+                                              map_chunks=stacking_chunk_mapper(runner_of(args), not args.no_progress))
     print(f"wrote {path} ({summary['demos']:,} demonstrations, {summary['steps']:,} steps; "
           f"{summary['full_towers']:,} full towers, mean final height {summary['mean_final_height']:.2f})")
     return 0 if summary["full_towers"] > 0 else 1

@@ -80,3 +80,23 @@ class SegmentedRollout:
 def check_chunk_steps(args) -> None:
     if args.chunk_steps is not None and (args.chunk_steps < 1 or not math.isfinite(args.chunk_steps)):
         raise ValueError(f"--chunk-steps must be >= 1, got {args.chunk_steps}")
+
+
+def _stacking_chunk(_ctx, job):
+    from sim_bridge.data.stacking_datasets import collect_chunk
+
+    run, index = job
+    return collect_chunk(run, index)
+
+
+def stacking_chunk_mapper(runner, progress: bool = True):
+    """``generate_stacking_dataset``'s ``map_chunks`` on ``runner``'s workers (None when serial:
+    the collector then keeps one simulator for every chunk)."""
+    if runner.serial:
+        return None
+
+    def map_chunks(run, indices, on_chunk):
+        runner.map(_stacking_chunk, [(run, i) for i in indices], desc="collect kuka-stacking",
+                   on_result=lambda k, arrays: on_chunk(indices[k], arrays), progress=progress)
+
+    return map_chunks

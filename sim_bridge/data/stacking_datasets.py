@@ -25,7 +25,7 @@ from sim_bridge.controllers.stacking_script import HOME, ScriptConfig, StackingS
 from sim_bridge.data.dataset_io import save_dataset
 from sim_bridge.envs.kuka_stacking import N_BLOCKS, N_JOINTS, STATE_DIM, KukaStackingEnv, StackingConfig
 
-COLLECTOR_VERSION = 1
+COLLECTOR_VERSION = 2   # 2: a fresh simulator per chunk (1 shared one across chunks: not reproducible per chunk)
 DATASET_NAME = "kuka-stacking"
 ACTION_DIM = N_JOINTS + N_BLOCKS   # joint position targets, then attach values
 SCHEMA = {
@@ -81,19 +81,18 @@ def record_demo(env: KukaStackingEnv, script: StackingScript, seed: int) -> dict
             "infos/goal_order": np.repeat(order[None].astype(np.float32), n, 0)}
 
 
-def collect_chunk(run: DemoRun, index: int, env: KukaStackingEnv | None = None,
-                  script: StackingScript | None = None) -> dict[str, np.ndarray]:
-    """Chunk ``index`` of ``run``: its demonstrations concatenated (depends on seed and index only)."""
-    own = env is None
-    env = env or KukaStackingEnv(StackingConfig())
-    script = script or StackingScript(ScriptConfig())
+def collect_chunk(run: DemoRun, index: int) -> dict[str, np.ndarray]:
+    """Chunk ``index`` of ``run``: its demonstrations concatenated. Each chunk gets a fresh simulator:
+    PyBullet carries solver state from one episode to the next, so a simulator shared with earlier
+    chunks would make a chunk depend on which chunks the same process ran before it."""
+    env, script = KukaStackingEnv(StackingConfig()), StackingScript(ScriptConfig())
     try:
         first = index * run.per_chunk
         parts = [record_demo(env, script, demo_seed(run.seed, j))
                  for j in range(first, min(first + run.per_chunk, run.demos))]
     finally:
-        if own:
-            env.close()
+        env.close()
+        script.kin.close()
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
@@ -131,8 +130,12 @@ def read_chunk(path: Path) -> dict[str, np.ndarray]:
 
 
 def generate_stacking_dataset(demos: int, seed: int, out: str | os.PathLike, per_chunk: int = 50,
-                              progress: bool = True, name: str = DATASET_NAME) -> tuple[Path, dict]:
-    """Collect (or resume) ``demos`` demonstrations and write ``<out>/<name>.npz``; (path, summary)."""
+                              progress: bool = True, name: str = DATASET_NAME,
+                              map_chunks=None) -> tuple[Path, dict]:
+    """Collect (or resume) ``demos`` demonstrations and write ``<out>/<name>.npz``; (path, summary).
+
+    ``map_chunks(run, indices, on_chunk)``, where given, computes the missing chunks elsewhere (Ray
+    workers) and calls ``on_chunk(index, arrays)`` for each as it arrives; only this process writes."""
     if demos < 1:
         raise ValueError(f"demos must be >= 1, got {demos}")
     if per_chunk < 1:
@@ -146,14 +149,13 @@ def generate_stacking_dataset(demos: int, seed: int, out: str | os.PathLike, per
         raise ValueError(f"{folder} holds chunks of another run ({run_file.read_text().strip()}); "
                          f"move it away or use the same --seed and chunk size")
     run_file.write_text(json.dumps(want))
-    env, script = KukaStackingEnv(StackingConfig()), StackingScript(ScriptConfig())
     t0 = time.perf_counter()
     todo = [i for i in range(run.chunks()) if chunk_demos(folder, i) < run.demos_in(i)]
-    try:
+    if map_chunks is not None:
+        map_chunks(run, todo, lambda i, arrays: write_chunk(folder, i, arrays))
+    else:
         for i in tqdm(todo, desc=f"collect {name}", unit="chunk", disable=not progress):
-            write_chunk(folder, i, collect_chunk(run, i, env, script))
-    finally:
-        env.close()
+            write_chunk(folder, i, collect_chunk(run, i))
     seconds = time.perf_counter() - t0
     # a chunk finished by a larger earlier run holds more demonstrations than this run takes
     per_demo = ScriptConfig().move_steps * (N_BLOCKS - 1)

@@ -41,3 +41,11 @@ def test_locomotion_segments_on_two_workers(tmp_path, ray_local):
     for s in (serial, ray):
         s["params"]["collection"]["medium"].pop("steps_per_second")
     assert ray["params"] == serial["params"]
+
+
+def test_stacking_chunks_on_two_workers_give_the_serial_dataset(tmp_path, ray_local):
+    base = ["data", "kuka-stacking", "--demos", "3", "--chunk-demos", "1", "--no-progress"]
+    assert main([*base, "--out", str(tmp_path / "serial")]) == 0
+    assert main([*base, "--workers", "2", "--out", str(tmp_path / "ray")]) == 0
+    serial, ray = (sidecar(tmp_path / n, "kuka-stacking") for n in ("serial", "ray"))
+    assert ray["content_sha256"] == serial["content_sha256"] and serial["shapes"]["observations"] == [3 * 384, 39]
