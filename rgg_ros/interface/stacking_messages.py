@@ -14,8 +14,6 @@ Readers accept rclpy messages and the ones rosbags deserializes (same field name
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Path
@@ -23,6 +21,7 @@ from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from rgg_ros.interface.locomotion_messages import TrajectoryArrays, joint_trajectory_arrays
 from rgg_ros.interface.messages import (MARKER_NAMESPACE, NS_PER_S, attribution_colors, header, stamp_to_ns)
 
 N_ARM_JOINTS = 7
@@ -113,17 +112,7 @@ def end_effector_markers(path: Path, values: np.ndarray, available: bool) -> Mar
     return MarkerArray(markers=[marker])
 
 
-@dataclass(frozen=True)
-class StackingTrajectory:
-    joint_names: tuple[str, ...]
-    stamp_ns: int
-    times_ns: np.ndarray            # (N,) time_from_start
-    positions: list                 # per point, as received (lengths unchecked)
-
-
-def stacking_trajectory_arrays(msg) -> StackingTrajectory:
-    """A JointTrajectory's fields as python lists: the caller checks their lengths and values."""
-    pts = msg.points
-    return StackingTrajectory(tuple(msg.joint_names), stamp_to_ns(msg.header.stamp),
-                              np.array([stamp_to_ns(p.time_from_start) for p in pts], dtype=np.int64),
-                              [list(p.positions) for p in pts])
+# A plan is read back as any JointTrajectory is (its velocities and efforts come back empty):
+# positions are the 7 joint targets, then the 4 attach values, per point.
+StackingTrajectory = TrajectoryArrays
+stacking_trajectory_arrays = joint_trajectory_arrays
