@@ -202,3 +202,45 @@ def _tiny_stacking_bundle(env, data, tmp_path_factory):
     torch.manual_seed(0)
     return save_bundle(tmp_path_factory.mktemp("stacking-bundles") / f"tiny-{env}", "diffuser", cfg.to_dict(),
                        build_diffusion(cfg).state_dict(), training={"command": "test fixture"})
+
+
+# ---------------------------------------------------------------------- ROS topics (node tests)
+# A subscription's depth where a test reads as an outside node with default QoS would
+# (``create_subscription(type, topic, 10)``).
+DEFAULT_QOS_DEPTH = 10
+
+
+class Inbox:
+    """Messages of one topic as they arrive; ``wait(predicate)`` blocks until they satisfy it,
+    ``stamped(stamp_ns)`` picks those of one stamp."""
+
+    def __init__(self, node, msg_type, topic, qos=DEFAULT_QOS_DEPTH):
+        import threading
+
+        self.messages = []
+        self._cond = threading.Condition()
+        node.create_subscription(msg_type, topic, self._on, qos)
+
+    def _on(self, msg):
+        with self._cond:
+            self.messages.append(msg)
+            self._cond.notify_all()
+
+    def wait(self, predicate=lambda msgs: bool(msgs), timeout_s=30.0):
+        with self._cond:
+            assert self._cond.wait_for(lambda: predicate(self.messages), timeout_s), "timed out waiting for messages"
+            return list(self.messages)
+
+    def stamped(self, stamp_ns, stamp_of=None):
+        """The messages whose stamp (``stamp_of(msg)``, by default its header's) is ``stamp_ns``."""
+        from rgg_ros.interface.messages import stamp_to_ns
+
+        stamp_of = stamp_of or (lambda m: stamp_to_ns(m.header.stamp))
+        with self._cond:
+            return [m for m in self.messages if stamp_of(m) == stamp_ns]
+
+
+@pytest.fixture
+def topic_inbox():
+    """``topic_inbox(node, msg_type, topic, qos=10)``: an Inbox subscribed on ``node``."""
+    return Inbox

@@ -35,34 +35,13 @@ def ros_node(name, context):
     return rclpy.create_node(name, context=context)
 
 
-class Inbox:
-    """Messages of one topic as they arrive; ``wait(predicate)`` blocks until one satisfies it."""
-
-    def __init__(self, node, msg_type, topic, qos):
-        import threading
-
-        self.messages = []
-        self._cond = threading.Condition()
-        node.create_subscription(msg_type, topic, self._on, qos)
-
-    def _on(self, msg):
-        with self._cond:
-            self.messages.append(msg)
-            self._cond.notify_all()
-
-    def wait(self, predicate=lambda msgs: bool(msgs), timeout_s=30.0):
-        with self._cond:
-            assert self._cond.wait_for(lambda: predicate(self.messages), timeout_s), "timed out waiting for messages"
-            return list(self.messages)
-
-
 @pytest.fixture
-def inbox():
+def inbox(topic_inbox):
     """``inbox(node, topic)`` for one of our interface topics (its type and QoS)."""
     from rgg_ros.harness.bag_recorder import message_class
     from rgg_ros.interface.qos import qos_profile
 
-    return lambda node, topic: Inbox(node, message_class(topic.msgtype), topic.name, qos_profile(topic))
+    return lambda node, topic: topic_inbox(node, message_class(topic.msgtype), topic.name, qos_profile(topic))
 
 
 def plan_statuses(diagnostics_msgs):
@@ -75,3 +54,37 @@ def plan_statuses(diagnostics_msgs):
 @pytest.fixture
 def statuses_of():
     return plan_statuses
+
+
+# ---------------------------------------------------------------------- a robot's states to the planner
+REPUBLISH_S = 0.2
+PUBLISH_TIMEOUT_S = 25.0
+
+
+def _publish_until(pub, msg, done, timeout_s=PUBLISH_TIMEOUT_S) -> bool:
+    """Publish as a robot does, again and again, until ``done()`` (a best-effort reader may lose one)."""
+    import threading
+
+    for _ in range(int(timeout_s / REPUBLISH_S)):
+        pub.publish(msg)
+        if threading.Event().wait(REPUBLISH_S) or done():
+            return True
+    return done()
+
+
+def _result_stamp(status) -> int:
+    """The stamp of the state a plan_result is about (-1 where it names none): ``stamped``'s ``stamp_of``."""
+    from rgg_ros.interface.messages import status_values
+    from rgg_ros.interface.topics import PlanKeys
+
+    return int(status_values(status).get(PlanKeys.START_STAMP, -1))
+
+
+@pytest.fixture
+def publish_until():
+    return _publish_until
+
+
+@pytest.fixture
+def result_stamp():
+    return _result_stamp

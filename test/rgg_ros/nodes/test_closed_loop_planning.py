@@ -1,7 +1,5 @@
 """planner_node with a locomotion (goal-less) bundle: every state on ``observation`` is planned,
 and the plan comes back stamped with that state, to a client using default QoS."""
-import threading
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Path
@@ -16,7 +14,6 @@ from rgg_ros.domains.locomotion import layout_of
 
 CLOSED_LOOP_PLANNER_DOMAIN = 160
 DEFAULT_DEPTH = 10     # what `create_publisher(type, topic, 10)` asks for
-REPUBLISH_S = 0.2
 TIMEOUT_S = 25.0
 HOPPER = layout_of("hopper")
 HOPPER_DT = 0.008
@@ -24,42 +21,12 @@ HOPPER_DT = 0.008
 STANDING = np.array([1.25, 0.0, 0.0, 0.0, 0.0] + [0.0] * 6)
 
 
-class Collected:
-    def __init__(self, client, msg_type, topic):
-        self.messages, self.changed = [], threading.Condition()
-        client.create_subscription(msg_type, topic, self._on, DEFAULT_DEPTH)
-
-    def _on(self, msg):
-        with self.changed:
-            self.messages.append(msg)
-            self.changed.notify_all()
-
-    def stamped(self, stamp_ns, stamp_of=lambda m: stamp_to_ns(m.header.stamp)):
-        with self.changed:
-            return [m for m in self.messages if stamp_of(m) == stamp_ns]
-
-
-def result_stamp(status: DiagnosticStatus) -> int:
-    values = status_values(status)
-    return int(values.get(itf.PlanKeys.START_STAMP, -1))
-
-
-def publish_until(pub, msg, done, timeout_s=TIMEOUT_S) -> bool:
-    """Publish as a robot does, again and again, until ``done()`` (a best-effort reader may lose one)."""
-    for _ in range(int(timeout_s / REPUBLISH_S)):
-        pub.publish(msg)
-        deadline = threading.Event()
-        if deadline.wait(REPUBLISH_S) or done():
-            return True
-    return done()
-
-
 def test_a_default_qos_state_gets_a_joint_trajectory_torso_path_and_result_with_its_stamp(
-        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir):
+        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir, topic_inbox, publish_until, result_stamp):
     with planner_in_process(CLOSED_LOOP_PLANNER_DOMAIN, bundle=str(tiny_hopper_bundle)) as (ros, node, client):
-        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
-        paths = Collected(client, Path, itf.PLAN.name)
-        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        trajectories = topic_inbox(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        paths = topic_inbox(client, Path, itf.PLAN.name)
+        results = topic_inbox(client, DiagnosticStatus, itf.PLAN_RESULT.name)
         states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
         assert wait_for_subscribers(states, timeout_s=TIMEOUT_S), "the planner's observation reader did not match"
         stamp = 1_700_000_000_123_456_789
@@ -86,10 +53,10 @@ def test_a_default_qos_state_gets_a_joint_trajectory_torso_path_and_result_with_
 
 
 def test_a_state_with_other_names_or_nan_is_refused_with_an_empty_trajectory_and_the_node_stays_up(
-        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir):
+        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir, topic_inbox, publish_until, result_stamp):
     with planner_in_process(CLOSED_LOOP_PLANNER_DOMAIN + 1, bundle=str(tiny_hopper_bundle)) as (ros, node, client):
-        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
-        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        trajectories = topic_inbox(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        results = topic_inbox(client, DiagnosticStatus, itf.PLAN_RESULT.name)
         states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
         assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
         renamed = ("x",) + HOPPER.observations[1:]

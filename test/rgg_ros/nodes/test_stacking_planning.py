@@ -2,8 +2,6 @@
 plan comes back as a JointTrajectory of the 7 iiwa joints and 4 attach values per knot, a Path of
 the planned end effector (forward kinematics), attribution and a result, to a default-QoS client.
 Bad states (NaN, wrong size, joints outside their limits) get an ERROR result and the node stays up."""
-import threading
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
@@ -19,36 +17,8 @@ from rgg_ros.interface.messages import stamp_to_ns, status_values
 
 STACKING_PLANNER_DOMAIN, STACKING_BAD_INPUT_DOMAIN = 151, 152
 DEFAULT_DEPTH = 10
-REPUBLISH_S = 0.2
 TIMEOUT_S = 25.0
 KNOTS, STRIDE, DT = 32, 4, 10 / 240
-
-
-class Collected:
-    def __init__(self, client, msg_type, topic):
-        self.messages, self.changed = [], threading.Condition()
-        client.create_subscription(msg_type, topic, self._on, DEFAULT_DEPTH)
-
-    def _on(self, msg):
-        with self.changed:
-            self.messages.append(msg)
-            self.changed.notify_all()
-
-    def stamped(self, stamp_ns, stamp_of=lambda m: stamp_to_ns(m.header.stamp)):
-        with self.changed:
-            return [m for m in self.messages if stamp_of(m) == stamp_ns]
-
-
-def result_stamp(status: DiagnosticStatus) -> int:
-    return int(status_values(status).get(itf.PlanKeys.START_STAMP, -1))
-
-
-def publish_until(pub, msg, done, timeout_s=TIMEOUT_S) -> bool:
-    for _ in range(int(timeout_s / REPUBLISH_S)):
-        pub.publish(msg)
-        if threading.Event().wait(REPUBLISH_S) or done():
-            return True
-    return done()
 
 
 def first_state(data_path) -> np.ndarray:
@@ -59,17 +29,17 @@ def first_state(data_path) -> np.ndarray:
 
 
 def test_a_state_gets_a_joint_trajectory_end_effector_path_attribution_and_result(
-        planner_in_process, tiny_stacking_bundle, tiny_stacking_data):
+        planner_in_process, tiny_stacking_bundle, tiny_stacking_data, topic_inbox, publish_until, result_stamp):
     from sim_bridge.envs.kuka_kinematics import KukaKinematics
     from sim_bridge.envs.kuka_stacking import state_names
 
     state = first_state(tiny_stacking_data)
     with planner_in_process(STACKING_PLANNER_DOMAIN, bundle=str(tiny_stacking_bundle)) as (ros, node, client):
-        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
-        paths = Collected(client, Path, itf.PLAN.name)
-        markers = Collected(client, MarkerArray, itf.PLAN_MARKERS.name)
-        attributions = Collected(client, Float32MultiArray, itf.PLAN_ATTRIBUTION.name)
-        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        trajectories = topic_inbox(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        paths = topic_inbox(client, Path, itf.PLAN.name)
+        markers = topic_inbox(client, MarkerArray, itf.PLAN_MARKERS.name)
+        attributions = topic_inbox(client, Float32MultiArray, itf.PLAN_ATTRIBUTION.name)
+        results = topic_inbox(client, DiagnosticStatus, itf.PLAN_RESULT.name)
         states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
         assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
         stamp = 1_700_000_000_000_000_007
@@ -104,7 +74,7 @@ def test_a_state_gets_a_joint_trajectory_end_effector_path_attribution_and_resul
 
 
 def test_nan_wrong_size_and_joints_outside_limits_are_refused_and_the_node_stays_up(
-        planner_in_process, tiny_stacking_bundle, tiny_stacking_data):
+        planner_in_process, tiny_stacking_bundle, tiny_stacking_data, topic_inbox, publish_until, result_stamp):
     from sim_bridge.envs.kuka_stacking import state_names
 
     state = first_state(tiny_stacking_data)
@@ -112,9 +82,9 @@ def test_nan_wrong_size_and_joints_outside_limits_are_refused_and_the_node_stays
     nan[9] = np.nan
     outside[1] = 3.0          # joint 2's limit is 2.09 rad
     with planner_in_process(STACKING_BAD_INPUT_DOMAIN, bundle=str(tiny_stacking_bundle)) as (ros, node, client):
-        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
-        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
-        diagnostics = Collected(client, DiagnosticArray, itf.DIAGNOSTICS.name)
+        trajectories = topic_inbox(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        results = topic_inbox(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        diagnostics = topic_inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name)
         states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
         assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
         names = state_names()
@@ -140,7 +110,7 @@ def test_nan_wrong_size_and_joints_outside_limits_are_refused_and_the_node_stays
 
 
 def test_the_conditional_tasks_goal_order_reaches_a_planner_that_takes_it(
-        planner_in_process, tiny_conditional_stacking_bundle, tiny_stacking_data):
+        planner_in_process, tiny_conditional_stacking_bundle, tiny_stacking_data, topic_inbox, publish_until, result_stamp):
     from rgg_ros.domains import domain_for
     from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
     from sim_bridge.envs.kuka_stacking import state_names
@@ -149,8 +119,8 @@ def test_the_conditional_tasks_goal_order_reaches_a_planner_that_takes_it(
     takes_goal = closed_loop_messages(domain_for("kuka-stacking-conditional")).takes_goal
     with planner_in_process(STACKING_BAD_INPUT_DOMAIN + 1, bundle=str(tiny_conditional_stacking_bundle)) as (
             ros, node, client):
-        trajectories = Collected(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
-        results = Collected(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        trajectories = topic_inbox(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        results = topic_inbox(client, DiagnosticStatus, itf.PLAN_RESULT.name)
         states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
         assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
         msg = lm.observation_msg(state, state_names(), 31, step=0, goal=[2, 0, 3, 1])

@@ -25,24 +25,6 @@ DT = 0.008
 TIMEOUT_S = 20.0
 
 
-class Inbox:
-    """Messages of one topic as they arrive; ``wait(predicate)`` blocks until one satisfies it."""
-
-    def __init__(self, node, msg_type, topic, qos):
-        self.messages, self._cond = [], threading.Condition()
-        node.create_subscription(msg_type, topic, self._on, qos)
-
-    def _on(self, msg):
-        with self._cond:
-            self.messages.append(msg)
-            self._cond.notify_all()
-
-    def wait(self, predicate=lambda msgs: bool(msgs), timeout_s=TIMEOUT_S):
-        with self._cond:
-            assert self._cond.wait_for(lambda: predicate(self.messages), timeout_s), "timed out waiting for messages"
-            return list(self.messages)
-
-
 def ros_node(name, context):
     import rclpy
 
@@ -62,16 +44,16 @@ def bridge_node(ros, **params):
     return node
 
 
-def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_the_episode():
+def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_the_episode(topic_inbox):
     rng = np.random.default_rng(0)
     actions = [rng.uniform(-0.5, 0.5, (HORIZON, 3)) for _ in range(STEPS)]
     actions[1][0, 0] = 7.0   # out of the action space: clipped to 1 and reported
     with spinning_context(LOCOMOTION_BRIDGE_DOMAIN) as ros:
         client = ros.add(ros_node("test_planner", ros.context))
-        diagnostics = Inbox(client, DiagnosticArray,
+        diagnostics = topic_inbox(client, DiagnosticArray,
                             itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
-        episodes = Inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
-        joint_states = Inbox(client, JointState, itf.JOINT_STATES.name,
+        episodes = topic_inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
+        joint_states = topic_inbox(client, JointState, itf.JOINT_STATES.name,
                              qos_profile(itf.JOINT_STATES))
         plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, qos_profile(itf.PLAN_JOINT_TRAJECTORY))
         seen, lock, step = set(), threading.Lock(), [0]
@@ -137,12 +119,12 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
 
 
 @pytest.mark.parametrize("env", ["hopper-medium", "walker2d-medium", "halfcheetah-medium-replay"])
-def test_without_plans_the_bridge_applies_zero_actions_and_says_so(env):
+def test_without_plans_the_bridge_applies_zero_actions_and_says_so(env, topic_inbox):
     with spinning_context(LOCOMOTION_BRIDGE_DOMAIN + 1) as ros:
         client = ros.add(ros_node("test_listener", ros.context))
-        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name,
+        diagnostics = topic_inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name,
                             qos_profile(itf.DIAGNOSTICS))
-        episodes = Inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
+        episodes = topic_inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
         client.create_subscription(Float32MultiArray, itf.OBSERVATION.name, lambda msg: None,
                                    qos_profile(itf.OBSERVATION))   # a planner that never answers
         client.create_subscription(JointState, itf.JOINT_STATES.name, lambda msg: None, qos_profile(itf.JOINT_STATES))
@@ -161,11 +143,11 @@ def test_without_plans_the_bridge_applies_zero_actions_and_says_so(env):
     assert all(itf.level_name(s.level) == "WARN" and "zero action" in s.message for s in steps)
 
 
-def test_an_empty_plan_for_the_state_means_no_plan_a_zero_action_at_once():
+def test_an_empty_plan_for_the_state_means_no_plan_a_zero_action_at_once(topic_inbox):
     with spinning_context(LOCOMOTION_BRIDGE_DOMAIN + 2) as ros:
         client = ros.add(ros_node("test_planner", ros.context))
-        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
-        episodes = Inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
+        diagnostics = topic_inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
+        episodes = topic_inbox(client, String, itf.EPISODE.name, qos_profile(itf.EPISODE))
         client.create_subscription(JointState, itf.JOINT_STATES.name, lambda msg: None, qos_profile(itf.JOINT_STATES))
         plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name,
                                         qos_profile(itf.PLAN_JOINT_TRAJECTORY))

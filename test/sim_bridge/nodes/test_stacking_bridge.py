@@ -26,28 +26,12 @@ STRIDE = 4
 TIMEOUT_S = 30.0
 
 
-class Inbox:
-    def __init__(self, node, msg_type, topic, depth=DEFAULT_DEPTH):
-        self.messages, self._cond = [], threading.Condition()
-        node.create_subscription(msg_type, topic, self._on, depth)
-
-    def _on(self, msg):
-        with self._cond:
-            self.messages.append(msg)
-            self._cond.notify_all()
-
-    def wait(self, predicate=lambda msgs: bool(msgs), timeout_s=TIMEOUT_S):
-        with self._cond:
-            assert self._cond.wait_for(lambda: predicate(self.messages), timeout_s), "timed out waiting for messages"
-            return list(self.messages)
-
-
 def follow_statuses(msgs, level=None):
     return [s for a in msgs for s in a.status if s.name == itf.FOLLOW_STATUS_NAME
             and (level is None or itf.level_name(s.level) == level)]
 
 
-def test_the_demonstrators_moves_as_plans_build_a_tower_and_bad_plans_are_refused():
+def test_the_demonstrators_moves_as_plans_build_a_tower_and_bad_plans_are_refused(topic_inbox):
     import rclpy
     from sim_bridge.data.stacking_datasets import DemoRun, collect_chunk, demo_seed
     from sim_bridge.nodes.sim_bridge_node import SimBridgeNode
@@ -57,11 +41,11 @@ def test_the_demonstrators_moves_as_plans_build_a_tower_and_bad_plans_are_refuse
     dt = control_dt()
     with spinning_context(STACKING_BRIDGE_DOMAIN) as ros:
         client = ros.add(rclpy.create_node("test_planner", context=ros.context))
-        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name)
-        episodes = Inbox(client, String, itf.EPISODE.name)
+        diagnostics = topic_inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name)
+        episodes = topic_inbox(client, String, itf.EPISODE.name)
         # default QoS (reliable, volatile), deep enough to keep all of a plan's 128 states
-        joint_states = Inbox(client, JointState, itf.JOINT_STATES.name, depth=STATES_DEPTH)
-        blocks = Inbox(client, PoseArray, itf.BLOCK_POSES.name, depth=STATES_DEPTH)
+        joint_states = topic_inbox(client, JointState, itf.JOINT_STATES.name, STATES_DEPTH)
+        blocks = topic_inbox(client, PoseArray, itf.BLOCK_POSES.name, STATES_DEPTH)
         plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, DEFAULT_DEPTH)
         seen, lock, observations = set(), threading.Lock(), []
 
@@ -126,16 +110,16 @@ def test_the_demonstrators_moves_as_plans_build_a_tower_and_bad_plans_are_refuse
     assert len(follow_statuses(diags, "OK")) == 3 and record["clipped_targets"] == 0
 
 
-def test_the_conditional_task_labels_its_goal_order_and_an_empty_plan_ends_the_episode():
+def test_the_conditional_task_labels_its_goal_order_and_an_empty_plan_ends_the_episode(topic_inbox):
     import rclpy
     from sim_bridge.nodes.sim_bridge_node import SimBridgeNode
 
     with spinning_context(STACKING_BRIDGE_DOMAIN + 1) as ros:
         client = ros.add(rclpy.create_node("test_planner", context=ros.context))
-        episodes = Inbox(client, String, itf.EPISODE.name)
-        diagnostics = Inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name)
-        Inbox(client, JointState, itf.JOINT_STATES.name)   # the bridge starts once every topic has a reader
-        Inbox(client, PoseArray, itf.BLOCK_POSES.name)
+        episodes = topic_inbox(client, String, itf.EPISODE.name)
+        diagnostics = topic_inbox(client, DiagnosticArray, itf.DIAGNOSTICS.name)
+        topic_inbox(client, JointState, itf.JOINT_STATES.name)   # the bridge starts once every topic has a reader
+        topic_inbox(client, PoseArray, itf.BLOCK_POSES.name)
         plans = client.create_publisher(JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, DEFAULT_DEPTH)
         observations = []
 
