@@ -2,20 +2,17 @@
 and the episodes.
 
 Plans and states are tied together by stamps: a plan carries the stamp of the state it was
-planned from, and each state's joint_states message has that stamp. The planner publishes a
-plan's trajectory and then its attribution, so the attributions pair with the non-empty
-trajectories in order.
+planned from, and each state's joint_states message has that stamp. What every lockstep bag
+holds (statuses, episodes, attributions) is read by ``lockstep_reader``.
 """
 from __future__ import annotations
 
-import json
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from rgg_ros.bags.reader import RecordedStatus, bag_messages
+from rgg_ros.bags.lockstep_reader import LockstepBag, read_lockstep_bag
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import topics as itf
 
@@ -33,20 +30,11 @@ class LocomotionPlan:
 
 
 @dataclass
-class LocomotionBag:
-    counts: Counter = field(default_factory=Counter)
-    msgtypes: dict = field(default_factory=dict)
+class LocomotionBag(LockstepBag):
     joint_names: tuple[str, ...] = ()
-    state_stamps_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     qpos: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # (T, joints) every executed state
     qvel: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     plans: list[LocomotionPlan] = field(default_factory=list)
-    statuses: list[RecordedStatus] = field(default_factory=list)
-    episodes: list[dict] = field(default_factory=list)
-
-    @property
-    def plan_statuses(self) -> list[RecordedStatus]:
-        return [s for s in self.statuses if s.name == itf.PLAN_STATUS_NAME]
 
     def plan_at(self) -> dict[int, LocomotionPlan]:
         """Plans by the stamp of the state they were planned from."""
@@ -55,8 +43,9 @@ class LocomotionBag:
 
 def read_locomotion_bag(path: str | Path) -> LocomotionBag:
     out = LocomotionBag()
-    attributions, stamps, qpos, qvel, torsos = [], [], [], [], {}
-    for topic, _, msg in bag_messages(path, out.counts, out.msgtypes):
+    stamps, qpos, qvel, torsos = [], [], [], {}
+
+    def read_own(topic, msg) -> None:
         if topic == itf.JOINT_STATES.name:
             names, q, v, stamp = lm.joint_state_arrays(msg)
             out.joint_names = names
@@ -69,22 +58,12 @@ def read_locomotion_bag(path: str | Path) -> LocomotionBag:
                                             np.asarray(t.velocities), np.asarray(t.efforts)))
         elif topic == itf.PLAN.name and msg.poses:
             torsos[lm.stamp_to_ns(msg.header.stamp)] = lm.path_xz_pitch(msg)
-        elif topic == itf.PLAN_ATTRIBUTION.name:
-            label = msg.layout.dim[0].label if msg.layout.dim else ""
-            attributions.append((np.asarray(msg.data, dtype=np.float64), not label.startswith("unavailable")))
-        elif topic == itf.DIAGNOSTICS.name:
-            for s in msg.status:
-                out.statuses.append(RecordedStatus(0, s.name, itf.level_name(s.level), s.message,
-                                                   {kv.key: kv.value for kv in s.values}))
-        elif topic == itf.EPISODE.name:
-            out.episodes.append(json.loads(msg.data))
-    for plan, (values, available) in zip(out.plans, attributions):
-        plan.attribution, plan.attribution_available = values, available
+
+    read_lockstep_bag(path, out, read_own)
     for plan in out.plans:
         plan.torso = torsos.get(plan.stamp_ns)
     order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
     out.state_stamps_ns = np.asarray(stamps, dtype=np.int64)[order]
     out.qpos = np.asarray(qpos, dtype=np.float64).reshape(len(stamps), -1)[order]
     out.qvel = np.asarray(qvel, dtype=np.float64).reshape(len(stamps), -1)[order]
-    out.episodes.sort(key=lambda e: e["episode"])
     return out

@@ -2,20 +2,17 @@
 plan with its end-effector path and attribution, the planner's statuses and the episodes.
 
 Plans and states are tied together by stamps: a plan carries the stamp of the state it was
-planned from; that state's ``joint_states`` and ``block_poses`` carry it too. The planner
-publishes a plan's trajectory, path and then its attribution, so the attributions pair with the
-non-empty trajectories in order.
+planned from; that state's ``joint_states`` and ``block_poses`` carry it too. What every
+lockstep bag holds (statuses, episodes, attributions) is read by ``lockstep_reader``.
 """
 from __future__ import annotations
 
-import json
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from rgg_ros.bags.reader import RecordedStatus, bag_messages
+from rgg_ros.bags.lockstep_reader import LockstepBag, read_lockstep_bag
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import stacking_messages as sm
 from rgg_ros.interface import topics as itf
@@ -32,20 +29,11 @@ class StackingPlan:
 
 
 @dataclass
-class StackingBag:
-    counts: Counter = field(default_factory=Counter)
-    msgtypes: dict = field(default_factory=dict)
-    state_stamps_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+class StackingBag(LockstepBag):
     joints: np.ndarray = field(default_factory=lambda: np.zeros((0, sm.N_ARM_JOINTS)))     # (T, 7)
     block_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, sm.N_BLOCKS, 3)))
     block_quaternions: np.ndarray = field(default_factory=lambda: np.zeros((0, sm.N_BLOCKS, 4)))
     plans: list[StackingPlan] = field(default_factory=list)
-    statuses: list[RecordedStatus] = field(default_factory=list)
-    episodes: list[dict] = field(default_factory=list)
-
-    @property
-    def plan_statuses(self) -> list[RecordedStatus]:
-        return [s for s in self.statuses if s.name == itf.PLAN_STATUS_NAME]
 
     def plan_steps(self) -> list[int | None]:
         """The control step each plan was made at (the index of its state), None if unrecorded."""
@@ -55,9 +43,9 @@ class StackingBag:
 
 def read_stacking_bag(path: str | Path) -> StackingBag:
     out = StackingBag()
-    attributions, paths = [], {}
-    joints, blocks = {}, {}
-    for topic, _, msg in bag_messages(path, out.counts, out.msgtypes):
+    paths, joints, blocks = {}, {}, {}
+
+    def read_own(topic, msg) -> None:
         if topic == itf.JOINT_STATES.name:
             _, q, _, stamp = lm.joint_state_arrays(msg)
             joints[stamp] = q
@@ -69,17 +57,8 @@ def read_stacking_bag(path: str | Path) -> StackingBag:
             out.plans.append(StackingPlan(t.stamp_ns, t.times_ns, np.asarray(t.positions, dtype=np.float64)))
         elif topic == itf.PLAN.name and msg.poses:
             paths[lm.stamp_to_ns(msg.header.stamp)] = sm.path_positions(msg)
-        elif topic == itf.PLAN_ATTRIBUTION.name:
-            label = msg.layout.dim[0].label if msg.layout.dim else ""
-            attributions.append((np.asarray(msg.data, dtype=np.float64), not label.startswith("unavailable")))
-        elif topic == itf.DIAGNOSTICS.name:
-            for s in msg.status:
-                out.statuses.append(RecordedStatus(0, s.name, itf.level_name(s.level), s.message,
-                                                   {kv.key: kv.value for kv in s.values}))
-        elif topic == itf.EPISODE.name:
-            out.episodes.append(json.loads(msg.data))
-    for plan, (values, available) in zip(out.plans, attributions):
-        plan.attribution, plan.attribution_available = values, available
+
+    read_lockstep_bag(path, out, read_own)
     for plan in out.plans:
         plan.end_effector = paths.get(plan.stamp_ns)
     stamps = sorted(set(joints) & set(blocks))     # states with both halves recorded
@@ -87,5 +66,4 @@ def read_stacking_bag(path: str | Path) -> StackingBag:
     out.joints = np.asarray([joints[s] for s in stamps], dtype=np.float64).reshape(len(stamps), -1)
     out.block_positions = np.asarray([blocks[s][0] for s in stamps], dtype=np.float64).reshape(len(stamps), -1, 3)
     out.block_quaternions = np.asarray([blocks[s][1] for s in stamps], dtype=np.float64).reshape(len(stamps), -1, 4)
-    out.episodes.sort(key=lambda e: e["episode"])
     return out
