@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 HELP = "run the headless closed loop (planner node + simulator node over DDS), record a bag"
@@ -119,6 +120,58 @@ def read_back_bag(bag_path: Path | None, read):
     except Exception as e:  # a bag we cannot read back is a failed demo, whatever the reason
         say(f"FAILED: the bag {bag_path} does not read back: {type(e).__name__}: {e}")
         return None
+
+
+@dataclass(frozen=True)
+class LockstepChoice:
+    """What a lockstep demo (locomotion, stacking) runs: from the flags, else the domain's planner."""
+
+    episodes: int
+    bundle: str
+    methods: list
+    method: str
+    sampler: str
+    n_steps: int
+
+
+def lockstep_choice(args, domain, default_episodes: int, max_steps: int, zero_steps: str) -> LockstepChoice:
+    """--episodes, --max-steps (0 to ``max_steps``; 0 means ``zero_steps``), --bundle, --method,
+    --sampler and --n-steps of a lockstep demo, the domain's planner defaults where one is not
+    given; refused (ValueError) here, before any process starts."""
+    from rgg_ros.methods import available_methods
+    from rgg_ros.planner_config import SamplerConfig
+
+    episodes = default_episodes if args.episodes is None else args.episodes
+    if episodes < 1:
+        raise ValueError("--episodes must be at least 1")
+    if not 0 <= args.max_steps <= max_steps:
+        raise ValueError(f"--max-steps must be in [0, {max_steps}] (0: {zero_steps}), got {args.max_steps}")
+    bundle = args.bundle or args.env
+    defaults = domain.planner_defaults()
+    methods = available_methods(bundle)          # BundleError (a ValueError) if it is missing
+    method = args.method or defaults.method
+    if method not in methods:
+        raise ValueError(f"method {method!r} is not available for bundle {bundle}; available: {', '.join(methods)}")
+    sampler = args.sampler or defaults.sampler.sampler
+    n_steps = defaults.sampler.n_steps if args.n_steps is None else args.n_steps
+    SamplerConfig(sampler, n_steps)              # refused here if the pair is invalid
+    return LockstepChoice(episodes, bundle, methods, method, sampler, n_steps)
+
+
+def report_lockstep_bag(result, read, draw) -> bool:
+    """Read the bag back with ``read`` (it must be usable), say what it holds and draw the episode
+    from it: ``draw(bag)`` gives (picture path, what the plans are coloured by)."""
+    bag = read_back_bag(result.bag_path, read)
+    if bag is None:
+        return False
+    say(f"bag {result.bag_path}: " + ", ".join(f"{t} {n}" for t, n in sorted(bag.counts.items())))
+    try:
+        picture, colour_by = draw(bag)
+    except ValueError as e:
+        say(f"FAILED: no picture: {e}")
+        return False
+    say(f"picture {picture} (plans coloured by {colour_by})")
+    return True
 
 
 def _episode_printer(episodes: int):

@@ -11,37 +11,22 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from rgg_ros.cli.demo_cmd import DEFAULT_LOCOMOTION_EPISODES, read_back_bag, run_demo, say
+from rgg_ros.cli.demo_cmd import DEFAULT_LOCOMOTION_EPISODES, lockstep_choice, report_lockstep_bag, run_demo, say
 
 
 def run_locomotion_demo(args, domain) -> int:
     from rgg_ros.bundle import bundle_hash
     from rgg_ros.harness.closed_loop import ClosedLoopConfig
-    from rgg_ros.methods import available_methods
-    from rgg_ros.planner_config import SamplerConfig
 
-    episodes = DEFAULT_LOCOMOTION_EPISODES if args.episodes is None else args.episodes
-    if episodes < 1:
-        raise ValueError("--episodes must be at least 1")
-    if not 0 <= args.max_steps <= 1000:
-        raise ValueError(f"--max-steps must be in [0, 1000] (0: the time limit), got {args.max_steps}")
-    bundle = args.bundle or args.env
-    defaults = domain.planner_defaults()
-    methods = available_methods(bundle)          # BundleError (a ValueError) if it is missing
-    method = args.method or defaults.method
-    if method not in methods:
-        raise ValueError(f"method {method!r} is not available for bundle {bundle}; available: {', '.join(methods)}")
-    sampler = args.sampler or defaults.sampler.sampler
-    n_steps = defaults.sampler.n_steps if args.n_steps is None else args.n_steps
-    SamplerConfig(sampler, n_steps)              # refused here if the pair is invalid
+    c = lockstep_choice(args, domain, DEFAULT_LOCOMOTION_EPISODES, max_steps=1000, zero_steps="the time limit")
     steps = args.max_steps or "1000 (the time limit)"
-    say(f"rgg demo: {args.env}, bundle {bundle} (sha256 {bundle_hash(bundle)[:12]}), method {method} "
-        f"(available: {', '.join(methods)}), sampler {sampler}-{n_steps}, {episodes} episode(s) of at most {steps} "
-        f"steps, seed {args.seed}; a plan per control step, the first planned action executed")
-    cfg = ClosedLoopConfig(env=args.env, bundle=bundle, method=method, episodes=episodes, seed=args.seed,
-                           sampler=sampler, n_steps=n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
+    say(f"rgg demo: {args.env}, bundle {c.bundle} (sha256 {bundle_hash(c.bundle)[:12]}), method {c.method} "
+        f"(available: {', '.join(c.methods)}), sampler {c.sampler}-{c.n_steps}, {c.episodes} episode(s) "
+        f"of at most {steps} steps, seed {args.seed}; a plan per control step, the first planned action executed")
+    cfg = ClosedLoopConfig(env=args.env, bundle=c.bundle, method=c.method, episodes=c.episodes, seed=args.seed,
+                           sampler=c.sampler, n_steps=c.n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
                            closed_loop=True, max_steps=args.max_steps)
-    return run_demo(cfg, _episode_printer(episodes), _summarize, _report_bag)
+    return run_demo(cfg, _episode_printer(c.episodes), _summarize, _report_bag)
 
 
 def _episode_printer(episodes: int):
@@ -80,17 +65,7 @@ def _report_bag(result, cfg) -> bool:
     from rgg_ros.bags.locomotion_figures import draw_locomotion_episode
     from rgg_ros.bags.locomotion_reader import read_locomotion_bag
 
-    bag = read_back_bag(result.bag_path, read_locomotion_bag)
-    if bag is None:
-        return False
-    say(f"bag {result.bag_path}: " + ", ".join(f"{t} {n}" for t, n in sorted(bag.counts.items())))
     robot = cfg.env.partition("-")[0]
-    try:
-        picture, colour_by = draw_locomotion_episode(
-            bag, robot, Path(cfg.out_dir) / f"{cfg.env}-demo.png",
-            title=f"{cfg.method} on {cfg.env}: executed (black), every 10th plan")
-    except ValueError as e:
-        say(f"FAILED: no picture: {e}")
-        return False
-    say(f"picture {picture} (plans coloured by {colour_by})")
-    return True
+    return report_lockstep_bag(result, read_locomotion_bag, lambda bag: draw_locomotion_episode(
+        bag, robot, Path(cfg.out_dir) / f"{cfg.env}-demo.png",
+        title=f"{cfg.method} on {cfg.env}: executed (black), every 10th plan"))

@@ -14,7 +14,7 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from rgg_ros.cli.demo_cmd import read_back_bag, run_demo, say
+from rgg_ros.cli.demo_cmd import lockstep_choice, report_lockstep_bag, run_demo, say
 
 DEFAULT_STACKING_EPISODES = 1
 EPISODE_STEPS = 384
@@ -27,32 +27,17 @@ def run_stacking_demo(args, domain) -> int:
     from rgg_ros.bundle import bundle_hash
     from rgg_ros.harness.closed_loop import ClosedLoopConfig
     from rgg_ros.interface.topics import STACKING_RECORDED_TOPICS
-    from rgg_ros.methods import available_methods
-    from rgg_ros.planner_config import SamplerConfig
 
-    episodes = DEFAULT_STACKING_EPISODES if args.episodes is None else args.episodes
-    if episodes < 1:
-        raise ValueError("--episodes must be at least 1")
-    if not 0 <= args.max_steps <= EPISODE_STEPS:
-        raise ValueError(f"--max-steps must be in [0, {EPISODE_STEPS}] (0: the episode), got {args.max_steps}")
-    bundle = args.bundle or args.env
-    defaults = domain.planner_defaults()
-    methods = available_methods(bundle)          # BundleError (a ValueError) if it is missing
-    method = args.method or defaults.method
-    if method not in methods:
-        raise ValueError(f"method {method!r} is not available for bundle {bundle}; available: {', '.join(methods)}")
-    sampler = args.sampler or defaults.sampler.sampler
-    n_steps = defaults.sampler.n_steps if args.n_steps is None else args.n_steps
-    SamplerConfig(sampler, n_steps)              # refused here if the pair is invalid
+    c = lockstep_choice(args, domain, DEFAULT_STACKING_EPISODES, max_steps=EPISODE_STEPS, zero_steps="the episode")
     steps = args.max_steps or f"{EPISODE_STEPS} (three plans of 128)"
-    say(f"rgg demo: {args.env}, bundle {bundle} (sha256 {bundle_hash(bundle)[:12]}), method {method} "
-        f"(available: {', '.join(methods)}), sampler {sampler}-{n_steps}, {episodes} episode(s) of {steps} "
+    say(f"rgg demo: {args.env}, bundle {c.bundle} (sha256 {bundle_hash(c.bundle)[:12]}), method {c.method} "
+        f"(available: {', '.join(c.methods)}), sampler {c.sampler}-{c.n_steps}, {c.episodes} episode(s) of {steps} "
         f"control steps, seed {args.seed}; each plan executed whole, then the next planned from where it left")
-    cfg = ClosedLoopConfig(env=args.env, bundle=bundle, method=method, episodes=episodes, seed=args.seed,
-                           sampler=sampler, n_steps=n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
+    cfg = ClosedLoopConfig(env=args.env, bundle=c.bundle, method=c.method, episodes=c.episodes, seed=args.seed,
+                           sampler=c.sampler, n_steps=c.n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
                            closed_loop=True, max_steps=args.max_steps, topics=STACKING_RECORDED_TOPICS,
                            sim_params={"step_timeout": PLAN_WAIT_S})
-    return run_demo(cfg, _episode_printer(episodes), _summarize, _report_bag)
+    return run_demo(cfg, _episode_printer(c.episodes), _summarize, _report_bag)
 
 
 def _episode_printer(episodes: int):
@@ -87,17 +72,10 @@ def _report_bag(result, cfg) -> bool:
     from rgg_ros.bags.stacking_figures import draw_stacking_episode
     from rgg_ros.bags.stacking_reader import read_stacking_bag
 
-    bag = read_back_bag(result.bag_path, read_stacking_bag)
-    if bag is None:
-        return False
-    say(f"bag {result.bag_path}: " + ", ".join(f"{t} {n}" for t, n in sorted(bag.counts.items())))
-    score = f", score {bag.episodes[0]['normalized_score']:.1f}" if bag.episodes else ""
-    try:
-        picture, colour_by = draw_stacking_episode(
+    def draw(bag):
+        score = f", score {bag.episodes[0]['normalized_score']:.1f}" if bag.episodes else ""
+        return draw_stacking_episode(
             bag, Path(cfg.out_dir) / f"{cfg.env}-demo.png",
             title=f"{cfg.method} on {cfg.env}{score}: planned end effector per plan, executed (black)")
-    except ValueError as e:
-        say(f"FAILED: no picture: {e}")
-        return False
-    say(f"picture {picture} (plans coloured by {colour_by})")
-    return True
+
+    return report_lockstep_bag(result, read_stacking_bag, draw)
