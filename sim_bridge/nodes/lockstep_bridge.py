@@ -99,6 +99,7 @@ class LockstepBridge:
         observation and joint_states; the episodes wait for their readers too."""
         self.node, self.config = node, config
         self._mailbox = PlanMailbox()
+        self._record = None             # the running episode's record (refused_plans is counted here)
         self._observation_pub = node.create_publisher(Float32MultiArray, itf.OBSERVATION.name,
                                                       qos_profile(itf.OBSERVATION))
         self._joint_pub = node.create_publisher(JointState, itf.JOINT_STATES.name, qos_profile(itf.JOINT_STATES))
@@ -115,7 +116,6 @@ class LockstepBridge:
         self._episodes = EpisodeLoop(config.episodes, self._run_episode, self._report_episode, node.get_logger(),
                                      self._stop, self._reset)
         node.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
-        self._record = None             # the running episode's record (refused_plans is counted here)
         self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
 
     def start(self) -> None:
