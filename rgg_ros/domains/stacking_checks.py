@@ -7,7 +7,10 @@ between them is impossible (a block that moves while nothing holds it).
 - ``joint_limit``: a planned joint angle beyond the arm's limits;
 - ``arm_collision``: an arm link point below the table or inside a block that is not held;
 - ``block_overlap``: two planned blocks interpenetrate;
-- ``block_drift``: a block that is not attached at either knot moves more than settling allows.
+- ``block_drift``: a block that is not attached at either knot moves more than settling allows;
+- ``grasp_reach``: a block planned as held lies farther from the planned end effector than a grasp
+  reaches (the simulator, as the reference's, attaches a block wherever it is: a plan that holds a
+  block out of reach would pull it to the arm).
 """
 from __future__ import annotations
 
@@ -18,7 +21,7 @@ import numpy as np
 from sim_bridge.envs.kuka_stacking import (ATTACH_THRESHOLD, N_BLOCKS, N_JOINTS, attached_flags,
                                            block_positions)
 
-KINDS = ("joint_limit", "arm_collision", "block_overlap", "block_drift")
+KINDS = ("joint_limit", "arm_collision", "block_overlap", "block_drift", "grasp_reach")
 
 
 @dataclass(frozen=True)
@@ -30,6 +33,7 @@ class StackingCheckConfig:
     link_radius: float = 0.04        # link points are spheres of this radius against blocks
     overlap: float = 0.75            # blocks closer than this fraction of their size in xy and z
     drift: float = 0.03              # free block displacement between knots (a release drops ~5 mm)
+    reach: float = 0.15              # a held block's centre from the end effector (the script holds it at 0.09)
     block_half: tuple[float, float, float] = (0.1, 0.1, 0.03)
 
 
@@ -69,6 +73,12 @@ def block_drift_transitions(states: np.ndarray, cfg: StackingCheckConfig) -> np.
     return np.any(moved & free, axis=-1)
 
 
+def grasp_reach_knots(states: np.ndarray, end_effector: np.ndarray, cfg: StackingCheckConfig) -> np.ndarray:
+    """(K,) a knot holds a block whose centre is farther than ``reach`` from the end effector (K, 3)."""
+    d = np.linalg.norm(block_positions(states) - end_effector[:, None, :], axis=-1)     # (K, 4)
+    return np.any((attached_flags(states) > ATTACH_THRESHOLD) & (d > cfg.reach), axis=-1)
+
+
 def knot_to_transition(flags: np.ndarray) -> np.ndarray:
     """(..., K) knot flags as (..., K - 1) transition flags (either end)."""
     return flags[..., 1:] | flags[..., :-1]
@@ -80,4 +90,6 @@ def artifact_kinds(states: np.ndarray, links: np.ndarray, lower: np.ndarray, upp
     return {"joint_limit": knot_to_transition(joint_limit_knots(states, lower, upper, cfg)),
             "arm_collision": knot_to_transition(arm_collision_knots(states, links, cfg)),
             "block_overlap": knot_to_transition(block_overlap_knots(states, cfg)),
-            "block_drift": block_drift_transitions(states, cfg)}
+            "block_drift": block_drift_transitions(states, cfg),
+            # the last checked link point is the end effector (kuka_kinematics.CHECKED_LINKS ends with it)
+            "grasp_reach": knot_to_transition(grasp_reach_knots(states, links[:, -1], cfg))}

@@ -24,7 +24,7 @@ RATES = {"success_rate": "success", "artifact_rate": "artifact", "artifact_rate_
          "collision_rate": "wall_contact", "rejected_rate": "rejected", "fall_rate": "fell",
          # block stacking's artifact kinds (rgg_ros.domains.stacking_checks)
          "joint_limit_rate": "joint_limit", "arm_collision_rate": "arm_collision",
-         "block_overlap_rate": "block_overlap", "block_drift_rate": "block_drift"}
+         "block_overlap_rate": "block_overlap", "block_drift_rate": "block_drift", "grasp_reach_rate": "grasp_reach"}
 SCORES = {"score": "score", "score_paper_protocol": "score_paper", "score_strict_walls": "score_strict"}
 # Per-episode numbers of closed-loop domains, summarized as mean +- SE where every episode has one
 MEANS = {"dynamic_error": "dynamic_error", "infeasible_plan_rate": "infeasible_plan_rate", "steps": "steps",

@@ -41,12 +41,17 @@ def test_each_kind_flags_its_own_fault_at_the_right_transition(demo_plan, kin):
     teleport[k + 1:, block_slice(free, "pos")] += (0.2, 0.0, 0.0)
     overlap = demo_plan.copy()
     overlap[k, block_slice(1, "pos")] = overlap[k, block_slice(2, "pos")]
+    reach = demo_plan.copy()
+    held = [b for b in range(4) if demo_plan[:, block_slice(b, "attached")].max() > 0.5][0]
+    knot = int(np.flatnonzero(demo_plan[:, block_slice(held, "attached")][:, 0] > 0.5)[0])
+    k_reach = knot + 2
+    reach[k_reach, block_slice(held, "pos")] += (0.0, 0.3, 0.0)     # held, but 30 cm from the hand
     table = demo_plan.copy()
     table[k, :7] = (0.0, 2.0, 0.0, -0.6, 0.0, 0.0, 0.0)     # the forearm 0.2 m into the table
-    for states, kind in ((beyond, "joint_limit"), (teleport, "block_drift"), (overlap, "block_overlap"),
-                         (table, "arm_collision")):
+    for states, kind, at in ((beyond, "joint_limit", k), (teleport, "block_drift", k), (overlap, "block_overlap", k),
+                             (table, "arm_collision", k), (reach, "grasp_reach", k_reach)):
         flags = kinds_of(states, kin)
         assert flags[kind].any(), kind
         first = int(np.flatnonzero(flags[kind])[0])
-        assert first in (k - 1, k), (kind, first)
+        assert first in (at - 1, at), (kind, first)
     assert set(KINDS) == set(kinds_of(demo_plan, kin))
