@@ -48,6 +48,8 @@ def add_arguments(p) -> None:
     e = sub.add_parser("export", help="write a bundle from a diffuser run's latest checkpoint")
     e.add_argument("--run-dir", required=True)
     e.add_argument("--out", required=True)
+    e.add_argument("--dtype", choices=("float32", "float16"), default="float32",
+                   help="weights on disk (float16: half the size; loaded back as float32)")
 
     add_gap_predictor_arguments(sub.add_parser("gap-predictor", help="the gap predictor of a diffusion bundle"))
 
@@ -107,7 +109,10 @@ def run(args) -> int:
     if args.what == "export":
         from rgg_ros.training.train_diffuser import export_checkpoint_bundle
 
-        print(f"bundle written to {export_checkpoint_bundle(args.run_dir, args.out)}")
+        import torch
+
+        out = export_checkpoint_bundle(args.run_dir, args.out, dtype=getattr(torch, args.dtype))
+        print(f"bundle written to {out}")
         return 0
     import torch
 

@@ -123,8 +123,10 @@ def check_model_config(model_cfg: DiffuserConfig, fitted: bool) -> None:
         raise ValueError(f"model config: {e}") from None
 
 
-def export_checkpoint_bundle(run_dir: str | Path, bundle_out: str | Path, command: str | None = None) -> Path:
-    """Write a bundle from a run's latest checkpoint (its EMA weights), e.g. an early "weak" model."""
+def export_checkpoint_bundle(run_dir: str | Path, bundle_out: str | Path, command: str | None = None,
+                             dtype: torch.dtype = torch.float32) -> Path:
+    """Write a bundle from a run's latest checkpoint (its EMA weights), e.g. an early "weak" model;
+    ``dtype`` float16 halves the file (weights are cast back to float32 on loading)."""
     from rgg_ros.training.checkpoint import load_checkpoint
     from rgg_ros.training.trainer import CHECKPOINT_NAME
 
@@ -143,4 +145,4 @@ def export_checkpoint_bundle(run_dir: str | Path, bundle_out: str | Path, comman
                 "final_loss": meta["losses"][-1] if meta["losses"] else None,
                 "loss_curve": meta["losses"][:: max(1, len(meta["losses"]) // 50)],
                 "train_config": meta["train_config"]}
-    return save_bundle(bundle_out, DIFFUSER_KIND, model_config, ema, training=training)
+    return save_bundle(bundle_out, DIFFUSER_KIND, model_config, ema, training=training, dtype=dtype)
