@@ -8,7 +8,7 @@ set -eu
 cd "$(dirname "$0")/.."
 R=".venv/bin/rgg"
 ENV=kuka-stacking
-B="runs/bundles/$ENV"                     # the bundles; copy them to rgg_ros/models/ to ship them
+B=${B:-"runs/bundles/$ENV"}                # the bundles; copy them to rgg_ros/models/ to ship them
 DEMOS=${DEMOS:-2000}; DIFFUSER_MIN=${DIFFUSER_MIN:-40}
 PLANS=${PLANS:-10000}; GAP_STEPS=${GAP_STEPS:-20000}; METHODS=${METHODS:-"diffuser rgg rgg+"}
 ENVS=${ENVS:-"kuka-stacking kuka-stacking-conditional"}
