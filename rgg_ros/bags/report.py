@@ -69,8 +69,18 @@ def format_report(contents: BagContents, rows: list[PlanRow]) -> str:
     if latencies:
         summary += f"; latency median {statistics.median(latencies):.1f} ms"
     lines.append(summary)
-    for e in contents.episodes:
-        lines.append(f"episode {e['episode'] + 1} (seed {e['seed']}): score {e['normalized_score']:.1f}, return {e['episode_return']:.0f}, "
-                     f"{'goal reached' if e['success'] else 'goal not reached'}"
-                     f"{', wall contact at step ' + str(e['first_contact_step']) if e['wall_contact'] else ''}")
+    lines += [episode_line(e) for e in contents.episodes]
     return "\n".join(lines)
+
+
+# what a closed-loop episode record holds besides its score (locomotion, stacking), in print order
+CLOSED_LOOP_FIELDS = ("steps", "fell", "tower_height", "correct_pairs", "plans_applied", "held_plans", "refused_plans")
+
+
+def episode_line(e: dict) -> str:
+    """One episode of the bag: Maze2D's goal and wall contact, or a closed-loop episode's own fields."""
+    head = f"episode {e['episode'] + 1} (seed {e['seed']}): score {e['normalized_score']:.1f}, return {e['episode_return']:.0f}"
+    if "success" in e:
+        return (head + f", {'goal reached' if e['success'] else 'goal not reached'}"
+                f"{', wall contact at step ' + str(e['first_contact_step']) if e['wall_contact'] else ''}")
+    return head + "".join(f", {k.replace('_', ' ')} {e[k]}" for k in CLOSED_LOOP_FIELDS if k in e)

@@ -37,3 +37,12 @@ def test_report_text_and_figure(tmp_path):
     assert "no plan: goal contains NaN" in text and "episode 1 (seed 0): score 120.0" in text
     png = draw_plan_diagnostics(plan_rows(c), tmp_path / "report.png")
     assert png.stat().st_size > 0
+
+
+def test_a_closed_loop_episode_reports_its_own_fields():
+    from rgg_ros.bags.report import episode_line
+
+    line = episode_line({"episode": 0, "seed": 3, "env": "kuka-stacking", "episode_return": 2.0, "normalized_score": 66.7,
+                         "tower_height": 2, "correct_pairs": 1, "steps": 384, "plans_applied": 3})
+    assert line == ("episode 1 (seed 3): score 66.7, return 2, steps 384, tower height 2, correct pairs 1, "
+                    "plans applied 3")
