@@ -12,6 +12,7 @@ from typing import Callable
 import numpy as np
 
 from rgg_ros.domains.base import EpisodeTask, PlanningInputError
+from rgg_ros.domains.receding_horizon import plan_one_by_one
 
 SEED_STRIDE = 1_000_003
 
@@ -50,7 +51,8 @@ def run_plan_sequence(planner, sims, tasks: list[EpisodeTask], seed: int, plans_
         try:
             plans = planner.plan_batch(np.stack([state[i] for i in active]), goals, seed=plan_seed(seed, k))
         except PlanningInputError:
-            plans = _plan_one_by_one(planner, state, tasks, active, plan_seed(seed, k), logs)
+            plans = plan_one_by_one(planner, state, active, plan_seed(seed, k), logs,
+                                    None if tasks[0].goal is None else [t.goal for t in tasks])
         for i, plan in zip(list(active), plans):
             log = logs[i]
             if plan is None:
@@ -73,13 +75,3 @@ def run_plan_sequence(planner, sims, tasks: list[EpisodeTask], seed: int, plans_
         progress(len(tasks))
     return logs
 
-
-def _plan_one_by_one(planner, state, tasks, active, seed, logs) -> list:
-    plans = []
-    for j, i in enumerate(active):
-        try:
-            plans.append(planner.plan(state[i], tasks[i].goal, seed=seed + j))
-        except PlanningInputError as e:
-            logs[i].refused = str(e)
-            plans.append(None)
-    return plans

@@ -53,7 +53,7 @@ def run_receding_horizon(planner, sims, tasks: list[EpisodeTask], seed: int, max
         try:
             plans = planner.plan_batch(np.stack([obs[i] for i in active]), seed=step_seed(seed, t))
         except PlanningInputError:
-            plans = _plan_one_by_one(planner, obs, active, step_seed(seed, t), logs)
+            plans = plan_one_by_one(planner, obs, active, step_seed(seed, t), logs)
         finished = []
         for i, plan in zip(active, plans):
             log = logs[i]
@@ -83,12 +83,13 @@ def run_receding_horizon(planner, sims, tasks: list[EpisodeTask], seed: int, max
     return logs
 
 
-def _plan_one_by_one(planner, obs, active, seed, logs) -> list:
-    """The batch held a state the planner refuses: plan the others alone, None for the refused."""
+def plan_one_by_one(planner, obs, active, seed, logs, goals=None) -> list:
+    """The batch held a state the planner refuses: plan the others alone, None for the refused
+    (its log's ``refused`` says why); ``goals[i]`` goes with ``obs[i]`` where the domain takes one."""
     plans = []
     for j, i in enumerate(active):
         try:
-            plans.append(planner.plan(obs[i], seed=seed + j))
+            plans.append(planner.plan(obs[i], None if goals is None else goals[i], seed=seed + j))
         except PlanningInputError as e:
             logs[i].refused = str(e)
             plans.append(None)

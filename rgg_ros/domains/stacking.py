@@ -18,7 +18,7 @@ import numpy as np
 from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Execution, PlanningInputError,
                                   StateLayout)
 from rgg_ros.domains.stacking_checks import KINDS, StackingCheckConfig, artifact_kinds
-from sim_bridge.envs.kuka_stacking import (ATTACH_THRESHOLD, N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig,
+from sim_bridge.envs.kuka_stacking import (N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig, attached_flags,
                                            stacking_score, state_names)
 
 FAMILY = "stacking"
@@ -202,7 +202,7 @@ class StackingDomain(Domain):
         waypoints = (1 - w) * states[lo] + w * states[lo + 1]
         # the attach flag switches at the knot that shows it, never between (a half-held block)
         nxt = np.minimum(np.ceil(t).astype(int), k - 1)
-        flags = np.stack([states[nxt, N_JOINTS + b * 8 + 7] for b in range(N_BLOCKS)], axis=-1)
+        flags = attached_flags(states[nxt])
         actions = np.concatenate([waypoints[1:, :N_JOINTS], flags[1:]], axis=-1)
         return Execution(waypoints=waypoints, actions=actions)
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from sim_bridge.envs.kuka_stacking import ATTACH_THRESHOLD, BLOCK_FIELDS, N_BLOCKS, N_JOINTS, StackingConfig
+from sim_bridge.envs.kuka_stacking import BLOCK_FIELDS, N_BLOCKS, N_JOINTS, StackingConfig, stacked_on
 
 
 class GoalPairValue(torch.nn.Module):
@@ -30,34 +30,25 @@ class GoalPairValue(torch.nn.Module):
         """(B, 4) goal orders, bottom first, one per plan of the next batch."""
         self.goals = torch.as_tensor(np.asarray(goals), dtype=torch.long)
 
-    def blocks(self, states: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(B, 4, 3) positions and (B, 4) attached values of (B, 39) world states."""
-        b = states[:, N_JOINTS:].reshape(len(states), N_BLOCKS, BLOCK_FIELDS)
-        return b[..., :3], b[..., 7]
-
-    def next_pair(self, start: torch.Tensor, goals: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(lower, upper, done) per row: the first pair of the goal order not stacked at ``start``."""
-        pos, att = self.blocks(start)
-        rows = torch.arange(len(start))
-        stacked = []
-        for i in range(N_BLOCKS - 1):
-            lo, up = goals[:, i], goals[:, i + 1]
-            d = pos[rows, up] - pos[rows, lo]
-            free = (att[rows, up] <= ATTACH_THRESHOLD) & (att[rows, lo] <= ATTACH_THRESHOLD)
-            stacked.append((d[:, :2].norm(dim=-1) < self.task.stack_xy) & (d[:, 2] > self.task.stack_dz) & free)
-        stacked = torch.stack(stacked, dim=1)                       # (B, 3)
-        done = stacked.all(dim=1)
-        first = torch.where(done, torch.zeros_like(done, dtype=torch.long), (~stacked).long().argmax(dim=1))
-        return goals[rows, first], goals[rows, first + 1], done
+    def next_pair(self, start: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lower, upper, done) per row: the first pair of the goal order not stacked at ``start``
+        (the task's own criterion, ``kuka_stacking.stacked_on``)."""
+        on = stacked_on(start, self.task)                            # (B, 4 upper, 4 lower)
+        rows = np.arange(len(start))[:, None]
+        stacked = on[rows, goals[:, 1:], goals[:, :-1]]              # (B, 3): goal[i + 1] on goal[i]
+        done = stacked.all(axis=1)
+        first = np.where(done, 0, (~stacked).argmax(axis=1))
+        r = rows[:, 0]
+        return goals[r, first], goals[r, first + 1], done
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         if self.goals is None or len(self.goals) != len(x):
             raise ValueError(f"goal orders for {len(x)} plans are needed (bind_goals), got "
                              f"{None if self.goals is None else len(self.goals)}")
         world = x * self.half_range + self.center
-        with torch.no_grad():
-            lower, upper, done = self.next_pair(world[:, 0], self.goals)
-        pos, _ = self.blocks(world[:, -1])
+        lower, upper, done = (torch.as_tensor(a) for a in
+                              self.next_pair(world[:, 0].detach().numpy(), self.goals.numpy()))
+        pos = world[:, -1, N_JOINTS:].reshape(len(x), N_BLOCKS, BLOCK_FIELDS)[..., :3]
         rows = torch.arange(len(x))
         target = pos[rows, lower] + torch.tensor([0.0, 0.0, self.task.block_height])
         cost = ((pos[rows, upper] - target) ** 2).sum(dim=-1)

@@ -27,8 +27,8 @@ def value_of(plans, goals):
 def test_the_next_pair_is_the_first_of_the_order_not_yet_stacked():
     j, _ = value_of([[state(SPREAD)]], [[2, 0, 1, 3]])
     built = state([SPREAD[0], SPREAD[1], SPREAD[2], (-0.6, 0, 0.09)])     # 3 already on 2
-    starts = torch.tensor(np.stack([state(SPREAD), built]), dtype=torch.float32)
-    lower, upper, done = j.next_pair(starts, torch.tensor([[2, 0, 1, 3], [2, 3, 0, 1]]))
+    starts = np.stack([state(SPREAD), built])
+    lower, upper, done = j.next_pair(starts, np.array([[2, 0, 1, 3], [2, 3, 0, 1]]))
     assert (lower.tolist(), upper.tolist(), done.tolist()) == ([2, 3], [0, 0], [False, False])
 
 
