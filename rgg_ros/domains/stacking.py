@@ -17,7 +17,7 @@ import numpy as np
 
 from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Execution, PlanningInputError,
                                   StateLayout)
-from rgg_ros.domains.stacking_checks import KINDS, StackingCheckConfig, artifact_kinds
+from rgg_ros.domains.stacking_checks import KINDS, StackingCheckConfig, artifact_kinds, state_problem
 from sim_bridge.envs.kuka_stacking import (N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig, attached_flags,
                                            stacking_score, state_names)
 
@@ -96,6 +96,8 @@ class StackingDomain(Domain):
             j = int(np.flatnonzero(out)[0])
             raise PlanningInputError(f"start joint_{j + 1} = {q[j]:.3f} rad is outside its limits "
                                      f"[{kin.lower[j]:.3f}, {kin.upper[j]:.3f}]", INVALID_INPUT)
+        if (problem := state_problem(s, self.checks)) is not None:
+            raise PlanningInputError(f"start {problem}", INVALID_INPUT)
         return s
 
     def condition_knots(self, knots: int) -> dict[str, int]:

@@ -93,3 +93,36 @@ def artifact_kinds(states: np.ndarray, links: np.ndarray, lower: np.ndarray, upp
             "block_drift": block_drift_transitions(states, cfg),
             # the last checked link point is the end effector (kuka_kinematics.CHECKED_LINKS ends with it)
             "grasp_reach": knot_to_transition(grasp_reach_knots(states, links[:, -1], cfg))}
+
+
+# A state the world cannot be in (what a start state is refused for, beside NaN, size and joint
+# limits). The data never shows any of these: blocks rest on the table with their centres at
+# least 0.019 m up (half height 0.03, pressed into it by 1 cm at most), unit quaternions, attached
+# flags 0 or 1, no two blocks interpenetrating.
+BELOW_TABLE = 0.02          # m: a block's centre this far below its resting height is in the table
+QUATERNION_TOLERANCE = 0.05  # a block's quaternion norm must be 1 within this
+FLAG_TOLERANCE = 0.1         # an attached flag must be 0 or 1 within this
+
+
+def state_problem(state: np.ndarray, cfg: StackingCheckConfig = StackingCheckConfig()) -> str | None:
+    """Why a (39,) stacking state is impossible, naming the block(s), or None."""
+    s = np.asarray(state, dtype=np.float64)
+    pos, flags = block_positions(s), attached_flags(s)
+    for b in range(N_BLOCKS):
+        q = s[N_JOINTS + b * 8 + 3:N_JOINTS + b * 8 + 7]
+        if abs(float(np.linalg.norm(q)) - 1.0) > QUATERNION_TOLERANCE:
+            return (f"block{b}'s orientation (qx qy qz qw {np.round(q, 3).tolist()}) has norm "
+                    f"{np.linalg.norm(q):.3f}, not a unit quaternion")
+        if pos[b, 2] < cfg.block_half[2] - BELOW_TABLE:
+            return (f"block{b}_z = {pos[b, 2]:.3f} m puts the block inside the table (a block resting on it is at "
+                    f"{cfg.block_half[2]:.3f} m)")
+        if min(abs(flags[b]), abs(flags[b] - 1.0)) > FLAG_TOLERANCE:
+            return f"block{b}_attached = {flags[b]:.3f}; it must be 0 (free) or 1 (held)"
+    if block_overlap_knots(s, cfg):
+        d = np.abs(pos[:, None, :] - pos[None, :, :])
+        size = 2 * np.asarray(cfg.block_half) * cfg.overlap
+        hit = (np.linalg.norm(d[..., :2], axis=-1) < size[0]) & (d[..., 2] < size[2]) & ~np.eye(N_BLOCKS, dtype=bool)
+        i, j = (int(v) for v in np.argwhere(hit)[0])
+        return (f"blocks {i} and {j} are inside each other (centres {np.linalg.norm(pos[i] - pos[j]):.3f} m apart; "
+                f"blocks are {2 * cfg.block_half[0]:.2f} x {2 * cfg.block_half[1]:.2f} x {2 * cfg.block_half[2]:.2f} m)")
+    return None

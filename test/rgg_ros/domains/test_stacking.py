@@ -22,7 +22,7 @@ def test_both_tasks_are_found_by_name():
 
 
 def test_check_start_names_the_problem(domain):
-    good = np.zeros(39)
+    good = np.asarray(domain.episode_tasks(0, 1)[0].start, dtype=np.float64)   # a state the world can be in
     assert domain.check_start(good).shape == (39,)
     with pytest.raises(PlanningInputError, match="39 values"):
         domain.check_start(np.zeros(38))
@@ -32,6 +32,22 @@ def test_check_start_names_the_problem(domain):
     bad[3] = 2.5
     with pytest.raises(PlanningInputError, match="joint_4 .* outside its limits"):
         domain.check_start(bad)
+
+
+def test_check_start_refuses_states_the_world_cannot_be_in(domain):
+    good = np.asarray(domain.episode_tasks(0, 1)[0].start, dtype=np.float64)
+    b0, b1 = slice(N_JOINTS, N_JOINTS + 8), slice(N_JOINTS + 8, N_JOINTS + 16)
+    cases = {"blocks 0 and 1 are inside each other": lambda s: s.__setitem__(slice(N_JOINTS, N_JOINTS + 3),
+                                                                             s[b1][:3]),
+             "block0_z = -0.050 m puts the block inside the table": lambda s: s.__setitem__(N_JOINTS + 2, -0.05),
+             "block0's orientation .* not a unit quaternion": lambda s: s.__setitem__(slice(N_JOINTS + 3, N_JOINTS + 7), 0.0),
+             "block0_attached = 0.500; it must be 0": lambda s: s.__setitem__(N_JOINTS + 7, 0.5)}
+    for reason, edit in cases.items():
+        bad = good.copy()
+        edit(bad)
+        with pytest.raises(PlanningInputError, match=reason):
+            domain.check_start(bad)
+    assert good[b0].shape == (8,)
 
 
 def test_execution_interpolates_joints_and_switches_grasps_at_knots(domain):
