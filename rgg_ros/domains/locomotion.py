@@ -28,6 +28,14 @@ _LEGS = ("thigh", "leg", "foot")
 _CHEETAH = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
 # gymnasium v5: observation = qpos without the root's x, then qvel; actions are joint torques
 JOINTS = {"hopper": _LEGS, "walker2d": _LEGS + tuple(f"{j}_left" for j in _LEGS), "halfcheetah": _CHEETAH}
+# The joints' ranges in gymnasium v5's models (radians; MuJoCo's jnt_range). MuJoCo's limits are
+# soft: the D4RL data go up to 0.75 rad beyond them (Walker2d's feet), so a start state is refused
+# only beyond JOINT_LIMIT_MARGIN, where no body of these models gets.
+_LEG_RANGES = {"thigh": (-2.618, 0.0), "leg": (-2.618, 0.0), "foot": (-0.785, 0.785)}
+JOINT_RANGES = {"hopper": _LEG_RANGES, "walker2d": {**_LEG_RANGES, **{f"{j}_left": r for j, r in _LEG_RANGES.items()}},
+                "halfcheetah": {"bthigh": (-0.52, 1.05), "bshin": (-0.785, 0.785), "bfoot": (-0.4, 0.785),
+                                "fthigh": (-1.0, 0.7), "fshin": (-1.2, 0.87), "ffoot": (-0.5, 0.5)}}
+JOINT_LIMIT_MARGIN = 1.0
 
 
 def layout_of(robot: str) -> StateLayout:
@@ -119,6 +127,13 @@ class LocomotionDomain(Domain):
                                      f"({', '.join(self.layout.observations)}), got {s.size}", INVALID_INPUT)
         if not np.all(np.isfinite(s)):
             raise PlanningInputError(f"start contains NaN or inf: {s.tolist()}", INVALID_INPUT)
+        names = self.layout.observations
+        for joint, (lo, hi) in JOINT_RANGES[self.robot].items():
+            q = s[names.index(joint)]
+            if not lo - JOINT_LIMIT_MARGIN <= q <= hi + JOINT_LIMIT_MARGIN:
+                raise PlanningInputError(f"start {joint} = {q:.3f} rad is outside its limits [{lo:.3f}, {hi:.3f}] "
+                                         f"(by more than the {JOINT_LIMIT_MARGIN:g} rad soft limits allow)",
+                                         INVALID_INPUT)
         return s
 
     def condition_knots(self, knots: int) -> dict[str, int]:

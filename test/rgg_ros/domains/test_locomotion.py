@@ -32,6 +32,16 @@ def test_starts_are_checked_and_goals_refused():
     assert d.check_goal(None) is None
 
 
+def test_a_joint_beyond_its_soft_limit_is_refused_naming_it():
+    d = domain_for("hopper-medium")
+    state = np.zeros(11)
+    state[0] = 1.25
+    assert d.check_start(state).shape == (11,)
+    state[2] = 3.0          # thigh: [-2.618, 0] rad
+    with pytest.raises(PlanningInputError, match=r"thigh = 3.000 rad is outside its limits \[-2.618, 0.000\]"):
+        d.check_start(state)
+
+
 def test_planner_defaults_are_the_reference_value_guidance():
     hop, cheetah = domain_for("hopper-medium").planner_defaults(), domain_for("halfcheetah-medium").planner_defaults()
     assert hop.method == "diffuser"
