@@ -107,6 +107,9 @@ class StackingDomain(Domain):
         """Conditional: the goal order, bottom block first (a permutation of 0..3)."""
         if not self.conditional:
             return super().check_goal(goal)
+        if goal is None:
+            raise PlanningInputError(f"{self.env} plans need the goal order (over ROS: label the observation "
+                                     f"goal=<b0>,<b1>,<b2>,<b3>, bottom block first)", INVALID_INPUT)
         try:
             g = np.asarray(goal, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError, OverflowError):

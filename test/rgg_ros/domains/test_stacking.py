@@ -50,6 +50,16 @@ def test_check_start_refuses_states_the_world_cannot_be_in(domain):
     assert good[b0].shape == (8,)
 
 
+def test_the_conditional_task_names_a_missing_or_malformed_goal_order():
+    d = domain_for("kuka-stacking-conditional")
+    with pytest.raises(PlanningInputError, match="need the goal order"):
+        d.check_goal(None)
+    for bad in ([0, 0, 1, 2], [0, 1, 2], [0, 1, 2, 4], [0.5, 1, 2, 3]):
+        with pytest.raises(PlanningInputError, match="permutation of 0..3"):
+            d.check_goal(bad)
+    assert d.check_goal([2, 0, 3, 1]).tolist() == [2, 0, 3, 1]
+
+
 def test_execution_interpolates_joints_and_switches_grasps_at_knots(domain):
     states = np.zeros((32, 39))
     states[:, :N_JOINTS] = np.linspace(0, 1, 32)[:, None]
