@@ -168,19 +168,24 @@ class Planner:
         t1 = time.perf_counter()
         x, _ = self.sample_normalized(cond, n * n_samples, gen, guide=self.guide)
         t2 = time.perf_counter()
-        gaps, attributions = self.score_candidates(x)
+        gaps = self.predict_gaps(x)
         values = self.value_candidates(x)
         badness = self.selection.badness(x, n_samples, CandidateScores(predicted_gaps=gaps, values=values))
+        kept = [0 if badness is None else int(np.argmin(np.nan_to_num(badness[i * n_samples:(i + 1) * n_samples],
+                                                                       nan=np.inf))) for i in range(n)]
+        # only the kept plans are served with an attribution: computing it for every candidate
+        # would cost a backward pass through G per candidate for nothing
+        rows_kept = [i * n_samples + k for i, k in enumerate(kept)]
+        kept_gaps, attributions = self.score_candidates(x[rows_kept])
         world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []
-        for i in range(n):
+        for i, k in enumerate(kept):
             rows = slice(i * n_samples, (i + 1) * n_samples)
-            k = 0 if badness is None else int(np.argmin(np.nan_to_num(badness[rows], nan=np.inf)))
             plan = self._make_plan(world[i, k], world[i] if keep_candidates else None)
-            if gaps is not None:
-                plan.predicted_gap = float(gaps[rows][k])
-                plan.attribution = attributions[rows][k]
+            if kept_gaps is not None:
+                plan.predicted_gap = float(kept_gaps[i])
+                plan.attribution = attributions[i]
             if values is not None:
                 plan.value = float(values[rows][k])
             if self.selection.measured and badness is not None:
@@ -217,6 +222,14 @@ class Planner:
         with torch.no_grad():
             values = self.value_function(x, torch.zeros(len(x), dtype=torch.long))
         return values.numpy().astype(np.float64)
+
+    def predict_gaps(self, x: torch.Tensor) -> np.ndarray | None:
+        """G(tau^0, 0) (N,) of every candidate, if a gap predictor is loaded; None otherwise."""
+        if self.gap_predictor is None:
+            return None
+        with torch.no_grad():
+            gaps = self.gap_predictor(x, torch.zeros(len(x), dtype=torch.long))
+        return gaps.numpy().astype(np.float64)
 
     def score_candidates(self, x: torch.Tensor):
         """Predicted gaps G(tau^0, 0) (N,) and per-transition attributions (N, K-1), if a gap
