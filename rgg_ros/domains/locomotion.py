@@ -126,7 +126,9 @@ class LocomotionDomain(Domain):
             raise PlanningInputError(f"start must have {self.layout.observation_dim} values "
                                      f"({', '.join(self.layout.observations)}), got {s.size}", INVALID_INPUT)
         if not np.all(np.isfinite(s)):
-            raise PlanningInputError(f"start contains NaN or inf: {s.tolist()}", INVALID_INPUT)
+            i = int(np.argmax(~np.isfinite(s)))
+            raise PlanningInputError(f"start {self.layout.observations[i]} is {s[i]}: the start contains NaN or inf: "
+                                     f"{s.tolist()}", INVALID_INPUT)
         names = self.layout.observations
         for joint, (lo, hi) in JOINT_RANGES[self.robot].items():
             q = s[names.index(joint)]

@@ -88,7 +88,9 @@ class StackingDomain(Domain):
             raise PlanningInputError(f"start must have {STATE_DIM} values (7 joints, then per block x y z, "
                                      f"quaternion x y z w, attached), got {s.size}", INVALID_INPUT)
         if not np.all(np.isfinite(s)):
-            raise PlanningInputError(f"start contains NaN or inf: {s.tolist()}", INVALID_INPUT)
+            i = int(np.argmax(~np.isfinite(s)))
+            raise PlanningInputError(f"start {self.layout.observations[i]} is {s[i]}: the start contains NaN or inf: "
+                                     f"{s.tolist()}", INVALID_INPUT)
         kin = self.kinematics
         q = s[:N_JOINTS]
         out = (q < kin.lower - self.checks.joint_margin) | (q > kin.upper + self.checks.joint_margin)
