@@ -16,7 +16,8 @@ DIFFUSER_KIND = "diffuser"
 GAP_KIND = "gap_predictor"
 DISCRIMINATOR_KIND = "discriminator"  # a gap-predictor network trained as a real-vs-generated classifier
 VALUE_KIND = "value_function"  # J_phi of value-guided sampling, beside a diffusion bundle (`<bundle>-value`)
-KINDS = (DIFFUSER_KIND, GAP_KIND, DISCRIMINATOR_KIND, VALUE_KIND)
+PAIR_CLASSIFIER_KIND = "pair_classifier"  # the stacked-pair classifier of conditional stacking (`<bundle>-pairs`)
+KINDS = (DIFFUSER_KIND, GAP_KIND, DISCRIMINATOR_KIND, VALUE_KIND, PAIR_CLASSIFIER_KIND)
 WEIGHT_DTYPES = ("float32", "float16", "bfloat16", "float64")
 NORMALIZER_KINDS = ("limits", "gaussian")
 GAP_MID_BLOCKS = 2  # the gap predictor's two trainable mid blocks, one divisor each
@@ -228,8 +229,23 @@ def check_value_model(model: dict, field: str = "model") -> None:
     sha256_hex(m["plan_space_sha256"], f"{field}.plan_space_sha256")
 
 
+def check_pair_classifier_model(model: dict, field: str = "model") -> None:
+    m = fields(model, field, {"pair_classifier", "plan_space_sha256"})
+    c = fields(m.get("pair_classifier"), f"{field}.pair_classifier", {"state_dim", "hidden_dims", "time_dim", "knot"})
+    int_at_least(c["state_dim"], 1, f"{field}.pair_classifier.state_dim")
+    if not isinstance(c["hidden_dims"], list) or not c["hidden_dims"]:
+        raise FieldError(f"{field}.pair_classifier.hidden_dims", f"must be a non-empty list of integers, "
+                                                                 f"got {c['hidden_dims']!r}")
+    for i, x in enumerate(c["hidden_dims"]):
+        int_at_least(x, 1, f"{field}.pair_classifier.hidden_dims[{i}]")
+    int_at_least(c["time_dim"], 4, f"{field}.pair_classifier.time_dim")
+    if not isinstance(c["knot"], int) or isinstance(c["knot"], bool):
+        raise FieldError(f"{field}.pair_classifier.knot", f"must be an integer, got {c['knot']!r}")
+    sha256_hex(m["plan_space_sha256"], f"{field}.plan_space_sha256")
+
+
 MODEL_CHECKS = {DIFFUSER_KIND: check_diffuser_model, GAP_KIND: check_gap_model, DISCRIMINATOR_KIND: check_gap_model,
-                VALUE_KIND: check_value_model}
+                VALUE_KIND: check_value_model, PAIR_CLASSIFIER_KIND: check_pair_classifier_model}
 
 
 # ---------------------------------------------------------------------- the whole config

@@ -29,6 +29,9 @@ def add_arguments(p) -> None:
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
     add_planner_arguments(p, extra_methods=(EXPERT,))
     p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle for --env)")
+    p.add_argument("--goal-value", default="exact",
+                   help="kuka-stacking-conditional: the goal objective J, 'exact' (default) or a pair-classifier "
+                        "bundle (e.g. rgg_ros/models/kuka-stacking-pairs)")
     p.add_argument("--episodes", type=int, help="default 200 (locomotion: 15, seeds 0-14)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--strict-walls", action="store_true")
@@ -66,7 +69,8 @@ def make_planner(args):
         from rgg_ros.cli.dataset_source import ensure_dataset
 
         data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
-    model = build(bundle, config, gap_bundle=gap, data=data, env=args.env)
+    model = build(bundle, config, gap_bundle=gap, data=data, env=args.env,
+                  goal_value=getattr(args, "goal_value", "exact"))
     if expert:
         return ExpertPlanner(args.env, model.config.horizon, model.config.stride)
     return model

@@ -68,6 +68,23 @@ def add_arguments(p) -> None:
     v.add_argument("--resume", action="store_true")
     v.add_argument("--no-progress", action="store_true")
 
+    c = sub.add_parser("pair-classifier", help="the stacked-pair classifier of a stacking diffusion bundle "
+                                               "(the learned goal objective of kuka-stacking-conditional)")
+    c.add_argument("--bundle", required=True, help="the diffusion bundle whose plans it reads")
+    add_dataset_arguments(c, "training windows (default: the bundle's env)")
+    c.add_argument("--run-dir", help="checkpoint folder (default runs/<bundle>-pairs)")
+    c.add_argument("--bundle-out", help="bundle folder written at the end (default <bundle>-pairs beside it)")
+    c.add_argument("--steps", type=int, default=20_000)
+    c.add_argument("--batch-size", type=int, default=256)
+    c.add_argument("--lr", type=float, default=1e-3)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--checkpoint-every", type=int, default=1000)
+    c.add_argument("--time-budget-min", type=float)
+    c.add_argument("--dtype", choices=("float32", "float16"), default="float32", help="weights on disk")
+    c.add_argument("--threads", type=int, default=0)
+    c.add_argument("--resume", action="store_true")
+    c.add_argument("--no-progress", action="store_true")
+
 
 def add_nproc_argument(p) -> None:
     p.add_argument("--nproc", type=int, default=1,
@@ -106,6 +123,8 @@ def run(args) -> int:
         return run_gap_predictor(args)
     if args.what == "value":
         return run_value(args)
+    if args.what == "pair-classifier":
+        return run_pair_classifier(args)
     if args.what == "export":
         from rgg_ros.training.train_diffuser import export_checkpoint_bundle
 
@@ -196,6 +215,35 @@ def run_value(args) -> int:
         progress=not args.no_progress, command=command)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
+    print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
+    return 0
+
+
+def run_pair_classifier(args) -> int:
+    import torch
+
+    from rgg_ros.guidance.pair_classifier import default_pair_bundle
+    from rgg_ros.guidance.pair_classifier_training import train_pair_classifier
+    from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.training.trainer import TrainConfig
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    base = load_diffusion_bundle(args.bundle)
+    data = ensure_dataset(base.config.env, args.data, args.data_steps, progress=not args.no_progress)
+    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-pairs")
+    bundle_out = Path(args.bundle_out or default_pair_bundle(str(Path(args.bundle))))
+    cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
+                      checkpoint_every=args.checkpoint_every, seed=args.seed)
+    command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
+    result, bundle, metrics = train_pair_classifier(
+        base, data, cfg, run_dir, bundle_out, resume=args.resume,
+        time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
+        progress=not args.no_progress, command=command, dtype=getattr(torch, args.dtype))
+    print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min")
+    for band, m in metrics.get("holdout_by_t", {}).items():
+        print(f"  held out, {band}: accuracy {m['accuracy']:.4f}, windows all right {m['window_accuracy']:.3f}, "
+              f"AUROC {m.get('auroc', float('nan')):.4f}, BCE {m['bce']:.4f}")
     print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
     return 0
 

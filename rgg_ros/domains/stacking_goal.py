@@ -16,6 +16,19 @@ import torch
 from sim_bridge.envs.kuka_stacking import BLOCK_FIELDS, N_BLOCKS, N_JOINTS, StackingConfig, stacked_on
 
 
+def next_goal_pair(start: np.ndarray, goals: np.ndarray,
+                   task: StackingConfig = StackingConfig()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lower, upper, done) per row: the first pair of the goal order not stacked at ``start``
+    (the task's own criterion, ``kuka_stacking.stacked_on``)."""
+    on = stacked_on(start, task)                                 # (B, 4 upper, 4 lower)
+    rows = np.arange(len(start))[:, None]
+    stacked = on[rows, goals[:, 1:], goals[:, :-1]]              # (B, 3): goal[i + 1] on goal[i]
+    done = stacked.all(axis=1)
+    first = np.where(done, 0, (~stacked).argmax(axis=1))
+    r = rows[:, 0]
+    return goals[r, first], goals[r, first + 1], done
+
+
 class GoalPairValue(torch.nn.Module):
     """J(tau, t) for a batch of plans whose goal orders were given by ``bind_goals``."""
 
@@ -31,15 +44,7 @@ class GoalPairValue(torch.nn.Module):
         self.goals = torch.as_tensor(np.asarray(goals), dtype=torch.long)
 
     def next_pair(self, start: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(lower, upper, done) per row: the first pair of the goal order not stacked at ``start``
-        (the task's own criterion, ``kuka_stacking.stacked_on``)."""
-        on = stacked_on(start, self.task)                            # (B, 4 upper, 4 lower)
-        rows = np.arange(len(start))[:, None]
-        stacked = on[rows, goals[:, 1:], goals[:, :-1]]              # (B, 3): goal[i + 1] on goal[i]
-        done = stacked.all(axis=1)
-        first = np.where(done, 0, (~stacked).argmax(axis=1))
-        r = rows[:, 0]
-        return goals[r, first], goals[r, first + 1], done
+        return next_goal_pair(start, goals, self.task)
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         if self.goals is None or len(self.goals) != len(x):

@@ -17,6 +17,7 @@ from rgg_ros.planner_config import PlannerConfig
 
 AUTO_GAP_BUNDLE = "auto"  # the gap predictor beside the bundle (``<bundle>-gap``), if any
 AUTO_VALUE_BUNDLE = "auto"  # the value function beside the bundle (``<bundle>-value``), if any
+EXACT_GOAL_VALUE = "exact"  # a domain's own goal objective (conditional stacking: ``stacking_goal``)
 
 __all__ = ["AUTO_GAP_BUNDLE", "AUTO_VALUE_BUNDLE", "METHODS", "SERVED", "available_methods", "gap_bundle_for", "make_planner",
            "method_spec"]
@@ -89,7 +90,7 @@ def load_diffusion_bundle(name_or_path) -> LoadedDiffusion:
 
 
 def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None,
-                 value_bundle=AUTO_VALUE_BUNDLE, env: str | None = None):
+                 value_bundle=AUTO_VALUE_BUNDLE, env: str | None = None, goal_value: str = EXACT_GOAL_VALUE):
     """A planner for ``bundle`` configured by ``config`` (default: the domain's
     ``planner_defaults()``, ``PlannerConfig()`` for Maze2D).
 
@@ -99,8 +100,10 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     (``<bundle>-value``), loaded when the method needs it there. ``data``: the dataset of the
     methods that need one (default: the domain's). ``env``: plan for this task with a model trained
     for another on the same dataset (``kuka-stacking-conditional`` with the ``kuka-stacking``
-    model); default the bundle's own. Raises ValueError naming what is missing, or the steps the
-    bundle does not have.
+    model); default the bundle's own. ``goal_value``: on a domain with its own goal objective,
+    "exact" (that objective) or a pair-classifier bundle whose learned J replaces it
+    (``rgg_ros.guidance.pair_classifier``). Raises ValueError naming what is missing, or the steps
+    the bundle does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
@@ -125,8 +128,16 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
         predictor, gap_id = load_gap_predictor(gap, base)
     value = value_id = None
     task_value = domain.task_value_function(normalizer_from_dict(model_config.normalizer))
+    task_value_id = f"{model_config.env}:task-objective"
+    if goal_value != EXACT_GOAL_VALUE:
+        if task_value is None:
+            raise ValueError(f"goal_value {goal_value!r}: {domain.env} has no goal objective to replace")
+        from rgg_ros.guidance.pair_classifier import load_pair_goal_value
+
+        task_value, task_value_id = load_pair_goal_value(goal_value, base, normalizer_from_dict(model_config.normalizer),
+                                                         domain.task)
     if task_value is not None and VALUE_FUNCTION in spec.needs_on(domain.value_guided):
-        value, value_id = task_value, f"{model_config.env}:task-objective"
+        value, value_id = task_value, task_value_id
     elif VALUE_FUNCTION in spec.needs_on(domain.value_guided):
         named = value_bundle_for(bundle) if value_bundle == AUTO_VALUE_BUNDLE else value_bundle
         if named is None:
