@@ -1,0 +1,95 @@
+"""The nine D4RL-style locomotion datasets: our Diffuser / RGG / RGG+ beside the paper's.
+
+python scripts/locomotion_table.py [--results results/locomotion] [--data data]
+
+For each dataset and method, the result is the `rgg eval` JSON in --results whose planner
+configuration is that method's default for the dataset (``planner_defaults``: what the node and
+`rgg eval` use unless told otherwise), so studies of other settings beside it are not picked up.
+The behaviour column is the dataset's mean episode score (its sidecar under --data, where the
+dataset was generated here) and, for medium, the medium policy's deterministic score (committed).
+"""
+import argparse
+import json
+from pathlib import Path
+
+from rgg_ros.domains import domain_for
+from sim_bridge.policies import POLICIES_DIR
+
+ROBOTS = ("halfcheetah", "hopper", "walker2d")
+KINDS = ("medium-expert", "medium", "medium-replay")
+METHODS = ("diffuser", "rgg", "rgg+")
+# The RGG paper's table (Diffuser, RGG, RGG+): D4RL normalized scores
+PAPER = {
+    "halfcheetah-medium-expert": (79.8, 90.8, 91.2), "halfcheetah-medium": (44.2, 44.0, 44.2),
+    "halfcheetah-medium-replay": (42.2, 41.0, 41.3), "hopper-medium-expert": (107.2, 109.6, 109.9),
+    "hopper-medium": (58.5, 82.5, 84.9), "hopper-medium-replay": (96.8, 95.2, 95.8),
+    "walker2d-medium-expert": (108.4, 107.8, 107.7), "walker2d-medium": (79.7, 81.7, 82.0),
+    "walker2d-medium-replay": (61.2, 78.3, 77.5),
+}
+
+
+# guidance settings a method does not read (its result may record any value for them)
+UNUSED = {"diffuser": ("beta", "lambda_", "attribution", "tv_mode", "tv_knots", "grad_at"),
+          "rgg": ("lambda_", "attribution", "tv_mode", "tv_knots"), "rgg+": ()}
+
+
+def default_result(results: Path, env: str, method: str) -> dict | None:
+    """The result of ``method`` on ``env`` drawn with the method's default configuration."""
+    want = domain_for(env).planner_defaults(method).to_dict()
+    for path in sorted(results.glob(f"{env}-*.json")):
+        r = json.loads(path.read_text())
+        if r.get("env") != env or r.get("planner") != method or "score" not in r:
+            continue
+        got = {"sampler": r.get("sampler"), "guidance": dict(r.get("guidance") or {}), "selection": r.get("selection")}
+        wanted = {**want, "guidance": dict(want["guidance"])}
+        for key in UNUSED[method]:          # settings the method does not read
+            got["guidance"].pop(key, None), wanted["guidance"].pop(key, None)
+        if all(got[k] == wanted[k] for k in got):
+            return r
+    return None
+
+
+def behaviour_score(env: str, data: Path) -> str:
+    """The data's mean episode score per part (medium-expert: medium / best), where its sidecar
+    is here; for medium also the policy's mean action on its assessment seeds."""
+    robot, _, kind = env.partition("-")
+    out = []
+    sidecar = data / f"{env}.json"
+    if sidecar.exists():
+        parts = json.loads(sidecar.read_text())["params"].get("collection", {})
+        scores = [v["normalized_score_mean"] for v in parts.values() if "normalized_score_mean" in v]
+        if scores:
+            out.append(" / ".join(f"{v:.1f}" for v in scores) + " data")
+    results = POLICIES_DIR / f"{robot}-medium" / "results.json"
+    if kind == "medium" and results.exists():
+        out.append(f"{json.loads(results.read_text())['assessment']['normalized_score_mean']:.1f} policy mean action")
+    return ", ".join(out) or "-"
+
+
+def cell(r: dict | None) -> str:
+    if r is None:
+        return "-"
+    s = r["score"]
+    falls = r.get("fall_rate")
+    return f"{s['mean']:.1f} +- {s['se']:.1f}" + ("" if falls is None else f" ({100 * falls:.0f}% falls)")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--results", default="results/locomotion")
+    p.add_argument("--data", default="data")
+    args = p.parse_args()
+    results, data = Path(args.results), Path(args.data)
+    print("| dataset | behaviour | paper Diffuser / RGG / RGG+ | Diffuser | RGG | RGG+ |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for robot in ROBOTS:
+        for kind in KINDS:
+            env = f"{robot}-{kind}"
+            ours = [cell(default_result(results, env, m)) for m in METHODS]
+            paper = " / ".join(f"{v:.1f}" for v in PAPER[env])
+            print(f"| {env} | {behaviour_score(env, data)} | {paper} | " + " | ".join(ours) + " |")
+    print("\n(15 episodes, seeds 0-14, mean +- SE; '-': not trained or not evaluated here)")
+
+
+if __name__ == "__main__":
+    main()
