@@ -48,10 +48,13 @@ def add_arguments(p) -> None:
     sc.add_argument("--planner", default="diffuser", help="eval method (default diffuser)")
     sc.add_argument("--out", default="results/scale", help="folder for bench-scale.txt")
     fz = sub.add_parser("fuzz", help="seeded bad-but-legal inputs against planner_node and sim_bridge_node")
-    fz.add_argument("--bundle", default="maze2d-large", help="shipped bundle name or bundle folder")
-    fz.add_argument("--method", help="default: PlannerConfig's (gap-rank)")
-    fz.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
-    fz.add_argument("--n-steps", type=int, default=8, help="ddim steps (0: all)")
+    fz.add_argument("--env", help="the task the nodes serve (maze2d-*, kuka-stacking, kuka-stacking-conditional, "
+                                  "hopper-medium, ...; default: the bundle's)")
+    fz.add_argument("--bundle", help="shipped bundle name or bundle folder (default: the shipped model of --env, "
+                                     "else maze2d-large)")
+    fz.add_argument("--method", help="default: PlannerConfig's (gap-rank) for Maze2D, the domain's otherwise")
+    fz.add_argument("--sampler", choices=("ddpm", "ddim"), help="default: ddim for Maze2D, the domain's otherwise")
+    fz.add_argument("--n-steps", type=int, help="ddim steps (0: all; default: 8 for Maze2D, the domain's otherwise)")
     fz.add_argument("--cases", type=int, default=400)
     fz.add_argument("--seed", type=int, default=0)
     fz.add_argument("--max-seconds", type=float, default=1800.0, help="no case is sent after this long")
@@ -90,16 +93,32 @@ def run_fuzz_cmd(args) -> int:
     from rgg_ros.harness.fuzz import FUZZ_DOMAIN_ID, RSS_GROWTH_BOUND_MB, FuzzConfig, format_report, run_fuzz
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
-    SamplerConfig(args.sampler, args.n_steps)   # refused here if the pair is invalid
-    env = read_config(resolve_bundle(args.bundle))["model"]["env"]
-    cfg = FuzzConfig(bundle=args.bundle, env=env, method=args.method, sampler=args.sampler, n_steps=args.n_steps,
+    from rgg_ros.domains import domain_for
+
+    bundle = args.bundle or (domain_for(args.env).shipped_model if args.env else "maze2d-large")
+    env = args.env or read_config(resolve_bundle(bundle))["model"]["env"]
+    closed_loop = domain_for(env).closed_loop
+    sampler, n_steps = args.sampler, args.n_steps
+    if not closed_loop or sampler is not None or n_steps is not None:   # Maze2D: DDIM-8 unless told
+        sampler, n_steps = sampler or "ddim", 8 if n_steps is None else n_steps
+        SamplerConfig(sampler, n_steps)   # refused here if the pair is invalid
+    cfg = FuzzConfig(bundle=bundle, env=env, method=args.method, sampler=sampler, n_steps=n_steps,
                      cases=args.cases, seed=args.seed, max_seconds=args.max_seconds, simulator=not args.no_simulator,
                      domain_id=FUZZ_DOMAIN_ID if args.domain_id is None else args.domain_id, out_dir=args.out,
                      rss_growth_bound_mb=RSS_GROWTH_BOUND_MB if args.rss_bound_mb is None else args.rss_bound_mb)
-    print(f"fuzz: {cfg.cases} cases (seed {cfg.seed}) against planner_node (bundle {cfg.bundle}, method "
-          f"{cfg.method or PlannerConfig().method}, sampler {cfg.sampler}{'-' + str(cfg.n_steps) if cfg.n_steps else ''})"
-          f"{' and sim_bridge_node (plan_trajectory, plan)' if cfg.simulator else ''}, ROS domain {cfg.domain_id}, "
-          f"discovery on localhost only", flush=True)
+    if closed_loop:
+        from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
+
+        d = bundle_planner_defaults(bundle, args.method, env)
+        planner = (f"bundle {cfg.bundle}, task {env}, method {cfg.method or d.method}, sampler "
+                   f"{cfg.sampler or d.sampler.sampler}-{cfg.n_steps if cfg.n_steps is not None else d.sampler.n_steps}")
+        sims = f" and sim_bridge_node ({env}, lockstep)"
+    else:
+        planner = (f"bundle {cfg.bundle}, method {cfg.method or PlannerConfig().method}, sampler {cfg.sampler}"
+                   f"{'-' + str(cfg.n_steps) if cfg.n_steps else ''}")
+        sims = " and sim_bridge_node (plan_trajectory, plan)"
+    print(f"fuzz: {cfg.cases} cases (seed {cfg.seed}) against planner_node ({planner})"
+          f"{sims if cfg.simulator else ''}, ROS domain {cfg.domain_id}, discovery on localhost only", flush=True)
     report = run_fuzz(cfg, say=lambda text: print(text, flush=True))
     print(format_report(report))
     return 0 if report.ok else 1

@@ -112,12 +112,12 @@ def state_problem(state: np.ndarray, cfg: StackingCheckConfig = StackingCheckCon
         q = s[N_JOINTS + b * 8 + 3:N_JOINTS + b * 8 + 7]
         if abs(float(np.linalg.norm(q)) - 1.0) > QUATERNION_TOLERANCE:
             return (f"block{b}'s orientation (qx qy qz qw {np.round(q, 3).tolist()}) has norm "
-                    f"{np.linalg.norm(q):.3f}, not a unit quaternion")
+                    f"{np.linalg.norm(q):.4g}, not a unit quaternion")
         if pos[b, 2] < cfg.block_half[2] - BELOW_TABLE:
-            return (f"block{b}_z = {pos[b, 2]:.3f} m puts the block inside the table (a block resting on it is at "
+            return (f"block{b}_z = {pos[b, 2]:.4g} m puts the block inside the table (a block resting on it is at "
                     f"{cfg.block_half[2]:.3f} m)")
         if min(abs(flags[b]), abs(flags[b] - 1.0)) > FLAG_TOLERANCE:
-            return f"block{b}_attached = {flags[b]:.3f}; it must be 0 (free) or 1 (held)"
+            return f"block{b}_attached = {flags[b]:.4g}; it must be 0 (free) or 1 (held)"
     if block_overlap_knots(s, cfg):
         d = np.abs(pos[:, None, :] - pos[None, :, :])
         size = 2 * np.asarray(cfg.block_half) * cfg.overlap

@@ -70,8 +70,8 @@ class FuzzConfig:
     bundle: str = "maze2d-large"
     env: str = "maze2d-large"
     method: str | None = None
-    sampler: str = "ddim"
-    n_steps: int = 8
+    sampler: str | None = "ddim"   # None: the bundle's domain default (closed-loop domains)
+    n_steps: int | None = 8
     cases: int = 400
     seed: int = 0
     domain_id: int = FUZZ_DOMAIN_ID
@@ -100,6 +100,7 @@ class FuzzReport:
     rss_mb: list[tuple[str, dict[str, float]]] = field(default_factory=list)
     rss_growth_bound_mb: float = RSS_GROWTH_BOUND_MB
     seconds: float = 0.0
+    reasons: dict[str, str] = field(default_factory=dict)   # a refusal's reason per case kind (closed loop)
 
     def total(self) -> Tally:
         t = Tally()
@@ -123,7 +124,8 @@ class FuzzReport:
         return {"ok": self.ok, "total": asdict(self.total()), "tallies": {k: asdict(v) for k, v in self.tallies.items()},
                 "crashes": self.crashes, "stalls": self.stalls, "wrong": self.wrong, "unanswered": self.unanswered,
                 "rss_mb": self.rss_mb, "rss_growth_mb": self.rss_growth(),
-                "rss_growth_bound_mb": self.rss_growth_bound_mb, "seconds": self.seconds}
+                "rss_growth_bound_mb": self.rss_growth_bound_mb, "seconds": self.seconds,
+                **({"reasons": self.reasons} if self.reasons else {})}
 
 
 def stamp_ns(stamp: tuple[int, int]) -> int:
@@ -536,27 +538,50 @@ def run_fuzz(cfg: FuzzConfig, say: Callable[[str], None] = print) -> FuzzReport:
     env = loopback_environment()
     os.environ.pop("ROS_STATIC_PEERS", None)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    closed_loop = domain_for(cfg.env).closed_loop
     cases = make_cases(cfg.env, cfg.cases, cfg.seed, simulator=cfg.simulator)
     report = FuzzReport({}, rss_growth_bound_mb=cfg.rss_growth_bound_mb)
-    params = {"bundle": cfg.bundle, "sampler": cfg.sampler, "n_steps": cfg.n_steps}
+    params = {"bundle": cfg.bundle}
+    if cfg.sampler is not None:
+        params |= {"sampler": cfg.sampler, "n_steps": cfg.n_steps}
     if cfg.method:
         params["method"] = cfg.method
+    if closed_loop:
+        from rgg_ros.bundle import read_config, resolve_bundle
+        from rgg_ros.harness.fuzz_closed_loop import SIM_NAMESPACE, SIM_WAIT_S
+
+        if read_config(resolve_bundle(cfg.bundle))["model"]["env"] != cfg.env:
+            params["env"] = cfg.env     # a model of the dataset planning another task of it
+        simulators = {"lockstep": NodeProcess(
+            "sim_lockstep", SIM_BRIDGE_MODULE, {"env": cfg.env, "seed": cfg.seed, "plan_timeout": SIM_WAIT_S,
+                                                "step_timeout": SIM_WAIT_S},
+            cfg.domain_id, out / "sim_bridge_lockstep.log", env, remaps={"__ns": SIM_NAMESPACE})} if cfg.simulator else {}
+        owner = {"joint_trajectory": "sim_bridge_node (lockstep)"}
+    else:
+        simulators = {kind: NodeProcess(f"sim_{kind}", SIM_BRIDGE_MODULE,
+                                        {"env": cfg.env, "rate": SIM_RATE_HZ, "wait_for_plan": False, "follow": kind,
+                                         "seed": cfg.seed}, cfg.domain_id, out / f"sim_bridge_{kind}.log", env,
+                                        remaps={"__ns": ns})
+                      for kind, ns in SIM_NAMESPACES.items()} if cfg.simulator else {}
+        owner = {"plan_trajectory": "sim_bridge_node (plan_trajectory)", "plan": "sim_bridge_node (plan)"}
     planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, params, cfg.domain_id, out / "planner_node.log", env)
-    simulators = {kind: NodeProcess(f"sim_{kind}", SIM_BRIDGE_MODULE,
-                                    {"env": cfg.env, "rate": SIM_RATE_HZ, "wait_for_plan": False, "follow": kind,
-                                     "seed": cfg.seed}, cfg.domain_id, out / f"sim_bridge_{kind}.log", env,
-                                    remaps={"__ns": ns})
-                  for kind, ns in SIM_NAMESPACES.items()} if cfg.simulator else {}
     nodes = {"planner_node": planner, **{f"sim_bridge_node ({k})": p for k, p in simulators.items()}}
     t0 = time.monotonic()
     try:
         for node in nodes.values():
             node.start()
         with spinning_context(cfg.domain_id) as ros:
-            client = ros.add(FuzzClient(cfg.env, list(simulators), context=ros.context))
-            fuzzer = Fuzzer(client, planner, simulators)
-            _start_up(client, fuzzer, planner, simulators, say)
-            _run_cases(cfg, cases, fuzzer, nodes, report, say, t0)
+            if closed_loop:
+                from rgg_ros.harness.fuzz_closed_loop import ClosedLoopClient, ClosedLoopFuzzer, start_up
+
+                client = ros.add(ClosedLoopClient(cfg.env, bool(simulators), context=ros.context))
+                fuzzer = ClosedLoopFuzzer(client, planner, simulators, report)
+                start_up(client, fuzzer, planner, simulators, say)
+            else:
+                client = ros.add(FuzzClient(cfg.env, list(simulators), context=ros.context))
+                fuzzer = Fuzzer(client, planner, simulators)
+                _start_up(client, fuzzer, planner, simulators, say)
+            _run_cases(cfg, cases, fuzzer, nodes, report, say, t0, owner)
     finally:
         for node in nodes.values():
             node.stop()
@@ -592,9 +617,10 @@ def _sample_rss(label: str, nodes: dict, report: FuzzReport, say) -> None:
     say(f"RSS at {label}: " + ", ".join(f"{k} {v:.0f} MB" for k, v in sample.items()))
 
 
-def _run_cases(cfg: FuzzConfig, cases: list[Case], fuzzer: Fuzzer, nodes: dict, report: FuzzReport, say, t0) -> None:
+def _run_cases(cfg: FuzzConfig, cases: list[Case], fuzzer: Fuzzer, nodes: dict, report: FuzzReport, say, t0,
+               owner: dict) -> None:
+    """``owner``: the node a case kind goes to, where it is not planner_node."""
     client = fuzzer.client
-    owner = {"plan_trajectory": "sim_bridge_node (plan_trajectory)", "plan": "sim_bridge_node (plan)"}
     _sample_rss("start", nodes, report, say)
     odom_before = dict(client.sim_odom)
     for i, case in enumerate(cases, 1):
@@ -649,5 +675,8 @@ def format_report(report: FuzzReport) -> str:
     lines.append("RSS growth start -> end: " + ", ".join(f"{k} {v:+.0f} MB" for k, v in growth.items())
                  + f" (bound {report.rss_growth_bound_mb:.0f} MB each)")
     lines += [f"  wrong: {w}" for w in report.wrong[:20]] + [f"  unanswered: {u}" for u in report.unanswered[:20]]
+    if report.reasons:
+        lines.append("what the nodes answered (one case of each):")
+        lines += [f"  {what}: {itf.clip(reason, 220)}" for what, reason in report.reasons.items()]
     lines.append("PASS" if report.ok else "FAIL")
     return "\n".join(lines)

@@ -10,6 +10,7 @@ says whether any OK answer to it is wrong.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -231,7 +232,10 @@ class CaseMaker:
 
 
 def make_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[Case]:
-    """``count`` cases: the other kinds shuffled, then the lifecycle ones (which end the node's life)."""
+    """``count`` cases: the other kinds shuffled, then the lifecycle ones (which end the node's life).
+    A closed-loop domain (locomotion, stacking) gets its own kinds (``closed_loop_cases``)."""
+    if domain_for(env).closed_loop:
+        return closed_loop_cases(env, count, seed, simulator)
     maker = CaseMaker(env, seed)
     weights = {k: w for k, w in WEIGHTS.items() if simulator or k not in SIMULATOR_KINDS}
     total = sum(weights.values())
@@ -244,3 +248,233 @@ def make_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[
         kind = kinds[k]
         cases.append(maker.plan_message(kind) if kind in SIMULATOR_KINDS else getattr(maker, kind)())
     return cases + maker.lifecycle(n_lifecycle)
+
+
+# ---------------------------------------------------------------------- closed-loop domains
+# Locomotion and block stacking: planner_node plans from every labelled state on ``observation``
+# (no goal, or for kuka-stacking-conditional the goal order labelled on the state); the simulator
+# holds its clock until a plan stamped with its state arrives on ``plan_joint_trajectory``.
+# ``expect`` of a state: "refuse" (any plan is wrong), "plan" (it must be planned: a valid state),
+# "either". ``match``: its result is found by the stamp it was sent with ("stamp"), or it has none
+# the client chose (an unlabelled state, a label the node cannot read: the node stamps it "now").
+CLOSED_LOOP_WEIGHTS = {"state": 0.24, "label": 0.06, "valid_state": 0.1, "stamp": 0.06, "goal": 0.08, "burst": 0.05,
+                       "get_plan": 0.03, "goal_pose": 0.03, "parameter": 0.07, "lifecycle": 0.1,
+                       "joint_trajectory": 0.18}
+CLOSED_LOOP_SIMULATOR_KINDS = ("joint_trajectory",)
+BURST_STATES = (4, 10)             # states of a burst (inclusive range)
+BURST_GAPS_S = (0.0, 0.0, 0.02, 0.1)   # between a burst's states: back to back, or while one is planned
+OFF_TABLE_M = 5.0                  # a block moved this far off the table
+BEYOND_LIMIT_RAD = 0.5             # a joint moved this far past its limit (beyond any soft-limit margin)
+HOPPER_BEYOND_LIMIT_RAD = 2.0      # locomotion limits are soft (the data go 0.75 rad past them)
+STATE_NAMES_OF_ANOTHER_TASK = ("root_z", "root_angle", "thigh", "leg", "foot", "root_vx", "root_vz", "root_vangle",
+                               "thigh_vel", "leg_vel", "foot_vel")
+STACKING_NAMES = tuple(f"joint_{j}" for j in range(1, 8)) + tuple(
+    f"block{b}_{f}" for b in range(4) for f in ("x", "y", "z", "qx", "qy", "qz", "qw", "attached"))
+TRAJECTORY_DEFECTS = {   # defect -> what the simulator must do with it: refuse (True) or take / ignore it (False)
+    "NaN position": True, "inf position": True, "huge point count": True, "wrong joint names": True,
+    "a point with too few values": True, "times going backwards": True, "span of years": True,
+    "stamp of a state never published": True, "empty": False, "valid": False, "beyond the limits": False}
+LOCOMOTION_DEFECTS = {"NaN effort": True, "NaN velocity": True, "efforts of the wrong size": True}
+
+
+class ClosedLoopCaseMaker(CaseMaker):
+    """Cases for a closed-loop domain: states (values, names, labels), stamps, goal orders, bursts,
+    Maze2D-style requests it cannot serve, parameters, the lifecycle, and plans to its simulator."""
+
+    def __init__(self, env: str, seed: int):
+        self.domain = domain_for(env)
+        self.rng = np.random.default_rng(seed)
+        self.family = self.domain.family
+        self.conditional = env.endswith("-conditional")
+        self.names = tuple(self.domain.layout.observations)
+        tasks = self.domain.episode_tasks(seed, VALID_POOL, multi_task=True)
+        self._states = [np.asarray(t.start, dtype=np.float64) for t in tasks]
+        self._goals = [None if t.goal is None else [int(g) for g in t.goal] for t in tasks]
+        self._valid = [(0.0, 0.0)]     # Maze2D-style requests (get_plan, goal_pose) need a position
+        self._walls = []
+        self._index = 0
+        self._stamps = 0
+        if self.family == "stacking":
+            kin = self.domain.kinematics
+            self.lower, self.upper = np.asarray(kin.lower, float), np.asarray(kin.upper, float)
+
+    # ------------------------------------------------------------------ states
+    def valid(self) -> tuple[list[float], list[int] | None]:
+        i = int(self.rng.integers(len(self._states)))
+        return self._states[i].tolist(), self._goals[i]
+
+    def _state(self, kind, what, expect, values, names="ok", goal="ok", stamp="fresh", step=0, labels=(),
+               match="stamp", **extra) -> Case:
+        """``names`` / ``goal`` "ok": the domain's own (a valid goal order where the task has one)."""
+        if isinstance(goal, str) and goal == "ok":
+            goal = [int(g) for g in self.rng.permutation(4)] if self.conditional else None
+        return self._case(kind, what, expect == "refuse", values=[float(v) for v in values],
+                          names=self.names if names == "ok" else names, goal=goal, stamp=stamp, step=step,
+                          labels=list(labels), expect=expect, match=match, **extra)
+
+    def bad_values(self) -> tuple[str, list[float], tuple | None]:
+        """(what, values, names) of a state the planner must refuse."""
+        s, _ = self.valid()
+        s = list(s)
+        n = len(s)
+        i = int(self.rng.integers(n))
+        options = [(f"NaN {self.names[i]}", lambda v: v.__setitem__(i, math.nan)),
+                   (f"inf {self.names[i]}", lambda v: v.__setitem__(i, math.inf)),
+                   (f"-inf {self.names[i]}", lambda v: v.__setitem__(i, -math.inf)),
+                   (f"{self.names[i]} 1e30", lambda v: v.__setitem__(i, HUGE))]
+        sized = [(f"{n - 1} values", s[:-1], self.names[:-1]), (f"{n + 1} values", s + [0.0], self.names + ("extra",)),
+                 ("no values", [], ()), ("7 values", s[:7], self.names[:7]),
+                 ("names of another task", (s + [0.0] * 11)[:11] if self.family == "stacking" else s,
+                  STATE_NAMES_OF_ANOTHER_TASK if self.family == "stacking" else STACKING_NAMES[:n]),
+                 ("names in another order", s, tuple(reversed(self.names)))]
+        options += [(w, None) for w, _, _ in sized]
+        if self.family == "stacking":
+            j = int(self.rng.integers(len(self.lower)))
+            b, c = (int(v) for v in self.rng.choice(4, size=2, replace=False))
+            base = 7 + 8 * b
+            options += [
+                (f"joint_{j + 1} {BEYOND_LIMIT_RAD} rad above its limit",
+                 lambda v: v.__setitem__(j, float(self.upper[j]) + BEYOND_LIMIT_RAD)),
+                (f"joint_{j + 1} {BEYOND_LIMIT_RAD} rad below its limit",
+                 lambda v: v.__setitem__(j, float(self.lower[j]) - BEYOND_LIMIT_RAD)),
+                (f"block{b} inside block{c}", lambda v: v.__setitem__(slice(base, base + 3), v[7 + 8 * c:7 + 8 * c + 3])),
+                (f"block{b} sunk into the table", lambda v: v.__setitem__(base + 2, -0.05)),
+                (f"block{b} {OFF_TABLE_M:g} m off the table", lambda v: v.__setitem__(base, v[base] + OFF_TABLE_M)),
+                (f"block{b} quaternion all zero", lambda v: v.__setitem__(slice(base + 3, base + 7), [0.0] * 4)),
+                (f"block{b} attached 0.5", lambda v: v.__setitem__(base + 7, 0.5))]
+        else:
+            joint = str(self.rng.choice([n for n in self.names if n.endswith(("thigh", "leg", "foot"))
+                                         or n in ("bthigh", "fthigh", "bshin", "fshin", "bfoot", "ffoot")]))
+            k = self.names.index(joint)
+            sign = float(self.rng.choice([-1.0, 1.0]))
+            options += [(f"{joint} {HOPPER_BEYOND_LIMIT_RAD:g} rad past its limit",
+                         lambda v: v.__setitem__(k, (3.0 if sign > 0 else -4.0) + sign * HOPPER_BEYOND_LIMIT_RAD)),
+                        ("root_z -5 (under the floor)", lambda v: v.__setitem__(0, -5.0)),
+                        ("root_vx 1e4", lambda v: v.__setitem__(self.names.index("root_vx"), 1e4))]
+        what, edit = options[int(self.rng.integers(len(options)))]
+        if edit is None:
+            _, values, names = next(x for x in sized if x[0] == what)
+            return what, list(values), tuple(names)
+        edit(s)
+        return what, s, self.names
+
+    def state(self) -> Case:
+        what, values, names = self.bad_values()
+        if self.rng.random() < 0.15 and "names" not in what:   # a plain Float32MultiArray (ros2 topic pub)
+            shown = "unlabelled state (no goal order)" if self.conditional else "unlabelled state"
+            return self._state("state", f"{shown}: {what}", "refuse", values, names=None, stamp=None,
+                               step=None, goal=None, match="any")
+        return self._state("state", f"state: {what}", "refuse", values, names=names)
+
+    def label(self) -> Case:
+        """A label the node cannot read: the state has no stamp of its own, the result is stamped now."""
+        values, _ = self.valid()
+        options = [("stamp label 'stamp_ns=abc'", ["stamp_ns=abc"]), ("negative stamp label", ["stamp_ns=-5"]),
+                   ("step label 'step=-1'", ["step=-1"]), ("step label 'step=x'", ["step=x"]),
+                   ("goal label 'goal=a,b'", ["goal=a,b"]), ("goal label of 100 values", ["goal=" + ",".join(["1"] * 100)])]
+        what, labels = options[int(self.rng.integers(len(options)))]
+        return self._state("label", f"state with {what}", "refuse", values, stamp=None, step=None, goal=None,
+                           labels=labels, match="any")
+
+    def valid_state(self) -> Case:
+        values, _ = self.valid()
+        if self.rng.random() < 0.2 and not self.conditional:
+            return self._state("valid_state", "valid unlabelled state", "plan", values, names=None, stamp=None,
+                               step=None, goal=None, match="any")
+        step = int(self.rng.choice([0, 128, 256])) if self.family == "stacking" else int(self.rng.integers(0, 1000))
+        return self._state("valid_state", "valid state", "plan", values, step=step)
+
+    def stamp(self) -> Case:
+        """A valid state with an odd stamp: it must still be planned, its outputs carry that stamp."""
+        values, _ = self.valid()
+        self._stamps += 1
+        options = [("a stamp 60 s older than the last", "older"), ("stamp 1 ns after 1970", self._stamps),
+                   ("a stamp in 2116", 2**62 + self._stamps), ("the stamp of an earlier state", "earlier"),
+                   ("step 10**12", "fresh")]
+        what, stamp = options[int(self.rng.integers(len(options)))]
+        step = 10**12 if what == "step 10**12" else 0
+        return self._state("stamp", f"valid state with {what}", "plan", values, stamp=stamp, step=step)
+
+    def goal(self) -> Case:
+        values, order = self.valid()
+        if not self.conditional:
+            if self.family == "stacking":   # a task without goals refuses one
+                return self._state("goal", "goal order [0, 1, 2, 3] to a task without goals", "refuse", values,
+                                   goal=[0, 1, 2, 3])
+            return self._state("goal", "goal label on a task without goals", "either", values, goal=[0, 1, 2, 3])
+        options = [("no goal order", None), ("duplicates [0, 0, 1, 2]", [0, 0, 1, 2]),
+                   ("out of range [0, 1, 2, 4]", [0, 1, 2, 4]), ("negative [-1, 0, 1, 2]", [-1, 0, 1, 2]),
+                   ("3 blocks [0, 1, 2]", [0, 1, 2]), ("5 blocks [0, 1, 2, 3, 1]", [0, 1, 2, 3, 1]),
+                   ("not whole [0.5, 1, 2, 3]", [0.5, 1, 2, 3]), ("NaN [nan, 0, 1, 2]", [math.nan, 0, 1, 2]),
+                   ("valid", list(self.rng.permutation(4)))]
+        what, goal = options[int(self.rng.integers(len(options)))]
+        expect = "plan" if what == "valid" else "refuse"
+        return self._state("goal", f"goal order {what}" if goal is not None else what, expect, values,
+                           goal=[int(g) for g in goal] if what == "valid" else goal)
+
+    def burst(self) -> Case:
+        n = int(self.rng.integers(BURST_STATES[0], BURST_STATES[1] + 1))
+        gap = float(self.rng.choice(BURST_GAPS_S))
+        states = []
+        for k in range(n):
+            if k == n - 1 or self.rng.random() < 0.6:
+                values, _ = self.valid()
+                states.append(dict(values=values, names=self.names, expect="plan"))
+            else:
+                what, values, names = self.bad_values()
+                states.append(dict(values=values, names=names, expect="refuse"))
+        return self._case("burst", f"burst of {n} states {gap * 1e3:.0f} ms apart", False, states=states, gap_s=gap)
+
+    def get_plan_case(self) -> Case:
+        what, refuse, call = self._call()
+        return self._case("get_plan", f"get_plan ({what}) to a planner without goals", True, **call)
+
+    def goal_pose_case(self) -> Case:
+        return self._case("goal_pose", "goal_pose to a planner without goals", True, goal=(1.0, 2.0), frame="map",
+                          stamp=None)
+
+    # ------------------------------------------------------------------ simulator
+    def trajectory(self) -> Case:
+        defects = dict(TRAJECTORY_DEFECTS, **(LOCOMOTION_DEFECTS if self.family != "stacking" else {}))
+        names = list(defects)
+        defect = names[int(self.rng.integers(len(names)))]
+        return self._case("joint_trajectory", f"plan_joint_trajectory: {defect}", defects[defect], defect=defect)
+
+
+def closed_loop_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[Case]:
+    """``count`` cases of a closed-loop domain: the others shuffled, then the lifecycle ones."""
+    maker = ClosedLoopCaseMaker(env, seed)
+    weights = {k: w for k, w in CLOSED_LOOP_WEIGHTS.items() if simulator or k not in CLOSED_LOOP_SIMULATOR_KINDS}
+    total = sum(weights.values())
+    n_lifecycle = round(count * weights.pop("lifecycle") / total)
+    kinds = list(weights)
+    p = np.array([weights[k] for k in kinds]) / sum(weights.values())
+    drawn = maker.rng.choice(len(kinds), size=max(0, count - n_lifecycle), p=p)
+    make = {"get_plan": maker.get_plan_case, "goal_pose": maker.goal_pose_case, "joint_trajectory": maker.trajectory}
+    cases = [(make[kinds[k]] if kinds[k] in make else getattr(maker, kinds[k]))() for k in drawn]
+    return cases + maker.lifecycle(n_lifecycle)
+
+
+# What the reason of a refused closed-loop request must name (a regex), by what the case sent:
+# the first entry whose key is in the case's ``what`` applies.
+REASON_CLUES = (
+    ("to a planner without goals", r"observation"), ("to a task without goals", r"take no goal"),
+    ("no goal order", r"goal order"), ("goal order", r"goal order"),
+    ("stamp label", r"stamp"), ("step label", r"step"), ("goal label", r"goal"),
+    ("values", r"values"), ("names", r"names"),
+    ("rad above its limit", r"joint_\d = .* outside its limits"), ("rad below its limit", r"joint_\d = .* outside its limits"),
+    ("past its limit", r"= .* rad is outside its limits"), ("inside block", r"inside each other"),
+    ("sunk into the table", r"inside the table"), ("off the table", r"block\d_x=.* far outside|off the table"),
+    ("quaternion", r"quaternion"), ("attached 0.5", r"attached"), ("1e4", r"root_vx.*far outside"),
+    ("under the floor", r"root_z.*far outside"),
+)
+
+
+def reason_clue(what: str) -> str | None:
+    """A state with one bad value: the reason names that value (NaN / inf: also that it is)."""
+    if m := re.search(r"state: (NaN|inf|-inf) (\S+)$", what):
+        return rf"{re.escape(m.group(2))}.*(NaN|inf)"
+    if m := re.search(r"state: (\S+) 1e30$", what):   # a block's field: the block may be named instead
+        name = m.group(1)
+        return re.escape(name) + (rf"|{re.escape(name.split('_')[0])}\b" if name.startswith("block") else "")
+    return next((clue for key, clue in REASON_CLUES if key in what), None)

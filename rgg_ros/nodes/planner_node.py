@@ -37,6 +37,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from rgg_ros.methods import available_methods, make_planner
+from rgg_ros.planner import PlanningInputError
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
@@ -163,8 +164,9 @@ class PlannerNode(LifecycleNode):
             reasons = [r for name, value in values.items() if (r := refusal(name, value, configured=False))]
             if reasons:
                 raise ValueError("; ".join(reasons))
+            env = values["env"] or None   # the task, where it is not the bundle's own
             planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(
-                values["bundle"], values["method"] if "method" in self._given else None), self._given))
+                values["bundle"], values["method"] if "method" in self._given else None, env), self._given), env=env)
             closed_loop = closed_loop_messages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
@@ -290,7 +292,15 @@ class PlannerNode(LifecycleNode):
         if worker is None:
             return
         # a task goal the state does not hold (the conditional stacking order), where the domain takes one
-        goal = obs.goal if obs.goal is not None and getattr(self._closed_loop, "takes_goal", False) else None
+        takes_goal = getattr(self._closed_loop, "takes_goal", False)
+        goal = obs.goal if obs.goal is not None and takes_goal else None
+        if takes_goal and goal is None and (reason := self._missing_goal(self._session)):
+            # a task that needs its goal (the order) is not planned without one
+            request = PlanRequest(source=OBSERVATION_SLOT, goal=None, goal_frame=frame, goal_stamp_ns=stamp,
+                                  received_s=received, start_stamp_ns=stamp, plan_id=next(self._plan_ids))
+            self._joint_trajectory_pub.publish(self._closed_loop.empty_trajectory(frame, stamp))
+            self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT, reason)
+            return
         worker.submit(OBSERVATION_SLOT, PlanRequest(
             source=OBSERVATION_SLOT, goal=goal, goal_frame=frame, goal_stamp_ns=stamp, received_s=received,
             start=obs.values, start_frame=frame, start_stamp_ns=stamp, plan_id=next(self._plan_ids),
@@ -303,6 +313,8 @@ class PlannerNode(LifecycleNode):
         worker = self._worker   # None once deactivated: a callback may still be on its way
         if worker is None:
             return
+        if self._closed_loop is not None:
+            return self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT, self._no_pose_requests("goal_pose"))
         self.get_logger().info(f"goal {request.plan_id}: {cv.pose_xy(msg).round(3).tolist()} in "
                                f"{itf.clip(repr(msg.header.frame_id))}")
         worker.submit(GOAL_SLOT, request)
@@ -321,6 +333,9 @@ class PlannerNode(LifecycleNode):
         if worker is None:
             self._report_unplanned(plan_request, itf.PlanResultCode.INACTIVE, "the node is not active")
             return response
+        if self._closed_loop is not None:
+            self._report_unplanned(plan_request, itf.PlanResultCode.INVALID_INPUT, self._no_pose_requests("get_plan"))
+            return response
         job = worker.submit(GET_PLAN_SLOT, plan_request)
         if not job.wait(PLAN_SERVICE_TIMEOUT_S) and worker.cancel(job):
             self._report_unplanned(plan_request, itf.PlanResultCode.TIMEOUT,
@@ -330,6 +345,23 @@ class PlannerNode(LifecycleNode):
         elif job.result is not None and job.result[2] is not None:
             response.plan = job.result[2]
         return response
+
+    @staticmethod
+    def _missing_goal(session) -> str | None:
+        """Why a state without a goal cannot be planned by ``session`` (None if it can)."""
+        if session is None:
+            return None
+        try:
+            session.planner.domain.check_goal(None)
+        except PlanningInputError as e:
+            return str(e)
+        return None
+
+    def _no_pose_requests(self, what: str) -> str:
+        session = self._session
+        env = session.planner.domain.env if session is not None else "this bundle's task"
+        return (f"{env} is planned from the states on '{itf.OBSERVATION.name}' (a labelled Float32MultiArray), "
+                f"not from {what} poses")
 
     # ------------------------------------------------------------------ planning thread
     def _settings(self):

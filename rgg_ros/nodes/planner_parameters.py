@@ -101,6 +101,8 @@ def coerce(name: str, value):
 PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("bundle", DEFAULT_BUNDLE, "shipped bundle name (maze2d-large, ...) or bundle folder path",
                      True, _non_empty),
+    PlannerParameter("env", "", "the task to plan for ('': the bundle's own); a model plans another task of its "
+                     "dataset (kuka-stacking-conditional with the kuka-stacking bundle)", True),
     PlannerParameter("method", DEFAULTS.method, f"planning method: {', '.join(SERVED)} (the bundle must support "
                      f"it)", True, _one_of(SERVED)),
     PlannerParameter("sampler", DEFAULTS.sampler.sampler, f"denoising sampler: {', '.join(SAMPLERS)}", True,
@@ -180,14 +182,14 @@ def planner_config(values: dict, base: PlannerConfig = DEFAULTS, given: set[str]
     return base.with_flat(**chosen)
 
 
-def bundle_planner_defaults(bundle, method: str | None = None) -> PlannerConfig:
-    """The default planner of the domain ``bundle`` was trained for, for ``method`` where one was
-    given (a domain may guide each method its own way: RGG's settings per locomotion dataset);
-    BundleError if the bundle is missing."""
+def bundle_planner_defaults(bundle, method: str | None = None, env: str | None = None) -> PlannerConfig:
+    """The default planner of the domain ``bundle`` was trained for (or of ``env``, the task it
+    plans), for ``method`` where one was given (a domain may guide each method its own way: RGG's
+    settings per locomotion dataset); BundleError if the bundle is missing."""
     from rgg_ros.bundle import read_config, resolve_bundle
     from rgg_ros.domains import domain_for
 
-    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method)
+    return domain_for(env or read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method)
 
 
 def runtime_settings(values: dict) -> RuntimeSettings:

@@ -153,8 +153,9 @@ class PlanningSession:
     def _check_names(self, names: tuple[str, ...] | None) -> None:
         expected = tuple(self.planner.domain.layout.observations)
         if names is not None and tuple(names) != expected:
-            raise PlanningInputError(f"the state names its values {clip(', '.join(names))}; {self.planner.domain.env} "
-                                     f"expects {', '.join(expected)}", "INVALID_INPUT")
+            raise PlanningInputError(f"{names_difference(tuple(names), expected)}: the state names its values "
+                                     f"{clip(', '.join(names))}; {self.planner.domain.env} expects "
+                                     f"{', '.join(expected)}", "INVALID_INPUT")
 
     def _check_age(self, outcome: PlanOutcome, settings: RuntimeSettings, now_ns: int) -> None:
         age = (now_ns - outcome.request.start_stamp_ns) / 1e9
@@ -224,6 +225,21 @@ class PlanningSession:
             return Assessment("WARN", "; ".join(w for w in (why, warning) if w), values)
         return Assessment("OK", f"plan ready; predicted restoration gap {gap:.3f} <= threshold "
                                 f"{b:g}", values)
+
+
+def names_difference(names: tuple[str, ...], expected: tuple[str, ...]) -> str:
+    """What differs first between a state's value names and the domain's, in a few words."""
+    missing = [n for n in expected if n not in names]
+    extra = [n for n in names if n not in expected]
+    head = f"{len(names)} values named, {len(expected)} expected"
+    if missing or extra:
+        parts = ([f"missing {clip(', '.join(missing[:4]) + (', ...' if len(missing) > 4 else ''))}"] if missing else []) + \
+                ([f"unknown {clip(', '.join(extra[:4]) + (', ...' if len(extra) > 4 else ''))}"] if extra else [])
+        return f"{head}; {'; '.join(parts)}" if len(names) != len(expected) else "; ".join(parts)
+    if len(names) != len(expected):
+        return head + " (a name repeated)"
+    i = next(i for i, (a, b) in enumerate(zip(names, expected)) if a != b)
+    return f"the names are in another order (value {i} is {clip(repr(names[i]))}, expected {expected[i]!r})"
 
 
 def result_values(code: int) -> dict:

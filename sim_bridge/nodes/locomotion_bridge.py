@@ -21,7 +21,24 @@ from sim_bridge.envs.locomotion import EPISODE_STEPS
 from sim_bridge.locomotion_stepper import (EpisodeRecord, LockstepEpisode, check_joint_values, first_action,
                                            layout_joint_names, observation_names)
 from sim_bridge.nodes.lockstep_bridge import Decision, LockstepBridge
-from sim_bridge.plan_follower import MAX_PLAN_EPISODES
+from sim_bridge.plan_follower import MAX_PLAN_EPISODES, InvalidPlan
+
+
+def check_plan_layout(plan: lm.TrajectoryArrays, joints: tuple[str, ...], max_span_ns: int) -> None:
+    """InvalidPlan if the plan is not one for this body: other joint names, a point without one
+    position (and velocity) per actuated joint, times that do not start at >= 0 and increase or
+    span more than ``max_span_ns``."""
+    if tuple(plan.joint_names) != tuple(joints):
+        raise InvalidPlan(f"joint_names {', '.join(map(str, plan.joint_names))[:200]!r}; expected {', '.join(joints)}")
+    for i, (q, v) in enumerate(zip(plan.positions, plan.velocities)):
+        if len(q) != len(joints) or len(v) not in (0, len(joints)):
+            raise InvalidPlan(f"point {i} carries {len(q)} positions and {len(v)} velocities; the body has "
+                              f"{len(joints)} actuated joints ({', '.join(joints)})")
+    times = np.asarray(plan.times_ns, dtype=np.int64)
+    if len(times) and (times[0] < 0 or np.any(np.diff(times) <= 0)):
+        raise InvalidPlan("time_from_start must start at >= 0 and strictly increase")
+    if len(times) and times[-1] > max_span_ns:
+        raise InvalidPlan(f"the plan spans {times[-1] / 1e9:.1f} s, more than {MAX_PLAN_EPISODES} episodes")
 
 
 class LocomotionBridge(LockstepBridge):
@@ -37,8 +54,10 @@ class LocomotionBridge(LockstepBridge):
         self.joints = layout_joint_names(self.env.joint_names())
         self.observation_names = observation_names(self.joints)
         self.action_dim = self.env.spec.action_dim
+        self.actuated = self.joints[-self.action_dim:]   # the joints a plan names (after the root's three)
         # A plan may be longer than a shortened episode (max_steps), never longer than two time limits.
         self.max_points = MAX_PLAN_EPISODES * EPISODE_STEPS + 1
+        self.max_span_ns = round(MAX_PLAN_EPISODES * EPISODE_STEPS * self.env.spec.control_dt * 1e9)
         super().__init__(node, config)
         node.get_logger().info(
             f"{config.env} ({self.env.spec.gym_id}), seed {config.seed}, {config.episodes or 'unlimited'} episode(s) "
@@ -51,6 +70,7 @@ class LocomotionBridge(LockstepBridge):
     def _decide(self, plan: lm.TrajectoryArrays) -> Decision:
         if not plan.efforts:
             return Decision(None, "empty plan (the planner could not plan this state): zero action", "WARN")
+        check_plan_layout(plan, self.actuated, self.max_span_ns)
         action, clipped = first_action(plan.efforts, self.action_dim, self.env.action_low, self.env.action_high)
         check_joint_values(plan.positions, plan.velocities)
         if clipped:

@@ -39,9 +39,9 @@ def test_check_start_refuses_states_the_world_cannot_be_in(domain):
     b0, b1 = slice(N_JOINTS, N_JOINTS + 8), slice(N_JOINTS + 8, N_JOINTS + 16)
     cases = {"blocks 0 and 1 are inside each other": lambda s: s.__setitem__(slice(N_JOINTS, N_JOINTS + 3),
                                                                              s[b1][:3]),
-             "block0_z = -0.050 m puts the block inside the table": lambda s: s.__setitem__(N_JOINTS + 2, -0.05),
+             "block0_z = -0.05 m puts the block inside the table": lambda s: s.__setitem__(N_JOINTS + 2, -0.05),
              "block0's orientation .* not a unit quaternion": lambda s: s.__setitem__(slice(N_JOINTS + 3, N_JOINTS + 7), 0.0),
-             "block0_attached = 0.500; it must be 0": lambda s: s.__setitem__(N_JOINTS + 7, 0.5)}
+             "block0_attached = 0.5; it must be 0": lambda s: s.__setitem__(N_JOINTS + 7, 0.5)}
     for reason, edit in cases.items():
         bad = good.copy()
         edit(bad)

@@ -7,7 +7,7 @@ from rgg_ros.harness.proc_status import rss_mb
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import InvalidPlan, PlanLimits
 
-FUZZ_DOMAIN = 187
+FUZZ_DOMAIN = 164
 SMALL_CASES = 40
 
 
