@@ -389,11 +389,12 @@ class ClosedLoopCaseMaker(CaseMaker):
         values, _ = self.valid()
         self._stamps += 1
         options = [("a stamp 60 s older than the last", "older"), ("stamp 1 ns after 1970", self._stamps),
-                   ("a stamp in 2116", 2**62 + self._stamps), ("the stamp of an earlier state", "earlier"),
-                   ("step 10**12", "fresh")]
+                   ("a stamp in January 2038", 2**31 * 10**9 - 10**15 + self._stamps), ("the stamp of an earlier state", "earlier"),
+                   ("step 10**12", "fresh"), ("a stamp in 2116 (past a header's int32 seconds)", 2**62 + self._stamps)]
         what, stamp = options[int(self.rng.integers(len(options)))]
         step = 10**12 if what == "step 10**12" else 0
-        return self._state("stamp", f"valid state with {what}", "plan", values, stamp=stamp, step=step)
+        expect = "refuse" if "2116" in what else "plan"
+        return self._state("stamp", f"valid state with {what}", expect, values, stamp=stamp, step=step)
 
     def goal(self) -> Case:
         values, order = self.valid()
@@ -460,7 +461,7 @@ def closed_loop_cases(env: str, count: int, seed: int, simulator: bool = True) -
 REASON_CLUES = (
     ("to a planner without goals", r"observation"), ("to a task without goals", r"take no goal"),
     ("no goal order", r"goal order"), ("goal order", r"goal order"),
-    ("stamp label", r"stamp"), ("step label", r"step"), ("goal label", r"goal"),
+    ("stamp label", r"stamp"), ("2116", r"header stamp"), ("step label", r"step"), ("goal label", r"goal"),
     ("values", r"values"), ("names", r"names"),
     ("rad above its limit", r"joint_\d = .* outside its limits"), ("rad below its limit", r"joint_\d = .* outside its limits"),
     ("past its limit", r"= .* rad is outside its limits"), ("inside block", r"inside each other"),

@@ -197,8 +197,8 @@ class ClosedLoopFuzzer(Fuzzer):
             return None
         if stamp == "fresh":
             return self.client.fresh_stamp()
-        if stamp == "older":
-            return (self.last_stamp or self.client.fresh_stamp()) - 60 * cv.NS_PER_S
+        if stamp == "older":   # than the newest state sent (the last one may have had an odd stamp)
+            return self.client.fresh_stamp() - 60 * cv.NS_PER_S
         if stamp == "earlier":
             earlier = [s for s in self.planned_stamps[:-1] if s != self.last_stamp]
             return int(earlier[-1]) if earlier else self.client.fresh_stamp()

@@ -64,6 +64,8 @@ EXECUTOR_THREADS = 5
 # Requests the service's reader keeps while callbacks are busy: rclpy's default of 10 drops the
 # rest of a burst unanswered; these are answered (most of them BUSY, at once).
 SERVICE_QUEUE_DEPTH = 1000
+# A state's stamp goes on its plan's header, whose seconds are an int32
+MAX_HEADER_STAMP_NS = 2**31 * 1_000_000_000
 
 
 class PlannerNode(LifecycleNode):
@@ -286,6 +288,14 @@ class PlannerNode(LifecycleNode):
         stamp = obs.stamp_ns if obs.stamp_ns is not None else self.get_clock().now().nanoseconds
         if obs.stamp_ns is not None and stamp == self._last_state_stamp:
             return   # the same state again (a simulator waiting for its plan repeats it)
+        if stamp >= MAX_HEADER_STAMP_NS:   # its plan could not carry it: a header stamp's sec is int32
+            self._last_state_stamp = stamp
+            request = PlanRequest(source=OBSERVATION_SLOT, goal=None, goal_frame="", goal_stamp_ns=stamp,
+                                  received_s=received, start_stamp_ns=stamp, plan_id=next(self._plan_ids))
+            self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT,
+                                   f"observation stamp_ns={stamp} is past what a header stamp holds (int32 seconds: "
+                                   f"before {MAX_HEADER_STAMP_NS} ns, 2038-01-19); its plan could not carry it")
+            return
         self._last_state_stamp = stamp
         self._states.update(StampedState(obs.values, frame, stamp, itf.OBSERVATION.name))
         worker = self._worker

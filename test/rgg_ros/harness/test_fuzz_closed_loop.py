@@ -78,6 +78,20 @@ def test_a_conditional_task_is_planned_with_the_unconditional_model_by_the_env_p
     assert conditional == domain_for("kuka-stacking-conditional").planner_defaults()
 
 
+def _with_cases(monkeypatch, env, extra):
+    """The seeded small cases, then ``extra(maker)`` (cases of its own), then the lifecycle ones."""
+    from rgg_ros.harness import fuzz
+    from rgg_ros.harness.fuzz_cases import ClosedLoopCaseMaker
+
+    def cases(env_, count, seed, simulator=True):
+        drawn = make_cases(env_, count, seed, simulator)
+        first = next(i for i, c in enumerate(drawn) if c.kind == "lifecycle")
+        maker = ClosedLoopCaseMaker(env, seed)
+        maker._index = len(drawn)
+        return drawn[:first] + extra(maker) + drawn[first:]
+    monkeypatch.setattr(fuzz, "make_cases", cases)
+
+
 def _small_fuzz(bundle, env, domain_id, out):
     cfg = FuzzConfig(bundle=str(bundle), env=env, sampler=None, n_steps=None, cases=SMALL_CASES, seed=SEED,
                      domain_id=domain_id, out_dir=out, max_seconds=120)
@@ -92,17 +106,29 @@ def _small_fuzz(bundle, env, domain_id, out):
     return report, text
 
 
-def test_a_small_stacking_fuzz_answers_everything_with_reasons_that_name_the_problem(tiny_stacking_bundle, tmp_path):
+def test_a_small_stacking_fuzz_answers_everything_with_reasons_that_name_the_problem(
+        tiny_stacking_bundle, tmp_path, monkeypatch):
+    # a stamp past a header's int32 seconds: its plan could not carry it (it would wrap), so it is refused
+    past_2038 = "valid state with a stamp in 2116 (past a header's int32 seconds)"
+    _with_cases(monkeypatch, "kuka-stacking", lambda m: [m._state("stamp", past_2038, "refuse", m.valid()[0],
+                                                                  stamp=2**62 + 1)])
     report, text = _small_fuzz(tiny_stacking_bundle, "kuka-stacking", STACKING_DOMAIN, tmp_path)
+    assert "past what a header stamp holds" in report.reasons[past_2038], text
     assert report.tallies["valid_state"].refused == 0 and report.tallies["state"].refused == \
         report.tallies["state"].cases, text
     assert any("is planned from the states on 'observation'" in r for r in report.reasons.values()), text
 
 
-def test_a_small_conditional_stacking_fuzz_plans_valid_goal_orders_and_refuses_bad_ones(tiny_stacking_bundle, tmp_path):
-    # the unconditional model, as shipped, planning the conditional task (planner_node's env parameter)
+def test_a_small_conditional_stacking_fuzz_plans_valid_goal_orders_and_refuses_bad_ones(
+        tiny_stacking_bundle, tmp_path, monkeypatch):
+    # the unconditional model, as shipped, planning the conditional task (planner_node's env parameter);
+    # a state without its goal order is refused, not planned with none
+    _with_cases(monkeypatch, "kuka-stacking-conditional",
+                lambda m: [m._state("goal", "no goal order", "refuse", m.valid()[0], goal=None),
+                           m._state("goal", "goal order valid", "plan", m.valid()[0], goal=[3, 1, 0, 2])])
     report, text = _small_fuzz(tiny_stacking_bundle, "kuka-stacking-conditional", CONDITIONAL_DOMAIN, tmp_path)
     assert report.tallies["valid_state"].refused == 0, text
+    assert "need the goal order" in report.reasons["no goal order"], text
     goals = [r for w, r in report.reasons.items() if w.startswith(("goal order", "no goal order"))]
     assert goals and all("goal order" in r for r in goals), text
 
