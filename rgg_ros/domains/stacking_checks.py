@@ -98,7 +98,7 @@ def artifact_kinds(states: np.ndarray, links: np.ndarray, lower: np.ndarray, upp
 # A state the world cannot be in (what a start state is refused for, beside NaN, size and joint
 # limits). The data never shows any of these: blocks rest on the table with their centres at
 # least 0.019 m up (half height 0.03, pressed into it by 1 cm at most), unit quaternions, attached
-# flags 0 or 1, no two blocks interpenetrating.
+# flags 0 or 1, no two blocks' centres closer than 0.048 m.
 BELOW_TABLE = 0.02          # m: a block's centre this far below its resting height is in the table
 QUATERNION_TOLERANCE = 0.05  # a block's quaternion norm must be 1 within this
 FLAG_TOLERANCE = 0.1         # an attached flag must be 0 or 1 within this
@@ -118,11 +118,13 @@ def state_problem(state: np.ndarray, cfg: StackingCheckConfig = StackingCheckCon
                     f"{cfg.block_half[2]:.3f} m)")
         if min(abs(flags[b]), abs(flags[b] - 1.0)) > FLAG_TOLERANCE:
             return f"block{b}_attached = {flags[b]:.4g}; it must be 0 (free) or 1 (held)"
-    if block_overlap_knots(s, cfg):
-        d = np.abs(pos[:, None, :] - pos[None, :, :])
-        size = 2 * np.asarray(cfg.block_half) * cfg.overlap
-        hit = (np.linalg.norm(d[..., :2], axis=-1) < size[0]) & (d[..., 2] < size[2]) & ~np.eye(N_BLOCKS, dtype=bool)
-        i, j = (int(v) for v in np.argwhere(hit)[0])
-        return (f"blocks {i} and {j} are inside each other (centres {np.linalg.norm(pos[i] - pos[j]):.3f} m apart; "
-                f"blocks are {2 * cfg.block_half[0]:.2f} x {2 * cfg.block_half[1]:.2f} x {2 * cfg.block_half[2]:.2f} m)")
+    # inside each other: centres closer than half a block's thickness, which two rigid blocks cannot be
+    # in any orientation (the data's closest pair, one block pressed onto another, is 0.048 m apart;
+    # the plans' looser block_overlap check is for artifacts of upright blocks)
+    near = min(cfg.block_half)
+    dist = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1) + np.eye(N_BLOCKS) * near
+    if (dist < near).any():
+        i, j = (int(v) for v in np.argwhere(dist < near)[0])
+        return (f"blocks {i} and {j} are inside each other (centres {dist[i, j]:.3f} m apart, less than half a "
+                f"block's thickness, {near:.2f} m)")
     return None
