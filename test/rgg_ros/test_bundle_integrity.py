@@ -239,7 +239,7 @@ def test_committed_bundles_are_signed_and_whole(folder):
     cfg = read_config(folder)
     assert file_sha256(weights_path(folder, cfg)) == cfg["weights"]["sha256"]
     diffusers = [f for f in COMMITTED if read_config(f)["kind"] == "diffuser"]
-    if cfg["kind"] == "value_function":  # tied to a committed diffusion bundle's plan space
+    if cfg["kind"] in ("value_function", "pair_classifier"):  # tied to a committed diffusion bundle's plan space
         from rgg_ros.guidance.value_bundle import plan_space_hash
         from rgg_ros.model_config import DiffuserConfig
 
