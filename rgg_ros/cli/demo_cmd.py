@@ -146,7 +146,7 @@ def lockstep_choice(args, domain, default_episodes: int, max_steps: int, zero_st
         raise ValueError("--episodes must be at least 1")
     if not 0 <= args.max_steps <= max_steps:
         raise ValueError(f"--max-steps must be in [0, {max_steps}] (0: {zero_steps}), got {args.max_steps}")
-    bundle = args.bundle or args.env
+    bundle = args.bundle or domain.shipped_model
     defaults = domain.planner_defaults()
     methods = available_methods(bundle)          # BundleError (a ValueError) if it is missing
     method = args.method or defaults.method

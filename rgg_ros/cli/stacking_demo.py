@@ -36,7 +36,9 @@ def run_stacking_demo(args, domain) -> int:
     cfg = ClosedLoopConfig(env=args.env, bundle=c.bundle, method=c.method, episodes=c.episodes, seed=args.seed,
                            sampler=c.sampler, n_steps=c.n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
                            closed_loop=True, max_steps=args.max_steps, topics=STACKING_RECORDED_TOPICS,
-                           sim_params={"step_timeout": PLAN_WAIT_S})
+                           sim_params={"step_timeout": PLAN_WAIT_S},
+                           # the conditional task is planned with the model of the unconditional one
+                           planner_params={"env": args.env})
     return run_demo(cfg, _episode_printer(c.episodes), _summarize, _report_bag)
 
 
