@@ -192,27 +192,34 @@ def model_config_from_args(args):
     return model_cfg, pick("batch_size")
 
 
-def run_value(args) -> int:
+def _beside_bundle(args, suffix: str, default_bundle_out):
+    """What a network trained beside a diffusion bundle needs from the flags: the loaded bundle, its
+    dataset, the run folder, the bundle to write, the TrainConfig and the trainer's common keywords."""
     import torch
 
-    from rgg_ros.guidance.value_bundle import default_value_bundle
     from rgg_ros.methods import load_diffusion_bundle
-    from rgg_ros.training.train_value import train_value
     from rgg_ros.training.trainer import TrainConfig
 
     if args.threads:
         torch.set_num_threads(args.threads)
     base = load_diffusion_bundle(args.bundle)
     data = ensure_dataset(base.config.env, args.data, args.data_steps, progress=not args.no_progress)
-    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-value")
-    bundle_out = Path(args.bundle_out or default_value_bundle(str(Path(args.bundle))))
+    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-{suffix}")
+    bundle_out = Path(args.bundle_out or default_bundle_out(str(Path(args.bundle))))
     cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
                       checkpoint_every=args.checkpoint_every, seed=args.seed)
     command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
-    result, bundle, metrics = train_value(
-        base, data, cfg, run_dir, bundle_out, resume=args.resume,
-        time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
-        progress=not args.no_progress, command=command)
+    common = {"resume": args.resume, "progress": not args.no_progress, "command": command,
+              "time_budget_s": None if args.time_budget_min is None else 60.0 * args.time_budget_min}
+    return base, data, run_dir, bundle_out, cfg, common
+
+
+def run_value(args) -> int:
+    from rgg_ros.guidance.value_bundle import default_value_bundle
+    from rgg_ros.training.train_value import train_value
+
+    base, data, run_dir, bundle_out, cfg, common = _beside_bundle(args, "value", default_value_bundle)
+    result, bundle, metrics = train_value(base, data, cfg, run_dir, bundle_out, **common)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
     print(f"bundle written to {bundle}" if bundle else f"stopped early: rerun with --resume ({run_dir})")
@@ -224,22 +231,10 @@ def run_pair_classifier(args) -> int:
 
     from rgg_ros.guidance.pair_classifier import default_pair_bundle
     from rgg_ros.guidance.pair_classifier_training import train_pair_classifier
-    from rgg_ros.methods import load_diffusion_bundle
-    from rgg_ros.training.trainer import TrainConfig
 
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    base = load_diffusion_bundle(args.bundle)
-    data = ensure_dataset(base.config.env, args.data, args.data_steps, progress=not args.no_progress)
-    run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-pairs")
-    bundle_out = Path(args.bundle_out or default_pair_bundle(str(Path(args.bundle))))
-    cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,
-                      checkpoint_every=args.checkpoint_every, seed=args.seed)
-    command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
-    result, bundle, metrics = train_pair_classifier(
-        base, data, cfg, run_dir, bundle_out, resume=args.resume,
-        time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
-        progress=not args.no_progress, command=command, dtype=getattr(torch, args.dtype))
+    base, data, run_dir, bundle_out, cfg, common = _beside_bundle(args, "pairs", default_pair_bundle)
+    result, bundle, metrics = train_pair_classifier(base, data, cfg, run_dir, bundle_out, **common,
+                                                    dtype=getattr(torch, args.dtype))
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min")
     for band, m in metrics.get("holdout_by_t", {}).items():
         print(f"  held out, {band}: accuracy {m['accuracy']:.4f}, windows all right {m['window_accuracy']:.3f}, "

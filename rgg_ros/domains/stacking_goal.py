@@ -37,8 +37,9 @@ def next_goal_pair(start: np.ndarray, goals: np.ndarray,
     return goals[r, first], goals[r, first + 1], done
 
 
-class GoalPairValue(torch.nn.Module):
-    """J(tau, t) for a batch of plans whose goal orders were given by ``bind_goals``."""
+class GoalBoundValue(torch.nn.Module):
+    """A J over plans in the planner's normalized units whose goal orders are bound per plan
+    (``bind_goals``) before each batch; subclasses say how J reads a plan and its next pair."""
 
     def __init__(self, normalizer, task: StackingConfig = StackingConfig()):
         super().__init__()
@@ -51,17 +52,25 @@ class GoalPairValue(torch.nn.Module):
         """(B, 4) goal orders, bottom first, one per plan of the next batch."""
         self.goals = torch.as_tensor(np.asarray(goals), dtype=torch.long)
 
-    def next_pair(self, start: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return next_goal_pair(start, goals, self.task)
+    def world(self, x: torch.Tensor) -> torch.Tensor:
+        """The plans in world units."""
+        return x * self.half_range + self.center
 
-    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    def next_pairs(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(lower, upper, done) of each plan: its goal's first pair not stacked at its first knot."""
         if self.goals is None or len(self.goals) != len(x):
             raise ValueError(f"goal orders for {len(x)} plans are needed (bind_goals), got "
                              f"{None if self.goals is None else len(self.goals)}")
-        world = x * self.half_range + self.center
-        lower, upper, done = (torch.as_tensor(a) for a in
-                              self.next_pair(world[:, 0].detach().numpy(), self.goals.numpy()))
-        pos = world[:, -1, N_JOINTS:].reshape(len(x), N_BLOCKS, BLOCK_FIELDS)[..., :3]
+        start = self.world(x[:, 0]).detach().numpy()
+        return tuple(torch.as_tensor(a) for a in next_goal_pair(start, self.goals.numpy(), self.task))
+
+
+class GoalPairValue(GoalBoundValue):
+    """J(tau, t) for a batch of plans whose goal orders were given by ``bind_goals``."""
+
+    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        lower, upper, done = self.next_pairs(x)
+        pos = self.world(x)[:, -1, N_JOINTS:].reshape(len(x), N_BLOCKS, BLOCK_FIELDS)[..., :3]
         rows = torch.arange(len(x))
         target = pos[rows, lower] + torch.tensor([0.0, 0.0, self.task.block_height])
         cost = ((pos[rows, upper] - target) ** 2).sum(dim=-1)

@@ -28,8 +28,8 @@ from torch import nn
 from rgg_ros.bundle import CONFIG_NAME, HASH_FIELD, BundleError, load_weights_into, read_config, resolve_bundle, save_bundle
 from rgg_ros.bundle_schema import PAIR_CLASSIFIER_KIND
 from rgg_ros.diffusion.unet_blocks import SinusoidalPosEmb
-from rgg_ros.domains.stacking_goal import next_goal_pair
-from rgg_ros.guidance.value_bundle import plan_space_hash
+from rgg_ros.domains.stacking_goal import GoalBoundValue
+from rgg_ros.guidance.value_bundle import check_plan_space
 from sim_bridge.envs.kuka_stacking import N_BLOCKS, STATE_DIM, StackingConfig, stacked_on
 
 PAIRS = tuple((i, j) for i in range(N_BLOCKS) for j in range(N_BLOCKS) if i != j)   # (upper, lower)
@@ -93,32 +93,20 @@ class PairClassifier(nn.Module):
         return self(x[:, self.cfg.knot], t)
 
 
-class PairGoalValue(nn.Module):
+class PairGoalValue(GoalBoundValue):
     """J(tau, t) = log p(next goal pair stacked | tau_t at the classifier's knot), 0 once the order
     stands; for a batch of plans whose goal orders were given by ``bind_goals``."""
 
     def __init__(self, classifier: PairClassifier, normalizer, task: StackingConfig = StackingConfig()):
-        super().__init__()
+        super().__init__(normalizer, task)
         self.classifier = classifier
-        self.center = torch.as_tensor(normalizer._center, dtype=torch.float32)
-        self.half_range = torch.as_tensor(normalizer._half_range, dtype=torch.float32)
-        self.task = task
-        self.goals: torch.Tensor | None = None
-
-    def bind_goals(self, goals) -> None:
-        """(B, 4) goal orders, bottom first, one per plan of the next batch."""
-        self.goals = torch.as_tensor(np.asarray(goals), dtype=torch.long)
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        if self.goals is None or len(self.goals) != len(x):
-            raise ValueError(f"goal orders for {len(x)} plans are needed (bind_goals), got "
-                             f"{None if self.goals is None else len(self.goals)}")
-        start = (x[:, 0] * self.half_range + self.center).detach().numpy()
-        lower, upper, done = next_goal_pair(start, self.goals.numpy(), self.task)
-        k = torch.as_tensor(PAIR_INDEX[upper, lower])
+        lower, upper, done = self.next_pairs(x)
+        k = torch.as_tensor(PAIR_INDEX[upper.numpy(), lower.numpy()])
         logits = self.classifier.plan_logits(x, t)
         j = nn.functional.logsigmoid(logits[torch.arange(len(x)), k])
-        return torch.where(torch.as_tensor(done), torch.zeros_like(j), j)
+        return torch.where(done, torch.zeros_like(j), j)
 
 
 # ---------------------------------------------------------------------- bundles
@@ -140,10 +128,7 @@ def load_pair_classifier(name_or_path, base, allowed_roots=None) -> tuple[PairCl
     if raw["kind"] != PAIR_CLASSIFIER_KIND:
         raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a {PAIR_CLASSIFIER_KIND}")
     m = raw["model"]
-    if m["plan_space_sha256"] != plan_space_hash(base.config):
-        raise BundleError(f"{path}: this pair classifier reads plans of another plan space (env, horizon, layout, "
-                          f"normalizer or T differ from diffusion bundle {base.bundle_id[:12]}); train one for "
-                          f"this model (rgg train pair-classifier --bundle ...)")
+    check_plan_space(path, m, base, "pair classifier", "rgg train pair-classifier --bundle ...")
     try:
         cfg = PairClassifierConfig.from_dict(m["pair_classifier"])
         if cfg.state_dim != base.config.transition_dim:

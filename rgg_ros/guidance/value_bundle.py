@@ -33,6 +33,14 @@ def plan_space_hash(model_config) -> str:
     return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
+def check_plan_space(path, model: dict, base, what: str, train_hint: str) -> None:
+    """Refuse a bundle of ``what`` whose recorded plan space is not that of ``base``'s model."""
+    if model.get("plan_space_sha256") != plan_space_hash(base.config):
+        raise BundleError(f"{path}: this {what} reads plans of another plan space (env, horizon, layout, "
+                          f"normalizer or T differ from diffusion bundle {base.bundle_id[:12]}); train one for "
+                          f"this model ({train_hint})")
+
+
 def save_value_bundle(out_dir, value: ValueFunction, plan_space_sha256: str, training: dict,
                       metrics: dict | None = None) -> Path:
     model = {"value_function": value.value_cfg.to_dict(), "unet": {**value.unet_cfg.__dict__,
@@ -49,9 +57,7 @@ def load_value_function(name_or_path, base, allowed_roots=None) -> tuple[ValueFu
     if raw["kind"] != VALUE_KIND:
         raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a {VALUE_KIND}")
     m = raw["model"]
-    if m["plan_space_sha256"] != plan_space_hash(base.config):
-        raise BundleError(f"{path}: this value function reads plans of another plan space (env, horizon, layout, "
-                          f"normalizer or T differ from diffusion bundle {base.bundle_id[:12]}); train one for this model")
+    check_plan_space(path, m, base, "value function", "rgg train value --bundle ...")
     if (m["transition_dim"], m["horizon"]) != (base.config.transition_dim, base.config.knots):
         raise BundleError(f"{path / CONFIG_NAME}: plans of {m['horizon']} x {m['transition_dim']}, the diffusion "
                           f"model's are {base.config.knots} x {base.config.transition_dim}")

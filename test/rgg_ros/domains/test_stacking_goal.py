@@ -3,7 +3,7 @@ import numpy as np
 import torch
 
 from rgg_ros.diffusion.normalizers import LimitsNormalizer
-from rgg_ros.domains.stacking_goal import GoalPairValue
+from rgg_ros.domains.stacking_goal import GoalPairValue, next_goal_pair
 from sim_bridge.envs.kuka_stacking import STATE_DIM, block_slice
 
 SPREAD = [(0.6, 0, 0.03), (0, 0.6, 0.03), (-0.6, 0, 0.03), (0, -0.6, 0.03)]
@@ -28,7 +28,7 @@ def test_the_next_pair_is_the_first_of_the_order_not_yet_stacked():
     j, _ = value_of([[state(SPREAD)]], [[2, 0, 1, 3]])
     built = state([SPREAD[0], SPREAD[1], SPREAD[2], (-0.6, 0, 0.09)])     # 3 already on 2
     starts = np.stack([state(SPREAD), built])
-    lower, upper, done = j.next_pair(starts, np.array([[2, 0, 1, 3], [2, 3, 0, 1]]))
+    lower, upper, done = next_goal_pair(starts, np.array([[2, 0, 1, 3], [2, 3, 0, 1]]), j.task)
     assert (lower.tolist(), upper.tolist(), done.tolist()) == ([2, 3], [0, 0], [False, False])
 
 
