@@ -217,19 +217,11 @@ class Planner:
 
     def value_candidates(self, x: torch.Tensor) -> np.ndarray | None:
         """J(tau^0, 0) (N,) of the value function, if one is loaded; None otherwise."""
-        if self.value_function is None:
-            return None
-        with torch.no_grad():
-            values = self.value_function(x, torch.zeros(len(x), dtype=torch.long))
-        return values.numpy().astype(np.float64)
+        return _at_clean_plans(self.value_function, x)
 
     def predict_gaps(self, x: torch.Tensor) -> np.ndarray | None:
         """G(tau^0, 0) (N,) of every candidate, if a gap predictor is loaded; None otherwise."""
-        if self.gap_predictor is None:
-            return None
-        with torch.no_grad():
-            gaps = self.gap_predictor(x, torch.zeros(len(x), dtype=torch.long))
-        return gaps.numpy().astype(np.float64)
+        return _at_clean_plans(self.gap_predictor, x)
 
     def score_candidates(self, x: torch.Tensor):
         """Predicted gaps G(tau^0, 0) (N,) and per-transition attributions (N, K-1), if a gap
@@ -250,3 +242,11 @@ class Planner:
         return Plan(states=states, waypoints=execution.waypoints, actions=execution.actions,
                     stride=self.config.stride, method=self.method,
                     infeasible=self.domain.check_plan(states, actions), candidates=candidates)
+
+
+def _at_clean_plans(net, x: torch.Tensor) -> np.ndarray | None:
+    """net(x, t = 0) per plan as float64, or None without a net."""
+    if net is None:
+        return None
+    with torch.no_grad():
+        return net(x, torch.zeros(len(x), dtype=torch.long)).numpy().astype(np.float64)
