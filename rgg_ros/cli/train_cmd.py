@@ -229,8 +229,8 @@ def run_value(args) -> int:
 def run_pair_classifier(args) -> int:
     import torch
 
-    from rgg_ros.guidance.pair_classifier import default_pair_bundle
-    from rgg_ros.guidance.pair_classifier_training import train_pair_classifier
+    from rgg_ros.domains.stacking_pairs import default_pair_bundle
+    from rgg_ros.domains.stacking_pairs_training import train_pair_classifier
 
     base, data, run_dir, bundle_out, cfg, common = _beside_bundle(args, "pairs", default_pair_bundle)
     result, bundle, metrics = train_pair_classifier(base, data, cfg, run_dir, bundle_out, **common,

@@ -9,7 +9,7 @@ block height above its lower block. J = 0 once the whole order stands. It plugs 
 function would (value guidance, and the candidate with the highest J is kept).
 
 It is the default; the reference's design, a learned classifier of the 12 pairs, is built beside
-it (``rgg_ros.guidance.pair_classifier``, bundle ``kuka-stacking-pairs``, ``rgg eval
+it (``rgg_ros.domains.stacking_pairs``, bundle ``kuka-stacking-pairs``, ``rgg eval
 --goal-value``) and measured equal: over 200 episodes (seeds 0-199, the shipped model) Diffuser
 scores 14.0 +- 1.5 with the classifier against 13.8 +- 1.4 with this J (paired +0.2 +- 1.9), RGG
 13.8 +- 1.6 against 13.0 +- 1.4 (+0.8 +- 1.7), at the same cost per plan. With no gain measured,

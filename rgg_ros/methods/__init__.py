@@ -102,7 +102,7 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     for another on the same dataset (``kuka-stacking-conditional`` with the ``kuka-stacking``
     model); default the bundle's own. ``goal_value``: on a domain with its own goal objective,
     "exact" (that objective) or a pair-classifier bundle whose learned J replaces it
-    (``rgg_ros.guidance.pair_classifier``). Raises ValueError naming what is missing, or the steps
+    (``rgg_ros.domains.stacking_pairs``). Raises ValueError naming what is missing, or the steps
     the bundle does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
@@ -132,7 +132,7 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     if goal_value != EXACT_GOAL_VALUE:
         if task_value is None:
             raise ValueError(f"goal_value {goal_value!r}: {domain.env} has no goal objective to replace")
-        from rgg_ros.guidance.pair_classifier import load_pair_goal_value
+        from rgg_ros.domains.stacking_pairs import load_pair_goal_value
 
         task_value, task_value_id = load_pair_goal_value(goal_value, base, normalizer_from_dict(model_config.normalizer),
                                                          domain.task)

@@ -1,6 +1,6 @@
 """The learned pair classifier beside the exact goal objective, on the planner's own candidates.
 
-``python -m rgg_ros.guidance.pair_classifier_study --pairs B --out R.json`` draws 8 unguided
+``python -m rgg_ros.domains.stacking_pairs_study --pairs B --out R.json`` draws 8 unguided
 candidates (DDIM-8, alpha 0) from the first state of each of ``--tasks`` evaluation episodes
 (seeds 0..), and for the next goal pair of each (the first of its order not yet stacked) records
 whether a candidate's final knot stacks it (``stacked_on``, the task's criterion) beside the exact J
@@ -90,7 +90,7 @@ def latency_ms(planner, task, repeats: int) -> float:
 
 def main(argv=None) -> int:
     from rgg_ros.domains import domain_for
-    from rgg_ros.guidance.pair_classifier import load_pair_goal_value
+    from rgg_ros.domains.stacking_pairs import load_pair_goal_value
     from rgg_ros.methods import make_planner
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

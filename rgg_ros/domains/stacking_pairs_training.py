@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
-from rgg_ros.guidance.pair_classifier import PairClassifier, PairClassifierConfig, pair_labels, save_pair_bundle
+from rgg_ros.domains.stacking_pairs import PairClassifier, PairClassifierConfig, pair_labels, save_pair_bundle
 from rgg_ros.guidance.sample_quality import auroc
 from rgg_ros.guidance.value_bundle import plan_space_hash
 from rgg_ros.training.train_diffuser import dataset_name, pin_run_data

@@ -6,10 +6,10 @@ import torch
 from rgg_ros.bundle import BundleError
 from rgg_ros.diffusion.normalizers import normalizer_from_dict
 from rgg_ros.domains import domain_for
-from rgg_ros.guidance.pair_classifier import (PAIR_INDEX, PAIRS, PairClassifier, PairClassifierConfig, PairGoalValue,
+from rgg_ros.domains.stacking_pairs import (PAIR_INDEX, PAIRS, PairClassifier, PairClassifierConfig, PairGoalValue,
                                               load_pair_classifier, load_pair_goal_value, pair_labels,
                                               save_pair_bundle)
-from rgg_ros.guidance.pair_classifier_training import demonstration_of, holdout_split, train_pair_classifier, window_rows
+from rgg_ros.domains.stacking_pairs_training import demonstration_of, holdout_split, train_pair_classifier, window_rows
 from rgg_ros.methods import load_diffusion_bundle, make_planner
 from rgg_ros.training.trainer import TrainConfig
 from sim_bridge.envs.kuka_stacking import stacked_on
