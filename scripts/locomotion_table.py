@@ -3,7 +3,7 @@
 python scripts/locomotion_table.py [--results results/locomotion] [--data data]
 
 For each dataset and method, the result is the `rgg eval` JSON in --results whose planner
-configuration is that method's default for the dataset (``planner_defaults``: what the node and
+configuration is that method's default for the dataset, the shipped model's where there is one (``planner_defaults``: what the node and
 `rgg eval` use unless told otherwise), so studies of other settings beside it are not picked up.
 The behaviour column is the dataset's mean episode score (its sidecar under --data, where the
 dataset was generated here) and, for medium, the medium policy's deterministic score (committed).
@@ -12,6 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
+from rgg_ros.bundle import bundle_hash, shipped_bundles
 from rgg_ros.domains import domain_for
 from sim_bridge.policies import POLICIES_DIR
 
@@ -36,7 +37,11 @@ UNUSED = {"diffuser": ("beta", "lambda_", "attribution", "tv_mode", "tv_knots", 
 def default_result(results: Path, env: str, method: str) -> dict | None:
     """The result of ``method`` on ``env`` drawn with the method's default configuration."""
     want = domain_for(env).planner_defaults(method).to_dict()
-    for path in sorted(results.glob(f"{env}-*.json")):
+    shipped = bundle_hash(env) if env in shipped_bundles() else None
+    paths = sorted(results.glob(f"{env}-*.json"))
+    if shipped is not None:   # the shipped model's results first, then those of other models
+        paths.sort(key=lambda p: json.loads(p.read_text()).get("bundle") != shipped)
+    for path in paths:
         r = json.loads(path.read_text())
         if r.get("env") != env or r.get("planner") != method or "score" not in r:
             continue
@@ -66,12 +71,14 @@ def behaviour_score(env: str, data: Path) -> str:
     return ", ".join(out) or "-"
 
 
-def cell(r: dict | None) -> str:
+def cell(r: dict | None, shipped: str | None) -> str:
     if r is None:
         return "-"
     s = r["score"]
     falls = r.get("fall_rate")
-    return f"{s['mean']:.1f} +- {s['se']:.1f}" + ("" if falls is None else f" ({100 * falls:.0f}% falls)")
+    other = shipped is not None and r.get("bundle") != shipped
+    return (f"{s['mean']:.1f} +- {s['se']:.1f}" + ("" if falls is None else f" ({100 * falls:.0f}% falls)")
+            + (" (another model)" if other else ""))
 
 
 def main() -> None:
@@ -85,10 +92,12 @@ def main() -> None:
     for robot in ROBOTS:
         for kind in KINDS:
             env = f"{robot}-{kind}"
-            ours = [cell(default_result(results, env, m)) for m in METHODS]
+            shipped = bundle_hash(env) if env in shipped_bundles() else None
+            ours = [cell(default_result(results, env, m), shipped) for m in METHODS]
             paper = " / ".join(f"{v:.1f}" for v in PAPER[env])
             print(f"| {env} | {behaviour_score(env, data)} | {paper} | " + " | ".join(ours) + " |")
-    print("\n(15 episodes, seeds 0-14, mean +- SE; '-': not trained or not evaluated here)")
+    print("\n(15 episodes, seeds 0-14, mean +- SE; '-': not trained or not evaluated here; 'another model': not "
+          "the shipped bundle of the dataset)")
 
 
 if __name__ == "__main__":
