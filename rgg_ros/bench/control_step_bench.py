@@ -8,6 +8,8 @@ candidates): latency does not depend on the weights.
 """
 from __future__ import annotations
 
+import os
+import platform
 import statistics
 import time
 from dataclasses import dataclass, replace
@@ -27,6 +29,11 @@ from rgg_ros.planner_config import SamplerConfig, SelectionConfig
 
 REFERENCE_DIM = 32          # Diffuser's locomotion U-Net width
 REFERENCE_CANDIDATES = 64   # plans per control step in the reference planner
+# A cheaper setting for a robot that needs a shorter control step: fewer DDIM steps and candidates
+# (what it costs in score is measured with `rgg eval --n-steps 4 --n-samples 4`)
+LOW_LATENCY_STEPS = 4
+LOW_LATENCY_CANDIDATES = 4
+LOW_LATENCY_METHODS = ("diffuser", "rgg+")
 
 
 @dataclass
@@ -48,6 +55,18 @@ def reference_planner(shipped: Planner) -> Planner:
                    ValueSelection(ValueGuide(value, pc.guidance)), "reference-random", value_function=value)
 
 
+def machine_description() -> str:
+    """The CPU, its core count and torch's threads: latencies from different machines differ by far more
+    than the configurations compared here, so every table says where it was measured."""
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            model = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), model)
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, torch {torch.__version__} with {torch.get_num_threads()} thread(s)"
+
+
 def time_step(planner: Planner, start, n_samples: int, repeats: int) -> float:
     """Median ms of one control step: one plan from ``start`` chosen among ``n_samples`` candidates."""
     planner.plan(start, seed=0, n_samples=n_samples)   # warm-up (and the dynamics check's first use)
@@ -59,10 +78,19 @@ def time_step(planner: Planner, start, n_samples: int, repeats: int) -> float:
     return statistics.median(times)
 
 
+def low_latency_config(config):
+    """The shipped planner config with LOW_LATENCY_STEPS DDIM steps and LOW_LATENCY_CANDIDATES candidates."""
+    return replace(config, sampler=replace(config.sampler, n_steps=LOW_LATENCY_STEPS),
+                   selection=replace(config.selection, n_samples=LOW_LATENCY_CANDIDATES))
+
+
 def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
-                       reference_repeats: int = 2) -> list[StepRow]:
-    planners = [(f"shipped {m}", make_planner(bundle, _defaults(bundle, m)), repeats)
-                for m in available_methods(bundle)]
+                       reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
+    methods = available_methods(bundle)
+    planners = [(f"shipped {m}", make_planner(bundle, _defaults(bundle, m)), repeats) for m in methods]
+    if include_low_latency:
+        planners += [(f"low-latency {m}", make_planner(bundle, low_latency_config(_defaults(bundle, m))), repeats)
+                     for m in LOW_LATENCY_METHODS if m in methods]
     if include_reference:
         planners.append(("reference diffuser (random w.)", reference_planner(planners[0][1]), reference_repeats))
     start = planners[0][1].domain.episode_tasks(0, 1)[0].start

@@ -206,17 +206,22 @@ def run_control_step(args, bundle) -> int:
     candidate count, beside the reference planner's (random weights)."""
     import torch
 
-    from rgg_ros.bench.control_step_bench import REFERENCE_CANDIDATES, REFERENCE_DIM, bench_control_step
+    from rgg_ros.bench.control_step_bench import (LOW_LATENCY_CANDIDATES, LOW_LATENCY_STEPS, REFERENCE_CANDIDATES,
+                                                  REFERENCE_DIM, bench_control_step, machine_description)
     from rgg_ros.methods import load_diffusion_bundle
 
     c = load_diffusion_bundle(bundle).config
     print(f"{args.env}: shipped H={c.horizon} T={c.diffusion.n_timesteps} dim={c.unet.dim} "
           f"dim_mults={tuple(c.unet.dim_mults)}; reference dim={REFERENCE_DIM}, DDPM-{c.diffusion.n_timesteps}, "
-          f"{REFERENCE_CANDIDATES} value-guided candidates; torch threads {torch.get_num_threads()}")
+          f"{REFERENCE_CANDIDATES} value-guided candidates; low-latency: the shipped models at DDIM-{LOW_LATENCY_STEPS}, "
+          f"{LOW_LATENCY_CANDIDATES} candidates")
+    print(f"machine: {machine_description()}")
     rows = bench_control_step(bundle, repeats=args.repeats, include_reference=not args.no_paper)
+    base = rows[0].latency_ms[rows[0].candidates]      # the shipped Diffuser at its candidate count
     print("ms per control step (one plan from the current state): batch 1 = one candidate; batch N = the method's "
-          "N candidates, the best kept")
-    print(f"{'configuration':32s} {'sampler':9s} {'batch 1 ms':>11s} {'N':>4s} {'batch N ms':>11s}")
+          "N candidates, the best kept; last column: batch N against the shipped diffuser's")
+    print(f"{'configuration':32s} {'sampler':9s} {'batch 1 ms':>11s} {'N':>4s} {'batch N ms':>11s} {'x diffuser':>11s}")
     for r in rows:
-        print(f"{r.name:32s} {r.sampler:9s} {r.latency_ms[1]:11.1f} {r.candidates:4d} {r.latency_ms[r.candidates]:11.1f}")
+        n_ms = r.latency_ms[r.candidates]
+        print(f"{r.name:32s} {r.sampler:9s} {r.latency_ms[1]:11.1f} {r.candidates:4d} {n_ms:11.1f} {n_ms / base:11.2f}")
     return 0

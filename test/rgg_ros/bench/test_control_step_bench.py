@@ -1,13 +1,25 @@
-from rgg_ros.bench.control_step_bench import REFERENCE_CANDIDATES, bench_control_step, reference_planner
+import os
+
+import torch
+
+from rgg_ros.bench.control_step_bench import (LOW_LATENCY_CANDIDATES, LOW_LATENCY_STEPS, REFERENCE_CANDIDATES,
+                                              bench_control_step, machine_description, reference_planner)
 from rgg_ros.methods import make_planner
 
 
 def test_control_steps_are_timed_at_batch_1_and_at_each_methods_candidate_count(tiny_hopper_bundle, in_hopper_data_dir):
     rows = bench_control_step(tiny_hopper_bundle, repeats=1, include_reference=False)
-    assert [r.name for r in rows] == ["shipped diffuser", "shipped gap-rank", "shipped batch-gap"]
-    for r in rows:
+    assert [r.name for r in rows] == ["shipped diffuser", "shipped gap-rank", "shipped batch-gap", "low-latency diffuser"]
+    for r in rows[:3]:
         assert r.candidates == 8 and set(r.latency_ms) == {1, 8} and all(v > 0 for v in r.latency_ms.values())
         assert r.sampler == "ddim-5"
+    fast = rows[3]
+    assert (fast.candidates, fast.sampler, set(fast.latency_ms)) == (LOW_LATENCY_CANDIDATES, f"ddim-{LOW_LATENCY_STEPS}", {1, 4})
+
+
+def test_the_machine_is_named_with_its_cores_and_torch_threads():
+    text = machine_description()
+    assert f"{os.cpu_count()} cores" in text and f"{torch.get_num_threads()} thread" in text
 
 
 def test_the_reference_planner_is_width_32_value_guided_ddpm_with_64_candidates(tiny_hopper_bundle, in_hopper_data_dir):
