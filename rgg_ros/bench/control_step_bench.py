@@ -88,6 +88,11 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
                        reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
     methods = available_methods(bundle)
     planners = [(f"shipped {m}", make_planner(bundle, _defaults(bundle, m)), repeats) for m in methods]
+    if "rgg+" in methods and _defaults(bundle, "rgg+").guidance.tv_mode == "exact":
+        # the same gradient without a second backward pass (saliency rows)
+        fd = _defaults(bundle, "rgg+")
+        fd = replace(fd, guidance=replace(fd.guidance, tv_mode="finite_difference"))
+        planners.append(("shipped rgg+, finite-diff. TV", make_planner(bundle, fd), repeats))
     if include_low_latency:
         planners += [(f"low-latency {m}", make_planner(bundle, low_latency_config(_defaults(bundle, m))), repeats)
                      for m in LOW_LATENCY_METHODS if m in methods]

@@ -12,6 +12,8 @@ Each method returns a non-negative map with one value per plan knot, (B, K):
 first-order variant (captum computes the inner gradients without a graph, so they act as
 constants); True differentiates through the attribution itself ("exact"). With False the saliency
 map does not depend on tau at all, so its TV gradient is zero: RGG+ with saliency is then RGG.
+``saliency_tv_gradient`` gives the exact gradient of a saliency map's TV without a second backward
+pass ("finite_difference").
 """
 from __future__ import annotations
 
@@ -22,6 +24,11 @@ import torch.nn.functional as F
 from torch import nn
 
 from rgg_ros.planner_config import ATTRIBUTIONS  # noqa: E402  (one list of names)
+
+# ||h u|| of the central difference in saliency_tv_gradient, in normalized plan units. On the shipped
+# hopper-medium gap predictor its relative error against the exact gradient is about 1e-6 from 1e-3
+# to 1e-1; a random-weight network (far less smooth than a trained one) needs 1e-3
+FD_STEP = 1e-2
 
 
 def gradcam(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
@@ -114,6 +121,28 @@ def attribution_map(predictor, x: torch.Tensor, t: torch.Tensor, method: str = "
 def attribution_tv(m: torch.Tensor) -> torch.Tensor:
     """||nabla M|| of eq. rgg+: total variation sum_h |M[h+1] - M[h]| per plan, (B,)."""
     return (m[:, 1:] - m[:, :-1]).abs().sum(dim=-1)
+
+
+def saliency_tv_gradient(predictor, x: torch.Tensor, t: torch.Tensor, grad_gap: torch.Tensor,
+                         knots: torch.Tensor | None = None, step: float = FD_STEP) -> torch.Tensor:
+    """d ||nabla M|| / d tau for the saliency map M = sum_c |dG/dtau| (eq. rgg+), without a second backward.
+
+    With g = dG/dtau, d TV(M(g)) / d tau = H u where H = d g / d tau is G's (symmetric) Hessian and
+    u = d TV / d g; H u is the directional derivative of g along u, here the central difference
+    (g(tau + h u) - g(tau - h u)) / 2h with ||h u|| = ``step``: one more gradient of G, at twice the
+    batch, instead of a backward pass through the first one. ``knots``: the knots the TV runs over
+    (None: all)."""
+    g = grad_gap.detach().requires_grad_(True)
+    m = g.abs().sum(dim=-1)
+    if knots is not None:
+        m = m[:, knots]
+    (u,) = torch.autograd.grad(attribution_tv(m).sum(), g)
+    # a plan whose u is zero gets a zero gradient: both shifted plans are itself
+    h = step / u.flatten(1).norm(dim=1).clamp_min(1e-12).reshape(-1, *([1] * (x.dim() - 1)))
+    x = x.detach()
+    shifted = torch.cat([x + h * u, x - h * u]).requires_grad_(True)
+    (g_shifted,) = torch.autograd.grad(predictor(shifted, torch.cat([t, t])).sum(), shifted)
+    return (g_shifted[: len(x)] - g_shifted[len(x):]) / (2 * h)
 
 
 def per_transition(m: torch.Tensor) -> torch.Tensor:

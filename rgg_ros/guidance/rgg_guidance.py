@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import torch
 
-from rgg_ros.guidance.attribution import attribution_map, attribution_tv
+from rgg_ros.guidance.attribution import attribution_map, attribution_tv, saliency_tv_gradient
 from rgg_ros.guidance.restoration_gap import free_knots
 from rgg_ros.planner_config import GuidanceConfig
 
@@ -49,6 +49,8 @@ class RGGGuide:
 
     def gradients(self, x: torch.Tensor, cond, t: torch.Tensor):
         x = x.detach().requires_grad_(True)
+        if self.lambda_ > 0 and self.cfg.tv_mode == "finite_difference":
+            return self._rgg_plus_by_finite_difference(x, cond, t)
         if self.lambda_ > 0:
             m, gap = attribution_map(self.predictor, x, t, self.cfg.attribution,
                                      create_graph=self.cfg.tv_mode == "exact")
@@ -62,3 +64,16 @@ class RGGGuide:
             objective = rgg_objective(self.predictor(x, t), self.cfg.beta, self.value(x, t))
         (grad,) = torch.autograd.grad(objective.sum(), x)
         return objective.detach(), grad
+
+    def _rgg_plus_by_finite_difference(self, x: torch.Tensor, cond, t: torch.Tensor):
+        """eq. rgg+ with a saliency map, its TV gradient by ``saliency_tv_gradient``."""
+        gap = self.predictor(x, t)
+        (grad_gap,) = torch.autograd.grad(gap.sum(), x)
+        knots = free_knots(x.shape[1], cond).to(x.device) if self.cfg.tv_knots == "free" else None
+        m = grad_gap.abs().sum(dim=-1)
+        tv = attribution_tv(m if knots is None else m[:, knots])
+        grad = -self.cfg.beta * grad_gap - self.lambda_ * saliency_tv_gradient(self.predictor, x, t, grad_gap, knots)
+        value = self.value(x, t)
+        if value is not None:
+            grad = grad + torch.autograd.grad(value.sum(), x)[0]
+        return rgg_plus_objective(gap, tv, self.cfg.beta, self.lambda_, value).detach(), grad

@@ -4,7 +4,7 @@ from torch import nn
 
 from rgg_ros.diffusion.unet import TemporalUNet, UNetConfig
 from rgg_ros.guidance.attribution import (ATTRIBUTIONS, attribution_map, attribution_tv, deeplift, gradcam,
-                                          per_transition, saliency)
+                                          per_transition, saliency, saliency_tv_gradient)
 from rgg_ros.guidance.gap_predictor import GapPredictor
 
 
@@ -104,6 +104,20 @@ def test_exact_and_first_order_tv_gradients_differ_on_a_nonlinear_model(x, metho
     assert not torch.allclose(first, exact, atol=1e-6)
     if method == "saliency":  # first order treats |dG/dx| as a constant: no gradient at all
         assert torch.count_nonzero(first) == 0
+
+
+@pytest.mark.parametrize("knots", [None, torch.tensor([1, 2, 3, 4])])
+def test_the_finite_difference_tv_gradient_of_a_saliency_map_is_the_exact_one(x, knots):
+    torch.manual_seed(5)
+    model = HandBuilt()
+    xe = x.detach().requires_grad_(True)
+    m, _ = attribution_map(model, xe, T0, "saliency", create_graph=True)
+    (exact,) = torch.autograd.grad(attribution_tv(m if knots is None else m[:, knots]).sum(), xe)
+    xg = x.detach().requires_grad_(True)
+    (grad_gap,) = torch.autograd.grad(model(xg, T0).sum(), xg)
+    fd = saliency_tv_gradient(model, x, T0, grad_gap, knots)
+    assert torch.count_nonzero(exact) > 0
+    torch.testing.assert_close(fd, exact, rtol=1e-3, atol=1e-3 * exact.abs().max().item())
 
 
 def test_gradcam_orders_agree_when_g_is_linear_in_the_features(x):

@@ -103,6 +103,52 @@ def test_tv_over_free_knots_leaves_the_inpainted_knots_out(base):
         GuidanceConfig(tv_knots="ends")
 
 
+class LinearValue(torch.nn.Module):
+    """A stand-in J(tau, t): a fixed linear function of the plan."""
+
+    def __init__(self, like):
+        super().__init__()
+        self.w = torch.randn_like(like[0])
+
+    def forward(self, x, t):
+        return (x * self.w).sum(dim=(1, 2))
+
+
+class SmoothGap(torch.nn.Module):
+    """A stand-in gap predictor with curvature: G = sum mish(tau W1) w2, smooth like a trained one
+    (a random-weight U-Net is far rougher than a trained one at the finite difference's step)."""
+
+    def __init__(self, channels, hidden=6):
+        super().__init__()
+        self.w1 = torch.nn.Parameter(torch.randn(channels, hidden))
+        self.w2 = torch.nn.Parameter(torch.randn(hidden))
+
+    def forward(self, x, t):
+        return (torch.nn.functional.mish(x @ self.w1) @ self.w2).sum(dim=1)
+
+
+@pytest.mark.parametrize("knots", ["all", "free"])
+def test_finite_difference_rgg_plus_gives_the_exact_objective_and_gradient(base, knots):
+    torch.manual_seed(1)
+    predictor = SmoothGap(4)
+    x = torch.randn(3, base.config.knots, 4)
+    t = torch.full((3,), 3)
+    cond = {0: x[:, 0].clone()}
+    value = LinearValue(x)
+    out = {}
+    for mode in ("exact", "finite_difference"):
+        cfg = GuidanceConfig(beta=1.5, attribution="saliency", tv_mode=mode, tv_knots=knots)
+        out[mode] = RGGGuide(predictor, cfg, lambda_=2.0, value_function=value).gradients(x, cond, t)
+    torch.testing.assert_close(out["finite_difference"][0], out["exact"][0])
+    exact = out["exact"][1]
+    torch.testing.assert_close(out["finite_difference"][1], exact, rtol=1e-3, atol=1e-3 * exact.abs().max().item())
+
+
+def test_finite_difference_tv_is_refused_for_maps_that_are_not_saliency():
+    with pytest.raises(ValueError, match="needs attribution 'saliency'"):
+        GuidanceConfig(attribution="gradcam", tv_mode="finite_difference")
+
+
 def test_denoised_guidance_reads_g_at_the_x0_estimate_and_differentiates_through_it(base):
     predictor = GapPredictor(base.diffusion.model)
     x = torch.randn(2, base.config.knots, 4)
