@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from rgg_ros.methods.registry import SERVED
-from rgg_ros.planner_config import (ATTRIBUTIONS, MAX_SAMPLES, MAX_REPLANS, ON_REJECTION, SAMPLERS,
+from rgg_ros.planner_config import (ATTRIBUTIONS, MAX_SAMPLES, MAX_REPLANS, ON_REJECTION, SAMPLERS, TV_MODES,
                                     PlannerConfig)
 from rgg_ros.interface.topics import clip
 from rgg_ros.nodes.planning_session import RuntimeSettings
@@ -117,6 +117,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      "lambda)", True, _non_negative),
     PlannerParameter("attribution", DEFAULTS.guidance.attribution, f"RGG+: attribution method: "
                      f"{', '.join(ATTRIBUTIONS)}", True, _one_of(ATTRIBUTIONS)),
+    PlannerParameter("tv_mode", DEFAULTS.guidance.tv_mode, f"RGG+: how the attribution TV is differentiated: "
+                     f"{', '.join(TV_MODES)} (finite_difference: exact's gradient for saliency, faster)", True,
+                     _one_of(TV_MODES)),
     PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
@@ -168,7 +171,7 @@ def refusal(name: str, value, configured: bool, locked: bool = False) -> str | N
 
 # Parameter -> PlannerConfig's flat name, for the parameters that choose the planner
 PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_steps", "alpha": "alpha", "beta": "beta",
-                    "lambda": "lambda_", "attribution": "attribution", "n_samples": "n_samples",
+                    "lambda": "lambda_", "attribution": "attribution", "tv_mode": "tv_mode", "n_samples": "n_samples",
                     "gap_threshold": "gap_threshold"}
 
 

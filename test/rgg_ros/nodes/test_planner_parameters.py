@@ -92,3 +92,13 @@ def test_a_given_method_takes_its_own_domain_defaults_and_other_given_values_sta
     assert (g.attribution, g.tv_mode, g.beta, g.lambda_) == ("saliency", "exact", 1.0, 0.1)   # RGG's hopper-medium row
     plain = planner_config(values, bundle_planner_defaults(tiny_hopper_bundle), given=set())
     assert plain.method == "diffuser" and plain.selection.n_samples == 8
+    fd = planner_config(values | {"tv_mode": "finite_difference"}, bundle_planner_defaults(tiny_hopper_bundle, "rgg+"),
+                        given={"method", "tv_mode"})
+    assert (fd.guidance.attribution, fd.guidance.tv_mode) == ("saliency", "finite_difference")
+
+
+def test_a_finite_difference_tv_with_another_map_is_refused_by_name():
+    values = {p.name: p.default for p in PARAMETERS} | {"method": "rgg+", "tv_mode": "finite_difference"}
+    assert refusal("tv_mode", "second_order", configured=False) is not None
+    with pytest.raises(ValueError, match="needs attribution 'saliency'"):
+        planner_config(values, given={"method", "tv_mode"})      # Maze2D's default map is Grad-CAM
