@@ -86,16 +86,15 @@ def low_latency_config(config):
 
 def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
                        reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
-    methods = available_methods(bundle)
-    planners = [(f"shipped {m}", make_planner(bundle, _defaults(bundle, m)), repeats) for m in methods]
-    if "rgg+" in methods and _defaults(bundle, "rgg+").guidance.tv_mode == "exact":
+    defaults = {m: _defaults(bundle, m) for m in available_methods(bundle)}
+    planners = [(f"shipped {m}", make_planner(bundle, cfg), repeats) for m, cfg in defaults.items()]
+    if "rgg+" in defaults and defaults["rgg+"].guidance.tv_mode == "exact":
         # the same gradient without a second backward pass (saliency rows)
-        fd = _defaults(bundle, "rgg+")
-        fd = replace(fd, guidance=replace(fd.guidance, tv_mode="finite_difference"))
+        fd = replace(defaults["rgg+"], guidance=replace(defaults["rgg+"].guidance, tv_mode="finite_difference"))
         planners.append(("shipped rgg+, finite-diff. TV", make_planner(bundle, fd), repeats))
     if include_low_latency:
-        planners += [(f"low-latency {m}", make_planner(bundle, low_latency_config(_defaults(bundle, m))), repeats)
-                     for m in LOW_LATENCY_METHODS if m in methods]
+        planners += [(f"low-latency {m}", make_planner(bundle, low_latency_config(defaults[m])), repeats)
+                     for m in LOW_LATENCY_METHODS if m in defaults]
     if include_reference:
         planners.append(("reference diffuser (random w.)", reference_planner(planners[0][1]), reference_repeats))
     start = planners[0][1].domain.episode_tasks(0, 1)[0].start

@@ -124,8 +124,10 @@ def attribution_tv(m: torch.Tensor) -> torch.Tensor:
 
 
 def saliency_tv_gradient(predictor, x: torch.Tensor, t: torch.Tensor, grad_gap: torch.Tensor,
-                         knots: torch.Tensor | None = None, step: float = FD_STEP) -> torch.Tensor:
-    """d ||nabla M|| / d tau for the saliency map M = sum_c |dG/dtau| (eq. rgg+), without a second backward.
+                         knots: torch.Tensor | None = None,
+                         step: float = FD_STEP) -> tuple[torch.Tensor, torch.Tensor]:
+    """(||nabla M||, its gradient d ||nabla M|| / d tau) for the saliency map M = sum_c |dG/dtau|
+    (eq. rgg+), the gradient without a second backward pass.
 
     With g = dG/dtau, d TV(M(g)) / d tau = H u where H = d g / d tau is G's (symmetric) Hessian and
     u = d TV / d g; H u is the directional derivative of g along u, here the central difference
@@ -136,13 +138,14 @@ def saliency_tv_gradient(predictor, x: torch.Tensor, t: torch.Tensor, grad_gap: 
     m = g.abs().sum(dim=-1)
     if knots is not None:
         m = m[:, knots]
-    (u,) = torch.autograd.grad(attribution_tv(m).sum(), g)
+    tv = attribution_tv(m)
+    (u,) = torch.autograd.grad(tv.sum(), g)
     # a plan whose u is zero gets a zero gradient: both shifted plans are itself
     h = step / u.flatten(1).norm(dim=1).clamp_min(1e-12).reshape(-1, *([1] * (x.dim() - 1)))
     x = x.detach()
     shifted = torch.cat([x + h * u, x - h * u]).requires_grad_(True)
     (g_shifted,) = torch.autograd.grad(predictor(shifted, torch.cat([t, t])).sum(), shifted)
-    return (g_shifted[: len(x)] - g_shifted[len(x):]) / (2 * h)
+    return tv.detach(), (g_shifted[: len(x)] - g_shifted[len(x):]) / (2 * h)
 
 
 def per_transition(m: torch.Tensor) -> torch.Tensor:

@@ -54,8 +54,9 @@ class RGGGuide:
         if self.lambda_ > 0:
             m, gap = attribution_map(self.predictor, x, t, self.cfg.attribution,
                                      create_graph=self.cfg.tv_mode == "exact")
-            if self.cfg.tv_knots == "free":
-                m = m[:, free_knots(m.shape[1], cond).to(m.device)]
+            knots = self._tv_knots(x, cond)
+            if knots is not None:
+                m = m[:, knots]
             objective = rgg_plus_objective(gap, attribution_tv(m), self.cfg.beta, self.lambda_, self.value(x, t))
         elif self.cfg.grad_at == "denoised":
             x0 = self.diffusion.apply_conditioning(self.diffusion.predict_start(x, t), cond)
@@ -65,14 +66,16 @@ class RGGGuide:
         (grad,) = torch.autograd.grad(objective.sum(), x)
         return objective.detach(), grad
 
+    def _tv_knots(self, x: torch.Tensor, cond) -> torch.Tensor | None:
+        """The knots the attribution TV runs over (None: all)."""
+        return free_knots(x.shape[1], cond).to(x.device) if self.cfg.tv_knots == "free" else None
+
     def _rgg_plus_by_finite_difference(self, x: torch.Tensor, cond, t: torch.Tensor):
-        """eq. rgg+ with a saliency map, its TV gradient by ``saliency_tv_gradient``."""
+        """eq. rgg+ with a saliency map, its TV and TV gradient by ``saliency_tv_gradient``."""
         gap = self.predictor(x, t)
         (grad_gap,) = torch.autograd.grad(gap.sum(), x)
-        knots = free_knots(x.shape[1], cond).to(x.device) if self.cfg.tv_knots == "free" else None
-        m = grad_gap.abs().sum(dim=-1)
-        tv = attribution_tv(m if knots is None else m[:, knots])
-        grad = -self.cfg.beta * grad_gap - self.lambda_ * saliency_tv_gradient(self.predictor, x, t, grad_gap, knots)
+        tv, tv_grad = saliency_tv_gradient(self.predictor, x, t, grad_gap, self._tv_knots(x, cond))
+        grad = -self.cfg.beta * grad_gap - self.lambda_ * tv_grad
         value = self.value(x, t)
         if value is not None:
             grad = grad + torch.autograd.grad(value.sum(), x)[0]

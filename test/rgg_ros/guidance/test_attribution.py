@@ -115,7 +115,8 @@ def test_the_finite_difference_tv_gradient_of_a_saliency_map_is_the_exact_one(x,
     (exact,) = torch.autograd.grad(attribution_tv(m if knots is None else m[:, knots]).sum(), xe)
     xg = x.detach().requires_grad_(True)
     (grad_gap,) = torch.autograd.grad(model(xg, T0).sum(), xg)
-    fd = saliency_tv_gradient(model, x, T0, grad_gap, knots)
+    tv, fd = saliency_tv_gradient(model, x, T0, grad_gap, knots)
+    torch.testing.assert_close(tv, attribution_tv(m if knots is None else m[:, knots]).detach())
     assert torch.count_nonzero(exact) > 0
     torch.testing.assert_close(fd, exact, rtol=1e-3, atol=1e-3 * exact.abs().max().item())
 
