@@ -20,7 +20,8 @@ import numpy as np
 from sim_bridge.controllers.mlp_policy import MlpPolicy, PolicyError
 from sim_bridge.data.dataset_io import DatasetError, load_dataset, read_sidecar, save_dataset
 from sim_bridge.data.locomotion_rollout import RolloutStats, rollout_policy
-from sim_bridge.envs.locomotion import LOCOMOTION_SPECS, locomotion_spec
+from sim_bridge.data.minari_export import episode_bounds
+from sim_bridge.envs.locomotion import LOCOMOTION_SPECS, locomotion_spec, normalized_score
 
 DATASET_KINDS = ("medium", "medium-replay", "medium-expert")
 LOCOMOTION_COLLECTOR_VERSION = 1
@@ -129,6 +130,15 @@ def _policy_record(policy: MlpPolicy) -> dict:
     return {"sha256": policy.content_sha256, "source": policy.config.source}
 
 
+def replay_stats(env: str, arrays: dict[str, np.ndarray]) -> dict:
+    """Rows, episodes and their mean return and normalized score: what the replay data holds, as
+    a rollout's statistics say what its policy did (the buffer's last row ends an episode)."""
+    bounds = episode_bounds(arrays["terminals"], arrays["timeouts"])
+    mean_return = float(np.mean([arrays["rewards"][s:e].sum() for s, e in bounds]))
+    return {"rows": len(arrays["observations"]), "episodes_ended": len(bounds),
+            "return_mean": round(mean_return, 3), "normalized_score_mean": round(float(normalized_score(env, mean_return)), 3)}
+
+
 def build_locomotion_dataset(name: str, steps: int, seed: int, policies_dir: str | os.PathLike,
                              sample: bool = True, progress: bool = True, rollout=rollout_policy
                              ) -> tuple[dict[str, np.ndarray], dict, dict[str, RolloutStats | dict]]:
@@ -148,9 +158,7 @@ def build_locomotion_dataset(name: str, steps: int, seed: int, policies_dir: str
                       replay_params=meta["params"], policy=_policy_record(medium))
         params.pop("seed")
         params.pop("sampled_actions")
-        stats = {"replay": {"rows": len(arrays["observations"]), "episodes_ended":
-                            int(arrays["terminals"].sum() + arrays["timeouts"].sum())}}
-        return arrays, params, stats
+        return arrays, params, {"replay": replay_stats(env, arrays)}
     medium = load_role_policy(policies_dir, env, "medium")
     arrays, medium_stats = rollout(env, medium.act, steps, seed, sample, progress, f"{name}: medium")
     params.update(steps=steps, policy=_policy_record(medium))

@@ -10,6 +10,7 @@ from sim_bridge.data.locomotion_datasets import (build_locomotion_dataset, gener
                                                  save_replay)
 from sim_bridge.data.locomotion_rollout import rollout_policy
 from sim_bridge.data.minari_export import episode_bounds, load_minari_dataset
+from sim_bridge.envs.locomotion import normalized_score
 
 KEYS = {"observations", "actions", "rewards", "terminals", "timeouts", "next_observations"}
 
@@ -91,6 +92,11 @@ def test_medium_replay_comes_from_the_published_buffer(policies, tmp_path):
     loaded, meta = load_locomotion_dataset(result.path)
     np.testing.assert_array_equal(loaded["observations"], arrays["observations"])
     assert meta["params"]["kind"] == "medium-replay"
+    stats = result.parts["replay"]
+    returns = [arrays["rewards"][:41].sum(), arrays["rewards"][41:100].sum(), arrays["rewards"][100:].sum()]
+    assert stats["episodes_ended"] == 3
+    assert stats["return_mean"] == pytest.approx(np.mean(returns), abs=1e-3)
+    assert stats["normalized_score_mean"] == pytest.approx(normalized_score("hopper", np.mean(returns)), abs=1e-3)
     dataset = load_minari_dataset(result.minari_id, tmp_path / "minari")
     assert dataset.total_steps == 110 and dataset.total_episodes == 3
 
