@@ -72,8 +72,9 @@ RGG_SETTINGS = {
 RGG_METHODS = ("rgg", "rgg+")
 # A deviation, measured (docs/locomotion-planning.md): with our shortly trained J the reference guide
 # scale wrecks walker2d-medium-replay's plans (Diffuser 3.8, RGG 4.8 over 15 episodes; at 0.01:
-# 28.3 and 27.4), so every method there guides at this scale unless told otherwise
-MEASURED_GUIDE_SCALE = {"walker2d-medium-replay": 0.01}
+# 28.3 and 27.4) and costs walker2d-medium-expert's Diffuser 8.8 points (24.6 against 33.4), so
+# every method there guides at this scale unless told otherwise
+MEASURED_GUIDE_SCALE = {"walker2d-medium-replay": 0.01, "walker2d-medium-expert": 0.01}
 # CPU deviations from the reference (64 candidates, DDPM over all 20 steps); docs/locomotion-planning.md
 CPU_CANDIDATES = 8
 CPU_DDIM_STEPS = 5

@@ -62,8 +62,9 @@ def test_rgg_takes_its_own_row_of_settings_per_dataset():
     assert (w.alpha, w.beta, w.attribution, w.tv_mode) == (0.01, 10.0, "deeplift", "first_order")
     # Diffuser on the same dataset keeps Diffuser's value-guide scale
     assert domain_for("walker2d-medium").planner_defaults("diffuser").guidance.alpha == 0.1
-    # the measured deviation: walker2d-medium-replay guides every method at 0.01
-    assert {domain_for("walker2d-medium-replay").planner_defaults(m).guidance.alpha for m in ("diffuser", "rgg")} == {0.01}
+    # the measured deviation: walker2d-medium-replay and -medium-expert guide every method at 0.01
+    for env in ("walker2d-medium-replay", "walker2d-medium-expert"):
+        assert {domain_for(env).planner_defaults(m).guidance.alpha for m in ("diffuser", "rgg", "rgg+")} == {0.01}
 
 
 def test_the_dynamics_check_passes_real_transitions_and_flags_a_teleport(in_hopper_data_dir):
