@@ -45,6 +45,8 @@ def default_result(results: Path, env: str, method: str) -> dict | None:
         r = json.loads(path.read_text())
         if r.get("env") != env or r.get("planner") != method or "score" not in r:
             continue
+        if r.get("seed", 0) != 0:           # the protocol's seeds 0-14 only (held-out seed runs aside)
+            continue
         got = {"sampler": r.get("sampler"), "guidance": dict(r.get("guidance") or {}), "selection": r.get("selection")}
         wanted = {**want, "guidance": dict(want["guidance"])}
         for key in UNUSED[method]:          # settings the method does not read

@@ -1,5 +1,6 @@
 """Paired difference of two `rgg eval` results on the same episode seeds:
 python scripts/paired_diff.py BASE.json OTHER.json [KEY]   (KEY: score (default), score_strict)
+Either side may be several results joined by commas (e.g. seeds 0-14 and 15-29), pooled by seed.
 
 Prints mean(OTHER - BASE) +- its standard error over the shared episodes, and how many SE that
 is: the same seeds make the paired SE much smaller than the two unpaired SEs suggest."""
@@ -8,9 +9,15 @@ import math
 import sys
 
 
-def episodes(path):
-    r = json.load(open(path))
-    return {e["seed"]: e for e in r["per_episode"]}
+def episodes(paths):
+    """Each episode of the comma-separated results in ``paths``, by its seed."""
+    by_seed = {}
+    for path in paths.split(","):
+        for e in json.load(open(path))["per_episode"]:
+            if e["seed"] in by_seed:
+                sys.exit(f"seed {e['seed']} appears twice in {paths}")
+            by_seed[e["seed"]] = e
+    return by_seed
 
 
 def main(base_path, other_path, key="score"):
