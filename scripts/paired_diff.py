@@ -3,7 +3,9 @@ python scripts/paired_diff.py BASE.json OTHER.json [KEY]   (KEY: score (default)
 Either side may be several results joined by commas (e.g. seeds 0-14 and 15-29), pooled by seed.
 
 Prints mean(OTHER - BASE) +- its standard error over the shared episodes, and how many SE that
-is: the same seeds make the paired SE much smaller than the two unpaired SEs suggest."""
+is: the same seeds make the paired SE much smaller than the two unpaired SEs suggest. It covers the
+seeds' spread, not a rerun's: in a closed loop the same configuration rerun on another machine
+can differ by more (docs/locomotion-planning.md, walker2d-medium)."""
 import json
 import math
 import sys
