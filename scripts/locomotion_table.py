@@ -77,9 +77,12 @@ def cell(r: dict | None, shipped: str | None) -> str:
     if r is None:
         return "-"
     s = r["score"]
-    falls = r.get("fall_rate")
+    falls, error = r.get("fall_rate"), (r.get("dynamic_error") or {}).get("mean")
     other = shipped is not None and r.get("bundle") != shipped
-    return (f"{s['mean']:.1f} +- {s['se']:.1f}" + ("" if falls is None else f" ({100 * falls:.0f}% falls)")
+    # the artifacts beside the score: how often the episode ended in a fall, and the mean error
+    # between a plan's next state and the simulator's under its first action
+    artifacts = ([] if falls is None else [f"{100 * falls:.0f}% falls"]) + ([] if error is None else [f"error {error:.2f}"])
+    return (f"{s['mean']:.1f} +- {s['se']:.1f}" + (f" ({', '.join(artifacts)})" if artifacts else "")
             + (" (another model)" if other else ""))
 
 
@@ -98,8 +101,8 @@ def main() -> None:
             ours = [cell(default_result(results, env, m), shipped) for m in METHODS]
             paper = " / ".join(f"{v:.1f}" for v in PAPER[env])
             print(f"| {env} | {behaviour_score(env, data)} | {paper} | " + " | ".join(ours) + " |")
-    print("\n(15 episodes, seeds 0-14, mean +- SE; '-': not trained or not evaluated here; 'another model': not "
-          "the shipped bundle of the dataset)")
+    print("\n(15 episodes, seeds 0-14, mean +- SE; falls: episodes ended early; error: mean dynamic error of "
+          "the plans; '-': not trained or not evaluated here; 'another model': not the shipped bundle of the dataset)")
 
 
 if __name__ == "__main__":
