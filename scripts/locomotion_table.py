@@ -81,7 +81,11 @@ def cell(r: dict | None, shipped: str | None) -> str:
     other = shipped is not None and r.get("bundle") != shipped
     # the artifacts beside the score: how often the episode ended in a fall, and the mean error
     # between a plan's next state and the simulator's under its first action
-    artifacts = ([] if falls is None else [f"{100 * falls:.0f}% falls"]) + ([] if error is None else [f"error {error:.2f}"])
+    artifacts = []
+    if falls is not None:
+        artifacts.append(f"{100 * falls:.0f}% falls")
+    if error is not None:
+        artifacts.append(f"error {error:.2f}")
     return (f"{s['mean']:.1f} +- {s['se']:.1f}" + (f" ({', '.join(artifacts)})" if artifacts else "")
             + (" (another model)" if other else ""))
 
