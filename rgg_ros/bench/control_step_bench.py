@@ -19,6 +19,7 @@ import torch
 from rgg_ros.bench.plan_bench import BenchRow
 from rgg_ros.diffuser_model import build_diffusion
 from rgg_ros.diffusion.unet import UNetConfig
+from rgg_ros.domains.locomotion import LATENCY_BOUND
 from rgg_ros.guidance.value_function import ValueFunction
 from rgg_ros.methods import available_methods, make_planner
 from rgg_ros.methods.diffuser import ValueSelection
@@ -86,8 +87,12 @@ def low_latency_config(config):
 
 def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
                        reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
-    defaults = {m: _defaults(bundle, m) for m in available_methods(bundle)}
+    defaults = {m: planner_defaults_of(bundle, m) for m in available_methods(bundle)}
     planners = [(f"shipped {m}", make_planner(bundle, cfg), repeats) for m, cfg in defaults.items()]
+    if _domain(bundle).env in LATENCY_BOUND:
+        # what the shipped rows deviate from: Diffuser's two guide steps, RGG+'s TV gradient exact
+        planners += [(f"two guide steps {m}", make_planner(bundle, planner_defaults_of(bundle, m, latency_bound=False)),
+                      repeats) for m in LOW_LATENCY_METHODS if m in defaults]
     if "rgg+" in defaults and defaults["rgg+"].guidance.tv_mode == "exact":
         # the same gradient without a second backward pass (saliency rows)
         fd = replace(defaults["rgg+"], guidance=replace(defaults["rgg+"].guidance, tv_mode="finite_difference"))
@@ -108,8 +113,13 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
     return rows
 
 
-def _defaults(bundle, method: str):
+def _domain(bundle):
     from rgg_ros.bundle import read_config, resolve_bundle
     from rgg_ros.domains import domain_for
 
-    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method)
+    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"])
+
+
+def planner_defaults_of(bundle, method: str, **kwargs):
+    """The bundle's domain's default planner config for ``method`` (kwargs: the domain's options)."""
+    return _domain(bundle).planner_defaults(method, **kwargs)

@@ -207,7 +207,8 @@ def run_control_step(args, bundle) -> int:
     import torch
 
     from rgg_ros.bench.control_step_bench import (LOW_LATENCY_CANDIDATES, LOW_LATENCY_STEPS, REFERENCE_CANDIDATES,
-                                                  REFERENCE_DIM, bench_control_step, machine_description)
+                                                  REFERENCE_DIM, bench_control_step, machine_description,
+                                                  planner_defaults_of)
     from rgg_ros.methods import load_diffusion_bundle
 
     c = load_diffusion_bundle(bundle).config
@@ -215,6 +216,9 @@ def run_control_step(args, bundle) -> int:
           f"dim_mults={tuple(c.unet.dim_mults)}; reference dim={REFERENCE_DIM}, DDPM-{c.diffusion.n_timesteps}, "
           f"{REFERENCE_CANDIDATES} value-guided candidates; low-latency: the shipped models at DDIM-{LOW_LATENCY_STEPS}, "
           f"{LOW_LATENCY_CANDIDATES} candidates")
+    g = planner_defaults_of(bundle, "diffuser").guidance
+    print(f"shipped value guidance: {g.n_guide_steps} guide step(s) per denoising step at scale {g.alpha:g} "
+          f"(Diffuser's: 2; 'two guide steps' rows: the same models with Diffuser's)")
     print(f"machine: {machine_description()}")
     rows = bench_control_step(bundle, repeats=args.repeats, include_reference=not args.no_paper)
     base = rows[0].latency_ms[rows[0].candidates]      # the shipped Diffuser at its candidate count

@@ -22,6 +22,8 @@ FLAGS = {
     "--tv-mode": ("tv_mode", str, TV_MODES, "RGG+: first-order TV gradient (official code), exact, or exact by finite differences (saliency)"),
     "--tv-knots": ("tv_knots", str, TV_KNOTS, "RGG+: TV over all knots (paper) or the free (not inpainted) ones"),
     "--grad-at": ("grad_at", str, GRAD_AT, "RGG: G at the noisy plan (paper) or at the denoiser's x0 estimate"),
+    "--n-guide-steps": ("n_guide_steps", int, None, f"gradient steps before each denoising step (default "
+                                                    f"{_D.guidance.n_guide_steps}, Diffuser's)"),
     "--t-stopgrad": ("t_stopgrad", int, None, f"no guidance at diffusion steps below this (default "
                                               f"{_D.guidance.t_stopgrad}; e.g. 40 with DDIM-8: steps 63, 54, 45)"),
     "--n-samples": ("n_samples", int, None, "candidates per plan (default: the method's, 1 for diffuser, 8 else)"),

@@ -78,6 +78,14 @@ MEASURED_GUIDE_SCALE = {"walker2d-medium-replay": 0.01, "walker2d-medium-expert"
 # CPU deviations from the reference (64 candidates, DDPM over all 20 steps); docs/locomotion-planning.md
 CPU_CANDIDATES = 8
 CPU_DDIM_STEPS = 5
+# Diffuser's gradient steps before each denoising step
+REFERENCE_GUIDE_STEPS = 2
+# A latency deviation, measured (docs/locomotion-planning.md, "Latency per control step"): with two
+# guide steps these datasets miss the control-step targets (Diffuser <= 100 ms, RGG+ <= 250 ms on 2
+# cores), so they guide once per denoising step at twice the scale (the same first-order push at half
+# the guide gradients) and take RGG+'s saliency TV gradient by finite differences (the exact
+# gradient to 1%, one backward pass fewer)
+LATENCY_BOUND = ("hopper-medium",)
 # A Gaussian-normalized state this many dataset deviations out is no state the model has seen
 MAX_NORMALIZED_INPUT = 20.0
 # The restoration gap of a locomotion plan (RGG's locomotion code): t_hat 0.9, every dimension,
@@ -142,18 +150,28 @@ class LocomotionDomain(Domain):
     def condition_knots(self, knots: int) -> dict[str, int]:
         return {START: 0}
 
-    def planner_defaults(self, method: str | None = None):
-        """Value-guided Diffuser's settings; for ``rgg`` / ``rgg+`` RGG's own row of this dataset."""
+    def planner_defaults(self, method: str | None = None, latency_bound: bool | None = None):
+        """Value-guided Diffuser's settings; for ``rgg`` / ``rgg+`` RGG's own row of this dataset.
+        ``latency_bound``: one guide step of twice the scale (default: for the datasets in
+        LATENCY_BOUND; False gives Diffuser's two steps there)."""
         from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
 
         scale, t_stopgrad, beta, attribution, lambda_ = RGG_SETTINGS[self.env]
         if method not in RGG_METHODS:
             scale, t_stopgrad = GUIDE_BY_DATASET.get(self.env, GUIDE[self.robot])
         scale = MEASURED_GUIDE_SCALE.get(self.env, scale)
+        # first-order TV of a saliency map has no gradient (RGG+ would be RGG): saliency takes it exactly
         tv_mode = "exact" if attribution == "saliency" else "first_order"
+        guide_steps = REFERENCE_GUIDE_STEPS
+        if latency_bound is None:
+            latency_bound = self.env in LATENCY_BOUND
+        if latency_bound:
+            scale, guide_steps = scale * REFERENCE_GUIDE_STEPS, 1
+            tv_mode = "finite_difference" if tv_mode == "exact" else tv_mode
         return PlannerConfig(method=method or "diffuser", sampler=SamplerConfig("ddim", CPU_DDIM_STEPS),
                              guidance=GuidanceConfig(alpha=scale, t_stopgrad=t_stopgrad, beta=beta, lambda_=lambda_,
-                                                     attribution=attribution, tv_mode=tv_mode),
+                                                     attribution=attribution, tv_mode=tv_mode,
+                                                     n_guide_steps=guide_steps),
                              selection=SelectionConfig(n_samples=CPU_CANDIDATES))
 
     def gap_config(self):

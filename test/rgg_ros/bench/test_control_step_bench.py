@@ -9,11 +9,13 @@ from rgg_ros.methods import make_planner
 
 def test_control_steps_are_timed_at_batch_1_and_at_each_methods_candidate_count(tiny_hopper_bundle, in_hopper_data_dir):
     rows = bench_control_step(tiny_hopper_bundle, repeats=1, include_reference=False)
-    assert [r.name for r in rows] == ["shipped diffuser", "shipped gap-rank", "shipped batch-gap", "low-latency diffuser"]
-    for r in rows[:3]:
+    # hopper-medium is latency-bound: Diffuser's two guide steps are timed beside the shipped one
+    assert [r.name for r in rows] == ["shipped diffuser", "shipped gap-rank", "shipped batch-gap",
+                                      "two guide steps diffuser", "low-latency diffuser"]
+    for r in rows[:4]:
         assert r.candidates == 8 and set(r.latency_ms) == {1, 8} and all(v > 0 for v in r.latency_ms.values())
         assert r.sampler == "ddim-5"
-    fast = rows[3]
+    fast = rows[4]
     assert (fast.candidates, fast.sampler, set(fast.latency_ms)) == (LOW_LATENCY_CANDIDATES, f"ddim-{LOW_LATENCY_STEPS}", {1, 4})
 
 

@@ -43,17 +43,32 @@ def test_a_joint_beyond_its_soft_limit_is_refused_naming_it():
 
 
 def test_planner_defaults_are_the_reference_value_guidance():
-    hop, cheetah = domain_for("hopper-medium").planner_defaults(), domain_for("halfcheetah-medium").planner_defaults()
+    hop = domain_for("hopper-medium").planner_defaults(latency_bound=False)
+    cheetah = domain_for("halfcheetah-medium").planner_defaults()
     assert hop.method == "diffuser"
     assert (hop.guidance.alpha, hop.guidance.t_stopgrad, hop.guidance.n_guide_steps) == (0.1, 2, 2)
+    assert cheetah.guidance.n_guide_steps == 2
     assert (cheetah.guidance.alpha, cheetah.guidance.t_stopgrad) == (0.001, 4)
     assert domain_for("halfcheetah-medium").training_defaults()["horizon"] == 4
     hme = domain_for("hopper-medium-expert").planner_defaults()
     assert (hme.guidance.alpha, hme.guidance.t_stopgrad) == (1e-4, 4)
 
 
+def test_a_latency_bound_dataset_guides_once_at_twice_the_scale():
+    for method in ("diffuser", "rgg", "rgg+"):
+        shipped = domain_for("hopper-medium").planner_defaults(method)
+        reference = domain_for("hopper-medium").planner_defaults(method, latency_bound=False)
+        assert (shipped.guidance.n_guide_steps, shipped.guidance.alpha) == (1, 2 * reference.guidance.alpha)
+        assert shipped.sampler == reference.sampler and shipped.selection == reference.selection
+    # RGG+'s saliency TV: the same gradient without a second backward pass
+    assert domain_for("hopper-medium").planner_defaults("rgg+").guidance.tv_mode == "finite_difference"
+    # other datasets keep Diffuser's two steps unless asked
+    assert domain_for("walker2d-medium-replay").planner_defaults("rgg+").guidance.n_guide_steps == 2
+    assert domain_for("walker2d-medium-replay").planner_defaults(latency_bound=True).guidance.n_guide_steps == 1
+
+
 def test_rgg_takes_its_own_row_of_settings_per_dataset():
-    rgg = domain_for("hopper-medium").planner_defaults("rgg+")
+    rgg = domain_for("hopper-medium").planner_defaults("rgg+", latency_bound=False)
     assert rgg.method == "rgg+"
     g = rgg.guidance
     assert (g.alpha, g.t_stopgrad, g.beta, g.attribution, g.lambda_) == (0.1, 2, 1.0, "saliency", 0.1)
