@@ -19,8 +19,11 @@ SAMPLERS = ("ddpm", "ddim")
 ATTRIBUTIONS = ("gradcam", "saliency", "deeplift")
 # RGG+: the official code differentiates the attribution TV through first-order paths only
 # ("first_order"); "exact" keeps the whole graph (create_graph=True); "finite_difference" is the exact
-# gradient of a saliency map's TV as a finite-difference Hessian-vector product (no second backward).
-TV_MODES = ("first_order", "exact", "finite_difference")
+# gradient of a saliency map's TV as a central-difference Hessian-vector product (no second backward),
+# "forward_difference" the same by a one-sided difference (half the extra gradients, about 0.3% of the
+# TV term off instead of 0.03%).
+TV_MODES = ("first_order", "exact", "finite_difference", "forward_difference")
+FINITE_DIFFERENCE_TV = ("finite_difference", "forward_difference")
 # Which knots the TV of the attribution map runs over: "all" is the paper's ||nabla M||; "free"
 # leaves out the inpainted start and goal, which the sampler overwrites after every step.
 TV_KNOTS = ("all", "free")
@@ -95,8 +98,8 @@ class GuidanceConfig:
         _one_of("attribution", self.attribution, ATTRIBUTIONS)
         _one_of("tv_mode", self.tv_mode, TV_MODES)
         _one_of("tv_knots", self.tv_knots, TV_KNOTS)
-        if self.tv_mode == "finite_difference" and self.attribution != "saliency":
-            raise ValueError(f"tv_mode 'finite_difference' needs attribution 'saliency' (whose map is |dG/dtau|, "
+        if self.tv_mode in FINITE_DIFFERENCE_TV and self.attribution != "saliency":
+            raise ValueError(f"tv_mode {self.tv_mode!r} needs attribution 'saliency' (whose map is |dG/dtau|, "
                              f"so its TV gradient is a Hessian-vector product), not {self.attribution!r}")
         _one_of("grad_at", self.grad_at, GRAD_AT)
         _int_in("n_guide_steps", self.n_guide_steps, 1, 100)

@@ -91,7 +91,7 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
     planners = [(f"shipped {m}", make_planner(bundle, cfg), repeats) for m, cfg in defaults.items()]
     if _domain(bundle).env in LATENCY_BOUND:
         # what the shipped rows deviate from: Diffuser's two guide steps, RGG+'s TV gradient exact
-        planners += [(f"two guide steps {m}", make_planner(bundle, planner_defaults_of(bundle, m, latency_bound=False)),
+        planners += [(f"reference guidance {m}", make_planner(bundle, planner_defaults_of(bundle, m, latency_bound=False)),
                       repeats) for m in LOW_LATENCY_METHODS if m in defaults]
     if "rgg+" in defaults and defaults["rgg+"].guidance.tv_mode == "exact":
         # the same gradient without a second backward pass (saliency rows)

@@ -218,7 +218,7 @@ def run_control_step(args, bundle) -> int:
           f"{LOW_LATENCY_CANDIDATES} candidates")
     g = planner_defaults_of(bundle, "diffuser").guidance
     print(f"shipped value guidance: {g.n_guide_steps} guide step(s) per denoising step at scale {g.alpha:g} "
-          f"(Diffuser's: 2; 'two guide steps' rows: the same models with Diffuser's)")
+          f"(Diffuser's: 2; 'reference guidance' rows: the same models with Diffuser's, RGG+'s TV gradient exact)")
     print(f"machine: {machine_description()}")
     rows = bench_control_step(bundle, repeats=args.repeats, include_reference=not args.no_paper)
     base = rows[0].latency_ms[rows[0].candidates]      # the shipped Diffuser at its candidate count

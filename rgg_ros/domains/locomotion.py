@@ -80,11 +80,12 @@ CPU_CANDIDATES = 8
 CPU_DDIM_STEPS = 5
 # Diffuser's gradient steps before each denoising step
 REFERENCE_GUIDE_STEPS = 2
-# A latency deviation, measured (docs/locomotion-planning.md, "Latency per control step"): with two
-# guide steps these datasets miss the control-step targets (Diffuser <= 100 ms, RGG+ <= 250 ms on 2
-# cores), so they guide once per denoising step at twice the scale (the same first-order push at half
-# the guide gradients) and take RGG+'s saliency TV gradient by finite differences (the exact
-# gradient to 1%, one backward pass fewer)
+# A latency deviation, measured (docs/locomotion-planning.md, "Latency per control step"): at the
+# reference guidance these datasets miss the control-step targets (Diffuser <= 100 ms, RGG+ <= 250 ms
+# on 2 cores), so Diffuser guides once per denoising step at twice the scale (the same first-order
+# push at half the guide gradients; its score over 30 episodes unchanged) and RGG+ takes its saliency
+# TV gradient by a one-sided finite difference (no second backward pass). RGG and RGG+ keep two
+# guide steps: one costs RGG 10 points there.
 LATENCY_BOUND = ("hopper-medium",)
 # A Gaussian-normalized state this many dataset deviations out is no state the model has seen
 MAX_NORMALIZED_INPUT = 20.0
@@ -152,8 +153,8 @@ class LocomotionDomain(Domain):
 
     def planner_defaults(self, method: str | None = None, latency_bound: bool | None = None):
         """Value-guided Diffuser's settings; for ``rgg`` / ``rgg+`` RGG's own row of this dataset.
-        ``latency_bound``: one guide step of twice the scale (default: for the datasets in
-        LATENCY_BOUND; False gives Diffuser's two steps there)."""
+        ``latency_bound``: the latency deviations of LATENCY_BOUND (default: for the datasets in it;
+        False gives the reference guidance there)."""
         from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
 
         scale, t_stopgrad, beta, attribution, lambda_ = RGG_SETTINGS[self.env]
@@ -165,9 +166,10 @@ class LocomotionDomain(Domain):
         guide_steps = REFERENCE_GUIDE_STEPS
         if latency_bound is None:
             latency_bound = self.env in LATENCY_BOUND
-        if latency_bound:
+        if latency_bound and method not in RGG_METHODS:
             scale, guide_steps = scale * REFERENCE_GUIDE_STEPS, 1
-            tv_mode = "finite_difference" if tv_mode == "exact" else tv_mode
+        if latency_bound and tv_mode == "exact":
+            tv_mode = "forward_difference"
         return PlannerConfig(method=method or "diffuser", sampler=SamplerConfig("ddim", CPU_DDIM_STEPS),
                              guidance=GuidanceConfig(alpha=scale, t_stopgrad=t_stopgrad, beta=beta, lambda_=lambda_,
                                                      attribution=attribution, tv_mode=tv_mode,

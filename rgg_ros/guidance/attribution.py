@@ -13,7 +13,7 @@ first-order variant (captum computes the inner gradients without a graph, so the
 constants); True differentiates through the attribution itself ("exact"). With False the saliency
 map does not depend on tau at all, so its TV gradient is zero: RGG+ with saliency is then RGG.
 ``saliency_tv_gradient`` gives the exact gradient of a saliency map's TV without a second backward
-pass ("finite_difference").
+pass ("finite_difference"; "forward_difference" by a one-sided difference).
 """
 from __future__ import annotations
 
@@ -124,16 +124,17 @@ def attribution_tv(m: torch.Tensor) -> torch.Tensor:
 
 
 def saliency_tv_gradient(predictor, x: torch.Tensor, t: torch.Tensor, grad_gap: torch.Tensor,
-                         knots: torch.Tensor | None = None,
-                         step: float = FD_STEP) -> tuple[torch.Tensor, torch.Tensor]:
+                         knots: torch.Tensor | None = None, step: float = FD_STEP,
+                         central: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
     """(||nabla M||, its gradient d ||nabla M|| / d tau) for the saliency map M = sum_c |dG/dtau|
     (eq. rgg+), the gradient without a second backward pass.
 
     With g = dG/dtau, d TV(M(g)) / d tau = H u where H = d g / d tau is G's (symmetric) Hessian and
     u = d TV / d g; H u is the directional derivative of g along u, here the central difference
     (g(tau + h u) - g(tau - h u)) / 2h with ||h u|| = ``step``: one more gradient of G, at twice the
-    batch, instead of a backward pass through the first one. ``knots``: the knots the TV runs over
-    (None: all)."""
+    batch, instead of a backward pass through the first one. ``central=False`` takes the one-sided
+    (g(tau + h u) - g(tau)) / h from the ``grad_gap`` already at hand: one gradient at the batch, not
+    twice it. ``knots``: the knots the TV runs over (None: all)."""
     g = grad_gap.detach().requires_grad_(True)
     m = g.abs().sum(dim=-1)
     if knots is not None:
@@ -143,6 +144,10 @@ def saliency_tv_gradient(predictor, x: torch.Tensor, t: torch.Tensor, grad_gap: 
     # a plan whose u is zero gets a zero gradient: both shifted plans are itself
     h = step / u.flatten(1).norm(dim=1).clamp_min(1e-12).reshape(-1, *([1] * (x.dim() - 1)))
     x = x.detach()
+    if not central:
+        shifted = (x + h * u).requires_grad_(True)
+        (g_shifted,) = torch.autograd.grad(predictor(shifted, t).sum(), shifted)
+        return tv.detach(), (g_shifted - grad_gap.detach()) / h
     shifted = torch.cat([x + h * u, x - h * u]).requires_grad_(True)
     (g_shifted,) = torch.autograd.grad(predictor(shifted, torch.cat([t, t])).sum(), shifted)
     return tv.detach(), (g_shifted[: len(x)] - g_shifted[len(x):]) / (2 * h)

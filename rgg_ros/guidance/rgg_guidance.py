@@ -11,7 +11,7 @@ import torch
 
 from rgg_ros.guidance.attribution import attribution_map, attribution_tv, saliency_tv_gradient
 from rgg_ros.guidance.restoration_gap import free_knots
-from rgg_ros.planner_config import GuidanceConfig
+from rgg_ros.planner_config import FINITE_DIFFERENCE_TV, GuidanceConfig
 
 
 def rgg_objective(gap: torch.Tensor, beta: float, value: torch.Tensor | None = None) -> torch.Tensor:
@@ -49,7 +49,7 @@ class RGGGuide:
 
     def gradients(self, x: torch.Tensor, cond, t: torch.Tensor):
         x = x.detach().requires_grad_(True)
-        if self.lambda_ > 0 and self.cfg.tv_mode == "finite_difference":
+        if self.lambda_ > 0 and self.cfg.tv_mode in FINITE_DIFFERENCE_TV:
             return self._rgg_plus_by_finite_difference(x, cond, t)
         if self.lambda_ > 0:
             m, gap = attribution_map(self.predictor, x, t, self.cfg.attribution,
@@ -74,7 +74,8 @@ class RGGGuide:
         """eq. rgg+ with a saliency map, its TV and TV gradient by ``saliency_tv_gradient``."""
         gap = self.predictor(x, t)
         (grad_gap,) = torch.autograd.grad(gap.sum(), x)
-        tv, tv_grad = saliency_tv_gradient(self.predictor, x, t, grad_gap, self._tv_knots(x, cond))
+        tv, tv_grad = saliency_tv_gradient(self.predictor, x, t, grad_gap, self._tv_knots(x, cond),
+                                           central=self.cfg.tv_mode == "finite_difference")
         grad = -self.cfg.beta * grad_gap - self.lambda_ * tv_grad
         value = self.value(x, t)
         if value is not None:

@@ -9,9 +9,9 @@ from rgg_ros.methods import make_planner
 
 def test_control_steps_are_timed_at_batch_1_and_at_each_methods_candidate_count(tiny_hopper_bundle, in_hopper_data_dir):
     rows = bench_control_step(tiny_hopper_bundle, repeats=1, include_reference=False)
-    # hopper-medium is latency-bound: Diffuser's two guide steps are timed beside the shipped one
+    # hopper-medium is latency-bound: the reference guidance is timed beside the shipped one
     assert [r.name for r in rows] == ["shipped diffuser", "shipped gap-rank", "shipped batch-gap",
-                                      "two guide steps diffuser", "low-latency diffuser"]
+                                      "reference guidance diffuser", "low-latency diffuser"]
     for r in rows[:4]:
         assert r.candidates == 8 and set(r.latency_ms) == {1, 8} and all(v > 0 for v in r.latency_ms.values())
         assert r.sampler == "ddim-5"

@@ -119,6 +119,11 @@ def test_the_finite_difference_tv_gradient_of_a_saliency_map_is_the_exact_one(x,
     torch.testing.assert_close(tv, attribution_tv(m if knots is None else m[:, knots]).detach())
     assert torch.count_nonzero(exact) > 0
     torch.testing.assert_close(fd, exact, rtol=1e-3, atol=1e-3 * exact.abs().max().item())
+    # one-sided: from the gradient at hand, first-order accurate in the step
+    tv1, forward = saliency_tv_gradient(model, x, T0, grad_gap, knots, central=False)
+    torch.testing.assert_close(tv1, tv)
+    assert ((forward - exact).norm() / exact.norm()).item() < 2e-2
+    assert not torch.equal(forward, fd)
 
 
 def test_gradcam_orders_agree_when_g_is_linear_in_the_features(x):

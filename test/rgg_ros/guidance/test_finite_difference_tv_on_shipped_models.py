@@ -27,8 +27,9 @@ def test_the_finite_difference_guide_gradient_is_the_exact_one(bundle):
         t = torch.full((4,), step)
         out = [RGGGuide(planner.guide.predictor, replace(cfg, tv_mode=mode), cfg.lambda_,
                         value_function=planner.guide.value_function).gradients(x, {}, t)
-               for mode in ("exact", "finite_difference", "first_order")]
+               for mode in ("exact", "finite_difference", "first_order", "forward_difference")]
         torch.testing.assert_close(out[1][0], out[0][0])
         # first-order TV of a saliency map has no gradient: exact - first order is the TV term alone
         tv_term = (out[0][1] - out[2][1]).norm()
         assert tv_term > 0 and ((out[1][1] - out[0][1]).norm() / tv_term).item() < 1e-2
+        assert ((out[3][1] - out[0][1]).norm() / tv_term).item() < 1e-2

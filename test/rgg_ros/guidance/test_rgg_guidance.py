@@ -136,17 +136,20 @@ def test_finite_difference_rgg_plus_gives_the_exact_objective_and_gradient(base,
     cond = {0: x[:, 0].clone()}
     value = LinearValue(x)
     out = {}
-    for mode in ("exact", "finite_difference"):
+    for mode in ("exact", "finite_difference", "forward_difference"):
         cfg = GuidanceConfig(beta=1.5, attribution="saliency", tv_mode=mode, tv_knots=knots)
         out[mode] = RGGGuide(predictor, cfg, lambda_=2.0, value_function=value).gradients(x, cond, t)
     torch.testing.assert_close(out["finite_difference"][0], out["exact"][0])
+    torch.testing.assert_close(out["forward_difference"][0], out["exact"][0])
     exact = out["exact"][1]
     torch.testing.assert_close(out["finite_difference"][1], exact, rtol=1e-3, atol=1e-3 * exact.abs().max().item())
+    assert ((out["forward_difference"][1] - exact).norm() / exact.norm()).item() < 1e-2
 
 
-def test_finite_difference_tv_is_refused_for_maps_that_are_not_saliency():
-    with pytest.raises(ValueError, match="needs attribution 'saliency'"):
-        GuidanceConfig(attribution="gradcam", tv_mode="finite_difference")
+@pytest.mark.parametrize("mode", ["finite_difference", "forward_difference"])
+def test_finite_difference_tv_is_refused_for_maps_that_are_not_saliency(mode):
+    with pytest.raises(ValueError, match=f"tv_mode '{mode}' needs attribution 'saliency'"):
+        GuidanceConfig(attribution="gradcam", tv_mode=mode)
 
 
 def test_denoised_guidance_reads_g_at_the_x0_estimate_and_differentiates_through_it(base):
