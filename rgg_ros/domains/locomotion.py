@@ -82,11 +82,13 @@ CPU_DDIM_STEPS = 5
 REFERENCE_GUIDE_STEPS = 2
 # A latency deviation, measured (docs/locomotion-planning.md, "Latency per control step"): at the
 # reference guidance these datasets miss the control-step targets (Diffuser <= 100 ms, RGG+ <= 250 ms
-# on 2 cores), so Diffuser guides once per denoising step at twice the scale (the same first-order
-# push at half the guide gradients; its score over 30 episodes unchanged) and RGG+ takes its saliency
-# TV gradient by a one-sided finite difference (no second backward pass). RGG and RGG+ keep two
-# guide steps: one costs RGG 10 points there.
+# on 2 cores), so the two methods with a target guide once per denoising step at twice the scale (the
+# same first-order push at half the guide gradients; Diffuser's score over 30 episodes unchanged),
+# RGG+ with its saliency TV gradient by a one-sided finite difference (no second backward pass).
+# RGG, with no target, keeps two guide steps: one costs it 10 points there.
 LATENCY_BOUND = ("hopper-medium",)
+# the methods whose control step has a latency target
+LATENCY_TARGETS = ("diffuser", "rgg+")
 # A Gaussian-normalized state this many dataset deviations out is no state the model has seen
 MAX_NORMALIZED_INPUT = 20.0
 # The restoration gap of a locomotion plan (RGG's locomotion code): t_hat 0.9, every dimension,
@@ -166,7 +168,7 @@ class LocomotionDomain(Domain):
         guide_steps = REFERENCE_GUIDE_STEPS
         if latency_bound is None:
             latency_bound = self.env in LATENCY_BOUND
-        if latency_bound and method not in RGG_METHODS:
+        if latency_bound and (method or "diffuser") in LATENCY_TARGETS:
             scale, guide_steps = scale * REFERENCE_GUIDE_STEPS, 1
         if latency_bound and tv_mode == "exact":
             tv_mode = "forward_difference"

@@ -111,6 +111,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      _int_range(0, 1 << 20)),
     PlannerParameter("alpha", DEFAULTS.guidance.alpha, "RGG: overall guidance scale (paper alpha)", True,
                      _non_negative),
+    PlannerParameter("n_guide_steps", DEFAULTS.guidance.n_guide_steps, "gradient steps before each denoising "
+                     "step (Diffuser's: 2)", True, _int_range(1, 100)),
     PlannerParameter("beta", DEFAULTS.guidance.beta, "RGG: restoration gap guidance weight (paper beta)", True,
                      _non_negative),
     PlannerParameter("lambda", DEFAULTS.guidance.lambda_, "RGG+: attribution map regularization weight (paper "
@@ -170,7 +172,8 @@ def refusal(name: str, value, configured: bool, locked: bool = False) -> str | N
 
 
 # Parameter -> PlannerConfig's flat name, for the parameters that choose the planner
-PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_steps", "alpha": "alpha", "beta": "beta",
+PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_steps", "alpha": "alpha",
+                    "n_guide_steps": "n_guide_steps", "beta": "beta",
                     "lambda": "lambda_", "attribution": "attribution", "tv_mode": "tv_mode", "n_samples": "n_samples",
                     "gap_threshold": "gap_threshold"}
 

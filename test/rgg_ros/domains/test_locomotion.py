@@ -54,17 +54,17 @@ def test_planner_defaults_are_the_reference_value_guidance():
     assert (hme.guidance.alpha, hme.guidance.t_stopgrad) == (1e-4, 4)
 
 
-def test_a_latency_bound_dataset_guides_diffuser_once_at_twice_the_scale():
-    shipped = domain_for("hopper-medium").planner_defaults("diffuser")
-    reference = domain_for("hopper-medium").planner_defaults("diffuser", latency_bound=False)
-    assert (shipped.guidance.n_guide_steps, shipped.guidance.alpha) == (1, 2 * reference.guidance.alpha)
-    assert shipped.sampler == reference.sampler and shipped.selection == reference.selection
-    # RGG and RGG+ keep two guide steps; RGG+'s saliency TV gradient without a second backward pass
-    for method in ("rgg", "rgg+"):
-        shipped = domain_for("hopper-medium").planner_defaults(method).guidance
-        reference = domain_for("hopper-medium").planner_defaults(method, latency_bound=False).guidance
-        assert (shipped.n_guide_steps, shipped.alpha) == (reference.n_guide_steps, reference.alpha) == (2, 0.1)
+def test_a_latency_bound_dataset_guides_the_methods_with_a_target_once_at_twice_the_scale():
+    for method in (None, "diffuser", "rgg+"):
+        shipped = domain_for("hopper-medium").planner_defaults(method)
+        reference = domain_for("hopper-medium").planner_defaults(method, latency_bound=False)
+        assert (shipped.guidance.n_guide_steps, shipped.guidance.alpha) == (1, 2 * reference.guidance.alpha)
+        assert shipped.sampler == reference.sampler and shipped.selection == reference.selection
+    # RGG+'s saliency TV gradient without a second backward pass
     assert domain_for("hopper-medium").planner_defaults("rgg+").guidance.tv_mode == "forward_difference"
+    # RGG has no target and keeps the reference's two guide steps
+    rgg = domain_for("hopper-medium").planner_defaults("rgg").guidance
+    assert (rgg.n_guide_steps, rgg.alpha) == (2, 0.1)
     # other datasets keep the reference guidance unless asked
     assert domain_for("walker2d-medium-replay").planner_defaults().guidance.n_guide_steps == 2
     assert domain_for("walker2d-medium-replay").planner_defaults(latency_bound=True).guidance.n_guide_steps == 1

@@ -103,3 +103,14 @@ def test_a_finite_difference_tv_with_another_map_is_refused_by_name():
     assert refusal("tv_mode", "second_order", configured=False) is not None
     with pytest.raises(ValueError, match="needs attribution 'saliency'"):
         planner_config(values, given={"method", "tv_mode"})      # Maze2D's default map is Grad-CAM
+
+
+def test_guide_steps_take_the_domains_default_unless_given():
+    from rgg_ros.domains.locomotion import LocomotionDomain
+
+    values = {p.name: p.default for p in PARAMETERS}
+    hopper = LocomotionDomain("hopper-medium").planner_defaults()
+    assert planner_config(values, hopper, given=set()).guidance.n_guide_steps == 1
+    reference = planner_config(values | {"n_guide_steps": 2, "alpha": 0.1}, hopper, given={"n_guide_steps", "alpha"})
+    assert (reference.guidance.n_guide_steps, reference.guidance.alpha) == (2, 0.1)
+    assert "n_guide_steps" in refusal("n_guide_steps", 0, configured=False)
