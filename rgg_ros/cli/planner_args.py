@@ -19,7 +19,8 @@ FLAGS = {
     "--beta": ("beta", float, None, f"weight of the restoration gap term (default {_D.guidance.beta})"),
     "--lambda": ("lambda_", float, None, f"RGG+: weight of the attribution TV (default {_D.guidance.lambda_})"),
     "--attribution": ("attribution", str, ATTRIBUTIONS, f"RGG+ attribution map (default {_D.guidance.attribution})"),
-    "--tv-mode": ("tv_mode", str, TV_MODES, "RGG+: first-order TV gradient (official code), exact, or exact by finite differences (saliency)"),
+    "--tv-mode": ("tv_mode", str, TV_MODES, "RGG+: first-order TV gradient (official code), exact, or exact by a central / one-sided "
+                                         "finite difference (saliency)"),
     "--tv-knots": ("tv_knots", str, TV_KNOTS, "RGG+: TV over all knots (paper) or the free (not inpainted) ones"),
     "--grad-at": ("grad_at", str, GRAD_AT, "RGG: G at the noisy plan (paper) or at the denoiser's x0 estimate"),
     "--n-guide-steps": ("n_guide_steps", int, None, f"gradient steps before each denoising step (default "

@@ -120,8 +120,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("attribution", DEFAULTS.guidance.attribution, f"RGG+: attribution method: "
                      f"{', '.join(ATTRIBUTIONS)}", True, _one_of(ATTRIBUTIONS)),
     PlannerParameter("tv_mode", DEFAULTS.guidance.tv_mode, f"RGG+: how the attribution TV is differentiated: "
-                     f"{', '.join(TV_MODES)} (finite_ and forward_difference: exact's gradient for saliency, faster)", True,
-                     _one_of(TV_MODES)),
+                     f"{', '.join(TV_MODES)} (finite_ and forward_difference: exact's gradient for saliency, "
+                     f"faster)", True, _one_of(TV_MODES)),
     PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
