@@ -19,12 +19,12 @@ import torch
 from rgg_ros.bench.plan_bench import BenchRow
 from rgg_ros.diffuser_model import build_diffusion
 from rgg_ros.diffusion.unet import UNetConfig
-from rgg_ros.domains.locomotion import LATENCY_BOUND
 from rgg_ros.guidance.value_function import ValueFunction
 from rgg_ros.methods import available_methods, make_planner
 from rgg_ros.methods.diffuser import ValueSelection
 from rgg_ros.guidance.value_guidance import ValueGuide
 from rgg_ros.model_config import DiffuserConfig
+from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
 from rgg_ros.planner import Planner
 from rgg_ros.planner_config import SamplerConfig, SelectionConfig
 
@@ -87,12 +87,12 @@ def low_latency_config(config):
 
 def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
                        reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
-    defaults = {m: planner_defaults_of(bundle, m) for m in available_methods(bundle)}
+    defaults = {m: bundle_planner_defaults(bundle, m) for m in available_methods(bundle)}
     planners = [(f"shipped {m}", make_planner(bundle, cfg), repeats) for m, cfg in defaults.items()]
-    if _domain(bundle).env in LATENCY_BOUND:
-        # what the shipped rows deviate from: Diffuser's two guide steps, RGG+'s TV gradient exact
-        planners += [(f"reference guidance {m}", make_planner(bundle, planner_defaults_of(bundle, m, latency_bound=False)),
-                      repeats) for m in LOW_LATENCY_METHODS if m in defaults]
+    # where the shipped guidance deviates for latency: the reference's (two guide steps, exact TV) beside it
+    reference = {m: bundle_planner_defaults(bundle, m, latency_bound=False) for m in LOW_LATENCY_METHODS if m in defaults}
+    planners += [(f"reference guidance {m}", make_planner(bundle, cfg), repeats)
+                 for m, cfg in reference.items() if cfg != defaults[m]]
     if "rgg+" in defaults and defaults["rgg+"].guidance.tv_mode == "exact":
         # the same gradient without a second backward pass (saliency rows)
         fd = replace(defaults["rgg+"], guidance=replace(defaults["rgg+"].guidance, tv_mode="finite_difference"))
@@ -111,15 +111,3 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
         rows.append(StepRow(name, label, {1: time_step(planner, start, 1, reps), n: time_step(planner, start, n, reps)},
                             candidates=n))
     return rows
-
-
-def _domain(bundle):
-    from rgg_ros.bundle import read_config, resolve_bundle
-    from rgg_ros.domains import domain_for
-
-    return domain_for(read_config(resolve_bundle(bundle))["model"]["env"])
-
-
-def planner_defaults_of(bundle, method: str, **kwargs):
-    """The bundle's domain's default planner config for ``method`` (kwargs: the domain's options)."""
-    return _domain(bundle).planner_defaults(method, **kwargs)

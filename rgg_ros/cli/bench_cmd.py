@@ -207,16 +207,16 @@ def run_control_step(args, bundle) -> int:
     import torch
 
     from rgg_ros.bench.control_step_bench import (LOW_LATENCY_CANDIDATES, LOW_LATENCY_STEPS, REFERENCE_CANDIDATES,
-                                                  REFERENCE_DIM, bench_control_step, machine_description,
-                                                  planner_defaults_of)
+                                                  REFERENCE_DIM, bench_control_step, machine_description)
     from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
 
     c = load_diffusion_bundle(bundle).config
     print(f"{args.env}: shipped H={c.horizon} T={c.diffusion.n_timesteps} dim={c.unet.dim} "
           f"dim_mults={tuple(c.unet.dim_mults)}; reference dim={REFERENCE_DIM}, DDPM-{c.diffusion.n_timesteps}, "
           f"{REFERENCE_CANDIDATES} value-guided candidates; low-latency: the shipped models at DDIM-{LOW_LATENCY_STEPS}, "
           f"{LOW_LATENCY_CANDIDATES} candidates")
-    g = planner_defaults_of(bundle, "diffuser").guidance
+    g = bundle_planner_defaults(bundle, "diffuser").guidance
     print(f"shipped value guidance: {g.n_guide_steps} guide step(s) per denoising step at scale {g.alpha:g} "
           f"(Diffuser's: 2; 'reference guidance' rows: the same models with Diffuser's, RGG+'s TV gradient exact)")
     print(f"machine: {machine_description()}")

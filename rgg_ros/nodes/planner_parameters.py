@@ -188,14 +188,15 @@ def planner_config(values: dict, base: PlannerConfig = DEFAULTS, given: set[str]
     return base.with_flat(**chosen)
 
 
-def bundle_planner_defaults(bundle, method: str | None = None, env: str | None = None) -> PlannerConfig:
+def bundle_planner_defaults(bundle, method: str | None = None, env: str | None = None, **options) -> PlannerConfig:
     """The default planner of the domain ``bundle`` was trained for (or of ``env``, the task it
     plans), for ``method`` where one was given (a domain may guide each method its own way: RGG's
-    settings per locomotion dataset); BundleError if the bundle is missing."""
+    settings per locomotion dataset); ``options``: the domain's own (locomotion: ``latency_bound``);
+    BundleError if the bundle is missing."""
     from rgg_ros.bundle import read_config, resolve_bundle
     from rgg_ros.domains import domain_for
 
-    return domain_for(env or read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method)
+    return domain_for(env or read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method, **options)
 
 
 def runtime_settings(values: dict) -> RuntimeSettings:
