@@ -4,7 +4,10 @@ A receding-horizon planner plans once per control step, so its latency is the co
 is timed at batch 1 (one candidate) and at the candidate count (the plan a method actually
 serves), for every method the bundle can plan with, and for the reference configuration built
 with random weights (Diffuser's U-Net width 32, value-guided, DDPM over all T steps, 64
-candidates): latency does not depend on the weights.
+candidates, run eagerly as the reference code runs): latency does not depend on the weights.
+
+Every configuration is timed in the same rounds, one plan each per round, so that a machine whose
+speed drifts (a shared host) slows all rows alike and the ratios between rows hold.
 """
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ import torch
 
 from rgg_ros.bench.plan_bench import BenchRow
 from rgg_ros.diffuser_model import build_diffusion
+from rgg_ros.diffusion.traced_inference import TRACE_AFTER_CALLS
 from rgg_ros.diffusion.unet import UNetConfig
 from rgg_ros.guidance.value_function import ValueFunction
 from rgg_ros.methods import available_methods, make_planner
@@ -35,6 +39,9 @@ REFERENCE_CANDIDATES = 64   # plans per control step in the reference planner
 LOW_LATENCY_STEPS = 4
 LOW_LATENCY_CANDIDATES = 4
 LOW_LATENCY_METHODS = ("diffuser", "rgg+")
+# plans before timing a fast planner: enough for every network's input signature to be traced (a
+# control loop's steady state; the one-off trace costs are left out)
+WARM_UP_PLANS = TRACE_AFTER_CALLS
 
 
 @dataclass
@@ -53,7 +60,8 @@ def reference_planner(shipped: Planner) -> Planner:
     pc = replace(pc, method="diffuser", sampler=SamplerConfig("ddpm", 0),
                  selection=SelectionConfig(n_samples=REFERENCE_CANDIDATES))
     return Planner(cfg, build_diffusion(cfg), shipped.normalizer, shipped.domain, pc,
-                   ValueSelection(ValueGuide(value, pc.guidance)), "reference-random", value_function=value)
+                   ValueSelection(ValueGuide(value, pc.guidance)), "reference-random", value_function=value,
+                   inference="eager")
 
 
 def machine_description() -> str:
@@ -68,15 +76,20 @@ def machine_description() -> str:
     return f"{model}, {os.cpu_count()} cores, torch {torch.__version__} with {torch.get_num_threads()} thread(s)"
 
 
-def time_step(planner: Planner, start, n_samples: int, repeats: int) -> float:
-    """Median ms of one control step: one plan from ``start`` chosen among ``n_samples`` candidates."""
-    planner.plan(start, seed=0, n_samples=n_samples)   # warm-up (and the dynamics check's first use)
-    times = []
-    for r in range(repeats):
-        t0 = time.perf_counter()
-        planner.plan(start, seed=r + 1, n_samples=n_samples)
-        times.append(1e3 * (time.perf_counter() - t0))
-    return statistics.median(times)
+def time_steps(timed: list[tuple[Planner, int, int]], start) -> list[float]:
+    """Median ms of one control step for each (planner, candidates, repeats): one plan from ``start``
+    chosen among that many candidates, every entry timed once per round."""
+    for planner, n, _ in timed:
+        for seed in range(WARM_UP_PLANS if planner.inference == "fast" else 1):
+            planner.plan(start, seed=seed, n_samples=n)
+    times = [[] for _ in timed]
+    for r in range(max(reps for *_, reps in timed)):
+        for i, (planner, n, reps) in enumerate(timed):
+            if r < reps:
+                t0 = time.perf_counter()
+                planner.plan(start, seed=WARM_UP_PLANS + r, n_samples=n)
+                times[i].append(1e3 * (time.perf_counter() - t0))
+    return [statistics.median(t) for t in times]
 
 
 def low_latency_config(config):
@@ -89,6 +102,9 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
                        reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
     defaults = {m: bundle_planner_defaults(bundle, m) for m in available_methods(bundle)}
     planners = [(f"shipped {m}", make_planner(bundle, cfg), repeats) for m, cfg in defaults.items()]
+    # the same configurations run eagerly: what traced inference and the small-batch layout buy
+    planners += [(f"shipped {m}, eager", make_planner(bundle, defaults[m], inference="eager"), repeats)
+                 for m in LOW_LATENCY_METHODS if m in defaults]
     # where the shipped guidance deviates for latency: the reference's (two guide steps, exact TV) beside it
     reference = {m: bundle_planner_defaults(bundle, m, latency_bound=False) for m in LOW_LATENCY_METHODS if m in defaults}
     planners += [(f"reference guidance {m}", make_planner(bundle, cfg), repeats)
@@ -103,11 +119,12 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
     if include_reference:
         planners.append(("reference diffuser (random w.)", reference_planner(planners[0][1]), reference_repeats))
     start = planners[0][1].domain.episode_tasks(0, 1)[0].start
+    timed = [(planner, n, reps) for _, planner, reps in planners for n in sorted({1, planner.n_samples})]
+    medians = iter(time_steps(timed, start))
     rows = []
-    for name, planner, reps in planners:
-        n = planner.n_samples
+    for name, planner, _ in planners:
         s = planner.sampler
         label = f"{s.sampler}-{s.n_steps or planner.diffusion.n_timesteps}"
-        rows.append(StepRow(name, label, {1: time_step(planner, start, 1, reps), n: time_step(planner, start, n, reps)},
-                            candidates=n))
+        latency = {n: next(medians) for n in sorted({1, planner.n_samples})}
+        rows.append(StepRow(name, label, latency, candidates=planner.n_samples))
     return rows

@@ -70,7 +70,7 @@ def make_planner(args):
 
         data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
     model = build(bundle, config, gap_bundle=gap, data=data, env=args.env,
-                  goal_value=getattr(args, "goal_value", "exact"))
+                  goal_value=getattr(args, "goal_value", "exact"), inference=args.inference)
     if expert:
         return ExpertPlanner(args.env, model.config.horizon, model.config.stride)
     return model

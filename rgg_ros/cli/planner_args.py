@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from rgg_ros.methods.registry import METHODS
-from rgg_ros.planner_config import (ATTRIBUTIONS, GRAD_AT, ON_REJECTION, SAMPLERS, TV_KNOTS, TV_MODES,
-                                    PlannerConfig)
+from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, GRAD_AT, INFERENCE_MODES, ON_REJECTION,
+                                    SAMPLERS, TV_KNOTS, TV_MODES, PlannerConfig)
 
 _D = PlannerConfig()
 
@@ -39,6 +39,9 @@ def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--plan
     p.add_argument(method_flag, dest="method", default=None, choices=tuple(METHODS) + tuple(extra_methods),
                    help=f"planning method (default {_D.method})")
     p.add_argument("--gap-bundle", help="gap predictor bundle (default: <bundle>-gap when the method needs one)")
+    p.add_argument("--inference", choices=INFERENCE_MODES, default=DEFAULT_INFERENCE,
+                   help=f"how the networks run: fast (traced, small-batch layout) or eager (plain modules, the "
+                        f"layout of the recorded results; default {DEFAULT_INFERENCE})")
     for flag, (dest, typ, choices, help_) in FLAGS.items():
         p.add_argument(flag, dest=f"planner_{dest}", type=typ, choices=choices, default=None, help=help_)
 

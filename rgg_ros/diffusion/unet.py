@@ -6,6 +6,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from rgg_ros.diffusion.small_batch_conv import Conv1d
+from rgg_ros.diffusion.traced_inference import TracedInference
 from rgg_ros.diffusion.unet_blocks import (Conv1dBlock, Downsample1d, ResidualTemporalBlock,
                                            SinusoidalPosEmb, Upsample1d)
 
@@ -38,8 +40,10 @@ class UNetConfig:
         return len(self.dim_mults) - 1
 
 
-class TemporalUNet(nn.Module):
-    """Temporal U-Net of Diffuser (Janner et al. 2022, fig. A1): (B, H, C), (B,) -> (B, H, C)."""
+class TemporalUNet(TracedInference, nn.Module):
+    """Temporal U-Net of Diffuser (Janner et al. 2022, fig. A1): (B, H, C), (B,) -> (B, H, C).
+
+    ``forward`` is ``forward_eager``, through a trace when ``traced_inference`` is on."""
 
     def __init__(self, transition_dim: int, horizon: int, cfg: UNetConfig = UNetConfig()):
         super().__init__()
@@ -89,7 +93,7 @@ class TemporalUNet(nn.Module):
         first_dim = dims[1]  # equals cfg.dim for Diffuser's dim_mults, which start at 1
         self.final_conv = nn.Sequential(
             Conv1dBlock(first_dim, first_dim, cfg.kernel_size, cfg.groups),
-            nn.Conv1d(first_dim, transition_dim, 1),
+            Conv1d(first_dim, transition_dim, 1),
         )
 
     def _down(self, x: torch.Tensor, t: torch.Tensor):
@@ -108,7 +112,7 @@ class TemporalUNet(nn.Module):
         h, _, t_emb = self._down(x, t)
         return h, t_emb
 
-    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    def forward_eager(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         h, skips, t_emb = self._down(x, t)
         h = self.mid_block2(self.mid_block1(h, t_emb), t_emb)
         for resnet, resnet2, upsample in self.ups:

@@ -10,6 +10,8 @@ import math
 import torch
 from torch import nn
 
+from rgg_ros.diffusion.small_batch_conv import Conv1d, ConvTranspose1d
+
 
 class SinusoidalPosEmb(nn.Module):
     """Transformer-style sinusoidal embedding of the diffusion step (Vaswani et al., sec. 3.5)."""
@@ -35,7 +37,7 @@ class Conv1dBlock(nn.Module):
     def __init__(self, in_channels: int, out_channels: int, kernel_size: int, groups: int):
         super().__init__()
         self.block = nn.Sequential(
-            nn.Conv1d(in_channels, out_channels, kernel_size, padding=kernel_size // 2),
+            Conv1d(in_channels, out_channels, kernel_size, padding=kernel_size // 2),
             nn.GroupNorm(groups, out_channels),
             nn.Mish(),
         )
@@ -56,7 +58,7 @@ class ResidualTemporalBlock(nn.Module):
         ])
         self.time_mlp = nn.Sequential(nn.Mish(), nn.Linear(embed_dim, out_channels))
         # a 1x1 conv only where the channel count changes, as in Diffuser
-        self.residual_conv = (nn.Conv1d(in_channels, out_channels, 1)
+        self.residual_conv = (Conv1d(in_channels, out_channels, 1)
                               if in_channels != out_channels else nn.Identity())
 
     def forward(self, x: torch.Tensor, t_emb: torch.Tensor) -> torch.Tensor:
@@ -71,7 +73,7 @@ class Downsample1d(nn.Module):
 
     def __init__(self, channels: int):
         super().__init__()
-        self.conv = nn.Conv1d(channels, channels, 3, stride=2, padding=1)
+        self.conv = Conv1d(channels, channels, 3, stride=2, padding=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.conv(x)
@@ -82,7 +84,7 @@ class Upsample1d(nn.Module):
 
     def __init__(self, channels: int):
         super().__init__()
-        self.conv = nn.ConvTranspose1d(channels, channels, 4, stride=2, padding=1)
+        self.conv = ConvTranspose1d(channels, channels, 4, stride=2, padding=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.conv(x)

@@ -66,8 +66,11 @@ class OneStepSimulator:
         qpos = np.concatenate([[0.0], obs[: self._nq - 1]])
         qvel = obs[self._nq - 1:]
         self._sim.set_state(qpos, qvel)
-        out = self._sim.step(np.clip(np.asarray(action, dtype=np.float64), self._low, self._high))
-        return np.asarray(out[0], dtype=np.float64)
+        # the physics of env.step and the observation it returns, without its reward and
+        # termination terms (a third of a check's time, and the check reads neither)
+        self._sim.do_simulation(np.clip(np.asarray(action, dtype=np.float64), self._low, self._high),
+                                self._sim.frame_skip)
+        return np.asarray(self._sim._get_obs(), dtype=np.float64)
 
     def next_observations(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
         return np.stack([self.next_observation(o, a) for o, a in zip(observations, actions)])

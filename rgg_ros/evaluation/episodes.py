@@ -176,6 +176,8 @@ def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:
         "gap_bundle": planner.gap_bundle_id,
         **({"value_bundle": planner.value_bundle_id} if getattr(planner, "value_bundle_id", None) else {}),
         "gap_threshold": planner.gap_threshold if pc.selection.max_replans else None,
+        # how the networks ran (results recorded before the fast mode existed ran eagerly)
+        "inference": getattr(planner, "inference", "eager"),
     }
     for key, field_name in SCORES.items():
         if episodes and field_name not in episodes[0]:

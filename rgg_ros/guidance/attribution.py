@@ -23,6 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from rgg_ros.diffusion.traced_inference import eager_inference
 from rgg_ros.planner_config import ATTRIBUTIONS  # noqa: E402  (one list of names)
 
 # ||h u|| of the central difference in saliency_tv_gradient, in normalized plan units. On the shipped
@@ -33,7 +34,8 @@ FD_STEP = 1e-2
 
 def gradcam(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
     """Grad-CAM (Selvaraju et al. 2017) on the last mid block; returns (map (B, K), G (B,))."""
-    g = predictor(x, t)
+    with eager_inference(predictor):   # a trace would not record the mid activations it reads
+        g = predictor(x, t)
     a = predictor.last_features
     (grads,) = torch.autograd.grad(g.sum(), a, create_graph=create_graph, retain_graph=True)
     weights = grads.mean(dim=-1, keepdim=True)

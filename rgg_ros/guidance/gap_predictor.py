@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
+from rgg_ros.diffusion.traced_inference import TracedInference
 from rgg_ros.diffusion.unet import TemporalUNet
 from rgg_ros.diffusion.unet_blocks import Downsample1d, ResidualTemporalBlock
 
@@ -37,8 +38,11 @@ class GapPredictorConfig:
         return asdict(self)
 
 
-class GapPredictor(nn.Module):
-    """G_psi(tau^t, t) -> predicted restoration gap (B,), for normalized plans (B, K, C)."""
+class GapPredictor(TracedInference, nn.Module):
+    """G_psi(tau^t, t) -> predicted restoration gap (B,), for normalized plans (B, K, C).
+
+    ``forward`` is ``forward_eager``, through a trace when ``traced_inference`` is on; only an eager
+    call records ``last_features`` (Grad-CAM runs it inside ``eager_inference``)."""
 
     def __init__(self, unet: TemporalUNet, cfg: GapPredictorConfig = GapPredictorConfig()):
         super().__init__()
@@ -66,7 +70,7 @@ class GapPredictor(nn.Module):
             nn.Mish(),
             nn.Linear(fc_dim // cfg.head_hidden_div, 1),
         )
-        self.last_features: torch.Tensor | None = None  # mid activations of the last call (Grad-CAM)
+        self.last_features: torch.Tensor | None = None  # mid activations of the last eager call (Grad-CAM)
         self.calibrated_threshold: float | None = None   # b recorded in its bundle, if any
 
     def encode(self, x: torch.Tensor, t: torch.Tensor):
@@ -82,7 +86,7 @@ class GapPredictor(nn.Module):
         features = self.mid_block2(self.mid_down1(self.mid_block1(h, t_emb)), t_emb)
         return self.mid_down2(features), features, t_emb
 
-    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    def forward_eager(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         h, features, t_emb = self._mid(x, t)
         self.last_features = features  # the Grad-CAM layer: output of the last mid block
         return self.head(torch.cat([h.flatten(1), t_emb], dim=1)).squeeze(-1)

@@ -58,8 +58,8 @@ class ValueFunction(GapPredictor):
 
     def standardized(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         """The head's output: the return in units of the training targets' spread."""
-        return super().forward(x, t)
+        return super().forward_eager(x, t)
 
-    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    def forward_eager(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         c = self.value_cfg
         return c.target_mean + c.target_std * self.standardized(x, t)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_config, resolve_bundle
+from rgg_ros.diffusion.inference_mode import DEFAULT_INFERENCE
 from rgg_ros.domains import domain_for
 from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, VALUE_FUNCTION, method_spec
 from rgg_ros.methods.selection import MethodContext
@@ -90,7 +91,8 @@ def load_diffusion_bundle(name_or_path) -> LoadedDiffusion:
 
 
 def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None,
-                 value_bundle=AUTO_VALUE_BUNDLE, env: str | None = None, goal_value: str = EXACT_GOAL_VALUE):
+                 value_bundle=AUTO_VALUE_BUNDLE, env: str | None = None, goal_value: str = EXACT_GOAL_VALUE,
+                 inference: str = DEFAULT_INFERENCE):
     """A planner for ``bundle`` configured by ``config`` (default: the domain's
     ``planner_defaults()``, ``PlannerConfig()`` for Maze2D).
 
@@ -102,8 +104,9 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     for another on the same dataset (``kuka-stacking-conditional`` with the ``kuka-stacking``
     model); default the bundle's own. ``goal_value``: on a domain with its own goal objective,
     "exact" (that objective) or a pair-classifier bundle whose learned J replaces it
-    (``rgg_ros.domains.stacking_pairs``). Raises ValueError naming what is missing, or the steps
-    the bundle does not have.
+    (``rgg_ros.domains.stacking_pairs``). ``inference``: how the networks run, "fast" or "eager"
+    (``rgg_ros.diffusion.inference_mode``). Raises ValueError naming what is missing, or the
+    steps the bundle does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
@@ -151,7 +154,7 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
                         if DATASET in spec.needs else None)
     selection = spec.build(ctx)
     return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id,
-                   value, value_id)
+                   value, value_id, inference=inference)
 
 
 def task_domain(model_env: str, env: str | None):
@@ -177,4 +180,5 @@ def planner_from(base, config: PlannerConfig, gap_predictor=None, gap_bundle_id:
                         gap_predictor=predictor, value_function=value)
     selection = method_spec(config.method).build(ctx)
     return Planner(base.config, base.diffusion, base.normalizer, base.domain, config, selection, base.bundle_id,
-                   predictor, gap_bundle_id or base.gap_bundle_id, value, base.value_bundle_id)
+                   predictor, gap_bundle_id or base.gap_bundle_id, value, base.value_bundle_id,
+                   inference=base.inference)

@@ -11,6 +11,8 @@ from rgg_ros.methods.selection import CandidateScores, MethodContext, Selection
 
 
 class RGGSelection(Selection):
+    reads_gaps = True    # the pick: lowest G, or highest J - beta G
+
     def __init__(self, guide: RGGGuide, lambda_: float, guidance):
         self.guide = guide
         self.lambda_ = lambda_

@@ -39,11 +39,14 @@ class Selection:
     """Keep the first candidate, unguided (Diffuser). Subclasses rank candidates or guide sampling.
 
     ``badness`` returns (N,) numbers, lower is better, or None for "keep the first"; ``measured``
-    says whether badness is a measured restoration gap (then plans carry it as ``measured_gap``).
+    says whether badness is a measured restoration gap (then plans carry it as ``measured_gap``);
+    ``reads_gaps`` whether it reads the candidates' predicted gaps (else they are not computed:
+    the served plan's own gap and attribution are, whatever the method).
     """
 
     guide = None
     measured = False
+    reads_gaps = False
 
     def badness(self, x: torch.Tensor, n_samples: int, scores: CandidateScores) -> np.ndarray | None:
         return None

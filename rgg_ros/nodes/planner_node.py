@@ -168,7 +168,8 @@ class PlannerNode(LifecycleNode):
                 raise ValueError("; ".join(reasons))
             env = values["env"] or None   # the task, where it is not the bundle's own
             planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(
-                values["bundle"], values["method"] if "method" in self._given else None, env), self._given), env=env)
+                values["bundle"], values["method"] if "method" in self._given else None, env), self._given), env=env,
+                inference=values["inference"])
             closed_loop = closed_loop_messages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from rgg_ros.methods.registry import SERVED
-from rgg_ros.planner_config import (ATTRIBUTIONS, MAX_SAMPLES, MAX_REPLANS, ON_REJECTION, SAMPLERS, TV_MODES,
-                                    PlannerConfig)
+from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, INFERENCE_MODES, MAX_SAMPLES, MAX_REPLANS,
+                                    ON_REJECTION, SAMPLERS, TV_MODES, PlannerConfig)
 from rgg_ros.interface.topics import clip
 from rgg_ros.nodes.planning_session import RuntimeSettings
 
@@ -122,6 +122,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("tv_mode", DEFAULTS.guidance.tv_mode, f"RGG+: how the attribution TV is differentiated: "
                      f"{', '.join(TV_MODES)} (finite_ and forward_difference: exact's gradient for saliency, "
                      f"faster)", True, _one_of(TV_MODES)),
+    PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {' or '.join(INFERENCE_MODES)} "
+                     f"(fast: traced, small-batch layout; eager: plain modules)", True, _one_of(INFERENCE_MODES)),
     PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,

@@ -22,10 +22,13 @@ def test_the_recorded_bag_reads_back_with_the_expected_topics_and_counts(tiny_bu
     bag = read_bag(out / "bag")
     assert set(bag.msgtypes) == {t.name for t in itf.RECORDED_TOPICS}
     assert bag.msgtypes["plan"] == "nav_msgs/msg/Path"
-    odom_sent = EPISODES * (UMAZE_STEPS + 1)           # the first state of each episode, then one per step
-    assert {t: bag.counts[t] for t in ("plan", "plan_attribution", "goal_pose", "episode", "odom")} == {
-        "plan": EPISODES, "plan_attribution": EPISODES, "goal_pose": EPISODES, "episode": EPISODES,
-        "odom": math.ceil(odom_sent / itf.ODOM_RECORD_EVERY)}
+    odom_stepped = EPISODES * (UMAZE_STEPS + 1)        # the first state of each episode, then one per step
+    assert {t: bag.counts[t] for t in ("plan", "plan_attribution", "goal_pose", "episode")} == {
+        "plan": EPISODES, "plan_attribution": EPISODES, "goal_pose": EPISODES, "episode": EPISODES}
+    # while it waits for a plan the bridge republishes its standing state every poll, so a slower
+    # plan adds odometry: at least the stepped states are recorded, and not many more
+    assert math.ceil(odom_stepped / itf.ODOM_RECORD_EVERY) <= bag.counts["odom"] <= \
+        math.ceil(odom_stepped / itf.ODOM_RECORD_EVERY) + 10
     assert len(bag.plan_statuses) == EPISODES
     assert len([s for s in bag.statuses if s.name == itf.EPISODE_STATUS_NAME]) == EPISODES
     for episode in bag.episodes:

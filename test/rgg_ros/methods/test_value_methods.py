@@ -68,3 +68,30 @@ def test_rgg_on_a_value_domain_guides_by_j_minus_beta_g_and_keeps_its_best(tiny_
     assert plan.value - 2.0 * plan.predicted_gap == pytest.approx(best.max(), rel=1e-4, abs=1e-4)
     plus = planner_from(base, config("rgg+", lambda_=0.1, attribution="deeplift"), gap_predictor=gap)
     assert plus.plan(start(base), seed=1).attribution.shape == (7,)
+
+
+def test_fast_and_eager_inference_draw_the_same_plans(tiny_hopper_bundle, in_hopper_data_dir):
+    eager = make_planner(tiny_hopper_bundle, config("diffuser"), inference="eager")
+    fast = make_planner(tiny_hopper_bundle, config("diffuser"))
+    assert (fast.inference, eager.inference) == ("fast", "eager")
+    for seed in range(4):     # from the third plan on every network runs traced
+        a, b = eager.plan(start(eager), seed=seed), fast.plan(start(fast), seed=seed)
+        np.testing.assert_allclose(b.states, a.states, rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(b.actions, a.actions, rtol=1e-4, atol=1e-4)
+        assert b.value == pytest.approx(a.value, rel=1e-4, abs=1e-4)
+    with pytest.raises(ValueError, match="unknown inference mode 'jit'; expected one of fast, eager"):
+        make_planner(tiny_hopper_bundle, config("diffuser"), inference="jit")
+
+
+def test_candidate_gaps_are_predicted_only_for_a_method_that_picks_by_them(tiny_hopper_bundle, in_hopper_data_dir):
+    base = make_planner(tiny_hopper_bundle, config("diffuser"))
+    torch.manual_seed(0)
+    gap = GapPredictor(base.diffusion.model).eval().requires_grad_(False)
+    for method, reads in (("diffuser", False), ("rgg", True)):
+        planner = planner_from(base, config(method), gap_predictor=gap)
+        batches = []
+        planner.predict_gaps = lambda x, real=planner.predict_gaps: batches.append(len(x)) or real(x)
+        plan = planner.plan(start(base), seed=0)
+        assert batches == ([4] if reads else [])
+        # the served plan carries its own gap and attribution either way
+        assert plan.predicted_gap is not None and plan.attribution.shape == (7,)

@@ -1,0 +1,31 @@
+"""How the planner's networks run: "fast" (TorchScript traces and the small-batch convolution
+layout) or "eager" (plain PyTorch modules, as in training).
+
+Both compute the same networks with the same weights. "fast" removes Python's per-layer overhead
+(bit-identical results) and convolves small batches as one image (equal up to float rounding,
+~1e-6), together about a quarter off a locomotion control step on 2 CPU cores. "eager" is the
+layout every recorded result in ``results/`` was computed with: a rerun with it on the same machine
+repeats those episodes step for step; with "fast" a closed-loop episode can drift from them by
+rounding, as it can from one CPU model to another.
+"""
+from __future__ import annotations
+
+from torch import nn
+
+from rgg_ros.diffusion.small_batch_conv import set_small_batch_kernels
+from rgg_ros.diffusion.traced_inference import set_traced_inference
+from rgg_ros.planner_config import DEFAULT_INFERENCE, INFERENCE_MODES  # noqa: F401  (one list of names)
+
+
+def check_inference_mode(mode: str) -> str:
+    if mode not in INFERENCE_MODES:
+        raise ValueError(f"unknown inference mode {mode!r}; expected one of {', '.join(INFERENCE_MODES)}")
+    return mode
+
+
+def set_inference_mode(network, mode: str) -> None:
+    """Run ``network`` (any object: those that are not modules are left alone) in ``mode``."""
+    fast = check_inference_mode(mode) == "fast"
+    if isinstance(network, nn.Module):
+        set_traced_inference(network, fast)
+        set_small_batch_kernels(network, fast)
