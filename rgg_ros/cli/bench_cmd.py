@@ -10,6 +10,8 @@ the ROS overhead is visible.
 ``rgg bench fuzz``: seeded bad-but-legal inputs against planner_node and sim_bridge_node in their
 own processes (cases, answered, crashes, silent wrong plans, RSS); exits 1 on any failure.
 
+``rgg bench conv``: fast inference's convolution kernels against PyTorch's default, per shape.
+
 ``rgg bench scale``: labels / hour and eval episodes / hour serially, on 1 and on 2 Ray workers
 in one run, with the speed-up and what start-up and serialization cost (rgg_ros/bench/scale_bench.py).
 """
@@ -27,6 +29,9 @@ def add_arguments(p) -> None:
     pl.add_argument("--fast-steps", type=int, default=8, help="steps of the fast (DDIM) sampler")
     pl.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     pl.add_argument("--no-paper", action="store_true", help="skip the paper's (slow) configuration")
+    cv = sub.add_parser("conv", help="fast inference's convolution kernels against the standard one, per shape")
+    cv.add_argument("--repeats", type=int, default=200)
+    cv.add_argument("--threads", type=int, default=1, help="torch threads (0: torch's default)")
     nd = sub.add_parser("node", help="ROS overhead: get_plan and goal_pose -> plan vs the planner's own latency")
     nd.add_argument("--env", default="maze2d-large")
     nd.add_argument("--bundle", help="default: the shipped bundle of --env")
@@ -65,7 +70,23 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    return {"node": run_node, "fuzz": run_fuzz_cmd, "scale": run_scale}.get(args.what, run_plan)(args)
+    return {"node": run_node, "fuzz": run_fuzz_cmd, "scale": run_scale, "conv": run_conv}.get(args.what, run_plan)(args)
+
+
+def run_conv(args) -> int:
+    import torch
+
+    from rgg_ros.bench.control_step_bench import machine_description
+    from rgg_ros.bench.conv_kernel_bench import KERNEL, bench_conv_kernels, format_rows
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    print(f"1-D convolutions, kernel {KERNEL}, median us: without gradient (left) the standard kernel and the "
+          f"batch-as-image layout; forward + backward to the input (right) the standard kernel and im2col; x: the "
+          f"other kernel / standard; picked: what fast inference runs")
+    print(f"machine: {machine_description()}")
+    print(format_rows(bench_conv_kernels(repeats=args.repeats)))
+    return 0
 
 
 def run_scale(args) -> int:

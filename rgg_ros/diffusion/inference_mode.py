@@ -1,12 +1,13 @@
 """How the planner's networks run: "fast" (TorchScript traces and the small-batch convolution
-layout) or "eager" (plain PyTorch modules, as in training).
+kernels) or "eager" (plain PyTorch modules, as in training).
 
 Both compute the same networks with the same weights. "fast" removes Python's per-layer overhead
-(bit-identical results) and convolves small batches as one image (equal up to float rounding,
-~1e-6), together about a quarter off a locomotion control step on 2 CPU cores. "eager" is the
-layout every recorded result in ``results/`` was computed with: a rerun with it on the same machine
-repeats those episodes step for step; with "fast" a closed-loop episode can drift from them by
-rounding, as it can from one CPU model to another.
+(bit-identical results, ``traced_inference``) and picks convolution kernels for small batches
+(equal up to float rounding, ~1e-6, ``small_batch_conv``): a third to a half off a locomotion
+control step on 2 CPU cores (``rgg bench plan`` times both). "eager" is how the locomotion results
+recorded before "fast" existed were computed (their JSON has no ``inference`` key): a rerun with it
+on the same machine repeats those episodes step for step; with "fast" a closed-loop episode can
+drift from them by rounding, as it can from one CPU model to another.
 """
 from __future__ import annotations
 
