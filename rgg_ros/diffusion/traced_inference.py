@@ -27,7 +27,11 @@ from torch import nn
 # the first plan), the rankings once per plan (traced at the third)
 TRACE_AFTER_CALLS = 3
 
-# per module: signature -> calls so far (int) or its trace. Kept outside the module so that
+# traces kept per module: a node whose candidate count is changed at run time meets new batch sizes,
+# and each trace holds its own graph; the least recently used goes first
+MAX_TRACES = 8
+
+# per module: signature -> calls so far (int) or its trace, least recently used first. Kept outside the module so that
 # deepcopy, state_dict and pickling never see a trace bound to another module's weights.
 _TRACES: "weakref.WeakKeyDictionary[nn.Module, dict]" = weakref.WeakKeyDictionary()
 _EAGER: "weakref.WeakSet[nn.Module]" = weakref.WeakSet()
@@ -91,12 +95,16 @@ def _signature(x: torch.Tensor, t: torch.Tensor) -> tuple:
 def _traced_call(module: nn.Module, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
     traces = _TRACES.setdefault(module, {})
     key = _signature(x, t)
-    entry = traces.get(key, 0)
+    entry = traces.pop(key, 0)
     if isinstance(entry, int):
         if entry + 1 < TRACE_AFTER_CALLS:
             traces[key] = entry + 1
             return module.forward_eager(x, t)
-        entry = traces[key] = _trace(module, x, t)
+        traced = [k for k, v in traces.items() if not isinstance(v, int)]
+        for k in traced[:max(0, len(traced) - MAX_TRACES + 1)]:
+            del traces[k]
+        entry = _trace(module, x, t)
+    traces[key] = entry      # now the most recently used
     return entry.forward_eager(x, t)
 
 

@@ -2,7 +2,7 @@ import pytest
 import torch
 
 from rgg_ros.diffusion import TemporalUNet, UNetConfig
-from rgg_ros.diffusion.traced_inference import (TRACE_AFTER_CALLS, _TRACES, eager_inference,
+from rgg_ros.diffusion.traced_inference import (MAX_TRACES, TRACE_AFTER_CALLS, _TRACES, eager_inference,
                                                 set_traced_inference)
 from rgg_ros.guidance.attribution import attribution_map
 from rgg_ros.guidance.gap_predictor import GapPredictor
@@ -114,3 +114,15 @@ def test_attributions_of_a_traced_gap_predictor_are_the_eager_ones(method):
         got, got_gap = attribution_map(predictor, x, t, method)
     torch.testing.assert_close(got, expected, rtol=0, atol=0)
     torch.testing.assert_close(got_gap, gap, rtol=0, atol=0)
+
+
+def test_at_most_max_traces_are_kept_per_module_the_least_recently_used_dropped():
+    net = traced_unet()
+    t = torch.tensor([1])
+    with torch.no_grad():
+        for batch in range(1, MAX_TRACES + 2):        # one batch size more than are kept
+            call_until_traced(net, torch.randn(batch, 16, 5), t.repeat(batch))
+            if batch == 2:
+                net(torch.randn(1, 16, 5), t)         # batch 1 used again: batch 2 is now the oldest
+    kept = sorted(k[0][0] for k, v in _TRACES[net].items() if not isinstance(v, int))
+    assert kept == [1] + list(range(3, MAX_TRACES + 2))
