@@ -102,7 +102,7 @@ def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
                        reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
     defaults = {m: bundle_planner_defaults(bundle, m) for m in available_methods(bundle)}
     planners = [(f"shipped {m}", make_planner(bundle, cfg), repeats) for m, cfg in defaults.items()]
-    # the same configurations run eagerly: what traced inference and the small-batch layout buy
+    # the same configurations run eagerly: what fast inference (traces, small-batch kernels) buys
     planners += [(f"shipped {m}, eager", make_planner(bundle, defaults[m], inference="eager"), repeats)
                  for m in LOW_LATENCY_METHODS if m in defaults]
     # where the shipped guidance deviates for latency: the reference's (two guide steps, exact TV) beside it

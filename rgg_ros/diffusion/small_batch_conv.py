@@ -21,12 +21,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-# batch x length up to which the image layout is faster (at 2 x 32 to 32 x 32 positions it took
-# 0.35-0.8 of the standard time; at 64 x 32 1.3x)
+# The crossovers, as `rgg bench conv` measures them (kernel 5, one thread): the image layout takes
+# 0.41-0.93 of the standard time at batch 8 over 4-32 knots, 0.89 at 32 x 32 positions, 1.17x at
+# 64 x 32; im2col forward + backward 0.51-0.65 of it at 14-32 channels over 16-32 knots, but 2.2x at
+# 64 channels, 5.5x at 128, no gain over 4 knots, and about even from 512 to 1024 positions
 SMALL_BATCH_POSITIONS = 1024
-# where im2col beats oneDNN with gradient: at batch 8, 16-32 channels over 16-32 knots take 0.45-0.65
-# of oneDNN's forward + backward time; 64 channels 2.4x, 32 channels over 2-8 knots 1-1.4x, and
-# beyond 512 positions (16 x 32) it falls behind
 IM2COL_CHANNELS = 32
 IM2COL_MIN_LENGTH = 16
 IM2COL_POSITIONS = 512

@@ -123,7 +123,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      f"{', '.join(TV_MODES)} (finite_ and forward_difference: exact's gradient for saliency, "
                      f"faster)", True, _one_of(TV_MODES)),
     PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {' or '.join(INFERENCE_MODES)} "
-                     f"(fast: traced, small-batch layout; eager: plain modules)", True, _one_of(INFERENCE_MODES)),
+                     f"(fast: traced, small-batch convolution kernels; eager: plain modules)", True,
+                     _one_of(INFERENCE_MODES)),
     PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
