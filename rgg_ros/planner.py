@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from rgg_ros.diffusion.normalizers import trailing_dims
-from rgg_ros.diffusion.inference_mode import DEFAULT_INFERENCE, set_inference_mode
+from rgg_ros.diffusion.inference_mode import DEFAULT_INFERENCE, resolve_inference_mode, set_inference_mode
 from rgg_ros.domains.base import GOAL, INVALID_INPUT, START, Domain, PlanningInputError
 from rgg_ros.guidance.attribution import attribution_map, per_transition
 from rgg_ros.methods.registry import candidates_for
@@ -69,7 +69,7 @@ class Planner:
     def __init__(self, model_config, diffusion, normalizer, domain: Domain, config: PlannerConfig,
                  selection: Selection, bundle_id: str = "", gap_predictor=None, gap_bundle_id: str | None = None,
                  value_function=None, value_bundle_id: str | None = None, inference: str = DEFAULT_INFERENCE):
-        """``inference``: how the networks run, "fast" or "eager" (``rgg_ros.diffusion.inference_mode``)."""
+        """``inference``: how the networks run, "auto", "fast" or "eager" (``rgg_ros.diffusion.inference_mode``)."""
         self.config = model_config        # the bundle's DiffuserConfig (env, knots, stride, ...)
         self.planner_config = config      # how plans are drawn and chosen
         self.diffusion = diffusion.eval().requires_grad_(False)
@@ -83,9 +83,9 @@ class Planner:
         self.gap_bundle_id = gap_bundle_id
         self.value_function = value_function
         self.value_bundle_id = value_bundle_id
-        self.inference = inference
+        self.inference = resolve_inference_mode(inference, domain.closed_loop)   # "fast" or "eager"
         for network in (self.diffusion, gap_predictor, value_function):
-            set_inference_mode(network, inference)
+            set_inference_mode(network, self.inference)
 
     # ------------------------------------------------------------------ convenience views
     @property

@@ -32,10 +32,12 @@ TV_KNOTS = ("all", "free")
 GRAD_AT = ("noisy", "denoised")
 ON_REJECTION = ("warn", "refuse")   # after max_replans: serve the best plan with WARN, or none
 # How the networks run (rgg_ros.diffusion.inference_mode): "fast" (TorchScript traces and the
-# small-batch convolution layout) or "eager" (plain modules). Not part of PlannerConfig: it does
-# not change what a plan is, only how fast it is drawn.
-INFERENCE_MODES = ("fast", "eager")
-DEFAULT_INFERENCE = "fast"
+# small-batch convolution kernels), "eager" (plain modules), or "auto": fast where a domain plans
+# at every control step (the traces' one-off cost is repaid within a few steps), eager where it
+# plans once per goal. Not part of PlannerConfig: it does not change what a plan is, only how fast
+# it is drawn.
+INFERENCE_MODES = ("auto", "fast", "eager")
+DEFAULT_INFERENCE = "auto"
 MAX_SAMPLES = 64                 # the largest candidate batch the references use (locomotion)
 MAX_REPLANS = 16
 # DDIM in 8 steps: the same Maze2D-Large score as DDPM over all 64 steps at a tenth of the time

@@ -40,9 +40,9 @@ def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--plan
                    help=f"planning method (default {_D.method})")
     p.add_argument("--gap-bundle", help="gap predictor bundle (default: <bundle>-gap when the method needs one)")
     p.add_argument("--inference", choices=INFERENCE_MODES, default=DEFAULT_INFERENCE,
-                   help=f"how the networks run: fast (traced, small-batch convolution kernels) or eager "
-                        f"(plain modules, as the results recorded without an 'inference' key ran; default "
-                        f"{DEFAULT_INFERENCE})")
+                   help="how the networks run: fast (traced, small-batch convolution kernels), eager (plain "
+                        "modules, as the results recorded without an 'inference' key ran) or auto (default: "
+                        "fast where the domain replans every control step, eager where it plans once per goal)")
     for flag, (dest, typ, choices, help_) in FLAGS.items():
         p.add_argument(flag, dest=f"planner_{dest}", type=typ, choices=choices, default=None, help=help_)
 

@@ -1,5 +1,5 @@
 """How the planner's networks run: "fast" (TorchScript traces and the small-batch convolution
-kernels) or "eager" (plain PyTorch modules, as in training).
+kernels) or "eager" (plain PyTorch modules, as in training); "auto", the default, picks by domain.
 
 Both compute the same networks with the same weights. "fast" removes Python's per-layer overhead
 (bit-identical results, ``traced_inference``) and picks convolution kernels for small batches
@@ -18,15 +18,23 @@ from rgg_ros.diffusion.traced_inference import set_traced_inference
 from rgg_ros.planner_config import DEFAULT_INFERENCE, INFERENCE_MODES  # noqa: F401  (one list of names)
 
 
-def check_inference_mode(mode: str) -> str:
+def resolve_inference_mode(mode: str, closed_loop: bool) -> str:
+    """"fast" or "eager" for ``mode``; "auto" is fast for a domain that plans at every control step
+    (``closed_loop``), eager for one that plans once per goal (where a trace's one-off cost, up to
+    a second at a plan's first calls, is more than it saves over a few plans)."""
     if mode not in INFERENCE_MODES:
         raise ValueError(f"unknown inference mode {mode!r}; expected one of {', '.join(INFERENCE_MODES)}")
+    if mode == "auto":
+        return "fast" if closed_loop else "eager"
     return mode
 
 
 def set_inference_mode(network, mode: str) -> None:
-    """Run ``network`` (any object: those that are not modules are left alone) in ``mode``."""
-    fast = check_inference_mode(mode) == "fast"
+    """Run ``network`` (any object: those that are not modules are left alone) in ``mode``, "fast"
+    or "eager"."""
+    if mode not in ("fast", "eager"):
+        raise ValueError(f"inference mode {mode!r}: resolve it first (resolve_inference_mode)")
+    fast = mode == "fast"
     if isinstance(network, nn.Module):
         set_traced_inference(network, fast)
         set_small_batch_kernels(network, fast)

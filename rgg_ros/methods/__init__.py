@@ -104,8 +104,8 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     for another on the same dataset (``kuka-stacking-conditional`` with the ``kuka-stacking``
     model); default the bundle's own. ``goal_value``: on a domain with its own goal objective,
     "exact" (that objective) or a pair-classifier bundle whose learned J replaces it
-    (``rgg_ros.domains.stacking_pairs``). ``inference``: how the networks run, "fast" or "eager"
-    (``rgg_ros.diffusion.inference_mode``). Raises ValueError naming what is missing, or the
+    (``rgg_ros.domains.stacking_pairs``). ``inference``: how the networks run, "auto" (the domain's
+    choice), "fast" or "eager" (``rgg_ros.diffusion.inference_mode``). Raises ValueError naming what is missing, or the
     steps the bundle does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict

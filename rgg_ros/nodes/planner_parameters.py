@@ -122,9 +122,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("tv_mode", DEFAULTS.guidance.tv_mode, f"RGG+: how the attribution TV is differentiated: "
                      f"{', '.join(TV_MODES)} (finite_ and forward_difference: exact's gradient for saliency, "
                      f"faster)", True, _one_of(TV_MODES)),
-    PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {' or '.join(INFERENCE_MODES)} "
-                     f"(fast: traced, small-batch convolution kernels; eager: plain modules)", True,
-                     _one_of(INFERENCE_MODES)),
+    PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {', '.join(INFERENCE_MODES)} "
+                     f"(fast: traced, small-batch convolution kernels; eager: plain modules; auto: fast where "
+                     f"the bundle's domain replans every control step)", True, _one_of(INFERENCE_MODES)),
     PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,

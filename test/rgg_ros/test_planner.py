@@ -58,3 +58,11 @@ def test_bad_input_gets_a_clear_error_and_a_code(planner, start, goal, message, 
 def test_unknown_sampler_is_refused():
     with pytest.raises(ValueError, match="unknown sampler"):
         SamplerConfig("euler")
+
+
+def test_a_domain_that_plans_once_per_goal_runs_its_networks_eagerly_unless_told(tiny_bundle):
+    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_config import PlannerConfig
+
+    assert make_planner(tiny_bundle, PlannerConfig(method="diffuser")).inference == "eager"
+    assert make_planner(tiny_bundle, PlannerConfig(method="diffuser"), inference="fast").inference == "fast"

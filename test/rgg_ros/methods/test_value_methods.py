@@ -72,14 +72,14 @@ def test_rgg_on_a_value_domain_guides_by_j_minus_beta_g_and_keeps_its_best(tiny_
 
 def test_fast_and_eager_inference_draw_the_same_plans(tiny_hopper_bundle, in_hopper_data_dir):
     eager = make_planner(tiny_hopper_bundle, config("diffuser"), inference="eager")
-    fast = make_planner(tiny_hopper_bundle, config("diffuser"))
+    fast = make_planner(tiny_hopper_bundle, config("diffuser"))      # auto: fast, a plan every control step
     assert (fast.inference, eager.inference) == ("fast", "eager")
     for seed in range(4):     # from the third plan on every network runs traced
         a, b = eager.plan(start(eager), seed=seed), fast.plan(start(fast), seed=seed)
         np.testing.assert_allclose(b.states, a.states, rtol=1e-4, atol=1e-4)
         np.testing.assert_allclose(b.actions, a.actions, rtol=1e-4, atol=1e-4)
         assert b.value == pytest.approx(a.value, rel=1e-4, abs=1e-4)
-    with pytest.raises(ValueError, match="unknown inference mode 'jit'; expected one of fast, eager"):
+    with pytest.raises(ValueError, match="unknown inference mode 'jit'; expected one of auto, fast, eager"):
         make_planner(tiny_hopper_bundle, config("diffuser"), inference="jit")
 
 

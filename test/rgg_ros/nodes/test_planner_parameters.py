@@ -16,7 +16,7 @@ from rgg_ros.nodes.planner_parameters import BY_NAME, PARAMETERS, planner_config
     ("seed", -1, "seed must be in"),
     ("frame_id", " ", "frame_id must be a non-empty string"),
     ("bundle", "", "bundle must be a non-empty string"),
-    ("inference", "jit", "inference must be one of fast, eager"),
+    ("inference", "jit", "inference must be one of auto, fast, eager"),
 ])
 def test_bad_values_are_refused_with_the_reason(name, value, message):
     reason = refusal(name, value, configured=False)
