@@ -47,6 +47,8 @@ def default_result(results: Path, env: str, method: str) -> dict | None:
             continue
         if r.get("seed", 0) != 0:           # the protocol's seeds 0-14 only (held-out seed runs aside)
             continue
+        if r.get("inference", "eager") != "eager":   # every dataset has an eager run: like with like
+            continue
         got = {"sampler": r.get("sampler"), "guidance": dict(r.get("guidance") or {}), "selection": r.get("selection")}
         wanted = {**want, "guidance": dict(want["guidance"])}
         for key in UNUSED[method]:          # settings the method does not read
@@ -105,8 +107,9 @@ def main() -> None:
             ours = [cell(default_result(results, env, m), shipped) for m in METHODS]
             paper = " / ".join(f"{v:.1f}" for v in PAPER[env])
             print(f"| {env} | {behaviour_score(env, data)} | {paper} | " + " | ".join(ours) + " |")
-    print("\n(15 episodes, seeds 0-14, mean +- SE; falls: episodes ended early; error: mean dynamic error of "
-          "the plans; '-': not trained or not evaluated here; 'another model': not the shipped bundle of the dataset)")
+    print("\n(15 episodes, seeds 0-14, mean +- SE, the networks run eagerly; falls: episodes ended early; error: "
+          "mean dynamic error of the plans; '-': not trained or not evaluated here; 'another model': not the "
+          "shipped bundle of the dataset)")
 
 
 if __name__ == "__main__":
