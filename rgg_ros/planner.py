@@ -15,12 +15,12 @@ import numpy as np
 import torch
 
 from rgg_ros.diffusion.normalizers import trailing_dims
-from rgg_ros.diffusion.inference_mode import DEFAULT_INFERENCE, resolve_inference_mode, set_inference_mode
+from rgg_ros.diffusion.inference_mode import resolve_inference_mode, set_inference_mode
 from rgg_ros.domains.base import GOAL, INVALID_INPUT, START, Domain, PlanningInputError
 from rgg_ros.guidance.attribution import attribution_map, per_transition
 from rgg_ros.methods.registry import candidates_for
 from rgg_ros.methods.selection import CandidateScores, Selection
-from rgg_ros.planner_config import FALLBACK_GAP_THRESHOLD, PlannerConfig, SamplerConfig
+from rgg_ros.planner_config import DEFAULT_INFERENCE, FALLBACK_GAP_THRESHOLD, PlannerConfig, SamplerConfig
 
 # A normalized start beyond this magnitude is refused unless the domain sets its own bound: the
 # data's range maps to [-1, 1], and a state two ranges past either edge is no state the model has
@@ -69,7 +69,8 @@ class Planner:
     def __init__(self, model_config, diffusion, normalizer, domain: Domain, config: PlannerConfig,
                  selection: Selection, bundle_id: str = "", gap_predictor=None, gap_bundle_id: str | None = None,
                  value_function=None, value_bundle_id: str | None = None, inference: str = DEFAULT_INFERENCE):
-        """``inference``: how the networks run, "auto", "fast" or "eager" (``rgg_ros.diffusion.inference_mode``)."""
+        """``inference``: how the networks run, "auto", "fast" or "eager"
+        (``rgg_ros.diffusion.inference_mode``)."""
         self.config = model_config        # the bundle's DiffuserConfig (env, knots, stride, ...)
         self.planner_config = config      # how plans are drawn and chosen
         self.diffusion = diffusion.eval().requires_grad_(False)

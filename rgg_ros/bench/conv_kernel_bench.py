@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from rgg_ros.diffusion.small_batch_conv import (Conv1d, _as_image, _im2col_applies, _image_layout_applies,
-                                               set_small_batch_kernels)
+from rgg_ros.diffusion.small_batch_conv import (Conv1d, _im2col_applies, _image_layout_applies, im2col_conv1d,
+                                               image_conv1d, set_small_batch_kernels)
 
 KERNEL = 5
 # (batch, in channels, out channels, length): a control step's U-Net levels at 8 candidates
@@ -57,15 +57,14 @@ def bench_conv_kernels(shapes=SHAPES, repeats: int = 200) -> list[KernelRow]:
         set_small_batch_kernels(rule)
         with torch.no_grad():
             no_grad = (_median_us(lambda: F.conv1d(x, w, b, padding=pad), repeats),
-                       _median_us(lambda: F.conv2d(_as_image(x), w.unsqueeze(2), b, padding=(0, pad)), repeats))
+                       _median_us(lambda: image_conv1d(x, w, b, padding=pad), repeats))
             no_grad_pick = "image" if _image_layout_applies(rule, x) else "standard"
 
         def standard():
             torch.autograd.grad(F.conv1d(xg, w, b, padding=pad), xg, go)
 
         def im2col():
-            y = torch.ops.aten.thnn_conv2d(xg.unsqueeze(2), w.unsqueeze(2), (1, KERNEL), b, (1, 1), (0, pad))
-            torch.autograd.grad(y.squeeze(2), xg, go)
+            torch.autograd.grad(im2col_conv1d(xg, w, b, padding=pad), xg, go)
 
         grad = (_median_us(standard, repeats), _median_us(im2col, repeats))
         rows.append(KernelRow((batch, c_in, c_out, length), no_grad, no_grad_pick, grad,

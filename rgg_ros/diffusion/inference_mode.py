@@ -15,7 +15,7 @@ from torch import nn
 
 from rgg_ros.diffusion.small_batch_conv import set_small_batch_kernels
 from rgg_ros.diffusion.traced_inference import set_traced_inference
-from rgg_ros.planner_config import DEFAULT_INFERENCE, INFERENCE_MODES  # noqa: F401  (one list of names)
+from rgg_ros.planner_config import INFERENCE_MODES
 
 
 def resolve_inference_mode(mode: str, closed_loop: bool) -> str:

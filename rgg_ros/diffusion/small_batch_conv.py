@@ -47,6 +47,20 @@ def _from_image(y: torch.Tensor) -> torch.Tensor:
     return y[0].transpose(0, 1)
 
 
+def image_conv1d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None, stride: int = 1,
+                 padding: int = 0, dilation: int = 1, groups: int = 1) -> torch.Tensor:
+    """conv1d of (B, C, L) as one (1, C, B, L) image with a kernel of height 1."""
+    y = F.conv2d(_as_image(x), weight.unsqueeze(2), bias, (1, stride), (0, padding), (1, dilation), groups)
+    return _from_image(y)
+
+
+def im2col_conv1d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None, stride: int = 1,
+                  padding: int = 0) -> torch.Tensor:
+    """conv1d by PyTorch's own im2col + GEMM kernel (differentiable; no groups or dilation)."""
+    return torch.ops.aten.thnn_conv2d(x.unsqueeze(2), weight.unsqueeze(2), (1, weight.shape[-1]), bias,
+                                      (1, stride), (0, padding)).squeeze(2)
+
+
 def _small_batch(conv, x: torch.Tensor) -> bool:
     return (conv.small_batch_kernels and x.dim() == 3 and x.shape[0] > 1 and conv.padding_mode == "zeros"
             and not isinstance(conv.padding, str))
@@ -69,13 +83,9 @@ class Conv1d(nn.Conv1d):
 
     def _conv_forward(self, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
         if _image_layout_applies(self, x):
-            y = F.conv2d(_as_image(x), weight.unsqueeze(2), bias, (1, self.stride[0]), (0, self.padding[0]),
-                         (1, self.dilation[0]), self.groups)
-            return _from_image(y)
+            return image_conv1d(x, weight, bias, self.stride[0], self.padding[0], self.dilation[0], self.groups)
         if _im2col_applies(self, x):
-            y = torch.ops.aten.thnn_conv2d(x.unsqueeze(2), weight.unsqueeze(2), (1, self.kernel_size[0]), bias,
-                                           (1, self.stride[0]), (0, self.padding[0]))
-            return y.squeeze(2)
+            return im2col_conv1d(x, weight, bias, self.stride[0], self.padding[0])
         return super()._conv_forward(x, weight, bias)
 
 

@@ -31,8 +31,9 @@ TRACE_AFTER_CALLS = 3
 # and each trace holds its own graph; the least recently used goes first
 MAX_TRACES = 8
 
-# per module: signature -> calls so far (int) or its trace, least recently used first. Kept outside the module so that
-# deepcopy, state_dict and pickling never see a trace bound to another module's weights.
+# per module: signature -> calls so far (int) or its trace, least recently used first. Kept outside
+# the module so that deepcopy, state_dict and pickling never see a trace bound to another module's
+# weights.
 _TRACES: "weakref.WeakKeyDictionary[nn.Module, dict]" = weakref.WeakKeyDictionary()
 _EAGER: "weakref.WeakSet[nn.Module]" = weakref.WeakSet()
 _TREES: "weakref.WeakKeyDictionary[nn.Module, list]" = weakref.WeakKeyDictionary()
@@ -50,11 +51,8 @@ class TracedInference:
         return self.forward_eager(x, t)
 
 
-def set_traced_inference(module, on: bool = True) -> None:
-    """Switch tracing on or off for every TracedInference module in ``module`` (any object: those
-    that are not modules are left alone)."""
-    if not isinstance(module, nn.Module):
-        return
+def set_traced_inference(module: nn.Module, on: bool = True) -> None:
+    """Switch tracing on or off for every TracedInference module in ``module``."""
     for m in module.modules():
         if isinstance(m, TracedInference):
             m.traced_inference = bool(on)

@@ -10,11 +10,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_config, resolve_bundle
-from rgg_ros.diffusion.inference_mode import DEFAULT_INFERENCE
 from rgg_ros.domains import domain_for
 from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, VALUE_FUNCTION, method_spec
 from rgg_ros.methods.selection import MethodContext
-from rgg_ros.planner_config import PlannerConfig
+from rgg_ros.planner_config import DEFAULT_INFERENCE, PlannerConfig
 
 AUTO_GAP_BUNDLE = "auto"  # the gap predictor beside the bundle (``<bundle>-gap``), if any
 AUTO_VALUE_BUNDLE = "auto"  # the value function beside the bundle (``<bundle>-value``), if any
@@ -104,9 +103,9 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     for another on the same dataset (``kuka-stacking-conditional`` with the ``kuka-stacking``
     model); default the bundle's own. ``goal_value``: on a domain with its own goal objective,
     "exact" (that objective) or a pair-classifier bundle whose learned J replaces it
-    (``rgg_ros.domains.stacking_pairs``). ``inference``: how the networks run, "auto" (the domain's
-    choice), "fast" or "eager" (``rgg_ros.diffusion.inference_mode``). Raises ValueError naming what is missing, or the
-    steps the bundle does not have.
+    (``rgg_ros.domains.stacking_pairs``). ``inference``: how the networks run, "auto" (the
+    domain's choice), "fast" or "eager" (``rgg_ros.diffusion.inference_mode``). Raises ValueError
+    naming what is missing, or the steps the bundle does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
