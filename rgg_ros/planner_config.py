@@ -16,7 +16,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
 SAMPLERS = ("ddpm", "ddim")
-ATTRIBUTIONS = ("gradcam", "saliency", "deeplift")
+ATTRIBUTIONS = ("gradcam", "gradcam_relu", "saliency", "deeplift", "deeplift_captum")
 # RGG+: the official code differentiates the attribution TV through first-order paths only
 # ("first_order"); "exact" keeps the whole graph (create_graph=True); "finite_difference" is the exact
 # gradient of a saliency map's TV as a central-difference Hessian-vector product (no second backward),
@@ -30,6 +30,10 @@ TV_KNOTS = ("all", "free")
 # Where G is read for the gradient: "noisy" G(tau^t, t) as the paper; "denoised" G(x0_hat, 0)
 # through the denoiser's estimate of the clean plan (a named deviation, RGG only).
 GRAD_AT = ("noisy", "denoised")
+# How RGG / RGG+ pick among their candidates: "objective" is the official code's, the lowest
+# -J + beta G + lambda TV (lambda 0 for RGG, J 0 without a value function); "gap_and_value" leaves
+# lambda TV out (a named deviation: the pick before it matched the official one).
+PICKS = ("objective", "gap_and_value")
 ON_REJECTION = ("warn", "refuse")   # after max_replans: serve the best plan with WARN, or none
 # How the networks run (rgg_ros.diffusion.inference_mode): "fast" (TorchScript traces and the
 # small-batch convolution kernels), "eager" (plain modules), or "auto": fast where a domain plans
@@ -96,6 +100,7 @@ class GuidanceConfig:
     tv_mode: str = "first_order"
     tv_knots: str = "all"
     grad_at: str = "noisy"
+    pick: str = "objective"      # RGG / RGG+: the candidate kept (see PICKS)
     n_guide_steps: int = 2       # Diffuser's value-guidance defaults
     t_stopgrad: int = 2          # no guidance at diffusion steps t < t_stopgrad
 
@@ -109,6 +114,7 @@ class GuidanceConfig:
             raise ValueError(f"tv_mode {self.tv_mode!r} needs attribution 'saliency' (whose map is |dG/dtau|, "
                              f"so its TV gradient is a Hessian-vector product), not {self.attribution!r}")
         _one_of("grad_at", self.grad_at, GRAD_AT)
+        _one_of("pick", self.pick, PICKS)
         _int_in("n_guide_steps", self.n_guide_steps, 1, 100)
         _int_in("t_stopgrad", self.t_stopgrad, 0, 1 << 20)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from rgg_ros.methods.registry import METHODS
-from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, GRAD_AT, INFERENCE_MODES, ON_REJECTION,
+from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, GRAD_AT, INFERENCE_MODES, ON_REJECTION, PICKS,
                                     SAMPLERS, TV_KNOTS, TV_MODES, PlannerConfig)
 
 _D = PlannerConfig()
@@ -23,6 +23,8 @@ FLAGS = {
                                          "finite difference (saliency)"),
     "--tv-knots": ("tv_knots", str, TV_KNOTS, "RGG+: TV over all knots (paper) or the free (not inpainted) ones"),
     "--grad-at": ("grad_at", str, GRAD_AT, "RGG: G at the noisy plan (paper) or at the denoiser's x0 estimate"),
+    "--pick": ("pick", str, PICKS, "RGG / RGG+: keep the lowest -J + beta G + lambda TV (official) or leave lambda TV "
+                                   "out of the pick"),
     "--n-guide-steps": ("n_guide_steps", int, None, f"gradient steps before each denoising step (default "
                                                     f"{_D.guidance.n_guide_steps}, Diffuser's)"),
     "--t-stopgrad": ("t_stopgrad", int, None, f"no guidance at diffusion steps below this (default "

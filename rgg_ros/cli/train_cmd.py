@@ -42,6 +42,9 @@ def add_arguments(p) -> None:
     d.add_argument("--time-budget-min", type=float, help="stop (checkpointed) after this many minutes")
     d.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     d.add_argument("--resume", action="store_true")
+    d.add_argument("--init-from", metavar="BUNDLE",
+                   help="continue training a diffuser bundle: a new run starts from its weights, normalizer and "
+                        "step count (--steps is then the total); the model flags default to the bundle's")
     d.add_argument("--no-progress", action="store_true")
     add_nproc_argument(d)
 
@@ -152,7 +155,7 @@ def run(args) -> int:
     result, bundle = run_ranks(train_diffuser, args.nproc, dict(
         data_path=data, model_cfg=model_cfg, train_cfg=train_cfg, run_dir=run_dir, bundle_out=bundle_out,
         resume=args.resume, time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
-        progress=not args.no_progress, command=command), threads=args.threads or None)
+        progress=not args.no_progress, command=command, init_from=args.init_from), threads=args.threads or None)
     print(f"step {result.step}/{train_cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min")
     if bundle:
         print(f"bundle written to {bundle}")
@@ -170,6 +173,8 @@ def model_config_from_args(args):
 
     domain = domain_for(args.env)
     defaults = MAZE_DEFAULTS | {"horizon": DIFFUSER_HORIZON.get(args.env)} | domain.training_defaults()
+    if getattr(args, "init_from", None):
+        defaults |= bundle_model_defaults(args.init_from)
 
     def pick(name):
         value = getattr(args, name, None)
@@ -190,6 +195,15 @@ def model_config_from_args(args):
                                observation_dim=layout.observation_dim, action_dim=planned_actions,
                                unet=UNetConfig(dim=pick("dim"), dim_mults=mults), diffusion=diffusion)
     return model_cfg, pick("batch_size")
+
+
+def bundle_model_defaults(path) -> dict:
+    """The model flags' values of a diffuser bundle (what --init-from continues)."""
+    from rgg_ros.bundle import read_config, resolve_bundle
+
+    model = read_config(resolve_bundle(path))["model"]
+    return {"horizon": model["horizon"], "stride": model["stride"], "dim": model["unet"]["dim"],
+            "dim_mults": tuple(model["unet"]["dim_mults"]), "n_timesteps": model["diffusion"]["n_timesteps"]}
 
 
 def _beside_bundle(args, suffix: str, default_bundle_out):

@@ -1,12 +1,21 @@
 """Attribution maps M = E(G_psi(tau, t)) of the gap predictor and their total variation (RGG+).
 
-Each method returns a non-negative map with one value per plan knot, (B, K):
-- ``gradcam``: Grad-CAM on the last trainable mid block (the paper's choice for Maze2D);
-  channel weights are the time-averaged gradients, the ReLU'd weighted sum is upsampled to K;
+Each method returns a non-negative map with one value per plan knot, (B, K), and G (B,) as the
+plain predictor computes it (so a gradient of G taken from it is the true gradient, whatever rule
+the map's own backward pass used):
+- ``gradcam``: Grad-CAM as the official code computes it (captum's LayerGradCam on the gap
+  predictor's mid part): channel weights are the length-averaged gradients of the mid part's
+  output (after its second down-sampling), the weighted channel sum is linearly upsampled to K
+  (``align_corners=False``), then its absolute value;
+- ``gradcam_relu``: Grad-CAM as Selvaraju et al. define it, on the last mid block before its
+  down-sampling, ReLU of the weighted sum, upsampled with ``align_corners=True``;
 - ``saliency``: |dG / dtau| summed over the state channels;
 - ``deeplift``: DeepLIFT's rescale rule against an all-zeros reference plan, with the rescale
   multiplier (f(x) - f(x_ref)) / (x - x_ref) on every Mish (the network's only nonlinearity),
-  times (tau - tau_ref), abs, summed over channels.
+  times (tau - tau_ref), abs, summed over channels;
+- ``deeplift_captum``: what the official code's captum DeepLift computes for this network: captum
+  has no rule for Mish, so its multipliers are the plain gradients and the map is
+  |tau * dG/dtau| (gradient x input against the zero reference), summed over channels.
 
 ``create_graph`` decides how the RGG+ term is differentiated: False is the official code's
 first-order variant (captum computes the inner gradients without a graph, so they act as
@@ -32,13 +41,24 @@ from rgg_ros.planner_config import ATTRIBUTIONS  # noqa: E402  (one list of name
 FD_STEP = 1e-2
 
 
-def gradcam(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
-    """Grad-CAM (Selvaraju et al. 2017) on the last mid block; returns (map (B, K), G (B,))."""
+def _cam_weights_and_layer(predictor, x, t, create_graph: bool, layer: str):
     with eager_inference(predictor):   # a trace would not record the mid activations it reads
         g = predictor(x, t)
-    a = predictor.last_features
+    a = getattr(predictor, layer)
     (grads,) = torch.autograd.grad(g.sum(), a, create_graph=create_graph, retain_graph=True)
-    weights = grads.mean(dim=-1, keepdim=True)
+    return grads.mean(dim=-1, keepdim=True), a, g
+
+
+def gradcam(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
+    """Grad-CAM as the official code's captum LayerGradCam on the mid part; returns (map (B, K), G (B,))."""
+    weights, a, g = _cam_weights_and_layer(predictor, x, t, create_graph, "last_mid_output")
+    cam = (weights * a).sum(dim=1)
+    return F.interpolate(cam[:, None], size=x.shape[1], mode="linear", align_corners=False)[:, 0].abs(), g
+
+
+def gradcam_relu(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
+    """Grad-CAM (Selvaraju et al. 2017) on the last mid block, ReLU'd; returns (map (B, K), G (B,))."""
+    weights, a, g = _cam_weights_and_layer(predictor, x, t, create_graph, "last_features")
     cam = F.relu((weights * a).sum(dim=1))
     return F.interpolate(cam[:, None], size=x.shape[1], mode="linear", align_corners=True)[:, 0], g
 
@@ -102,12 +122,22 @@ def deeplift(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = F
     reference = torch.zeros_like(x)
     ref_inputs = _record_mish_inputs(predictor, reference, t)
     with _rescale_rule(predictor, ref_inputs):
-        g = predictor(x, t)
-        (mult,) = torch.autograd.grad(g.sum(), x, create_graph=create_graph, retain_graph=True)
-    return ((x - reference) * mult).abs().sum(dim=-1), g
+        g_rescaled = predictor(x, t)
+        (mult,) = torch.autograd.grad(g_rescaled.sum(), x, create_graph=create_graph)
+    # G from a pass without the rescale rule: its backward is the true derivative, which the RGG
+    # term of eq. rgg+ needs (the official code reads G from a separate plain forward pass too)
+    return ((x - reference) * mult).abs().sum(dim=-1), predictor(x, t)
 
 
-METHODS = {"gradcam": gradcam, "saliency": saliency, "deeplift": deeplift}
+def deeplift_captum(predictor, x: torch.Tensor, t: torch.Tensor, create_graph: bool = False):
+    """The official code's captum DeepLift on a Mish network (gradient x input, tau_ref = 0); returns (map, G)."""
+    g = predictor(x, t)
+    (grads,) = torch.autograd.grad(g.sum(), x, create_graph=create_graph, retain_graph=True)
+    return (x * grads).abs().sum(dim=-1), g
+
+
+METHODS = {"gradcam": gradcam, "gradcam_relu": gradcam_relu, "saliency": saliency, "deeplift": deeplift,
+           "deeplift_captum": deeplift_captum}
 
 
 def attribution_map(predictor, x: torch.Tensor, t: torch.Tensor, method: str = "gradcam",

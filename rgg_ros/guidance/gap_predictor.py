@@ -71,6 +71,7 @@ class GapPredictor(TracedInference, nn.Module):
             nn.Linear(fc_dim // cfg.head_hidden_div, 1),
         )
         self.last_features: torch.Tensor | None = None  # mid activations of the last eager call (Grad-CAM)
+        self.last_mid_output: torch.Tensor | None = None
         self.calibrated_threshold: float | None = None   # b recorded in its bundle, if any
 
     def encode(self, x: torch.Tensor, t: torch.Tensor):
@@ -88,7 +89,8 @@ class GapPredictor(TracedInference, nn.Module):
 
     def forward_eager(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         h, features, t_emb = self._mid(x, t)
-        self.last_features = features  # the Grad-CAM layer: output of the last mid block
+        self.last_features = features  # Selvaraju's Grad-CAM layer: the last mid block, before its down-sampling
+        self.last_mid_output = h       # the official code's Grad-CAM layer: the mid part's output
         return self.head(torch.cat([h.flatten(1), t_emb], dim=1)).squeeze(-1)
 
     def trainable_state_dict(self) -> dict:

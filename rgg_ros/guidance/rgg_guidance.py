@@ -66,6 +66,14 @@ class RGGGuide:
         (grad,) = torch.autograd.grad(objective.sum(), x)
         return objective.detach(), grad
 
+    def attribution_tv_of_plans(self, x: torch.Tensor, condition_knots) -> torch.Tensor:
+        """||nabla M|| of finished plans (G read at t = 0, as the pick reads G), (N,), no graph."""
+        t0 = torch.zeros(len(x), dtype=torch.long)
+        with torch.enable_grad():
+            m, _ = attribution_map(self.predictor, x.detach().requires_grad_(True), t0, self.cfg.attribution)
+        knots = self._tv_knots(x, dict.fromkeys(condition_knots))
+        return attribution_tv(m.detach() if knots is None else m.detach()[:, knots])
+
     def _tv_knots(self, x: torch.Tensor, cond) -> torch.Tensor | None:
         """The knots the attribution TV runs over (None: all)."""
         return free_knots(x.shape[1], cond).to(x.device) if self.cfg.tv_knots == "free" else None

@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 from rgg_ros.methods.registry import SERVED
 from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, INFERENCE_MODES, MAX_SAMPLES, MAX_REPLANS,
-                                    ON_REJECTION, SAMPLERS, TV_MODES, PlannerConfig)
+                                    ON_REJECTION, PICKS, SAMPLERS, TV_MODES, PlannerConfig)
 from rgg_ros.interface.topics import clip
 from rgg_ros.nodes.planning_session import RuntimeSettings
 
@@ -122,6 +122,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("tv_mode", DEFAULTS.guidance.tv_mode, f"RGG+: how the attribution TV is differentiated: "
                      f"{', '.join(TV_MODES)} (finite_ and forward_difference: exact's gradient for saliency, "
                      f"faster)", True, _one_of(TV_MODES)),
+    PlannerParameter("pick", DEFAULTS.guidance.pick, f"RGG / RGG+: which candidate is kept: {', '.join(PICKS)} "
+                     f"(objective: the lowest -J + beta G + lambda TV, the official code's)", True, _one_of(PICKS)),
     PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {', '.join(INFERENCE_MODES)} "
                      f"(fast: traced, small-batch convolution kernels; eager: plain modules; auto: fast where "
                      f"the bundle's domain replans every control step)", True, _one_of(INFERENCE_MODES)),
@@ -177,7 +179,8 @@ def refusal(name: str, value, configured: bool, locked: bool = False) -> str | N
 # Parameter -> PlannerConfig's flat name, for the parameters that choose the planner
 PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_steps", "alpha": "alpha",
                     "n_guide_steps": "n_guide_steps", "beta": "beta",
-                    "lambda": "lambda_", "attribution": "attribution", "tv_mode": "tv_mode", "n_samples": "n_samples",
+                    "lambda": "lambda_", "attribution": "attribution", "tv_mode": "tv_mode", "pick": "pick",
+                    "n_samples": "n_samples",
                     "gap_threshold": "gap_threshold"}
 
 

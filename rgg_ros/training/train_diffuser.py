@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +24,7 @@ from rgg_ros.diffuser_model import build_diffusion, conditions_at
 from rgg_ros.diffusion.normalizers import LimitsNormalizer, normalizer_from_dict
 from rgg_ros.domains import domain_for
 from rgg_ros.model_config import DiffuserConfig
-from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
+from rgg_ros.training.trainer import CHECKPOINT_NAME, Trainer, TrainConfig, TrainResult
 
 MODEL_CONFIG_NAME = "model_config.json"
 RUN_DATA_NAME = "data.json"   # the dataset a run trains on, pinned at its start
@@ -60,8 +60,11 @@ def start_condition(x0: torch.Tensor, action_dim: int) -> dict[int, torch.Tensor
 def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: TrainConfig,
                    run_dir: str | Path, bundle_out: str | Path | None = None, resume: bool = False,
                    stop_at: int | None = None, time_budget_s: float | None = None,
-                   progress: bool = True, command: str | None = None) -> tuple[TrainResult, Path | None]:
-    """Train (or resume) and, when the run finishes, write the bundle with the EMA weights."""
+                   progress: bool = True, command: str | None = None,
+                   init_from: str | Path | None = None) -> tuple[TrainResult, Path | None]:
+    """Train (or resume) and, when the run finishes, write the bundle with the EMA weights.
+    ``init_from``: a diffuser bundle whose weights, normalizer and step count a new run starts from
+    (training it further); ``model_cfg`` must then describe the same network."""
     if not isinstance(train_cfg, TrainConfig):
         raise TypeError(f"train_cfg must be a TrainConfig, got {type(train_cfg).__name__}")
     check_model_config(model_cfg, fitted=False)
@@ -74,6 +77,10 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     if dataset_name(meta) not in (None, model_cfg.env, Path(domain.default_dataset()).stem):
         raise ValueError(f"{data_path}: dataset is for {dataset_name(meta)}, the model for {model_cfg.env}")
     pin_run_data(run_dir, data_path, meta, resume)
+    start = None
+    if init_from is not None and not (resume and (Path(run_dir) / CHECKPOINT_NAME).is_file()):
+        start = read_start_bundle(init_from, model_cfg)
+        model_cfg.normalizer = start.config.normalizer    # the data it was trained on, normalized as then
     if not model_cfg.normalizer:
         model_cfg.normalizer = domain.fit_normalizer(sampler, arrays).to_dict()
     check_model_config(model_cfg, fitted=True)  # e.g. a dataset dimension that never varies
@@ -94,6 +101,13 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
         return loss
 
     trainer = Trainer(diffusion, loss_fn, sample_batch, train_cfg, run_dir, desc=f"diffuser {model_cfg.env}")
+    if start is not None:
+        if start.steps >= train_cfg.steps:
+            raise ValueError(f"{init_from}: the bundle was trained for {start.steps} steps already; "
+                             f"--steps {train_cfg.steps} must be more")
+        trainer.start_from(start.weights, start.steps, start.seconds, start.losses)
+        (Path(run_dir) / INIT_NAME).write_text(json.dumps({"bundle": str(init_from), "steps": start.steps}))
+        resume = True
     result = trainer.train(resume=resume, stop_at=stop_at, time_budget_s=time_budget_s, progress=progress)
     if not result.finished or bundle_out is None:
         return result, None
@@ -108,8 +122,49 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
         "loss_curve": result.losses[:: max(1, len(result.losses) // 50)],
         "torch_threads": torch.get_num_threads(),
     }
+    init = json.loads((Path(run_dir) / INIT_NAME).read_text()) if (Path(run_dir) / INIT_NAME).is_file() else None
+    if init:
+        training["init_from"] = init
     out = save_bundle(bundle_out, DIFFUSER_KIND, model_cfg.to_dict(), trainer.ema.state_dict(), training=training)
     return result, out
+
+
+INIT_NAME = "init_from.json"   # the bundle a warm-started run began from
+
+
+@dataclass
+class StartBundle:
+    config: DiffuserConfig
+    weights: dict
+    steps: int
+    seconds: float
+    losses: list
+
+
+def read_start_bundle(path: str | Path, model_cfg: DiffuserConfig) -> StartBundle:
+    """The weights and training record of the diffuser bundle a run continues, refusing one whose
+    network differs from ``model_cfg``'s (env, horizon, stride, widths, diffusion steps)."""
+    from rgg_ros.bundle import load_weights_into, read_config, resolve_bundle
+
+    folder = resolve_bundle(path)
+    raw = read_config(folder)
+    if raw["kind"] != DIFFUSER_KIND:
+        raise ValueError(f"{path}: a {raw['kind']!r} bundle; --init-from takes a diffuser bundle")
+    cfg = DiffuserConfig.from_dict(raw["model"])
+    mine, theirs = model_cfg.to_dict(), cfg.to_dict()
+    mine.pop("normalizer"), theirs.pop("normalizer")
+    if mine != theirs:
+        differ = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+        raise ValueError(f"{path}: --init-from bundle's model differs from the flags' in {', '.join(differ)} "
+                         f"({ {k: theirs.get(k) for k in differ} } against { {k: mine.get(k) for k in differ} })")
+    training = raw.get("training", {})
+    steps = training.get("steps")
+    if not isinstance(steps, int) or steps < 1:
+        raise ValueError(f"{path}: the bundle records no training step count; it cannot be continued")
+    diffusion = build_diffusion(cfg)
+    load_weights_into(folder, diffusion, raw)
+    return StartBundle(cfg, diffusion.state_dict(), steps, float(training.get("seconds") or 0.0),
+                       list(training.get("loss_curve") or []))
 
 
 def check_model_config(model_cfg: DiffuserConfig, fitted: bool) -> None:

@@ -29,6 +29,9 @@ from rgg_ros.training.checkpoint import (CheckpointError, load_checkpoint, optim
                                          optimizer_to_tensors, save_checkpoint)
 
 CHECKPOINT_NAME = "checkpoint.safetensors"
+# Checkpoints are split into files of at most this size, so a run fits a repository that caps files
+# at 15 MB and a later machine resumes it from what was committed (the cap leaves room for metadata)
+MAX_CHECKPOINT_FILE_BYTES = 12 * 2**20
 # the command-line flag of each field `rgg train` sets, so a refusal names what the user typed
 FLAGS = {"steps": "--steps", "batch_size": "--batch-size", "learning_rate": "--lr",
          "checkpoint_every": "--checkpoint-every", "seed": "--seed"}
@@ -168,7 +171,16 @@ class Trainer:
             meta["world_size"] = self.world
             meta["rank_numpy_rng"] = [s[0] for s in states]
             tensors |= {f"torch_rng.rank{r}": s[1] for r, s in enumerate(states)}
-        save_checkpoint(self.checkpoint_path, tensors, meta)
+        save_checkpoint(self.checkpoint_path, tensors, meta, max_file_bytes=MAX_CHECKPOINT_FILE_BYTES)
+
+    def start_from(self, weights: dict[str, torch.Tensor], step: int, seconds: float, losses: list[float]) -> None:
+        """Seed a new run with trained weights (model and EMA both), at the step count they were
+        trained for, and checkpoint it: a warm start where the original run's optimizer state is
+        gone (Adam's moments start afresh; the batches are new draws)."""
+        self.model.load_state_dict(weights)
+        self.ema.load_state_dict(weights)
+        self.step, self.seconds, self.losses = int(step), float(seconds), list(losses)
+        self.save()
 
     def load(self) -> None:
         """Restore the run from its checkpoint, refusing one that is damaged or of another run."""

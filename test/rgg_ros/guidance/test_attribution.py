@@ -3,8 +3,8 @@ import torch
 from torch import nn
 
 from rgg_ros.diffusion.unet import TemporalUNet, UNetConfig
-from rgg_ros.guidance.attribution import (ATTRIBUTIONS, attribution_map, attribution_tv, deeplift, gradcam,
-                                          per_transition, saliency, saliency_tv_gradient)
+from rgg_ros.guidance.attribution import (ATTRIBUTIONS, attribution_map, attribution_tv, deeplift, deeplift_captum,
+                                          gradcam, gradcam_relu, per_transition, saliency, saliency_tv_gradient)
 from rgg_ros.guidance.gap_predictor import GapPredictor
 
 
@@ -19,11 +19,11 @@ class HandBuilt(nn.Module):
         self.head_act = nn.Mish() if after_features else nn.Identity()
         self.w2 = nn.Parameter(torch.randn(hidden, k))
         self.b2 = nn.Parameter(torch.randn(()))
-        self.last_features = None
+        self.last_features = self.last_mid_output = None
 
     def forward(self, x, t):
         a = self.act(self.l1(x)).transpose(1, 2)  # (B, hidden, K)
-        self.last_features = a
+        self.last_features = self.last_mid_output = a   # both Grad-CAM layers: the features
         return (self.w2 * self.head_act(a)).sum((1, 2)) + self.b2
 
 
@@ -69,14 +69,38 @@ def test_saliency_of_a_linear_model_is_its_weights(x):
     torch.testing.assert_close(m, w.expand(3, -1))
 
 
-def test_gradcam_of_a_linear_model_is_relu_of_weighted_features(x):
+def test_gradcam_of_a_linear_model_is_the_weighted_features_abs_official_relu_selvaraju(x):
     torch.manual_seed(3)
     model = HandBuilt(linear=True)
-    m, _ = gradcam(model, x, T0)
     a = model.l1(x).transpose(1, 2)
     weights = model.w2.mean(dim=1)  # dG/dA[c, k] = w2[c, k], averaged over time
-    expected = torch.relu((weights[None, :, None] * a).sum(1))
+    weighted = (weights[None, :, None] * a).sum(1)
+    assert (weighted < 0).any() and (weighted > 0).any()    # so abs and ReLU give different maps
+    torch.testing.assert_close(gradcam(model, x, T0)[0], weighted.abs())
+    torch.testing.assert_close(gradcam_relu(model, x, T0)[0], torch.relu(weighted))
+
+
+def test_official_gradcam_upsamples_as_captum_does_and_reads_the_mid_output():
+    torch.manual_seed(3)
+    predictor = GapPredictor(TemporalUNet(4, 16, UNetConfig(dim=8, dim_mults=(1, 2))))
+    x = torch.randn(2, 16, 4, requires_grad=True)
+    m, g = gradcam(predictor, x, torch.full((2,), 3))
+    a = predictor.last_mid_output
+    assert a.shape[-1] < 16 and a is not predictor.last_features   # after the second down-sampling
+    (grads,) = torch.autograd.grad(g.sum(), a)
+    cam = (grads.mean(-1, keepdim=True) * a).sum(1, keepdim=True)
+    # captum's LayerAttribution.interpolate is F.interpolate with torch's default corners (False)
+    expected = torch.nn.functional.interpolate(cam, size=16, mode="linear").abs()[:, 0]
     torch.testing.assert_close(m, expected)
+
+
+def test_captum_deeplift_on_a_mish_network_is_gradient_times_input(x):
+    torch.manual_seed(3)
+    model = HandBuilt()
+    m, g = deeplift_captum(model, x, T0)
+    (grads,) = torch.autograd.grad(model(x, T0).sum(), x)
+    torch.testing.assert_close(m, (x * grads).abs().sum(-1))
+    assert not torch.allclose(m, deeplift(model, x, T0)[0])   # the rescale rule is another map
 
 
 def _tv_grad(model, x, method, exact):
@@ -88,7 +112,7 @@ def _tv_grad(model, x, method, exact):
     return torch.zeros_like(x) if g is None else g
 
 
-@pytest.mark.parametrize("method", ["gradcam", "deeplift"])
+@pytest.mark.parametrize("method", ["gradcam", "gradcam_relu", "deeplift"])
 def test_exact_and_first_order_tv_gradients_agree_on_a_linear_model(x, method):
     torch.manual_seed(4)
     model = HandBuilt(linear=True)
@@ -99,7 +123,7 @@ def test_exact_and_first_order_tv_gradients_agree_on_a_linear_model(x, method):
 def test_exact_and_first_order_tv_gradients_differ_on_a_nonlinear_model(x, method):
     torch.manual_seed(5)
     # Grad-CAM's inner gradient is dG/dA: it only varies with the plan if G is nonlinear in A
-    model = HandBuilt(after_features=method == "gradcam")
+    model = HandBuilt(after_features=method.startswith("gradcam"))
     first, exact = _tv_grad(model, x, method, False), _tv_grad(model, x, method, True)
     assert not torch.allclose(first, exact, atol=1e-6)
     if method == "saliency":  # first order treats |dG/dx| as a constant: no gradient at all

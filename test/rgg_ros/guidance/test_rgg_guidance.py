@@ -31,10 +31,10 @@ class LeftwardGap(torch.nn.Module):
     the guidance plumbing (sign, scale, conditioning), not how well a predictor was trained.
     """
 
-    last_features = None
+    last_features = last_mid_output = None
 
     def forward(self, x, t):
-        self.last_features = x.transpose(1, 2)  # (B, C, K): Grad-CAM reads these
+        self.last_features = self.last_mid_output = x.transpose(1, 2)  # (B, C, K): Grad-CAM reads these
         return self.last_features[:, 0].mean(dim=1)
 
 
@@ -68,8 +68,10 @@ def test_rgg_returns_the_lowest_predicted_gap_of_its_candidates(base):
 
 
 def test_rgg_plus_changes_the_plan_and_lambda_zero_is_rgg(base):
+    # the tiny model's mid part ends at one knot, where the official Grad-CAM map is flat (TV 0);
+    # Selvaraju's reads the block before that down-sampling
     rgg = _planner(base, "rgg", alpha=5.0).plan(START, GOAL, seed=1)
-    plus = _planner(base, "rgg+", alpha=5.0, lambda_=50.0).plan(START, GOAL, seed=1)
+    plus = _planner(base, "rgg+", alpha=5.0, lambda_=50.0, attribution="gradcam_relu").plan(START, GOAL, seed=1)
     assert not np.allclose(rgg.states, plus.states)
     with pytest.raises(ValueError, match="lambda > 0"):
         _planner(base, "rgg+", lambda_=0.0)
@@ -170,3 +172,59 @@ def test_denoised_guidance_reads_g_at_the_x0_estimate_and_differentiates_through
         RGGGuide(predictor, GuidanceConfig(grad_at="denoised"), 3.0, base.diffusion)
     with pytest.raises(ValueError, match="unknown grad_at"):
         GuidanceConfig(grad_at="clean")
+
+
+def _cosine(a, b):
+    return torch.nn.functional.cosine_similarity(a.flatten(), b.flatten(), dim=0).item()
+
+
+@pytest.mark.parametrize("attribution", ["gradcam", "gradcam_relu", "saliency", "deeplift", "deeplift_captum"])
+@pytest.mark.parametrize("tv_mode", ["first_order", "exact", "finite_difference", "forward_difference"])
+def test_rgg_plus_with_a_vanishing_lambda_steers_by_the_true_gap_gradient(base, attribution, tv_mode):
+    """As lambda -> 0 the RGG+ guide gradient is -beta grad G of the plain predictor, whatever rule
+    the attribution's backward pass uses (DeepLIFT's rescale rule must not leak into grad G)."""
+    if tv_mode in ("finite_difference", "forward_difference") and attribution != "saliency":
+        pytest.skip("finite-difference TV is for saliency maps only")
+    torch.manual_seed(2)
+    predictor = GapPredictor(base.diffusion.model).eval()
+    for p in predictor.parameters():      # a trained-like head: random weights, not zeros
+        torch.nn.init.normal_(p, std=0.3) if p.dim() > 1 else None
+    x = torch.randn(3, base.config.knots, 4)
+    t = torch.full((3,), 5)
+    cfg = GuidanceConfig(beta=2.0, attribution=attribution, tv_mode=tv_mode)
+    _, grad = RGGGuide(predictor, cfg, lambda_=1e-9).gradients(x, {}, t)
+    xg = x.clone().requires_grad_(True)
+    (true,) = torch.autograd.grad(predictor(xg, t).sum(), xg)
+    assert _cosine(grad, -2.0 * true) >= 0.9999
+    torch.testing.assert_close(grad, -2.0 * true, rtol=1e-4, atol=1e-6 * true.abs().max().item())
+
+
+def test_official_gradcam_of_a_mid_part_one_knot_long_is_flat(base):
+    """What the official code's Grad-CAM gives on a plan its mid part reduces to one knot (Hopper's
+    H 32 with four levels does): a constant map, TV 0, so RGG+ with it steers as RGG."""
+    from rgg_ros.guidance.attribution import attribution_map, attribution_tv
+
+    predictor = GapPredictor(base.diffusion.model).eval()
+    x = torch.randn(2, base.config.knots, 4, requires_grad=True)
+    m, _ = attribution_map(predictor, x, torch.full((2,), 3), "gradcam")
+    assert predictor.last_mid_output.shape[-1] == 1
+    assert torch.all(attribution_tv(m) == 0)
+
+
+def test_rgg_plus_keeps_the_lowest_gap_plus_lambda_tv_and_the_named_option_leaves_tv_out(base):
+    from rgg_ros.guidance.attribution import attribution_map, attribution_tv
+
+    official = _planner(base, "rgg+", alpha=1.0, lambda_=50.0, attribution="gradcam_relu")
+    plan = official.plan(START, GOAL, seed=0, n_samples=6, keep_candidates=True)
+    x = torch.from_numpy(official.normalizer.normalize(plan.candidates.astype(np.float32)))
+    t0 = torch.zeros(6, dtype=torch.long)
+    m, g = attribution_map(official.gap_predictor, x.clone().requires_grad_(True), t0, "gradcam_relu")
+    objective = (g + 50.0 * attribution_tv(m)).detach().numpy()   # beta 1: G + lambda TV
+    kept = int(np.argmin(np.abs(plan.candidates - plan.states[None]).sum((1, 2))))
+    assert kept == int(np.argmin(objective))
+    gap_only = _planner(base, "rgg+", alpha=1.0, lambda_=50.0, attribution="gradcam_relu", pick="gap_and_value")
+    other = gap_only.plan(START, GOAL, seed=0, n_samples=6, keep_candidates=True)
+    np.testing.assert_allclose(other.candidates, plan.candidates)          # the same guided candidates
+    kept_other = int(np.argmin(np.abs(other.candidates - other.states[None]).sum((1, 2))))
+    assert kept_other == int(np.argmin(g.detach().numpy()))
+    assert np.argmin(objective) != np.argmin(g.detach().numpy()), "pick a seed where the two rules differ"

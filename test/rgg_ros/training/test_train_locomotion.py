@@ -74,3 +74,22 @@ def test_a_run_refuses_to_resume_on_a_regenerated_dataset(tiny_hopper_data, tmp_
     cfg, _ = model_config_from_args(args(horizon=8, dim=8, dim_mults="1,2", n_timesteps=8))
     with pytest.raises(ValueError, match="the dataset changed"):
         train_diffuser(data, cfg, train, tmp_path / "run", None, resume=True, progress=False)
+
+
+def test_init_from_continues_a_bundle_with_its_normalizer_and_step_count(tiny_hopper_data, tmp_path):
+    data = tiny_hopper_data / "data" / "hopper-medium.npz"
+    cfg, _ = model_config_from_args(args(horizon=8, dim=8, dim_mults="1,2", n_timesteps=8))
+    _, first = train_diffuser(data, cfg, TrainConfig(steps=3, batch_size=4, checkpoint_every=3),
+                              tmp_path / "run", tmp_path / "hop", progress=False)
+    cfg2, _ = model_config_from_args(args(init_from=str(first)))      # the flags default to the bundle's
+    assert (cfg2.horizon, cfg2.unet.dim, cfg2.unet.dim_mults, cfg2.diffusion.n_timesteps) == (8, 8, (1, 2), 8)
+    result, longer = train_diffuser(data, cfg2, TrainConfig(steps=5, batch_size=4, checkpoint_every=5),
+                                    tmp_path / "run2", tmp_path / "hop2", progress=False, init_from=first)
+    assert result.finished and result.step == 5
+    saved = json.loads((longer / "config.json").read_text())
+    assert saved["model"]["normalizer"] == json.loads((first / "config.json").read_text())["model"]["normalizer"]
+    assert saved["training"]["steps"] == 5 and saved["training"]["init_from"]["steps"] == 3
+    with pytest.raises(ValueError, match="dim"):
+        other, _ = model_config_from_args(args(horizon=8, dim=16, dim_mults="1,2", n_timesteps=8))
+        train_diffuser(data, other, TrainConfig(steps=5, batch_size=4), tmp_path / "run3", None,
+                       progress=False, init_from=first)

@@ -120,3 +120,53 @@ def test_bad_train_config_values_are_refused_by_flag():
                          ({"ema_decay": 1.5}, "ema_decay")):
         with pytest.raises(ValueError, match=flag):
             TrainConfig(**kwargs)
+
+
+def test_a_checkpoint_split_into_capped_parts_resumes_exactly(make_tiny_config, tmp_path, monkeypatch):
+    import rgg_ros.training.trainer as trainer_module
+
+    whole = _trainer(make_tiny_config, tmp_path / "whole")
+    whole.train(progress=False)
+    # a cap far below the checkpoint's size: every tensor group lands in a part file of its own
+    cap = max(p.numel() * p.element_size() for p in whole.model.parameters()) * 2
+    monkeypatch.setattr(trainer_module, "MAX_CHECKPOINT_FILE_BYTES", cap)
+    first = _trainer(make_tiny_config, tmp_path / "split")
+    first.train(stop_at=13, progress=False)
+    run = tmp_path / "split"
+    parts = sorted(run.glob("checkpoint.step*.part*.safetensors"))
+    assert len(parts) >= 2 and all(p.stat().st_size <= cap + 4096 for p in parts)
+    assert all("step000000013" in p.name for p in parts)      # the step-7 parts were removed
+    second = _trainer(make_tiny_config, run)
+    second.train(resume=True, progress=False)
+    for a, b in zip(whole.ema.state_dict().values(), second.ema.state_dict().values()):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_a_missing_checkpoint_part_is_refused_by_name(make_tiny_config, tmp_path, monkeypatch):
+    import pytest
+
+    import rgg_ros.training.trainer as trainer_module
+    from rgg_ros.training.checkpoint import CheckpointError
+
+    monkeypatch.setattr(trainer_module, "MAX_CHECKPOINT_FILE_BYTES", 20_000)
+    t = _trainer(make_tiny_config, tmp_path, steps=7)
+    t.train(progress=False)
+    part = sorted(tmp_path.glob("checkpoint.step*.part*.safetensors"))[0]
+    part.unlink()
+    with pytest.raises(CheckpointError, match=part.name):
+        _trainer(make_tiny_config, tmp_path, steps=14).train(resume=True, progress=False)
+
+
+def test_start_from_seeds_a_run_at_the_given_step_with_those_weights(make_tiny_config, tmp_path):
+    donor = _trainer(make_tiny_config, tmp_path / "donor", steps=12)
+    donor.train(progress=False)
+    weights = {k: v.clone() for k, v in donor.ema.state_dict().items()}
+    t = _trainer(make_tiny_config, tmp_path / "warm", steps=20)
+    t.start_from(weights, step=12, seconds=5.0, losses=[0.5])
+    again = _trainer(make_tiny_config, tmp_path / "warm", steps=20)
+    again.load()
+    assert again.step == 12 and again.losses == [0.5]
+    for k, v in again.model.state_dict().items():
+        torch.testing.assert_close(v, weights[k], rtol=0, atol=0)
+    result = again.train(resume=True, progress=False)
+    assert result.finished and again.step == 20
