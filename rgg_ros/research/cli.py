@@ -18,6 +18,7 @@ STUDIES = {
     "gap-readings": "rgg_ros.research.gap_readings_cmd",
     "train-gap-predictor": "rgg_ros.research.gap_predictor_cmd",
     "train-discriminator": "rgg_ros.research.discriminator_cmd",
+    "guide-gradient": "rgg_ros.research.guide_gradient_cmd",
 }
 
 

@@ -191,6 +191,8 @@ def test_a_kill_while_swapping_in_a_new_bundle_leaves_a_whole_bundle(tiny_bundle
     torch.manual_seed(7)
     from rgg_ros.diffuser_model import build_diffusion
     new_weights = build_diffusion(make_tiny_config()).state_dict()
+    after = bundle_hash(save_bundle(tmp_path / "new", "diffuser", make_tiny_config().to_dict(), new_weights))
+    assert after != before
     if not exchange_available:
         monkeypatch.setattr(atomic_folder, "exchange", lambda a, c: False)
     real_replace, calls = os.replace, []
@@ -207,7 +209,7 @@ def test_a_kill_while_swapping_in_a_new_bundle_leaves_a_whole_bundle(tiny_bundle
     except Killed:
         pass
     monkeypatch.setattr(os, "replace", real_replace)
-    assert bundle_hash(b) in (before, bundle_hash(b))  # loads: whole
+    assert bundle_hash(b) in (before, after)  # whole: the old bundle or the new one, nothing between
     Planner.from_bundle(b)
     if exchange_available:
         assert bundle_hash(b) != before  # swapped in one step, no rename onto the name needed

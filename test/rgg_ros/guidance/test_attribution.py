@@ -58,7 +58,7 @@ def test_deeplift_sums_to_the_output_difference_on_a_hand_built_model(x):
         out = model(x, T0)
         (mult,) = torch.autograd.grad(out.sum(), x)
     torch.testing.assert_close((x * mult).sum((1, 2)), (model(x, T0) - model(torch.zeros_like(x), T0)))
-    assert torch.all(m.sum(1) >= (x * mult).sum((1, 2)).abs() - 1e-6)  # |.| of parts >= |sum|
+    torch.testing.assert_close(m, (x * mult).abs().sum(-1))   # the map: |contributions| summed over channels
 
 
 def test_saliency_of_a_linear_model_is_its_weights(x):
