@@ -24,6 +24,8 @@ def add_arguments(p) -> None:
     p.add_argument("--sampler", choices=("ddpm", "ddim"),
                    help="sampler of the labelled plans (default: the domain's planner's, Maze2D ddim)")
     p.add_argument("--n-steps", type=int, help="ddim steps of the labelled plans (default: the domain's, Maze2D 8)")
+    p.add_argument("--gap-reading", help="the domain's named gap reading (locomotion: official, the default, or "
+                                         "fast); the --gap-* flags below adjust it")
     p.add_argument("--restore-steps", type=int, help="steps of the restoration (default: GapConfig's)")
     p.add_argument("--gap-samples", type=int, help="Monte Carlo samples per gap (default: GapConfig's)")
     p.add_argument("--gap-dims", choices=("all", "positions"), help="dims of the gap (default: GapConfig's)")
@@ -94,7 +96,7 @@ def label_context(args) -> tuple:
         planner = Planner.from_bundle(args.bundle, sampler)
     data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
     arrays, meta = planner.domain.read_dataset(data)
-    gap_cfg = planner.domain.gap_config()
+    gap_cfg = planner.domain.gap_config(args.gap_reading)
     if args.gap_reduction:
         gap_cfg = replace(gap_cfg, reduction=args.gap_reduction)
     if args.restore_steps:

@@ -114,11 +114,26 @@ class Domain(ABC):
         ``<bundle>-value``), or None. Its ``bind_goals`` takes the goals of the plans to draw."""
         return None
 
-    def gap_config(self):
-        """How this domain's restoration gap is read (``rgg_ros.guidance.restoration_gap.GapConfig``)."""
+    gap_readings: tuple[str, ...] = ("default",)   # the named ways this domain reads the gap
+
+    def gap_config(self, reading: str | None = None):
+        """How this domain's restoration gap is read (``rgg_ros.guidance.restoration_gap.GapConfig``);
+        ``reading``: one of ``gap_readings`` (None: the first, the default)."""
         from rgg_ros.guidance.restoration_gap import GapConfig
 
+        self._check_reading(reading)
         return GapConfig()
+
+    def ranking_gap_config(self):
+        """The gap gap-rank measures for every candidate at planning time (default: ``gap_config()``)."""
+        return self.gap_config()
+
+    def _check_reading(self, reading: str | None) -> str:
+        reading = reading or self.gap_readings[0]
+        if reading not in self.gap_readings:
+            raise ValueError(f"unknown gap reading {reading!r} for {self.family}; expected one of "
+                             f"{', '.join(self.gap_readings)}")
+        return reading
 
     # ------------------------------------------------------------------ data
     def labelling_tasks(self, arrays: dict, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:

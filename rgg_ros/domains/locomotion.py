@@ -91,10 +91,18 @@ LATENCY_BOUND = ("hopper-medium",)
 LATENCY_TARGETS = ("diffuser", "rgg+")
 # A Gaussian-normalized state this many dataset deviations out is no state the model has seen
 MAX_NORMALIZED_INPUT = 20.0
-# The restoration gap of a locomotion plan (RGG's locomotion code): t_hat 0.9, every dimension,
-# actions included, over the whole plan. The paper restores 64 times per plan; 16 is the CPU
-# deviation (docs/locomotion-planning.md gives its cost and the spread it leaves).
-GAP_RESTORATIONS = 16
+# The restoration gap of a locomotion plan, read as the official code labels it
+# (compute_restoration_gaps): perturb to t_hat 0.9, restore by the value-guided pipeline (DDPM,
+# every step, J's guidance acting on the restored plan), and take the minimum over 64 restorations
+# of the squared normalized distance over the observations of the whole plan.
+OFFICIAL_GAP = {"n_samples": 64, "sampler": "ddpm", "n_steps": None, "reduction": "min_sq", "dims": "all",
+                "distance": "whole", "include_actions": False, "restore_guide": "planner"}
+# A named deviation, the reading before (and the one gap-rank measures at planning time, where 64
+# guided DDPM restorations per candidate cost seconds): 16 unguided DDIM-8 restorations, the mean
+# L2 over every dimension, actions included (docs/locomotion-planning.md gives both readings' AUROC)
+FAST_GAP = {"n_samples": 16, "sampler": "ddim", "n_steps": 8, "reduction": "mean_l2", "dims": "all",
+            "distance": "whole", "include_actions": True, "restore_guide": "none"}
+GAP_READINGS = {"official": OFFICIAL_GAP, "fast": FAST_GAP}
 
 
 def robot_of(env: str) -> str:
@@ -178,10 +186,15 @@ class LocomotionDomain(Domain):
                                                      n_guide_steps=guide_steps),
                              selection=SelectionConfig(n_samples=CPU_CANDIDATES))
 
-    def gap_config(self):
+    gap_readings = tuple(GAP_READINGS)
+
+    def gap_config(self, reading: str | None = None):
         from rgg_ros.guidance.restoration_gap import GapConfig
 
-        return GapConfig(n_samples=GAP_RESTORATIONS, dims="all", distance="whole", include_actions=True)
+        return GapConfig(**GAP_READINGS[self._check_reading(reading)])
+
+    def ranking_gap_config(self):
+        return self.gap_config("fast")
 
     def training_defaults(self) -> dict:
         """The model ``rgg train diffuser`` builds for this env unless told otherwise."""

@@ -142,9 +142,10 @@ class StackingDomain(Domain):
         return PlannerConfig(method=method or "diffuser", sampler=SamplerConfig("ddim", DDIM_STEPS),
                              guidance=guidance, selection=selection)
 
-    def gap_config(self):
+    def gap_config(self, reading: str | None = None):
         from rgg_ros.guidance.restoration_gap import GapConfig
 
+        self._check_reading(reading)
         return GapConfig(n_samples=GAP_RESTORATIONS, dims="all", distance="whole")
 
     def fit_normalizer(self, windows, arrays: dict):

@@ -101,7 +101,8 @@ def label_chunk(planner, arrays: dict, index: int, cfg: LabelConfig, gap_cfg: Ga
         sl = slice(b, b + cfg.batch_size)
         cond = planner.conditions(starts[sl], None if goals is None else goals[sl])
         x, _ = planner.sample_normalized(cond, len(starts[sl]), gen, guide=planner.guide)
-        restored = restore_samples(planner.diffusion, x, cond, gap_cfg, gen)
+        restored = restore_samples(planner.diffusion, x, cond, gap_cfg, gen,
+                                   guide=planner.guide if gap_cfg.restore_guide == "planner" else None)
         distances = plan_distances(x, restored, gap_cfg, planner.diffusion.action_dim)
         parts["gap_distances"].append(distances.numpy())
         parts["gaps"].append(reduce_samples(distances, gap_cfg.reduction).numpy())

@@ -37,6 +37,10 @@ DISTANCES = ("whole", "worst_transition", "worst_step")
 UNITS = ("normalized", "world")
 SAMPLERS = ("ddpm", "ddim")
 SCORE_AT = ("clean", "perturbed")
+# What steers the restoration: "none", the plain reverse diffusion of eq. restore; "planner", the
+# guide the plans were drawn with (the official locomotion labels restore with the value-guided
+# pipeline, so J's gradient also acts on the restored plan)
+RESTORE_GUIDES = ("none", "planner")
 POSITION_DIMS = 2  # Maze2D observations are (x, y, vx, vy): positions come first
 
 
@@ -57,11 +61,12 @@ class GapConfig:
                                         # tau_{h+1} - tau_h (a jump the restoration smooths away)
     units: str = "normalized"     # "normalized" (the model's [-1, 1]) or "world" (needs normalizer)
     include_actions: bool = False  # planned actions enter the distance too (locomotion plans them)
+    restore_guide: str = "none"   # see RESTORE_GUIDES
     chunk_size: int = 512         # plans x samples restored per denoise call (bounds memory)
 
     def __post_init__(self):
         for name, allowed in (("reduction", REDUCTIONS), ("dims", DIMS), ("distance", DISTANCES),
-                              ("units", UNITS), ("sampler", SAMPLERS)):
+                              ("units", UNITS), ("sampler", SAMPLERS), ("restore_guide", RESTORE_GUIDES)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"GapConfig.{name}={getattr(self, name)!r}; expected one of {allowed}")
         if not 0.0 < self.t_hat <= 1.0:
@@ -109,14 +114,18 @@ def restore_timesteps(diffusion, step: int, cfg: GapConfig) -> list[int]:
 
 
 def restore(diffusion, x_t: torch.Tensor, cond: Conditions, step: int, cfg: GapConfig,
-            generator: torch.Generator | None = None) -> torch.Tensor:
+            generator: torch.Generator | None = None, guide=None) -> torch.Tensor:
     """eq:restore, reverse diffusion from t_hat to 0 with the same inpainting conditions.
 
     ddpm is the paper's reverse SDE discretized by DDPM ancestral steps; ddim (eta = 0) follows
-    the deterministic DDIM path in ``cfg.n_steps`` steps (the fast option).
+    the deterministic DDIM path in ``cfg.n_steps`` steps (the fast option). ``guide``: the planner's
+    guide, for ``cfg.restore_guide = "planner"`` (required there, refused otherwise).
     """
+    if (cfg.restore_guide == "planner") != (guide is not None):
+        raise ValueError("GapConfig.restore_guide='planner' restores with the planner's guide: pass it"
+                         if guide is None else "a guide was given but GapConfig.restore_guide is 'none'")
     return diffusion.denoise(x_t, cond, restore_timesteps(diffusion, step, cfg),
-                             sampler=cfg.sampler, generator=generator)
+                             sampler=cfg.sampler, generator=generator, guide=guide)
 
 
 def restoration_gap(diffusion, x0: torch.Tensor, cond: Conditions, cfg: GapConfig = GapConfig(),
@@ -169,7 +178,7 @@ def _slice_conditions(cond: Conditions, rows: slice, n_rows: int) -> Conditions:
 
 @torch.no_grad()
 def restore_samples(diffusion, x0: torch.Tensor, cond: Conditions, cfg: GapConfig = GapConfig(),
-                    generator: torch.Generator | None = None, progress: bool = False) -> torch.Tensor:
+                    generator: torch.Generator | None = None, progress: bool = False, guide=None) -> torch.Tensor:
     """restore(perturb(x0)) for n_samples eps per plan: (B, n_samples, K, C).
 
     All perturbation noise is drawn first, in one call, so with the deterministic ddim restore the
@@ -187,7 +196,7 @@ def restore_samples(diffusion, x0: torch.Tensor, cond: Conditions, cfg: GapConfi
     for s in tqdm(starts, desc="restoration gap", unit="chunk", disable=not progress):
         sl = slice(s, min(s + cfg.chunk_size, len(rows)))
         x_t = perturb(diffusion, rows[sl], step, noise[sl])
-        out[sl] = restore(diffusion, x_t, _slice_conditions(cond_rows, sl, len(rows)), step, cfg, generator)
+        out[sl] = restore(diffusion, x_t, _slice_conditions(cond_rows, sl, len(rows)), step, cfg, generator, guide)
     return out.reshape(n_plans, n_samples, *x0.shape[1:])
 
 

@@ -19,7 +19,7 @@ class RankingSelection(Selection):
 
 
 def build(name: str, ctx: MethodContext) -> Selection:
-    gap_cfg = ctx.domain.gap_config()
+    gap_cfg = ctx.domain.ranking_gap_config()
     if name == GAP_RANKING:
         knots = ctx.domain.condition_knots(ctx.model_config.knots).values()
         return RankingSelection(GapRanker(ctx.diffusion, gap_cfg, normalizer=ctx.normalizer, condition_knots=knots),

@@ -18,18 +18,46 @@ def value_guided(bundle):
                                               selection=SelectionConfig(n_samples=1)), gap_bundle=None)
 
 
-def test_the_locomotion_gap_is_read_over_every_dimension_actions_included(tiny_hopper_bundle, in_hopper_data_dir):
+def test_the_locomotion_gap_is_read_as_the_official_labels_and_fast_is_the_named_option(tiny_hopper_bundle,
+                                                                                        in_hopper_data_dir):
     planner = value_guided(tiny_hopper_bundle)
-    cfg = planner.domain.gap_config()
-    assert (cfg.dims, cfg.distance, cfg.include_actions, cfg.t_hat) == ("all", "whole", True, 0.9)
+    official = planner.domain.gap_config()
+    assert (official.dims, official.distance, official.include_actions, official.t_hat) == ("all", "whole", False, 0.9)
+    assert (official.n_samples, official.sampler, official.reduction, official.restore_guide) == (64, "ddpm", "min_sq",
+                                                                                                  "planner")
+    fast = planner.domain.gap_config("fast")
+    assert (fast.include_actions, fast.n_samples, fast.reduction, fast.restore_guide) == (True, 16, "mean_l2", "none")
+    assert planner.domain.ranking_gap_config() == fast
+    import pytest
+    with pytest.raises(ValueError, match="unknown gap reading 'paper'"):
+        planner.domain.gap_config("paper")
     x0 = torch.zeros(2, 8, 14)
     moved = x0.clone().unsqueeze(1)
     moved[..., 0] = 1.0                      # only an action channel differs
+    moved[..., 0, 5] = 2.0                   # and one observation at knot 0
     from rgg_ros.guidance.restoration_gap import plan_distances
 
-    assert torch.allclose(plan_distances(x0, moved, cfg, action_dim=3), torch.full((2, 1), 8 ** 0.5))
-    assert torch.allclose(plan_distances(x0, moved, GapConfig(dims="all", distance="whole"), action_dim=3),
-                          torch.zeros(2, 1))
+    assert torch.allclose(plan_distances(x0, moved, fast, action_dim=3), torch.full((2, 1), (8 + 4) ** 0.5))
+    # the official reading: observations only, min over samples of the squared distance
+    assert torch.allclose(reduce_samples(plan_distances(x0, moved, official, action_dim=3), official.reduction),
+                          torch.full((2,), 4.0))
+
+
+def test_the_official_restoration_is_steered_by_the_planners_guide(tiny_hopper_bundle, in_hopper_data_dir):
+    import pytest
+
+    from rgg_ros.guidance.restoration_gap import restore_samples
+
+    planner = value_guided(tiny_hopper_bundle)
+    cfg = GapConfig(n_samples=2, sampler="ddpm", n_steps=None, dims="all", distance="whole", restore_guide="planner")
+    x0 = torch.randn(2, 8, 14, generator=torch.Generator().manual_seed(0))
+    cond = {0: x0[:, 0, 3:].clone()}
+    guided = restore_samples(planner.diffusion, x0, cond, cfg, torch.Generator().manual_seed(1), guide=planner.guide)
+    plain = restore_samples(planner.diffusion, x0, cond, GapConfig(n_samples=2, sampler="ddpm", n_steps=None),
+                            torch.Generator().manual_seed(1))
+    assert not torch.allclose(guided, plain)
+    with pytest.raises(ValueError, match="restores with the planner's guide"):
+        restore_samples(planner.diffusion, x0, cond, cfg, torch.Generator().manual_seed(1))
 
 
 def test_locomotion_labels_are_value_guided_plans_from_dataset_states(tiny_hopper_bundle, in_hopper_data_dir, tmp_path):
