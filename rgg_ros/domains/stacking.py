@@ -41,6 +41,11 @@ DDIM_STEPS = 8
 MIN_NORMALIZER_RANGE = 0.2
 # RGG's stacking rows (paper): alpha, beta, lambda; Grad-CAM attribution on the mid block
 RGG_SETTINGS = {"kuka-stacking": (0.02, 1.0, 0.3), "kuka-stacking-conditional": (0.5, 0.01, 0.003)}
+# The paper's alpha is tuned for DDPM over its T = 1000 steps; our DDIM-8 over T = 64 pushes the
+# plan 8.9 times less for the same alpha, so alpha is rescaled to the same total push
+# (rgg_ros.diffusion.guide_push). "paper" keeps the paper's alpha as it is (a named option)
+REFERENCE_TIMESTEPS = 1000
+ALPHA_SCALINGS = ("push_matched", "paper")
 RGG_METHODS = ("rgg", "rgg+")
 CANDIDATES = 8                # plans drawn per call where a criterion chooses among them
 GAP_RESTORATIONS = 5          # the paper's Monte-Carlo restorations for stacking
@@ -132,10 +137,17 @@ class StackingDomain(Domain):
         return {"horizon": PLAN_STEPS, "stride": STRIDE, "dim": UNET_DIM, "dim_mults": UNET_MULTS,
                 "n_timesteps": DIFFUSION_STEPS, "batch_size": 32}
 
-    def planner_defaults(self, method: str | None = None):
+    def planner_defaults(self, method: str | None = None, alpha_scaling: str = "push_matched"):
+        """The stacking planner; ``alpha_scaling``: "push_matched" (the paper's alpha rescaled to
+        the same total push under our sampler) or "paper" (its alpha as it is)."""
+        from rgg_ros.diffusion.guide_push import push_matched_alpha
         from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
 
         alpha, beta, lambda_ = RGG_SETTINGS[self.env]
+        if alpha_scaling not in ALPHA_SCALINGS:
+            raise ValueError(f"alpha_scaling {alpha_scaling!r}; expected one of {', '.join(ALPHA_SCALINGS)}")
+        if alpha_scaling == "push_matched":
+            alpha = push_matched_alpha(alpha, REFERENCE_TIMESTEPS, DIFFUSION_STEPS, DDIM_STEPS)
         guidance = GuidanceConfig(alpha=alpha, beta=beta, lambda_=lambda_, attribution="gradcam")
         # conditional: J guides every method and picks among candidates (unconditional: the methods' own counts)
         selection = SelectionConfig(n_samples=CANDIDATES if self.conditional else 0)
