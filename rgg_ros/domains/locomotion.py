@@ -55,18 +55,20 @@ MODEL = {"hopper": {"horizon": 32, "dim_mults": (1, 2, 4, 8)},
 DIFFUSION_STEPS = 20        # T
 REFERENCE_BATCH = 32        # Diffuser's locomotion training batch
 # RGG's official settings per dataset: guide scale, t_stopgrad, beta, RGG+'s attribution and lambda.
-# RGG+ takes the first-order TV gradient of the official code, except with saliency: there the
-# first-order gradient of the TV of a saliency map is zero (the map's own gradient is not followed),
-# so RGG+ would equal RGG; saliency rows take the exact TV gradient instead.
+# The official code's "deeplift" is captum's DeepLift, which has no rule for Mish: gradient x input
+# ("deeplift_captum"; the rescale rule is "deeplift"). RGG+ takes the official code's first-order
+# TV gradient; with saliency that gradient is zero (captum's saliency map carries no graph), so
+# there RGG+ guides as RGG and differs by its pick (G + lambda TV) alone, as the official code does;
+# tv_mode "exact" (or its finite differences) follows the saliency TV's gradient (a named option).
 RGG_SETTINGS = {
     "hopper-medium": (0.1, 2, 1.0, "saliency", 0.1),
-    "hopper-medium-replay": (0.1, 2, 10.0, "deeplift", 1.0),
-    "hopper-medium-expert": (0.1, 4, 1.0, "deeplift", 0.001),
-    "walker2d-medium": (0.01, 2, 10.0, "deeplift", 1.0),
+    "hopper-medium-replay": (0.1, 2, 10.0, "deeplift_captum", 1.0),
+    "hopper-medium-expert": (0.1, 4, 1.0, "deeplift_captum", 0.001),
+    "walker2d-medium": (0.01, 2, 10.0, "deeplift_captum", 1.0),
     "walker2d-medium-replay": (0.1, 2, 0.1, "saliency", 0.001),
-    "walker2d-medium-expert": (0.01, 2, 1.0, "deeplift", 1.0),
-    "halfcheetah-medium": (0.1, 2, 1.0, "deeplift", 1.0),
-    "halfcheetah-medium-replay": (0.01, 2, 10.0, "deeplift", 0.01),
+    "walker2d-medium-expert": (0.01, 2, 1.0, "deeplift_captum", 1.0),
+    "halfcheetah-medium": (0.1, 2, 1.0, "deeplift_captum", 1.0),
+    "halfcheetah-medium-replay": (0.01, 2, 10.0, "deeplift_captum", 0.01),
     "halfcheetah-medium-expert": (0.01, 4, 10.0, "saliency", 1.0),
 }
 RGG_METHODS = ("rgg", "rgg+")
@@ -83,8 +85,7 @@ REFERENCE_GUIDE_STEPS = 2
 # A latency deviation, measured (docs/locomotion-planning.md, "Latency per control step"): at the
 # reference guidance these datasets miss the control-step targets (Diffuser <= 100 ms, RGG+ <= 250 ms
 # on 2 cores), so the two methods with a target guide once per denoising step at twice the scale (the
-# same first-order push at half the guide gradients; Diffuser's score over 30 episodes unchanged),
-# RGG+ with its saliency TV gradient by a one-sided finite difference (no second backward pass).
+# same first-order push at half the guide gradients; Diffuser's score over 30 episodes unchanged).
 # RGG, with no target, keeps two guide steps: one costs it 10 points there.
 LATENCY_BOUND = ("hopper-medium",)
 # the methods whose control step has a latency target
@@ -171,18 +172,14 @@ class LocomotionDomain(Domain):
         if method not in RGG_METHODS:
             scale, t_stopgrad = GUIDE_BY_DATASET.get(self.env, GUIDE[self.robot])
         scale = MEASURED_GUIDE_SCALE.get(self.env, scale)
-        # first-order TV of a saliency map has no gradient (RGG+ would be RGG): saliency takes it exactly
-        tv_mode = "exact" if attribution == "saliency" else "first_order"
         guide_steps = REFERENCE_GUIDE_STEPS
         if latency_bound is None:
             latency_bound = self.env in LATENCY_BOUND
         if latency_bound and (method or "diffuser") in LATENCY_TARGETS:
             scale, guide_steps = scale * REFERENCE_GUIDE_STEPS, 1
-        if latency_bound and tv_mode == "exact":
-            tv_mode = "forward_difference"
         return PlannerConfig(method=method or "diffuser", sampler=SamplerConfig("ddim", CPU_DDIM_STEPS),
                              guidance=GuidanceConfig(alpha=scale, t_stopgrad=t_stopgrad, beta=beta, lambda_=lambda_,
-                                                     attribution=attribution, tv_mode=tv_mode,
+                                                     attribution=attribution, tv_mode="first_order",
                                                      n_guide_steps=guide_steps),
                              selection=SelectionConfig(n_samples=CPU_CANDIDATES))
 

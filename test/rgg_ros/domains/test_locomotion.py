@@ -60,8 +60,8 @@ def test_a_latency_bound_dataset_guides_the_methods_with_a_target_once_at_twice_
         reference = domain_for("hopper-medium").planner_defaults(method, latency_bound=False)
         assert (shipped.guidance.n_guide_steps, shipped.guidance.alpha) == (1, 2 * reference.guidance.alpha)
         assert shipped.sampler == reference.sampler and shipped.selection == reference.selection
-    # RGG+'s saliency TV gradient without a second backward pass
-    assert domain_for("hopper-medium").planner_defaults("rgg+").guidance.tv_mode == "forward_difference"
+    # RGG+ keeps the official first-order TV gradient (no second backward pass to save)
+    assert domain_for("hopper-medium").planner_defaults("rgg+").guidance.tv_mode == "first_order"
     # RGG has no target and keeps the reference's two guide steps
     rgg = domain_for("hopper-medium").planner_defaults("rgg").guidance
     assert (rgg.n_guide_steps, rgg.alpha) == (2, 0.1)
@@ -75,9 +75,10 @@ def test_rgg_takes_its_own_row_of_settings_per_dataset():
     assert rgg.method == "rgg+"
     g = rgg.guidance
     assert (g.alpha, g.t_stopgrad, g.beta, g.attribution, g.lambda_) == (0.1, 2, 1.0, "saliency", 0.1)
-    assert g.tv_mode == "exact"       # first-order TV of a saliency map has no gradient: RGG+ would be RGG
+    assert g.tv_mode == "first_order"   # the official code's: with saliency, RGG+ guides as RGG and picks by G + lambda TV
     w = domain_for("walker2d-medium").planner_defaults("rgg").guidance
-    assert (w.alpha, w.beta, w.attribution, w.tv_mode) == (0.01, 10.0, "deeplift", "first_order")
+    # the official code's DeepLift: captum's, gradient x input on a Mish network
+    assert (w.alpha, w.beta, w.attribution, w.tv_mode) == (0.01, 10.0, "deeplift_captum", "first_order")
     # Diffuser on the same dataset keeps Diffuser's value-guide scale
     assert domain_for("walker2d-medium").planner_defaults("diffuser").guidance.alpha == 0.1
     # the measured deviation: walker2d-medium-replay and -medium-expert guide every method at 0.01

@@ -90,8 +90,8 @@ def test_a_given_method_takes_its_own_domain_defaults_and_other_given_values_sta
     config = planner_config(values, bundle_planner_defaults(tiny_hopper_bundle, "rgg+"), given={"method", "n_samples"})
     g = config.guidance
     assert config.method == "rgg+" and config.selection.n_samples == 4
-    # RGG's hopper-medium row, its TV gradient by a one-sided difference (the latency-bound datasets')
-    assert (g.attribution, g.tv_mode, g.beta, g.lambda_) == ("saliency", "forward_difference", 1.0, 0.1)
+    # RGG's hopper-medium row, with the official code's first-order TV gradient
+    assert (g.attribution, g.tv_mode, g.beta, g.lambda_) == ("saliency", "first_order", 1.0, 0.1)
     plain = planner_config(values, bundle_planner_defaults(tiny_hopper_bundle), given=set())
     assert plain.method == "diffuser" and plain.selection.n_samples == 8
     exact = planner_config(values | {"tv_mode": "exact"}, bundle_planner_defaults(tiny_hopper_bundle, "rgg+"),
