@@ -3,8 +3,11 @@
 python scripts/locomotion_table.py [--results results/locomotion] [--data data]
 
 For each dataset and method, the result is the `rgg eval` JSON in --results whose planner
-configuration is that method's default for the dataset, the shipped model's where there is one (``planner_defaults``: what the node and
-`rgg eval` use unless told otherwise), so studies of other settings beside it are not picked up.
+configuration is that method's default for the dataset (``planner_defaults``: what the node and
+`rgg eval` use unless told otherwise; ``--previous-defaults``: those before the official code's
+were made the defaults), on the episode seeds asked for (``--seed``: 0 is the protocol's 0-14, 100
+the held-out 100-114), so studies of other settings beside it are not picked up. Where several
+runs qualify, ``preference`` decides, by an explicit order, never by file-name order.
 The behaviour column is the dataset's mean episode score (its sidecar under --data, where the
 dataset was generated here) and, for medium, the medium policy's deterministic score (committed).
 """
@@ -30,26 +33,52 @@ PAPER = {
 
 
 # guidance settings a method does not read (its result may record any value for them)
-UNUSED = {"diffuser": ("beta", "lambda_", "attribution", "tv_mode", "tv_knots", "grad_at"),
-          "rgg": ("lambda_", "attribution", "tv_mode", "tv_knots"), "rgg+": ()}
+# (the pick: Diffuser keeps the highest J, and with lambda 0 RGG's two picks are one)
+UNUSED = {"diffuser": ("beta", "lambda_", "attribution", "tv_mode", "tv_knots", "grad_at", "pick"),
+          "rgg": ("lambda_", "attribution", "tv_mode", "tv_knots", "pick"), "rgg+": ()}
 
 
-def default_result(results: Path, env: str, method: str) -> dict | None:
-    """The result of ``method`` on ``env`` drawn with the method's default configuration."""
-    want = domain_for(env).planner_defaults(method).to_dict()
+def previous_defaults(env: str, method: str) -> dict:
+    """The default configuration before the official code's was made the default: RGG+ picked
+    without lambda TV, "deeplift" was the rescale rule, and saliency rows took the exact TV gradient
+    (by a one-sided difference on the latency-bound datasets)."""
+    from rgg_ros.domains.locomotion import LATENCY_BOUND
+
+    cfg = domain_for(env).planner_defaults(method).to_dict()
+    g = cfg["guidance"]
+    g.pop("pick", None)                 # results of then record no pick: theirs was gap_and_value
+    if g["attribution"] == "deeplift_captum":
+        g["attribution"] = "deeplift"
+    elif g["attribution"] == "saliency":
+        g["tv_mode"] = "forward_difference" if env in LATENCY_BOUND else "exact"
+    return cfg
+
+
+def preference(path: Path, r: dict, shipped: str | None) -> tuple:
+    """The explicit order among runs of the same configuration: the shipped model's first, then a
+    run on this project's reference machine (a name without a ``-host-`` suffix), then the
+    shortest file name (the plainest), then the name itself."""
+    return (r.get("bundle") != shipped if shipped else False, "-host-" in path.stem, len(path.name), path.name)
+
+
+def default_result(results: Path, env: str, method: str, seed: int = 0, previous: bool = False) -> dict | None:
+    """The result of ``method`` on ``env`` from episode seed ``seed`` drawn with the method's
+    default configuration (``previous``: the defaults before the official code's), chosen among
+    several by ``preference``."""
+    want = previous_defaults(env, method) if previous else domain_for(env).planner_defaults(method).to_dict()
     shipped = bundle_hash(env) if env in shipped_bundles() else None
-    paths = sorted(results.glob(f"{env}-*.json"))
-    if shipped is not None:   # the shipped model's results first, then those of other models
-        paths.sort(key=lambda p: json.loads(p.read_text()).get("bundle") != shipped)
-    for path in paths:
-        r = json.loads(path.read_text())
+    runs = [(p, json.loads(p.read_text())) for p in results.glob(f"{env}-*.json")]
+    runs.sort(key=lambda pr: preference(pr[0], pr[1], shipped))
+    for path, r in runs:
         if r.get("env") != env or r.get("planner") != method or "score" not in r:
             continue
-        if r.get("seed", 0) != 0:           # the protocol's seeds 0-14 only (held-out seed runs aside)
+        if r.get("seed", 0) != seed:
             continue
         if r.get("inference", "eager") != "eager":   # every dataset has an eager run: like with like
             continue
         got = {"sampler": r.get("sampler"), "guidance": dict(r.get("guidance") or {}), "selection": r.get("selection")}
+        if previous:
+            got["guidance"].pop("pick", None)
         wanted = {**want, "guidance": dict(want["guidance"])}
         for key in UNUSED[method]:          # settings the method does not read
             got["guidance"].pop(key, None), wanted["guidance"].pop(key, None)
@@ -96,6 +125,10 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--results", default="results/locomotion")
     p.add_argument("--data", default="data")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed (0: the protocol's 0-14; 100: held out)")
+    p.add_argument("--previous-defaults", action="store_true",
+                   help="the runs of the defaults before the official code's (RGG+'s pick without lambda TV, "
+                        "DeepLIFT's rescale rule, the saliency TV's exact gradient)")
     args = p.parse_args()
     results, data = Path(args.results), Path(args.data)
     print("| dataset | behaviour | paper Diffuser / RGG / RGG+ | Diffuser | RGG | RGG+ |")
@@ -104,10 +137,12 @@ def main() -> None:
         for kind in KINDS:
             env = f"{robot}-{kind}"
             shipped = bundle_hash(env) if env in shipped_bundles() else None
-            ours = [cell(default_result(results, env, m), shipped) for m in METHODS]
+            ours = [cell(default_result(results, env, m, args.seed, args.previous_defaults), shipped) for m in METHODS]
             paper = " / ".join(f"{v:.1f}" for v in PAPER[env])
             print(f"| {env} | {behaviour_score(env, data)} | {paper} | " + " | ".join(ours) + " |")
-    print("\n(15 episodes, seeds 0-14, mean +- SE, the networks run eagerly; falls: episodes ended early; error: "
+    print(f"\n(15 episodes, seeds {args.seed}-{args.seed + 14}, mean +- SE, "
+          f"{'the previous defaults' if args.previous_defaults else 'the default configuration'}, "
+          "the networks run eagerly; falls: episodes ended early; error: "
           "mean dynamic error of the plans; '-': not trained or not evaluated here; 'another model': not the "
           "shipped bundle of the dataset)")
 
