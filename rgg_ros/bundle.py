@@ -25,7 +25,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from rgg_ros.atomic_folder import replace_folder
-from rgg_ros.bundle_schema import FieldError, check_bundle_config
+from rgg_ros.bundle_schema import DIFFUSER_KIND, FieldError, check_bundle_config
 
 FORMAT = "rgg_ros.bundle/2"
 UNSIGNED_FORMATS = ("rgg_ros.bundle/1",)  # written before configs were hashed
@@ -148,6 +148,22 @@ def read_config(path: Path) -> dict:
         raise BundleError(f"{cfg_path}: content hash {actual[:12]} differs from the recorded {HASH_FIELD} "
                           f"{config[HASH_FIELD][:12]}: the config was edited or corrupted")
     return config
+
+
+def read_diffuser_config(name_or_path, allowed_roots=None) -> tuple[Path, dict]:
+    """(folder, validated config) of a Diffuser bundle; BundleError naming the bundle's kind where it
+    is another network (a gap predictor, value function, ...) that belongs beside a Diffuser."""
+    path = resolve_bundle(name_or_path, allowed_roots)
+    config = read_config(path)
+    if config["kind"] != DIFFUSER_KIND:
+        raise BundleError(f"{path}: a {config['kind'].replace('_', '-')} bundle, not a Diffuser; give the "
+                          f"Diffuser bundle it belongs to (for example {path.name.rsplit('-', 1)[0]!r})")
+    return path, config
+
+
+def diffuser_env(name_or_path, allowed_roots=None) -> str:
+    """The task a Diffuser bundle was trained for (``read_diffuser_config``'s refusals)."""
+    return read_diffuser_config(name_or_path, allowed_roots)[1]["model"]["env"]
 
 
 def weights_path(path: Path, config: dict) -> Path:

@@ -22,6 +22,12 @@ WEIGHT_DTYPES = ("float32", "float16", "bfloat16", "float64")
 NORMALIZER_KINDS = ("limits", "gaussian")
 GAP_MID_BLOCKS = 2  # the gap predictor's two trainable mid blocks, one divisor each
 _SHA256 = re.compile(r"[0-9a-f]{64}")
+# The largest sizes the code serves: a bundle asking for more is refused by the field that asks,
+# before anything is allocated (a forged horizon of 1e9 would otherwise grow the planner past 10 GB
+# at its first plan). Every shipped model lies far inside: at most 96 knots, width 64, 4 levels,
+# T 64, 39 state dims.
+LIMITS = {"knots": 4096, "horizon": 1 << 16, "transition_dim": 1024, "unet.dim": 512, "unet.levels": 8,
+          "unet.dim_mult": 64, "unet.channels": 4096, "unet.kernel_size": 31, "n_timesteps": 10_000}
 
 
 class FieldError(ValueError):
@@ -41,9 +47,11 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def int_at_least(v, minimum: int, field: str) -> int:
+def int_at_least(v, minimum: int, field: str, maximum: int | None = None) -> int:
     if not _is_int(v) or v < minimum:
         raise FieldError(field, f"must be an integer >= {minimum}, got {v!r}")
+    if maximum is not None and v > maximum:
+        raise FieldError(field, f"is {v}, more than the {maximum} this planner serves")
     return v
 
 
@@ -149,21 +157,30 @@ def check_diffuser_model(model: dict, field: str = "model") -> None:
         raise FieldError(f"{field}.env", f"must be a known maze ({', '.join(MAZE_SPECS)}), locomotion "
                                          f"dataset (hopper-medium, ...) or stacking task (kuka-stacking, "
                                          f"kuka-stacking-conditional), got {m['env']!r}")
-    horizon = int_at_least(m["horizon"], 1, f"{field}.horizon")
-    stride = int_at_least(m["stride"], 1, f"{field}.stride")
+    horizon = int_at_least(m["horizon"], 1, f"{field}.horizon", LIMITS["horizon"])
+    stride = int_at_least(m["stride"], 1, f"{field}.stride", horizon)
     if horizon % stride:
         raise FieldError(f"{field}.horizon", f"{horizon} is not a multiple of stride {stride}")
-    obs = int_at_least(m["observation_dim"], 1, f"{field}.observation_dim")
-    act = int_at_least(m["action_dim"], 0, f"{field}.action_dim")
+    if horizon // stride > LIMITS["knots"]:
+        raise FieldError(f"{field}.horizon", f"{horizon} / stride {stride} = {horizon // stride} planned states, "
+                                             f"more than the {LIMITS['knots']} this planner serves")
+    obs = int_at_least(m["observation_dim"], 1, f"{field}.observation_dim", LIMITS["transition_dim"])
+    act = int_at_least(m["action_dim"], 0, f"{field}.action_dim", LIMITS["transition_dim"] - obs)
 
     u = fields(m.get("unet"), f"{field}.unet", {"dim", "dim_mults", "kernel_size", "groups"})
-    dim = int_at_least(u["dim"], 1, f"{field}.unet.dim")
+    dim = int_at_least(u["dim"], 1, f"{field}.unet.dim", LIMITS["unet.dim"])
     mults = u["dim_mults"]
     if not isinstance(mults, list) or not mults:
         raise FieldError(f"{field}.unet.dim_mults", f"must be a non-empty list of integers, got {mults!r}")
+    if len(mults) > LIMITS["unet.levels"]:
+        raise FieldError(f"{field}.unet.dim_mults", f"has {len(mults)} levels, more than the "
+                                                    f"{LIMITS['unet.levels']} this planner serves")
     for i, x in enumerate(mults):
-        int_at_least(x, 1, f"{field}.unet.dim_mults[{i}]")
-    kernel = int_at_least(u["kernel_size"], 1, f"{field}.unet.kernel_size")
+        int_at_least(x, 1, f"{field}.unet.dim_mults[{i}]", LIMITS["unet.dim_mult"])
+        if dim * x > LIMITS["unet.channels"]:
+            raise FieldError(f"{field}.unet.dim_mults[{i}]", f"gives {dim * x} channels, more than the "
+                                                             f"{LIMITS['unet.channels']} this planner serves")
+    kernel = int_at_least(u["kernel_size"], 1, f"{field}.unet.kernel_size", LIMITS["unet.kernel_size"])
     if kernel % 2 != 1:
         raise FieldError(f"{field}.unet.kernel_size", f"must be odd to keep the horizon, got {kernel}")
     groups = int_at_least(u["groups"], 1, f"{field}.unet.groups")
@@ -177,7 +194,7 @@ def check_diffuser_model(model: dict, field: str = "model") -> None:
 
     d = fields(m.get("diffusion"), f"{field}.diffusion",
                 {"n_timesteps", "predict_epsilon", "clip_denoised", "action_weight", "loss_discount"})
-    int_at_least(d["n_timesteps"], 1, f"{field}.diffusion.n_timesteps")
+    int_at_least(d["n_timesteps"], 1, f"{field}.diffusion.n_timesteps", LIMITS["n_timesteps"])
     boolean(d["predict_epsilon"], f"{field}.diffusion.predict_epsilon")
     boolean(d["clip_denoised"], f"{field}.diffusion.clip_denoised")
     finite_number(d["action_weight"], f"{field}.diffusion.action_weight", minimum=0.0)
@@ -280,7 +297,7 @@ def check_bundle_config(config: dict, format_name: str, hash_field: str, signed:
         if key in config and not isinstance(config[key], dict):
             raise FieldError(key, f"must be an object, got {type(config[key]).__name__}")
     threshold = config.get("metrics", {}).get("gap_threshold")
-    if threshold is not None:
-        finite_number(threshold, "metrics.gap_threshold")
+    if threshold is not None:   # b of the test gap > b: a gap is a distance, so b <= 0 refuses every plan
+        finite_number(threshold, "metrics.gap_threshold", positive=True)
     if signed:
         sha256_hex(config[hash_field], hash_field)

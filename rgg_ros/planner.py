@@ -5,6 +5,11 @@ Nodes, the CLI, evaluation and benchmarks all plan through this class, so input 
 and timing are the same everywhere. What a task is comes from the injected domain (checks,
 conditioning, feasibility, execution); how candidates are guided and chosen from the method
 (``rgg_ros.methods``). Pure torch/numpy: no ROS, no simulator.
+
+Its networks run on ``device`` (CPU by default; ``rgg_ros.device``): starts and goals go there
+from numpy, plans come back to numpy on the CPU. The noise is drawn from a CPU generator and
+moved, so a seed draws the same noise on every device (a plan on CPU is the one it always was;
+on a GPU it differs from it by the device's float rounding only).
 """
 from __future__ import annotations
 
@@ -14,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from rgg_ros.device import resolve_device
 from rgg_ros.diffusion.normalizers import trailing_dims
 from rgg_ros.diffusion.inference_mode import resolve_inference_mode, set_inference_mode
 from rgg_ros.domains.base import GOAL, INVALID_INPUT, START, Domain, PlanningInputError
@@ -68,9 +74,12 @@ class Planner:
 
     def __init__(self, model_config, diffusion, normalizer, domain: Domain, config: PlannerConfig,
                  selection: Selection, bundle_id: str = "", gap_predictor=None, gap_bundle_id: str | None = None,
-                 value_function=None, value_bundle_id: str | None = None, inference: str = DEFAULT_INFERENCE):
+                 value_function=None, value_bundle_id: str | None = None, inference: str = DEFAULT_INFERENCE,
+                 device: str | torch.device | None = None):
         """``inference``: how the networks run, "auto", "fast" or "eager"
-        (``rgg_ros.diffusion.inference_mode``)."""
+        (``rgg_ros.diffusion.inference_mode``; eager on any device but the CPU). ``device``: where
+        they run (``rgg_ros.device.resolve_device``; default CPU); the networks are moved there."""
+        self.device = resolve_device(device)
         self.config = model_config        # the bundle's DiffuserConfig (env, knots, stride, ...)
         self.planner_config = config      # how plans are drawn and chosen
         self.diffusion = diffusion.eval().requires_grad_(False)
@@ -84,8 +93,11 @@ class Planner:
         self.gap_bundle_id = gap_bundle_id
         self.value_function = value_function
         self.value_bundle_id = value_bundle_id
-        self.inference = resolve_inference_mode(inference, domain.closed_loop)   # "fast" or "eager"
+        # "fast" or "eager"; eager off the CPU (traces and small-batch kernels are CPU measures)
+        self.inference = resolve_inference_mode(inference, domain.closed_loop, self.device)
         for network in (self.diffusion, gap_predictor, value_function):
+            if isinstance(network, torch.nn.Module):
+                network.to(self.device)   # in place: guides and selections holding it see it moved
             set_inference_mode(network, self.inference)
 
     # ------------------------------------------------------------------ convenience views
@@ -146,7 +158,8 @@ class Planner:
         for name, knot in self.domain.condition_knots(self.config.knots).items():
             if values[name] is None:
                 raise PlanningInputError(f"{self.domain.env} plans need a {name}", INVALID_INPUT)
-            cond[knot] = torch.from_numpy(self.observation_normalizer.normalize(values[name].astype(np.float32)))
+            z = self.observation_normalizer.normalize(values[name].astype(np.float32))
+            cond[knot] = torch.from_numpy(z).to(self.device)
         return cond
 
     def sample_normalized(self, cond, batch_size: int, generator: torch.Generator, guide=None):
@@ -170,7 +183,7 @@ class Planner:
             self.value_function.bind_goals(np.repeat(goals, n_samples, 0))   # J depends on each plan's goal
         cond = self.conditions(np.repeat(starts, n_samples, 0),
                                None if goals is None else np.repeat(goals, n_samples, 0))
-        gen = torch.Generator().manual_seed(int(seed))
+        gen = torch.Generator().manual_seed(int(seed))   # on the CPU, whatever the device: same seed, same noise
         t1 = time.perf_counter()
         x, _ = self.sample_normalized(cond, n * n_samples, gen, guide=self.guide)
         t2 = time.perf_counter()
@@ -183,7 +196,7 @@ class Planner:
         # would cost a backward pass through G per candidate for nothing
         rows_kept = [i * n_samples + k for i, k in enumerate(kept)]
         kept_gaps, attributions = self.score_candidates(x[rows_kept])
-        world = self.normalizer.unnormalize(x.numpy()).reshape(n, n_samples, self.config.knots, -1)
+        world = self.normalizer.unnormalize(x.cpu().numpy()).reshape(n, n_samples, self.config.knots, -1)
         world = world.astype(np.float64)
         plans = []
         for i, k in enumerate(kept):
@@ -205,9 +218,9 @@ class Planner:
 
     @classmethod
     def from_bundle(cls, name_or_path, config: PlannerConfig | SamplerConfig | None = None, gap_bundle=None,
-                    data=None) -> "Planner":
+                    data=None, device: str | torch.device | None = None) -> "Planner":
         """``make_planner`` with no gap predictor unless the method needs one (or one is named);
-        a bare SamplerConfig means unguided Diffuser drawn with it."""
+        a bare SamplerConfig means unguided Diffuser drawn with it; ``device``: where it plans."""
         from rgg_ros.methods import AUTO_GAP_BUNDLE, make_planner
         from rgg_ros.methods.registry import GAP_PREDICTOR, method_spec
 
@@ -215,7 +228,7 @@ class Planner:
             config = PlannerConfig(method="diffuser", sampler=config)
         config = config or PlannerConfig(method="diffuser")
         needs_gap = gap_bundle is None and GAP_PREDICTOR in method_spec(config.method).needs
-        return make_planner(name_or_path, config, AUTO_GAP_BUNDLE if needs_gap else gap_bundle, data)
+        return make_planner(name_or_path, config, AUTO_GAP_BUNDLE if needs_gap else gap_bundle, data, device=device)
 
     def plan(self, start, goal=None, seed: int = 0, n_samples: int | None = None, keep_candidates: bool = False) -> Plan:
         goals = None if goal is None else np.asarray(goal)[None]
@@ -234,11 +247,12 @@ class Planner:
         predictor is loaded; (None, None) otherwise."""
         if self.gap_predictor is None:
             return None, None
-        t0 = torch.zeros(len(x), dtype=torch.long)
+        t0 = torch.zeros(len(x), dtype=torch.long, device=x.device)
         with torch.enable_grad():
             xg = x.detach().requires_grad_(True)
             m, gaps = attribution_map(self.gap_predictor, xg, t0, self.guidance.attribution)
-        return gaps.detach().numpy().astype(np.float64), per_transition(m.detach()).numpy().astype(np.float64)
+        return (gaps.detach().cpu().numpy().astype(np.float64),
+                per_transition(m.detach()).cpu().numpy().astype(np.float64))
 
     def _make_plan(self, trajectory, candidates) -> Plan:
         """A Plan from one sampled (K, A + O) trajectory: actions first, as Diffuser lays them out."""
@@ -255,4 +269,4 @@ def _at_clean_plans(net, x: torch.Tensor) -> np.ndarray | None:
     if net is None:
         return None
     with torch.no_grad():
-        return net(x, torch.zeros(len(x), dtype=torch.long)).numpy().astype(np.float64)
+        return net(x, torch.zeros(len(x), dtype=torch.long, device=x.device)).cpu().numpy().astype(np.float64)

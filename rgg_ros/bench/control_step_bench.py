@@ -16,6 +16,7 @@ import platform
 import statistics
 import time
 from dataclasses import dataclass, replace
+from functools import partial
 
 import torch
 
@@ -24,7 +25,8 @@ from rgg_ros.diffuser_model import build_diffusion
 from rgg_ros.diffusion.traced_inference import TRACE_AFTER_CALLS
 from rgg_ros.diffusion.unet import UNetConfig
 from rgg_ros.guidance.value_function import ValueFunction
-from rgg_ros.methods import available_methods, make_planner
+from rgg_ros.methods import available_methods
+from rgg_ros.methods import make_planner as _make_planner
 from rgg_ros.methods.diffuser import ValueSelection
 from rgg_ros.guidance.value_guidance import ValueGuide
 from rgg_ros.model_config import DiffuserConfig
@@ -61,7 +63,7 @@ def reference_planner(shipped: Planner) -> Planner:
                  selection=SelectionConfig(n_samples=REFERENCE_CANDIDATES))
     return Planner(cfg, build_diffusion(cfg), shipped.normalizer, shipped.domain, pc,
                    ValueSelection(ValueGuide(value, pc.guidance)), "reference-random", value_function=value,
-                   inference="eager")
+                   inference="eager", device=shipped.device)
 
 
 def machine_description() -> str:
@@ -99,7 +101,9 @@ def low_latency_config(config):
 
 
 def bench_control_step(bundle, repeats: int = 5, include_reference: bool = True,
-                       reference_repeats: int = 2, include_low_latency: bool = True) -> list[StepRow]:
+                       reference_repeats: int = 2, include_low_latency: bool = True, device=None) -> list[StepRow]:
+    """Every configuration's step latency, on ``device`` (default CPU)."""
+    make_planner = partial(_make_planner, device=device)
     defaults = {m: bundle_planner_defaults(bundle, m) for m in available_methods(bundle)}
     planners = [(f"shipped {m}", make_planner(bundle, cfg), repeats) for m, cfg in defaults.items()]
     # the same configurations run eagerly: what fast inference (traces, small-batch kernels) buys

@@ -37,7 +37,8 @@ def paper_planner(shipped: Planner, sampler: SamplerConfig) -> Planner:
                     diffusion=DiffusionConfig(n_timesteps=PAPER_T[cfg.env]))
     torch.manual_seed(0)
     return Planner(DiffuserConfig.from_dict(paper.to_dict()), build_diffusion(paper), shipped.normalizer,
-                   shipped.domain, PlannerConfig(method="diffuser", sampler=sampler), Selection(), "paper-random")
+                   shipped.domain, PlannerConfig(method="diffuser", sampler=sampler), Selection(), "paper-random",
+                   device=shipped.device)
 
 
 def time_plan(planner: Planner, batch: int, repeats: int, start, goal) -> float:
@@ -59,11 +60,13 @@ def time_plan(planner: Planner, batch: int, repeats: int, start, goal) -> float:
 
 
 def bench_plan(bundle, batches=(1, 8), repeats: int = 5, fast_steps: int = 8,
-               paper_repeats: int = 3, include_paper: bool = True) -> list[BenchRow]:
-    """Every method the node serves for ``bundle``, each with DDPM over every step and DDIM-``fast_steps``."""
+               paper_repeats: int = 3, include_paper: bool = True, device=None) -> list[BenchRow]:
+    """Every method the node serves for ``bundle``, each with DDPM over every step and DDIM-``fast_steps``,
+    on ``device`` (default CPU)."""
     samplers = (SamplerConfig("ddpm", 0), SamplerConfig("ddim", fast_steps))
     rows = []
-    configs = [(f"shipped {method}", make_planner(bundle, PlannerConfig(method=method, sampler=sampler)), repeats)
+    configs = [(f"shipped {method}", make_planner(bundle, PlannerConfig(method=method, sampler=sampler),
+                                                  device=device), repeats)
                for method in available_methods(bundle) for sampler in samplers]
     if include_paper:
         shipped = configs[0][1]

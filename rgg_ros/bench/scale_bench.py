@@ -86,17 +86,18 @@ def _none(_spec):
 
 
 def bench_scale(bundle: str, env: str, data: str | None, plans: int, chunk_size: int, episodes: int,
-                batch_size: int, planner: str = "diffuser", workers=(1, 2), say=print) -> ScaleBench:
+                batch_size: int, planner: str = "diffuser", workers=(1, 2), say=print, device: str = "cpu") -> ScaleBench:
     from rgg_ros.cli.label_cmd import label_context
     from rgg_ros.cli.main import build_parser, main
     from rgg_ros.guidance.labelling import timed_label_chunk
     from rgg_ros.scale.ray_chunks import ChunkRunner, RaySession, ScaleConfig
 
     data_args = [] if data is None else ["--data", data]
+    device_args = ["--device", str(device)]
     label_argv = ["label", "--bundle", bundle, *data_args, "--plans", str(plans), "--chunk-size", str(chunk_size),
-                  "--batch-size", str(chunk_size), "--no-progress"]
+                  "--batch-size", str(chunk_size), "--no-progress", *device_args]
     eval_argv = ["eval", "--env", env, "--bundle", bundle, "--planner", planner, "--episodes", str(episodes),
-                 "--batch-size", str(batch_size), "--no-progress"]
+                 "--batch-size", str(batch_size), "--no-progress", *device_args]
     tmp = Path(tempfile.mkdtemp(prefix="rgg-bench-scale-"))
     load = os.getloadavg()
 

@@ -36,7 +36,7 @@ def reference_planner(shipped: Planner, timed_steps: int) -> Planner:
     torch.manual_seed(0)
     return Planner(cfg, build_diffusion(cfg), shipped.normalizer, shipped.domain,
                    PlannerConfig(method="diffuser", sampler=SamplerConfig("ddim", timed_steps)), Selection(),
-                   "reference-random")
+                   "reference-random", device=shipped.device)
 
 
 def time_one_plan(planner: Planner, start: np.ndarray, repeats: int) -> float:
@@ -50,13 +50,14 @@ def time_one_plan(planner: Planner, start: np.ndarray, repeats: int) -> float:
 
 
 def bench_stacking_plan(bundle, start: np.ndarray, repeats: int = 5, fast_steps: int = 8,
-                        reference_steps: int = 10, include_reference: bool = True) -> list[BenchRow]:
-    """One plan from ``start`` per method the bundle serves (DDIM-``fast_steps``), and the reference."""
+                        reference_steps: int = 10, include_reference: bool = True, device=None) -> list[BenchRow]:
+    """One plan from ``start`` per method the bundle serves (DDIM-``fast_steps``), and the reference,
+    on ``device`` (default CPU)."""
     rows = []
     shipped = None
     for method in [m for m in available_methods(bundle) if m in BENCHED]:
         defaults = make_planner(bundle, PlannerConfig(method="diffuser")).domain.planner_defaults(method)
-        planner = make_planner(bundle, replace(defaults, sampler=SamplerConfig("ddim", fast_steps)))
+        planner = make_planner(bundle, replace(defaults, sampler=SamplerConfig("ddim", fast_steps)), device=device)
         shipped = shipped or planner
         rows.append(BenchRow(f"shipped {method}", f"ddim-{fast_steps}", {1: time_one_plan(planner, start, repeats)}))
     if include_reference:

@@ -14,6 +14,9 @@ own processes (cases, answered, crashes, silent wrong plans, RSS); exits 1 on an
 
 ``rgg bench scale``: labels / hour and eval episodes / hour serially, on 1 and on 2 Ray workers
 in one run, with the speed-up and what start-up and serialization cost (rgg_ros/bench/scale_bench.py).
+
+``--device`` (plan, scale, node, fuzz): where the planners run (default cpu; node and fuzz pass it
+to planner_node as its ``device`` parameter). Compare latencies of one device only.
 """
 from __future__ import annotations
 
@@ -21,6 +24,8 @@ HELP = "benchmarks (plan latency, ...)"
 
 
 def add_arguments(p) -> None:
+    from rgg_ros.device import add_device_argument
+
     sub = p.add_subparsers(dest="what", required=True)
     pl = sub.add_parser("plan", help="plan latency: shipped vs the paper's configuration")
     pl.add_argument("--env", default="maze2d-large")
@@ -29,6 +34,7 @@ def add_arguments(p) -> None:
     pl.add_argument("--fast-steps", type=int, default=8, help="steps of the fast (DDIM) sampler")
     pl.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     pl.add_argument("--no-paper", action="store_true", help="skip the paper's (slow) configuration")
+    add_device_argument(pl)
     cv = sub.add_parser("conv", help="fast inference's convolution kernels against the standard one, per shape")
     cv.add_argument("--repeats", type=int, default=200)
     cv.add_argument("--threads", type=int, default=1, help="torch threads (0: torch's default)")
@@ -42,6 +48,7 @@ def add_arguments(p) -> None:
     nd.add_argument("--warmup", type=int, default=3)
     nd.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the benchmark's own)")
     nd.add_argument("--out", default="out/bench-node", help="folder for the node's log")
+    add_device_argument(nd)
     sc = sub.add_parser("scale", help="labels and eval episodes per hour: serial, 1 and 2 Ray workers")
     sc.add_argument("--bundle", default="maze2d-large")
     sc.add_argument("--env", default="maze2d-large")
@@ -52,6 +59,7 @@ def add_arguments(p) -> None:
     sc.add_argument("--batch-size", type=int, default=16, help="episodes per eval chunk")
     sc.add_argument("--planner", default="diffuser", help="eval method (default diffuser)")
     sc.add_argument("--out", default="results/scale", help="folder for bench-scale.txt")
+    add_device_argument(sc)
     fz = sub.add_parser("fuzz", help="seeded bad-but-legal inputs against planner_node and sim_bridge_node")
     fz.add_argument("--env", help="the task the nodes serve (maze2d-*, kuka-stacking, kuka-stacking-conditional, "
                                   "hopper-medium, ...; default: the bundle's)")
@@ -67,6 +75,7 @@ def add_arguments(p) -> None:
     fz.add_argument("--rss-bound-mb", type=float, default=None, help="allowed RSS growth per node (default: the fuzz's)")
     fz.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the fuzz's own)")
     fz.add_argument("--out", default="out/bench-fuzz", help="folder for the nodes' logs and fuzz.json")
+    add_device_argument(fz)
 
 
 def run(args) -> int:
@@ -95,12 +104,15 @@ def run_scale(args) -> int:
     from pathlib import Path
 
     from rgg_ros.bench.scale_bench import bench_scale, format_table
+    from rgg_ros.device import device_from_args
 
+    device_from_args(args)   # refused here if it is not there
     command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else "rgg bench scale"
     print(f"{args.env}: label {args.plans} plans in chunks of {args.chunk_size}, eval {args.episodes} episodes of "
           f"{args.planner} in batches of {args.batch_size}: in this process, then on 1 and 2 Ray workers", flush=True)
     table = format_table(bench_scale(args.bundle, args.env, args.data, args.plans, args.chunk_size, args.episodes,
-                                     args.batch_size, args.planner, say=lambda t: print(t, flush=True)), command)
+                                     args.batch_size, args.planner, say=lambda t: print(t, flush=True),
+                                     device=args.device), command)
     print(table)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -110,14 +122,17 @@ def run_scale(args) -> int:
 
 
 def run_fuzz_cmd(args) -> int:
-    from rgg_ros.bundle import read_config, resolve_bundle
+    from rgg_ros.bundle import diffuser_env
+    from rgg_ros.device import device_from_args
     from rgg_ros.harness.fuzz import FUZZ_DOMAIN_ID, RSS_GROWTH_BOUND_MB, FuzzConfig, format_report, run_fuzz
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
     from rgg_ros.domains import domain_for
 
+    device_from_args(args)   # refused here if it is not there (the node would refuse it at configure)
+
     bundle = args.bundle or (domain_for(args.env).shipped_model if args.env else "maze2d-large")
-    env = args.env or read_config(resolve_bundle(bundle))["model"]["env"]
+    env = args.env or diffuser_env(bundle)
     closed_loop = domain_for(env).closed_loop
     sampler, n_steps = args.sampler, args.n_steps
     if not closed_loop or sampler is not None or n_steps is not None:   # Maze2D: DDIM-8 unless told
@@ -126,7 +141,8 @@ def run_fuzz_cmd(args) -> int:
     cfg = FuzzConfig(bundle=bundle, env=env, method=args.method, sampler=sampler, n_steps=n_steps,
                      cases=args.cases, seed=args.seed, max_seconds=args.max_seconds, simulator=not args.no_simulator,
                      domain_id=FUZZ_DOMAIN_ID if args.domain_id is None else args.domain_id, out_dir=args.out,
-                     rss_growth_bound_mb=RSS_GROWTH_BOUND_MB if args.rss_bound_mb is None else args.rss_bound_mb)
+                     rss_growth_bound_mb=RSS_GROWTH_BOUND_MB if args.rss_bound_mb is None else args.rss_bound_mb,
+                     device=args.device)
     if closed_loop:
         from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
 
@@ -146,13 +162,17 @@ def run_fuzz_cmd(args) -> int:
 
 
 def run_node(args) -> int:
+    from rgg_ros.device import device_from_args
     from rgg_ros.harness.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
     bundle = args.bundle or args.env
     method = args.method or PlannerConfig().method
     SamplerConfig(args.sampler, args.n_steps)   # refused here if the pair is invalid
+    device_from_args(args)                      # and a device this machine lacks
     params = {"bundle": bundle, "method": method, "sampler": args.sampler, "n_steps": args.n_steps}
+    if args.device != "cpu":
+        params["device"] = args.device
     domain = BENCH_DOMAIN_ID if args.domain_id is None else args.domain_id
     print(f"{args.env}: planner_node (bundle {bundle}, method {method}, sampler {args.sampler}"
           f"{'-' + str(args.n_steps) if args.n_steps else ''}) in its own process, ROS domain {domain}", flush=True)
@@ -173,9 +193,11 @@ def run_plan(args) -> int:
     import torch
 
     from rgg_ros.bench.plan_bench import bench_plan
+    from rgg_ros.device import device_from_args
     from rgg_ros.domains import domain_for
     from rgg_ros.methods import load_diffusion_bundle
 
+    device = device_from_args(args)
     if args.threads:
         torch.set_num_threads(args.threads)
     bundle = args.bundle or args.env
@@ -186,8 +208,9 @@ def run_plan(args) -> int:
     c = load_diffusion_bundle(bundle).config
     print(f"{args.env}: shipped H={c.horizon} stride={c.stride} ({c.knots} knots) T={c.diffusion.n_timesteps} "
           f"dim_mults={tuple(c.unet.dim_mults)}; paper H={c.horizon} stride=1 dim_mults=(1, 4, 8); "
-          f"torch threads {torch.get_num_threads()}")
-    rows = bench_plan(bundle, repeats=args.repeats, fast_steps=args.fast_steps, include_paper=not args.no_paper)
+          f"torch threads {torch.get_num_threads()}; device {device}")
+    rows = bench_plan(bundle, repeats=args.repeats, fast_steps=args.fast_steps, include_paper=not args.no_paper,
+                      device=device)
     base = next((r for r in rows if r.name.startswith("paper") and r.sampler.startswith("ddpm")), None)
     print("batch b: b trajectories sampled in one call (Diffuser: b plans; RGG/RGG+/gap-rank/batch-gap: one plan chosen among b)")
     print(f"{'configuration':28s} {'sampler':10s} {'batch 1 ms':>11s} {'batch 8 ms':>11s} {'x faster than paper (b1, b8)':>30s}")
@@ -202,17 +225,19 @@ def run_stacking_plan(args, bundle) -> int:
     import torch
 
     from rgg_ros.bench.stacking_bench import REFERENCE_DIM, REFERENCE_T, bench_stacking_plan
+    from rgg_ros.device import device_from_args
     from rgg_ros.domains import domain_for
     from rgg_ros.methods import load_diffusion_bundle
 
+    device = device_from_args(args)
     c = load_diffusion_bundle(bundle).config
     domain = domain_for(args.env)
     start = domain.episode_tasks(0, 1)[0].start
     print(f"{args.env}: shipped H={c.horizon} stride={c.stride} ({c.knots} knots) T={c.diffusion.n_timesteps} "
           f"dim={c.unet.dim} dim_mults={tuple(c.unet.dim_mults)}; reference H={c.horizon} stride=1 dim={REFERENCE_DIM} "
-          f"T={REFERENCE_T}; torch threads {torch.get_num_threads()}")
+          f"T={REFERENCE_T}; torch threads {torch.get_num_threads()}; device {device}")
     rows = bench_stacking_plan(bundle, start, repeats=args.repeats, fast_steps=args.fast_steps,
-                               include_reference=not args.no_paper)
+                               include_reference=not args.no_paper, device=device)
     base = rows[-1] if not args.no_paper else None
     print("* the reference's DDPM is timed over 10 of its 1,000 steps and scaled (one network call per step)")
     print(f"{'configuration':32s} {'sampler':10s} {'one plan ms':>12s} {'x faster than reference':>24s}")
@@ -229,9 +254,11 @@ def run_control_step(args, bundle) -> int:
 
     from rgg_ros.bench.control_step_bench import (LOW_LATENCY_CANDIDATES, LOW_LATENCY_STEPS, REFERENCE_CANDIDATES,
                                                   REFERENCE_DIM, bench_control_step, machine_description)
+    from rgg_ros.device import device_from_args
     from rgg_ros.methods import load_diffusion_bundle
     from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
 
+    device = device_from_args(args)
     c = load_diffusion_bundle(bundle).config
     print(f"{args.env}: shipped H={c.horizon} T={c.diffusion.n_timesteps} dim={c.unet.dim} "
           f"dim_mults={tuple(c.unet.dim_mults)}; reference dim={REFERENCE_DIM}, DDPM-{c.diffusion.n_timesteps}, "
@@ -240,8 +267,8 @@ def run_control_step(args, bundle) -> int:
     g = bundle_planner_defaults(bundle, "diffuser").guidance
     print(f"shipped value guidance: {g.n_guide_steps} guide step(s) per denoising step at scale {g.alpha:g} "
           f"(Diffuser's: 2; 'reference guidance' rows: the same models with Diffuser's, RGG+'s TV gradient exact)")
-    print(f"machine: {machine_description()}")
-    rows = bench_control_step(bundle, repeats=args.repeats, include_reference=not args.no_paper)
+    print(f"machine: {machine_description()}; device {device}")
+    rows = bench_control_step(bundle, repeats=args.repeats, include_reference=not args.no_paper, device=device)
     base = rows[0].latency_ms[rows[0].candidates]      # the shipped Diffuser at its candidate count
     print("ms per control step (one plan from the current state): batch 1 = one candidate; batch N = the method's "
           "N candidates, the best kept; last column: batch N against the shipped diffuser's")

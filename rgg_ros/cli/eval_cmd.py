@@ -10,7 +10,8 @@ the current state, execute the first planned action, up to 1,000 steps or a fall
 error of the plans (their first planned next state against the simulator's).
 
 Episodes run in chunks of --batch-size (closed loop: in lockstep); --workers N / --ray-address
-run the chunks as Ray tasks with the same results (docs/scale-out.md).
+run the chunks as Ray tasks with the same results (docs/scale-out.md). --device plans on a GPU
+(cuda, cuda:N, mps, auto; default cpu); the simulator stays on the CPU.
 """
 from __future__ import annotations
 
@@ -42,7 +43,10 @@ def add_arguments(p) -> None:
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (per worker with --workers)")
     p.add_argument("--no-progress", action="store_true")
+    from rgg_ros.device import add_device_argument
     from rgg_ros.scale.ray_chunks import add_scale_arguments
+
+    add_device_argument(p)
 
     add_scale_arguments(p)   # the chunks are the --batch-size batches of episodes
 
@@ -53,12 +57,14 @@ def make_planner(args):
     Diffuser gets no gap predictor unless --gap-bundle names one, so its plans are timed alone.
     """
     from rgg_ros.cli.planner_args import planner_config_from_args
+    from rgg_ros.device import device_from_args
     from rgg_ros.evaluation.expert_planner import ExpertPlanner
     from rgg_ros.methods import AUTO_GAP_BUNDLE, make_planner as build
     from rgg_ros.methods.registry import DATASET, method_spec
 
     from rgg_ros.domains import domain_for
 
+    device = device_from_args(args)   # refused here, before anything is loaded, if it is not there
     bundle = args.bundle or domain_for(args.env).shipped_model
     expert = args.method == EXPERT
     config = planner_config_from_args(args, method="diffuser" if expert else None,
@@ -70,7 +76,7 @@ def make_planner(args):
 
         data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
     model = build(bundle, config, gap_bundle=gap, data=data, env=args.env,
-                  goal_value=getattr(args, "goal_value", "exact"), inference=args.inference)
+                  goal_value=getattr(args, "goal_value", "exact"), inference=args.inference, device=device)
     if expert:
         return ExpertPlanner(args.env, model.config.horizon, model.config.stride)
     return model

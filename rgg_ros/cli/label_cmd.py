@@ -4,11 +4,13 @@ Chunks are written atomically into --out; re-running the same command skips fini
 a killed run loses at most one chunk. --guide-gap-bundle G --guide-alpha A labels the plans that
 RGG guidance with predictor G produces (a named deviation: data from where the guidance goes).
 --workers N / --ray-address compute the chunks as Ray tasks; this process writes them, the same
-files as a serial run (docs/scale-out.md).
+files as a serial run (docs/scale-out.md). --device plans and restores on a GPU (every worker
+builds its planner there).
 """
 from __future__ import annotations
 
 from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+from rgg_ros.device import add_device_argument, device_from_args
 from rgg_ros.scale.ray_chunks import add_scale_arguments
 
 HELP = "label Diffuser plans with their restoration gap (chunked, resumable)"
@@ -40,6 +42,7 @@ def add_arguments(p) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--threads", type=int, default=1, help="torch threads (per worker with --workers)")
     p.add_argument("--no-progress", action="store_true")
+    add_device_argument(p)
     add_scale_arguments(p)
 
 
@@ -74,13 +77,14 @@ def label_context(args) -> tuple:
     from rgg_ros.guidance.labelling import LabelConfig
     from rgg_ros.planner import Planner, SamplerConfig
 
-    from rgg_ros.bundle import read_config, resolve_bundle
+    from rgg_ros.bundle import diffuser_env
     from rgg_ros.domains import domain_for
     from rgg_ros.methods import make_planner
     from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
 
+    device = device_from_args(args)
     torch.set_num_threads(args.threads)
-    domain = domain_for(read_config(resolve_bundle(args.bundle))["model"]["env"])
+    domain = domain_for(diffuser_env(args.bundle))
     defaults = domain.planner_defaults()
     kind = args.sampler or defaults.sampler.sampler
     steps = args.n_steps or (defaults.sampler.steps if kind == defaults.sampler.sampler else 8)
@@ -89,11 +93,11 @@ def label_context(args) -> tuple:
         raise ValueError("--guide-gap-bundle and --guide-alpha go together (guided labels need both)")
     if args.guide_gap_bundle:
         guided = PlannerConfig(method="rgg", sampler=sampler, guidance=replace(defaults.guidance, alpha=args.guide_alpha))
-        planner = make_planner(args.bundle, guided, gap_bundle=args.guide_gap_bundle)
+        planner = make_planner(args.bundle, guided, gap_bundle=args.guide_gap_bundle, device=device)
     elif domain.value_guided:  # RGG's locomotion labels: the value-guided Diffuser's own plans
-        planner = make_planner(args.bundle, replace(defaults, sampler=sampler), gap_bundle=None)
+        planner = make_planner(args.bundle, replace(defaults, sampler=sampler), gap_bundle=None, device=device)
     else:
-        planner = Planner.from_bundle(args.bundle, sampler)
+        planner = Planner.from_bundle(args.bundle, sampler, device=device)
     data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
     arrays, meta = planner.domain.read_dataset(data)
     gap_cfg = planner.domain.gap_config(args.gap_reading)

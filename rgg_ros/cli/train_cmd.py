@@ -4,15 +4,18 @@ Checkpoints atomically every --checkpoint-every steps into --run-dir; --resume c
 where a run stopped; --time-budget-min stops cleanly (checkpoint written) when time runs out, and a
 later --resume finishes the run. The bundle (EMA weights) is written when the run reaches --steps.
 --nproc N trains on N processes with DistributedDataParallel (gloo), --batch-size split between
-them; under torchrun each process is one rank (several hosts: docs/scale-out.md).
+them; under torchrun each process is one rank (several hosts: docs/scale-out.md). --device trains
+on a GPU (cuda, cuda:N, mps; auto: the best there is; default cpu), one process.
 """
 from __future__ import annotations
 
 import shlex
 import sys
+from functools import partial
 from pathlib import Path
 
 from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+from rgg_ros.device import add_device_argument, call_on_device, check_processes, device_from_args, using_device
 
 HELP = "train a Diffuser model (checkpointed, resumable)"
 
@@ -47,6 +50,7 @@ def add_arguments(p) -> None:
                         "step count (--steps is then the total); the model flags default to the bundle's")
     d.add_argument("--no-progress", action="store_true")
     add_nproc_argument(d)
+    add_device_argument(d)
 
     e = sub.add_parser("export", help="write a bundle from a diffuser run's latest checkpoint")
     e.add_argument("--run-dir", required=True)
@@ -70,6 +74,7 @@ def add_arguments(p) -> None:
     v.add_argument("--threads", type=int, default=0)
     v.add_argument("--resume", action="store_true")
     v.add_argument("--no-progress", action="store_true")
+    add_device_argument(v)
 
     c = sub.add_parser("pair-classifier", help="the stacked-pair classifier of a stacking diffusion bundle "
                                                "(the learned goal objective of kuka-stacking-conditional)")
@@ -87,6 +92,7 @@ def add_arguments(p) -> None:
     c.add_argument("--threads", type=int, default=0)
     c.add_argument("--resume", action="store_true")
     c.add_argument("--no-progress", action="store_true")
+    add_device_argument(c)
 
 
 def add_nproc_argument(p) -> None:
@@ -117,6 +123,7 @@ def add_gap_predictor_arguments(g, targets: tuple[str, ...] = GAP_TARGETS) -> No
     g.add_argument("--resume", action="store_true")
     g.add_argument("--no-progress", action="store_true")
     add_nproc_argument(g)
+    add_device_argument(g)
 
 def run(args) -> int:
     from rgg_ros.training.arguments import check_train_arguments
@@ -141,6 +148,8 @@ def run(args) -> int:
     from rgg_ros.training.train_diffuser import train_diffuser
     from rgg_ros.training.trainer import TrainConfig
 
+    device = device_from_args(args)
+    check_processes(device, args.nproc)
     if args.threads:
         torch.set_num_threads(args.threads)
     model_cfg, batch_size = model_config_from_args(args)
@@ -152,7 +161,8 @@ def run(args) -> int:
     command = "rgg " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("rgg") else None
     from rgg_ros.scale.ddp import run_ranks
 
-    result, bundle = run_ranks(train_diffuser, args.nproc, dict(
+    # train_diffuser's Trainer trains on the device of the block call_on_device opens (in each process)
+    result, bundle = run_ranks(partial(call_on_device, str(device), train_diffuser), args.nproc, dict(
         data_path=data, model_cfg=model_cfg, train_cfg=train_cfg, run_dir=run_dir, bundle_out=bundle_out,
         resume=args.resume, time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
         progress=not args.no_progress, command=command, init_from=args.init_from), threads=args.threads or None)
@@ -214,9 +224,10 @@ def _beside_bundle(args, suffix: str, default_bundle_out):
     from rgg_ros.methods import load_diffusion_bundle
     from rgg_ros.training.trainer import TrainConfig
 
+    device = device_from_args(args)
     if args.threads:
         torch.set_num_threads(args.threads)
-    base = load_diffusion_bundle(args.bundle)
+    base = load_diffusion_bundle(args.bundle, device=device)   # its schedule noises the batches there
     data = ensure_dataset(base.config.env, args.data, args.data_steps, progress=not args.no_progress)
     run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-{suffix}")
     bundle_out = Path(args.bundle_out or default_bundle_out(str(Path(args.bundle))))
@@ -240,15 +251,25 @@ def run_value(args) -> int:
     return 0
 
 
+# where `rgg train pair-classifier` trains: CPU until its held-out metrics move to the model's device
+PAIR_CLASSIFIER_DEVICES = ("cpu",)
+
+
 def run_pair_classifier(args) -> int:
     import torch
 
     from rgg_ros.domains.stacking_pairs import default_pair_bundle
     from rgg_ros.domains.stacking_pairs_training import train_pair_classifier
 
+    device = device_from_args(args)
+    if device.type not in PAIR_CLASSIFIER_DEVICES:
+        raise ValueError(f"--device {device}: pair-classifier training runs on "
+                         f"{' or '.join(PAIR_CLASSIFIER_DEVICES)} only for now (its held-out metrics, "
+                         f"rgg_ros/domains/stacking_pairs_training.py, are computed on CPU tensors)")
     base, data, run_dir, bundle_out, cfg, common = _beside_bundle(args, "pairs", default_pair_bundle)
-    result, bundle, metrics = train_pair_classifier(base, data, cfg, run_dir, bundle_out, **common,
-                                                    dtype=getattr(torch, args.dtype))
+    with using_device(device):   # train_pair_classifier's Trainer trains there
+        result, bundle, metrics = train_pair_classifier(base, data, cfg, run_dir, bundle_out, **common,
+                                                        dtype=getattr(torch, args.dtype))
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min")
     for band, m in metrics.get("holdout_by_t", {}).items():
         print(f"  held out, {band}: accuracy {m['accuracy']:.4f}, windows all right {m['window_accuracy']:.3f}, "
@@ -265,6 +286,8 @@ def run_gap_predictor(args, low_t_fraction: float = 0.0, train_backbone: bool = 
     from rgg_ros.scale.ddp import run_ranks
     from rgg_ros.training.trainer import TrainConfig
 
+    device = device_from_args(args)
+    check_processes(device, getattr(args, "nproc", 1))
     if args.threads:
         torch.set_num_threads(args.threads)
     run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-gap")
@@ -277,7 +300,7 @@ def run_gap_predictor(args, low_t_fraction: float = 0.0, train_backbone: bool = 
         balanced=not args.no_balance, resume=args.resume,
         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
         progress=not args.no_progress, command=command, target=args.target,
-        cfg=GapPredictorConfig(train_backbone=train_backbone), low_t_fraction=low_t_fraction),
+        cfg=GapPredictorConfig(train_backbone=train_backbone), low_t_fraction=low_t_fraction, device=str(device)),
         threads=args.threads or None)
     print(f"step {result.step}/{cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min; "
           f"held-out fit {metrics}")
@@ -285,9 +308,10 @@ def run_gap_predictor(args, low_t_fraction: float = 0.0, train_backbone: bool = 
     return 0
 
 
-def train_gap_predictor_of(bundle, **kwargs):
-    """``train_gap_predictor`` with the planner of ``bundle`` (what each training process loads)."""
+def train_gap_predictor_of(bundle, device: str = "cpu", **kwargs):
+    """``train_gap_predictor`` with the planner of ``bundle`` on ``device`` (what each training
+    process loads; the predictor trains where the planner is)."""
     from rgg_ros.planner import Planner
     from rgg_ros.training.train_gap_predictor import train_gap_predictor
 
-    return train_gap_predictor(Planner.from_bundle(bundle), **kwargs)
+    return train_gap_predictor(Planner.from_bundle(bundle, device=device), **kwargs)

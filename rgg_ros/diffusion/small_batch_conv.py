@@ -13,7 +13,8 @@ takes
   GEMM kernel, which there runs forward and backward in about half oneDNN's time (wider layers,
   shorter sequences and larger batches are slower with it, and keep oneDNN);
 and the standard convolution everywhere else, the crossovers measured on 2 CPU cores. Same weights
-and parameter names; results equal up to float rounding (~1e-6).
+and parameter names; results equal up to float rounding (~1e-6). A tensor on any other device
+(CUDA, MPS) always takes the standard convolution.
 """
 from __future__ import annotations
 
@@ -62,8 +63,9 @@ def im2col_conv1d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | No
 
 
 def _small_batch(conv, x: torch.Tensor) -> bool:
-    return (conv.small_batch_kernels and x.dim() == 3 and x.shape[0] > 1 and conv.padding_mode == "zeros"
-            and not isinstance(conv.padding, str))
+    # CPU only: the crossovers are oneDNN's, and thnn_conv2d is a CPU kernel
+    return (conv.small_batch_kernels and x.dim() == 3 and x.shape[0] > 1 and x.device.type == "cpu"
+            and conv.padding_mode == "zeros" and not isinstance(conv.padding, str))
 
 
 def _image_layout_applies(conv, x: torch.Tensor) -> bool:

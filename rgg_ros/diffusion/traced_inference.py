@@ -11,7 +11,8 @@ the input needs a gradient), made once a signature has been called ``TRACE_AFTER
 a planner used for one or two plans never pays for tracing. A module runs eagerly wherever a
 trace could not stand in for it: in training mode, with forward hooks on it or below it (DeepLIFT's
 rescale rule swaps nonlinearities by hooks), inside ``eager_inference`` (Grad-CAM differentiates an
-inner activation), or while it is itself being traced.
+inner activation), while it is itself being traced, or for an input off the CPU (the overhead a
+trace removes is the CPU's; a planner on another device runs eagerly anyway).
 """
 from __future__ import annotations
 
@@ -46,7 +47,8 @@ class TracedInference:
     traced_inference: bool = False   # off by default: training and tests see the plain module
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        if self.traced_inference and _trace_applies(self):
+        # traces save CPU dispatch overhead; off the CPU the module runs eagerly
+        if self.traced_inference and x.device.type == "cpu" and _trace_applies(self):
             return _traced_call(self, x, t)
         return self.forward_eager(x, t)
 

@@ -178,6 +178,9 @@ def summarize(cfg: EvalConfig, planner, episodes: list[dict], refs) -> dict:
         "gap_threshold": planner.gap_threshold if pc.selection.max_replans else None,
         # how the networks ran (results recorded before the fast mode existed ran eagerly)
         "inference": getattr(planner, "inference", "eager"),
+        # off the CPU the device is recorded (CPU results, all those before devices, have no key)
+        **({"device": str(planner.device)} if getattr(planner, "device", None) is not None
+           and planner.device.type != "cpu" else {}),
     }
     for key, field_name in SCORES.items():
         if episodes and field_name not in episodes[0]:

@@ -79,6 +79,7 @@ class FuzzConfig:
     max_seconds: float = 1800.0
     simulator: bool = True
     rss_growth_bound_mb: float = RSS_GROWTH_BOUND_MB
+    device: str = "cpu"            # planner_node's device parameter
 
 
 @dataclass
@@ -546,11 +547,13 @@ def run_fuzz(cfg: FuzzConfig, say: Callable[[str], None] = print) -> FuzzReport:
         params |= {"sampler": cfg.sampler, "n_steps": cfg.n_steps}
     if cfg.method:
         params["method"] = cfg.method
+    if cfg.device != "cpu":
+        params["device"] = cfg.device
     if closed_loop:
-        from rgg_ros.bundle import read_config, resolve_bundle
+        from rgg_ros.bundle import diffuser_env
         from rgg_ros.harness.fuzz_closed_loop import SIM_NAMESPACE, SIM_WAIT_S
 
-        if read_config(resolve_bundle(cfg.bundle))["model"]["env"] != cfg.env:
+        if diffuser_env(cfg.bundle) != cfg.env:
             params["env"] = cfg.env     # a model of the dataset planning another task of it
         simulators = {"lockstep": NodeProcess(
             "sim_lockstep", SIM_BRIDGE_MODULE, {"env": cfg.env, "seed": cfg.seed, "plan_timeout": SIM_WAIT_S,

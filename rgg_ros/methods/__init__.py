@@ -9,7 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from rgg_ros.bundle import BundleError, bundle_hash, load_weights_into, read_config, resolve_bundle
+from rgg_ros.bundle import (BundleError, bundle_hash, diffuser_env, load_weights_into, read_diffuser_config,
+                            resolve_bundle)
 from rgg_ros.domains import domain_for
 from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, VALUE_FUNCTION, method_spec
 from rgg_ros.methods.selection import MethodContext
@@ -54,7 +55,7 @@ def available_methods(bundle, served_only: bool = True) -> list[str]:
     # the bundles a method may need beside this one (datasets and research nets are not checked here)
     beside = {GAP_PREDICTOR: gap_bundle_for(bundle), VALUE_FUNCTION: value_bundle_for(bundle)}
     missing = {need for need, found in beside.items() if found is None}
-    domain = domain_for(read_config(path)["model"]["env"])
+    domain = domain_for(diffuser_env(path))
     value_domain = domain.value_guided
     if domain.has_task_value:
         missing.discard(VALUE_FUNCTION)   # the domain computes its own J
@@ -71,27 +72,26 @@ class LoadedDiffusion:
     bundle_id: str
 
 
-def load_diffusion_bundle(name_or_path) -> LoadedDiffusion:
-    """A diffuser bundle's config, model and hash."""
+def load_diffusion_bundle(name_or_path, device=None) -> LoadedDiffusion:
+    """A diffuser bundle's config, model and hash; the model on ``device`` (default CPU)."""
+    from rgg_ros.device import resolve_device
     from rgg_ros.diffuser_model import build_diffusion
     from rgg_ros.model_config import DiffuserConfig
 
-    path = resolve_bundle(name_or_path)
-    raw = read_config(path)
-    if raw["kind"] != "diffuser":
-        raise BundleError(f"{path}: a {raw['kind']!r} bundle, not a diffuser bundle")
+    path, raw = read_diffuser_config(name_or_path)
     try:
         config = DiffuserConfig.from_dict(raw["model"])
     except (TypeError, ValueError) as e:
         raise BundleError(f"{path}: invalid model config ({e})") from None
     diffusion = build_diffusion(config)
     load_weights_into(path, diffusion, raw)
+    diffusion.to(resolve_device(device))
     return LoadedDiffusion(config, diffusion.eval().requires_grad_(False), bundle_hash(path))
 
 
 def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None,
                  value_bundle=AUTO_VALUE_BUNDLE, env: str | None = None, goal_value: str = EXACT_GOAL_VALUE,
-                 inference: str = DEFAULT_INFERENCE):
+                 inference: str = DEFAULT_INFERENCE, device=None):
     """A planner for ``bundle`` configured by ``config`` (default: the domain's
     ``planner_defaults()``, ``PlannerConfig()`` for Maze2D).
 
@@ -104,8 +104,10 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     model); default the bundle's own. ``goal_value``: on a domain with its own goal objective,
     "exact" (that objective) or a pair-classifier bundle whose learned J replaces it
     (``rgg_ros.domains.stacking_pairs``). ``inference``: how the networks run, "auto" (the
-    domain's choice), "fast" or "eager" (``rgg_ros.diffusion.inference_mode``). Raises ValueError
-    naming what is missing, or the steps the bundle does not have.
+    domain's choice), "fast" or "eager" (``rgg_ros.diffusion.inference_mode``). ``device``: where
+    the planner's networks run (``rgg_ros.device``; default CPU; everything is loaded on the CPU and
+    moved there by the Planner). Raises ValueError naming what is missing, or the steps the bundle
+    does not have.
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
@@ -113,7 +115,7 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     from rgg_ros.planner import Planner
 
     if config is None:
-        config = domain_for(read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults()
+        config = domain_for(diffuser_env(bundle)).planner_defaults()
     spec = method_spec(config.method)
     gap = gap_bundle_for(bundle) if gap_bundle == AUTO_GAP_BUNDLE else gap_bundle
     if GAP_PREDICTOR in spec.needs and gap is None:
@@ -153,7 +155,7 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
                         if DATASET in spec.needs else None)
     selection = spec.build(ctx)
     return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id,
-                   value, value_id, inference=inference)
+                   value, value_id, inference=inference, device=device)
 
 
 def task_domain(model_env: str, env: str | None):
@@ -180,4 +182,4 @@ def planner_from(base, config: PlannerConfig, gap_predictor=None, gap_bundle_id:
     selection = method_spec(config.method).build(ctx)
     return Planner(base.config, base.diffusion, base.normalizer, base.domain, config, selection, base.bundle_id,
                    predictor, gap_bundle_id or base.gap_bundle_id, value, base.value_bundle_id,
-                   inference=base.inference)
+                   inference=base.inference, device=base.device)

@@ -169,7 +169,7 @@ class PlannerNode(LifecycleNode):
             env = values["env"] or None   # the task, where it is not the bundle's own
             planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(
                 values["bundle"], values["method"] if "method" in self._given else None, env), self._given), env=env,
-                inference=values["inference"])
+                inference=values["inference"], device=values["device"])
             closed_loop = closed_loop_messages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
@@ -195,7 +195,7 @@ class PlannerNode(LifecycleNode):
         message = (f"configured: bundle {values['bundle']} ({c.env}, {c.knots} knots x stride {c.stride}, "
                    f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
                    f"{', '.join(available_methods(values['bundle']))}), sampler {planner.sampler.sampler}"
-                   f"{'-' + str(planner.sampler.n_steps) if planner.sampler.n_steps else ''}")
+                   f"{'-' + str(planner.sampler.n_steps) if planner.sampler.n_steps else ''}, device {planner.device}")
         self.get_logger().info(message)
         self._lifecycle_status("OK", message)
         return super().on_configure(state)

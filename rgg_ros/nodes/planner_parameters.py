@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from rgg_ros.device import DEFAULT_DEVICE, DEVICE_NAMES, device_problem
 from rgg_ros.methods.registry import SERVED
 from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, INFERENCE_MODES, MAX_SAMPLES, MAX_REPLANS,
                                     ON_REJECTION, PICKS, SAMPLERS, TV_MODES, PlannerConfig)
@@ -127,6 +128,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {', '.join(INFERENCE_MODES)} "
                      f"(fast: traced, small-batch convolution kernels; eager: plain modules; auto: fast where "
                      f"the bundle's domain replans every control step)", True, _one_of(INFERENCE_MODES)),
+    PlannerParameter("device", DEFAULT_DEVICE, f"torch device of the planner's networks: {', '.join(DEVICE_NAMES)} "
+                     f"(auto: cuda when torch sees one, else mps, else cpu); one this machine lacks is refused at "
+                     f"configure", True, device_problem),
     PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
@@ -199,10 +203,10 @@ def bundle_planner_defaults(bundle, method: str | None = None, env: str | None =
     plans), for ``method`` where one was given (a domain may guide each method its own way: RGG's
     settings per locomotion dataset); ``options``: the domain's own (locomotion: ``latency_bound``);
     BundleError if the bundle is missing."""
-    from rgg_ros.bundle import read_config, resolve_bundle
+    from rgg_ros.bundle import diffuser_env
     from rgg_ros.domains import domain_for
 
-    return domain_for(env or read_config(resolve_bundle(bundle))["model"]["env"]).planner_defaults(method, **options)
+    return domain_for(env or diffuser_env(bundle)).planner_defaults(method, **options)
 
 
 def runtime_settings(values: dict) -> RuntimeSettings:

@@ -22,6 +22,7 @@ the pooled one.
 """
 from __future__ import annotations
 
+import copy
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from rgg_ros.device import module_device
 from rgg_ros.diffuser_model import conditions_at
 from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
 from rgg_ros.guidance.gap_bundle import save_gap_bundle
@@ -85,7 +87,9 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
     diffusion = planner.diffusion
     knots = list(planner.domain.condition_knots(planner.config.knots).values())
     torch.manual_seed(train_cfg.seed)
-    predictor = GapPredictor(diffusion.model, cfg)
+    # built on the CPU (it copies the backbone and sizes its head with a CPU pass), trained on the
+    # planner's device, where the diffusion model that noises its inputs is
+    predictor = GapPredictor(cpu_copy(diffusion.model), cfg)
 
     def sample_batch(batch_size: int, rng: np.random.Generator):
         idx = balanced_indices(labels["gaps"], batch_size, rng, low, high) if balanced else \
@@ -99,7 +103,8 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
         x_t = diffusion.apply_conditioning(x_t, conditions_at(x0, knots, diffusion.action_dim))
         return torch.mean((model(x_t, t) - target) ** 2)
 
-    trainer = Trainer(predictor, loss_fn, sample_batch, train_cfg, run_dir, desc="gap predictor")
+    trainer = Trainer(predictor, loss_fn, sample_batch, train_cfg, run_dir, desc="gap predictor",
+                      device=getattr(planner, "device", None))
     result = trainer.train(resume=resume, time_budget_s=time_budget_s, progress=progress)
     metrics = holdout_metrics(trainer.ema, diffusion, plans[holdout], gaps[holdout], labels["artifacts"][holdout],
                               None if task is None else task[holdout],
@@ -119,6 +124,11 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
         training["more_labels_manifests"] = records[1:]
     out = save_gap_bundle(bundle_out, trainer.ema, planner.bundle_id, training, metrics)
     return result, out, metrics
+
+
+def cpu_copy(module: torch.nn.Module) -> torch.nn.Module:
+    """``module`` itself where it is on the CPU, else a CPU copy of it."""
+    return module if module_device(module).type == "cpu" else copy.deepcopy(module).cpu()
 
 
 def training_timesteps(batch_size: int, n_timesteps: int, low_t_fraction: float, device,
@@ -162,7 +172,8 @@ def holdout_metrics(predictor, diffusion, plans, gaps, artifacts, task=None, wor
     domain measures how wrong a transition is, the rank correlation of G with the worst one."""
     if len(gaps) == 0:
         return {}
-    pred = predictor(plans, torch.zeros(len(plans), dtype=torch.long)).numpy()
+    device = module_device(predictor)
+    pred = predictor(plans.to(device), torch.zeros(len(plans), dtype=torch.long, device=device)).cpu().numpy()
     g = gaps.numpy()
     spearman = float(np.corrcoef(average_ranks(pred), average_ranks(g))[0, 1])
     clean = pred[~artifacts] if (~artifacts).any() else pred

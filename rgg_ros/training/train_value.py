@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from rgg_ros.device import module_device
 from rgg_ros.data.transition_windows import DISCOUNT, TERMINATION_PENALTY, TransitionWindows
 from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
 from rgg_ros.guidance.value_bundle import plan_space_hash, save_value_bundle
@@ -43,7 +44,7 @@ def train_value(base, data_path, train_cfg: TrainConfig, run_dir, bundle_out=Non
                 resume: bool = False, time_budget_s: float | None = None, progress: bool = True,
                 command: str | None = None) -> tuple[TrainResult, Path | None, dict]:
     """Train (or resume) J_phi for ``base``'s diffusion model (a LoadedDiffusion) on the dataset it
-    was trained on."""
+    was trained on, on the device that model is on (``load_diffusion_bundle(..., device=...)``)."""
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from sim_bridge.data.locomotion_datasets import load_locomotion_dataset
 
@@ -73,7 +74,8 @@ def train_value(base, data_path, train_cfg: TrainConfig, run_dir, bundle_out=Non
         x0, target = batch
         return value_loss(model, diffusion, x0, target, gen)
 
-    trainer = Trainer(value, loss_fn, sample_batch, train_cfg, run_dir, desc=f"value {mc.env}")
+    trainer = Trainer(value, loss_fn, sample_batch, train_cfg, run_dir, desc=f"value {mc.env}",
+                      device=module_device(diffusion))
     result = trainer.train(resume=resume, time_budget_s=time_budget_s, progress=progress)
     metrics = holdout_metrics(trainer.ema, torch.from_numpy(normalize(windows.windows(holdout))),
                               windows.values[holdout])
@@ -93,7 +95,8 @@ def holdout_metrics(value: ValueFunction, plans: torch.Tensor, returns: np.ndarr
     """Fit of J(tau^0, 0) on held-out windows: RMSE in return units, and the correlation."""
     if len(returns) < 2:
         return {}
-    pred = value(plans, torch.zeros(len(plans), dtype=torch.long)).numpy()
+    device = module_device(value)
+    pred = value(plans.to(device), torch.zeros(len(plans), dtype=torch.long, device=device)).cpu().numpy()
     return {"holdout_rmse": float(np.sqrt(np.mean((pred - returns) ** 2))),
             "holdout_return_std": float(np.std(returns)),
             "holdout_correlation": float(np.corrcoef(pred, returns)[0, 1]), "holdout_windows": int(len(returns))}

@@ -11,12 +11,22 @@ torchrun) the model is wrapped in DistributedDataParallel: each of the N ranks d
 N`` samples from its own streams (numpy ``[seed, rank]``, torch ``seed + rank``), the gradients are
 averaged, the logged loss is the mean over ranks, and rank 0 alone writes the checkpoint, holding
 every rank's RNG state; a checkpoint resumes on the same number of ranks only.
+
+Devices: ``device`` (default: ``rgg_ros.device.current_device()``, CPU unless a ``using_device``
+block says otherwise) holds the model, its EMA copy and the torch.Generator of the diffusion noise;
+batches come from numpy on the CPU and are moved there. Checkpoints hold CPU tensors whatever the
+device, and load onto the device of the run that resumes them: a run checkpointed on CUDA resumes
+on CPU and the other way round, with weights, EMA, optimizer and the numpy stream exact. The torch
+noise stream is device-specific (a CUDA generator's state is no CPU generator's): resumed on
+another kind of device it is reseeded from (seed, rank, step), with a warning. Several processes
+(DDP, gloo) train on CPU only.
 """
 from __future__ import annotations
 
 import copy
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -25,6 +35,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from rgg_ros.device import check_processes, current_device, resolve_device, to_device
 from rgg_ros.training.checkpoint import (CheckpointError, load_checkpoint, optimizer_from_tensors,
                                          optimizer_to_tensors, save_checkpoint)
 
@@ -111,20 +122,24 @@ class Trainer:
     LOG_EVERY = 100
 
     def __init__(self, model: torch.nn.Module, loss_fn: LossFn, sample_batch: SampleBatch,
-                 cfg: TrainConfig, run_dir: str | Path, desc: str = "train"):
-        self.model, self.loss_fn, self.sample_batch, self.cfg = model, loss_fn, sample_batch, cfg
+                 cfg: TrainConfig, run_dir: str | Path, desc: str = "train",
+                 device: str | torch.device | None = None):
+        """``device``: where the model trains (moved there in place); default ``current_device()``."""
+        self.device = current_device() if device is None else resolve_device(device)
+        self.dist = _process_group()
+        self.rank, self.world = (self.dist.get_rank(), self.dist.get_world_size()) if self.dist else (0, 1)
+        check_processes(self.device, self.world, what=f"{self.world} training processes")
+        self.model, self.loss_fn, self.sample_batch, self.cfg = model.to(self.device), loss_fn, sample_batch, cfg
         self.run_dir = Path(run_dir)
         self.desc = desc
         self.params = [p for p in model.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.learning_rate)
         self.ema = copy.deepcopy(model).requires_grad_(False)
-        self.dist = _process_group()
-        self.rank, self.world = (self.dist.get_rank(), self.dist.get_world_size()) if self.dist else (0, 1)
         if cfg.batch_size % self.world:
             raise ValueError(f"--batch-size {cfg.batch_size} must be a multiple of the {self.world} processes")
         self.local_batch = cfg.batch_size // self.world
         self.rng = np.random.default_rng(cfg.seed if self.dist is None else [cfg.seed, self.rank])
-        self.gen = torch.Generator().manual_seed(cfg.seed + self.rank)
+        self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed + self.rank)
         if self.dist is None:
             self.forward = lambda batch, gen: self.loss_fn(self.model, batch, gen)
         else:
@@ -166,7 +181,7 @@ class Trainer:
         tensors["torch_rng"] = self.gen.get_state()
         meta = {"step": self.step, "seconds": self.seconds, "losses": self.losses,
                 "numpy_rng": self.rng.bit_generator.state, "optimizer": opt_meta,
-                "train_config": asdict(self.cfg)}
+                "train_config": asdict(self.cfg), "torch_rng_device": self.gen.device.type}
         if self.world > 1:
             meta["world_size"] = self.world
             meta["rank_numpy_rng"] = [s[0] for s in states]
@@ -200,20 +215,38 @@ class Trainer:
                              f"{meta['train_config']}, not {asdict(self.cfg)}; resume with the same settings")
         if meta["step"] > self.cfg.steps:
             raise ValueError(f"{self.checkpoint_path}: checkpoint is at step {meta['step']}, past --steps {self.cfg.steps}")
-        self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
-        self.ema.load_state_dict({k[4:]: v for k, v in tensors.items() if k.startswith("ema.")})
+        # the file holds CPU tensors: weights go to this run's device here; the optimizer's moments
+        # follow their parameters in Optimizer.load_state_dict (its step counts stay on CPU, as
+        # Adam keeps them); generator states stay CPU byte tensors, what Generator.set_state takes
+        on_device = {k: v.to(self.device) for k, v in tensors.items() if k.startswith(("model.", "ema."))}
+        self.model.load_state_dict({k[6:]: v for k, v in on_device.items() if k.startswith("model.")})
+        self.ema.load_state_dict({k[4:]: v for k, v in on_device.items() if k.startswith("ema.")})
         saved_world = meta.get("world_size", 1)
         if saved_world != self.world:
             raise ValueError(f"{self.checkpoint_path}: checkpoint was written by {saved_world} training "
                              f"process(es); resume it with --nproc {saved_world}, not {self.world}")
         optimizer_from_tensors(self.optimizer, tensors, meta["optimizer"])
         if self.world > 1:
-            self.gen.set_state(tensors[f"torch_rng.rank{self.rank}"])
+            self._restore_torch_rng(tensors[f"torch_rng.rank{self.rank}"], meta)
             self.rng.bit_generator.state = meta["rank_numpy_rng"][self.rank]
         else:
-            self.gen.set_state(tensors["torch_rng"])
+            self._restore_torch_rng(tensors["torch_rng"], meta)
             self.rng.bit_generator.state = meta["numpy_rng"]
         self.step, self.seconds, self.losses = meta["step"], meta["seconds"], meta["losses"]
+
+    def _restore_torch_rng(self, state: torch.Tensor, meta: dict) -> None:
+        """The noise generator's saved state; from another kind of device (whose state this
+        generator cannot take) a reseed from (seed, rank, step) instead, said in a warning."""
+        saved = meta.get("torch_rng_device", "cpu")    # checkpoints before devices: CPU generators
+        if saved == self.gen.device.type:
+            self.gen.set_state(state.cpu())
+            return
+        seed = int(np.random.SeedSequence([self.cfg.seed, self.rank, int(meta["step"])]).generate_state(1)[0])
+        self.gen.manual_seed(seed)
+        warnings.warn(f"{self.checkpoint_path}: checkpoint was written on {saved}, this run trains on "
+                      f"{self.gen.device.type}: weights, EMA, optimizer and batch order resume exactly, the "
+                      f"diffusion noise continues from a fresh seed (a {saved} generator's state does not "
+                      f"transfer)", stacklevel=3)
 
     # ------------------------------------------------------------------ ranks agree
     def _all_ranks_finite(self, loss: torch.Tensor) -> bool:
@@ -256,7 +289,7 @@ class Trainer:
         bar = tqdm(total=self.cfg.steps, initial=self.step, desc=self.desc, disable=not progress,
                    mininterval=1.0, unit="step")
         while self.step < target:
-            batch = self.sample_batch(self.local_batch, self.rng)
+            batch = to_device(self.sample_batch(self.local_batch, self.rng), self.device)
             loss = self.forward(batch, self.gen)
             if not self._all_ranks_finite(loss):
                 bar.close()

@@ -60,3 +60,14 @@ def test_malformed_and_unknown_bundles(tiny_bundle, tmp_path):
         Planner.from_bundle(b)
     with pytest.raises(BundleError, match="not found.*shipped"):
         resolve_bundle("maze2d-nowhere")
+
+
+@pytest.mark.parametrize("bundle", ["hopper-medium-gap", "hopper-medium-value", "maze2d-large-dg"])
+def test_a_network_beside_a_diffuser_is_refused_by_its_kind(bundle):
+    from rgg_ros.bundle import BundleError, diffuser_env
+    from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
+
+    for call in (lambda: diffuser_env(bundle), lambda: bundle_planner_defaults(bundle)):
+        with pytest.raises(BundleError, match=r"bundle, not a Diffuser; give the Diffuser bundle it belongs to"):
+            call()
+    assert diffuser_env(bundle.rsplit("-", 1)[0]) == bundle.rsplit("-", 1)[0]

@@ -93,6 +93,14 @@ def test_nan_normalizer_bounds_are_refused_by_field(tiny_bundle, tmp_path):
     ("weights", DELETE),
     ("kind", "policy"),
     ("metrics.gap_threshold", "high"),
+    ("metrics.gap_threshold", -1.0),             # b <= 0 would refuse every plan
+    ("model.horizon", 1_000_000_000),            # sizes past what the planner serves, refused before allocating
+    ("model.unet.dim", 100_000),
+    ("model.unet.dim_mults", [1] * 12),
+    ("model.unet.dim_mults.1", 1000),
+    ("model.unet.kernel_size", 99),
+    ("model.diffusion.n_timesteps", 10 ** 9),
+    ("model.observation_dim", 10 ** 6),
 ])
 def test_every_field_is_range_checked_and_named(tiny_bundle, tmp_path, field, value):
     b = _copy(tiny_bundle, tmp_path / "b")
@@ -249,3 +257,21 @@ def test_committed_bundles_are_signed_and_whole(folder):
         assert cfg["model"]["plan_space_sha256"] in spaces
     elif cfg["kind"] != "diffuser":  # tied to a committed diffusion bundle by its identity
         assert cfg["model"]["diffusion_bundle_sha256"] in {bundle_hash(f) for f in diffusers}
+
+
+def test_a_forged_horizon_is_refused_by_name_before_anything_is_allocated(tiny_bundle, tmp_path):
+    """Its hash recomputed to match, a horizon of 1e9 passes the integrity check; the range check
+    refuses it, naming the field, with the process far below 1 GB."""
+    import resource
+    import subprocess
+    import sys
+
+    b = _copy(tiny_bundle, tmp_path / "b")
+    _edit(b, _set("model.horizon", 1_000_000_000))
+    code = ("import resource, sys\nfrom rgg_ros.planner import Planner\n"
+            "try:\n    Planner.from_bundle(sys.argv[1])\nexcept Exception as e:\n    print(e)\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    out = subprocess.run([sys.executable, "-c", code, str(b)], capture_output=True, text=True, timeout=120)
+    lines = out.stdout.strip().splitlines()
+    assert "model.horizon" in lines[0] and "more than the 65536 this planner serves" in lines[0], out
+    assert int(lines[-1]) < 1024 * 1024     # KiB: peak RSS under 1 GB
