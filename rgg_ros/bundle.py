@@ -50,15 +50,21 @@ def _is_inside(path: Path, root: Path) -> bool:
 
 
 def bundle_roots_from_env() -> list[Path] | None:
-    """The folders ``RGG_BUNDLE_ROOTS`` allows, or None when it is unset or empty (no limit)."""
+    """The folders ``RGG_BUNDLE_ROOTS`` allows, or None when it is unset or empty (no limit);
+    BundleError for an empty entry (``":"``, ``"a::b"``), which would otherwise read as no limit."""
     value = os.environ.get(ROOTS_ENV, "")
-    roots = [Path(p) for p in value.split(os.pathsep) if p.strip()]
-    return roots or None
+    if not value.strip():
+        return None
+    entries = value.split(os.pathsep)
+    if any(not e.strip() for e in entries):
+        raise BundleError(f"${ROOTS_ENV}={value!r} has an empty entry: name every folder bundles may be "
+                          f"loaded from, separated by {os.pathsep!r} (unset it for no limit)")
+    return [Path(e) for e in entries]
 
 
-def check_bundle_location(path: Path, allowed_roots=None) -> None:
-    """Refuse ``path`` unless its real location (symlinks followed) is inside every given limit:
-    the ``RGG_BUNDLE_ROOTS`` folders when set, and ``allowed_roots`` when given."""
+def _outside(path: Path, allowed_roots=None) -> str | None:
+    """Which limit ``path``'s real location (symlinks followed) lies outside, as the message names
+    it: the ``RGG_BUNDLE_ROOTS`` folders when set, ``allowed_roots`` when given; None inside all."""
     real = Path(os.path.realpath(path))
     limits = [(f"${ROOTS_ENV}", bundle_roots_from_env())]
     if allowed_roots is not None:
@@ -69,24 +75,31 @@ def check_bundle_location(path: Path, allowed_roots=None) -> None:
             continue
         real_roots = [Path(os.path.realpath(r)) for r in roots]
         if not any(_is_inside(real, r) for r in real_roots):
-            raise BundleError(f"{path}: bundle is outside the folders bundles may be loaded from "
-                              f"({name}: {', '.join(map(str, real_roots)) or 'none'})")
+            return f"{name}: {', '.join(map(str, real_roots)) or 'none'}"
+    return None
+
+
+def check_bundle_location(path: Path, allowed_roots=None) -> None:
+    """Refuse ``path`` unless its real location is inside every given limit (``_outside``)."""
+    limit = _outside(path, allowed_roots)
+    if limit is not None:
+        raise BundleError(f"{path}: bundle is outside the folders bundles may be loaded from ({limit})")
 
 
 def resolve_bundle(name_or_path: str | os.PathLike, allowed_roots=None) -> Path:
     """A path to a bundle folder, or the name of a shipped bundle (``maze2d-large``), inside the
-    allowed folders (``allowed_roots`` and ``$RGG_BUNDLE_ROOTS``; unrestricted when neither is set)."""
+    allowed folders (``allowed_roots`` and ``$RGG_BUNDLE_ROOTS``; unrestricted when neither is set).
+    Outside them, a path that exists and one that does not get the same answer: whether a file
+    exists there is not for a caller of this planner to learn."""
     p = Path(name_or_path)
+    if not (p / CONFIG_NAME).is_file() and (SHIPPED_DIR / str(name_or_path) / CONFIG_NAME).is_file():
+        p = SHIPPED_DIR / str(name_or_path)
+    check_bundle_location(p, allowed_roots)   # before anything about what lies there is said
     if not (p / CONFIG_NAME).is_file():
-        shipped = SHIPPED_DIR / str(name_or_path)
-        if (shipped / CONFIG_NAME).is_file():
-            p = shipped
-        elif p.exists():
+        if p.exists():
             raise BundleError(f"{p}: not a bundle (no {CONFIG_NAME})")
-        else:
-            raise BundleError(f"bundle {str(name_or_path)!r} not found: not a folder with {CONFIG_NAME}, "
-                              f"nor a shipped bundle ({', '.join(shipped_bundles()) or 'none shipped'})")
-    check_bundle_location(p, allowed_roots)
+        raise BundleError(f"bundle {str(name_or_path)!r} not found: not a folder with {CONFIG_NAME}, "
+                          f"nor a shipped bundle ({', '.join(shipped_bundles()) or 'none shipped'})")
     return p
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from rgg_ros.bundle import (BundleError, bundle_hash, diffuser_env, load_weights_into, read_diffuser_config,
-                            resolve_bundle)
+from rgg_ros.bundle import (CONFIG_NAME, SHIPPED_DIR, BundleError, bundle_hash, check_bundle_location, diffuser_env,
+                            load_weights_into, read_diffuser_config, resolve_bundle)
 from rgg_ros.domains import domain_for
 from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, METHODS, SERVED, VALUE_FUNCTION, method_spec
 from rgg_ros.methods.selection import MethodContext
@@ -46,6 +46,25 @@ def value_bundle_for(bundle) -> str | None:
     except BundleError:
         return None
     return name
+
+
+def refused_beside(bundle) -> list[str]:
+    """Why each network shipped beside ``bundle`` (``-gap``, ``-value``) that exists but may not be
+    loaded (outside ``$RGG_BUNDLE_ROOTS``) is left out: the methods needing it are then unavailable,
+    which a deployment should hear rather than find out."""
+    from rgg_ros.guidance.gap_bundle import default_gap_bundle
+    from rgg_ros.guidance.value_bundle import default_value_bundle
+
+    reasons = []
+    for name in (default_gap_bundle(str(Path(bundle))), default_value_bundle(str(Path(bundle)))):
+        for candidate in (Path(name), SHIPPED_DIR / name):
+            if (candidate / CONFIG_NAME).is_file():
+                try:
+                    check_bundle_location(candidate)
+                except BundleError as e:
+                    reasons.append(f"{e}; the methods that need it are unavailable")
+                break
+    return reasons
 
 
 def available_methods(bundle, served_only: bool = True) -> list[str]:

@@ -36,7 +36,7 @@ from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from rgg_ros.methods import available_methods, make_planner
+from rgg_ros.methods import available_methods, make_planner, refused_beside
 from rgg_ros.planner import PlanningInputError
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import messages as cv
@@ -196,8 +196,13 @@ class PlannerNode(LifecycleNode):
                    f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
                    f"{', '.join(available_methods(values['bundle']))}), sampler {planner.sampler.sampler}"
                    f"{'-' + str(planner.sampler.n_steps) if planner.sampler.n_steps else ''}, device {planner.device}")
-        self.get_logger().info(message)
-        self._lifecycle_status("OK", message)
+        refused = refused_beside(values["bundle"])
+        if refused:
+            message += "; " + "; ".join(refused)
+            self.get_logger().warning(message)
+        else:
+            self.get_logger().info(message)
+        self._lifecycle_status("WARN" if refused else "OK", message)
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:

@@ -275,3 +275,42 @@ def test_a_forged_horizon_is_refused_by_name_before_anything_is_allocated(tiny_b
     lines = out.stdout.strip().splitlines()
     assert "model.horizon" in lines[0] and "more than the 65536 this planner serves" in lines[0], out
     assert int(lines[-1]) < 1024 * 1024     # KiB: peak RSS under 1 GB
+
+
+def test_outside_the_roots_a_missing_and_an_existing_path_answer_alike(tiny_bundle, tmp_path, monkeypatch):
+    root = tmp_path / "root"
+    _copy(tiny_bundle, root / "tiny")
+    forbidden = _copy(tiny_bundle, tmp_path / "other" / "tiny")
+    not_a_bundle = tmp_path / "other" / "plain"
+    not_a_bundle.mkdir()
+    monkeypatch.setenv(ROOTS_ENV, str(root))
+    answers = []
+    for path in (forbidden, not_a_bundle, tmp_path / "other" / "missing", "/etc/passwd", "/nonexistent/x"):
+        with pytest.raises(BundleError) as e:
+            resolve_bundle(path)
+        answers.append(str(e.value).replace(str(path), "<path>"))
+    assert len(set(answers)) == 1 and "outside the folders bundles may be loaded from" in answers[0]
+
+
+@pytest.mark.parametrize("value", [":", f"{os.sep}a{os.pathsep}", f"{os.pathsep}{os.sep}a", f"{os.sep}a{os.pathsep}{os.pathsep}{os.sep}b"])
+def test_an_empty_roots_entry_is_refused_not_read_as_no_limit(tiny_bundle, monkeypatch, value):
+    monkeypatch.setenv(ROOTS_ENV, value)
+    with pytest.raises(BundleError, match="has an empty entry"):
+        resolve_bundle(tiny_bundle)
+
+
+def test_a_gap_predictor_outside_the_roots_is_reported_not_dropped_silently(tmp_path, monkeypatch):
+    import shutil
+
+    from rgg_ros.methods import available_methods, refused_beside
+
+    bundle = tmp_path / "maze2d-umaze"
+    shutil.copytree(SHIPPED_DIR / "maze2d-umaze", bundle)
+    shutil.copytree(SHIPPED_DIR / "maze2d-umaze-gap", tmp_path / "maze2d-umaze-gap")
+    assert refused_beside(bundle) == []          # no limit: nothing refused
+    monkeypatch.setenv(ROOTS_ENV, str(bundle))  # the Diffuser's own folder only: its -gap lies outside
+    (reason,) = refused_beside(bundle)
+    assert "maze2d-umaze-gap: bundle is outside the folders" in reason and "unavailable" in reason
+    assert "rgg" not in available_methods(bundle)
+    monkeypatch.setenv(ROOTS_ENV, str(tmp_path))
+    assert refused_beside(bundle) == [] and "rgg" in available_methods(bundle)
