@@ -162,12 +162,19 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
 BY_NAME = {p.name: p for p in PARAMETERS}
 
 
+# rclpy's own parameters that a locked node freezes too: use_sim_time switches the clock that
+# stamps plans and ages start states
+LOCKED_ROS_PARAMETERS = ("use_sim_time",)
+
+
 def refusal(name: str, value, configured: bool, locked: bool = False) -> str | None:
     """Why setting ``name`` to ``value`` is refused now, or None if it is accepted. ``locked``
     (lock_parameters): configure-time parameters are refused from set_parameters in any state."""
     spec = BY_NAME.get(name)
     if spec is None:
-        return None  # not ours (e.g. use_sim_time): rclpy handles it
+        if locked and name in LOCKED_ROS_PARAMETERS:
+            return f"{name} is locked (lock_parameters): it is only read from the start-up parameters"
+        return None  # not ours: rclpy handles it
     if reason := type_refusal(spec, value):
         return f"{name} {reason}"
     if spec.check and (reason := spec.check(coerce(name, value))):

@@ -74,6 +74,8 @@ def test_overrides_of_another_type_leave_the_node_unconfigured_and_locked_parame
             assert not result.successful and "locked" in result.reason
             assert n.set_parameters([Parameter("gap_threshold", value=1)])[0].successful
             assert not n.set_parameters([Parameter("lock_parameters", value=False)])[0].successful   # read-only
+            result = n.set_parameters([Parameter("use_sim_time", value=True)])[0]   # the clock of stamps and ages
+            assert not result.successful and "locked" in result.reason and n.get_parameter("use_sim_time").value is False
         finally:
             n.release()
             n.destroy_node()
