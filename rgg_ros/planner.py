@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from rgg_ros.action_bounds import clip_to_bounds
 from rgg_ros.device import resolve_device
 from rgg_ros.diffusion.normalizers import trailing_dims
 from rgg_ros.diffusion.inference_mode import resolve_inference_mode, set_inference_mode
@@ -52,6 +53,8 @@ class Plan:
     infeasible: np.ndarray | None = None    # (K - 1,) transitions the domain's check rejects
     timings: dict = field(default_factory=dict)  # milliseconds
     candidates: np.ndarray | None = None    # (N, K, C) all samples, when asked for
+    clipped_actions: int = 0                # action values outside the domain's bounds, clipped to them
+    action_excess: float = 0.0              # how far outside the farthest of them was
 
     @property
     def is_artifact(self) -> bool:
@@ -259,9 +262,12 @@ class Planner:
         a = self.config.action_dim
         states, actions = trajectory[:, a:], (trajectory[:, :a] if a else None)
         execution = self.domain.execution(states, self.config.stride, actions)
-        return Plan(states=states, waypoints=execution.waypoints, actions=execution.actions,
+        held = clip_to_bounds(execution.actions, self.domain.action_bounds())
+        # the check judges what the model planned; what is published and executed is held in bounds
+        return Plan(states=states, waypoints=execution.waypoints, actions=held.actions if held else None,
                     stride=self.config.stride, method=self.method,
-                    infeasible=self.domain.check_plan(states, actions), candidates=candidates)
+                    infeasible=self.domain.check_plan(states, actions), candidates=candidates,
+                    clipped_actions=held.clipped if held else 0, action_excess=held.excess if held else 0.0)
 
 
 def _at_clean_plans(net, x: torch.Tensor) -> np.ndarray | None:

@@ -191,6 +191,11 @@ class Domain(ABC):
         errors overrides it to simulate the plan once."""
         return self.check_plan(states, actions), self.transition_errors(states, actions)
 
+    def action_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(low, high) of the actions its controller sends, each (A,); None: unbounded. Planned
+        actions outside are clipped and counted (``rgg_ros.action_bounds``)."""
+        return None
+
     @abstractmethod
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
         """What the controller follows for planned knots (K, O) spaced ``stride`` steps apart,

@@ -24,6 +24,8 @@ FAMILY = "locomotion"
 DATASET_KINDS = ("medium", "medium-replay", "medium-expert")
 REFERENCE_EPISODES = 15     # seeds 0-14
 
+# |torque| the MuJoCo actuators accept, the same for every joint of the three robots
+ACTION_LIMIT = 1.0
 _LEGS = ("thigh", "leg", "foot")
 _CHEETAH = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
 # gymnasium v5: observation = qpos without the root's x, then qvel; actions are joint torques
@@ -270,6 +272,11 @@ class LocomotionDomain(Domain):
         errors = self.transition_errors(states, actions)     # the flags are these errors, thresholded
         return (None, None) if errors is None else (errors > self.dynamics.threshold, errors)
 
+    def action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every actuator's ctrlrange (gymnasium's action_space of Hopper, Walker2d, HalfCheetah v5)."""
+        ones = np.ones(self.spec.action_dim)
+        return -ACTION_LIMIT * ones, ACTION_LIMIT * ones
+
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
         if actions is None:
             raise ValueError(f"{self.env}: plans must hold actions (a model trained with action_dim "
@@ -310,6 +317,7 @@ class LocomotionDomain(Domain):
                 "steps": log.steps, "fell": log.fell, "refused": log.refused,
                 "dynamic_error": float(np.mean(log.dynamic_errors)) if log.dynamic_errors else None,
                 "infeasible_plan_rate": (log.infeasible_plans / log.checked_plans) if log.checked_plans else None,
+                "clipped_plan_rate": log.clipped_plans / log.steps if log.steps else None,
                 "mean_value": float(np.mean(log.values)) if log.values else None,
                 "plan_ms": float(np.median(log.plan_ms)) if log.plan_ms else None}
 

@@ -134,6 +134,10 @@ class Maze2DDomain(Domain):
     def infeasible_transitions(self, states: np.ndarray, radius: float = 0.0) -> np.ndarray:
         return self.geometry.plan_crossings(states, radius)
 
+    def action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """PointMaze's force range; the waypoint controller already keeps inside it."""
+        return -np.ones(2), np.ones(2)
+
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
         # Diffuser's maze2d controller makes its own actions; planned ones (none here) are unused
         waypoints = interpolate_waypoints(states, stride)

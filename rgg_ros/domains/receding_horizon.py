@@ -33,6 +33,7 @@ class EpisodeLog:
     dynamic_errors: list = field(default_factory=list)    # first planned transition vs the simulator
     infeasible_plans: int = 0            # plans the domain's check rejected
     checked_plans: int = 0               # plans the check could be made for
+    clipped_plans: int = 0               # plans with an action outside the bounds (clipped)
     values: list = field(default_factory=list)            # J of each executed plan, where known
     plan_ms: list = field(default_factory=list)           # the batch's time per control step
 
@@ -63,6 +64,7 @@ def run_receding_horizon(planner, sims, tasks: list[EpisodeTask], seed: int, max
             step = sims[i].step(plan.actions[0])
             log.episode_return += step.reward
             log.steps += 1
+            log.clipped_plans += int(plan.clipped_actions > 0)
             log.dynamic_errors.append(float(first_step_error(step.observation, plan.states[1])))
             if plan.infeasible is not None:
                 log.checked_plans += 1

@@ -212,6 +212,11 @@ class StackingDomain(Domain):
         kinds = self.artifact_kinds(np.asarray(states, np.float64))
         return np.any(np.stack([kinds[k] for k in KINDS]), axis=0)
 
+    def action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint targets within the arm's limits, attach values in [0, 1] (held above 0.5)."""
+        return (np.concatenate([self.kinematics.lower, np.zeros(N_BLOCKS)]),
+                np.concatenate([self.kinematics.upper, np.ones(N_BLOCKS)]))
+
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
         """Per-step joint targets (linear between knots) and attach values (the next knot's)."""
         k = len(states)

@@ -27,7 +27,8 @@ RATES = {"success_rate": "success", "artifact_rate": "artifact", "artifact_rate_
          "block_overlap_rate": "block_overlap", "block_drift_rate": "block_drift", "grasp_reach_rate": "grasp_reach"}
 SCORES = {"score": "score", "score_paper_protocol": "score_paper", "score_strict_walls": "score_strict"}
 # Per-episode numbers of closed-loop domains, summarized as mean +- SE where every episode has one
-MEANS = {"dynamic_error": "dynamic_error", "infeasible_plan_rate": "infeasible_plan_rate", "steps": "steps",
+MEANS = {"dynamic_error": "dynamic_error", "infeasible_plan_rate": "infeasible_plan_rate",
+         "clipped_plan_rate": "clipped_plan_rate", "steps": "steps",
          "mean_value": "mean_value", "tower_height": "tower_height", "correct_pairs": "correct_pairs"}
 
 

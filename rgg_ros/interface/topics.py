@@ -202,6 +202,7 @@ class PlanKeys:
     LATENCY_MS = "latency_ms"          # the planner's own time for this plan
     REQUEST_LATENCY_MS = "request_latency_ms"  # receipt of the request to publication, queueing included
     MAP_WALL_CROSSINGS = "map_wall_crossings"  # knot segments through a wall of the known map
+    CLIPPED_ACTIONS = "clipped_actions"  # planned action values outside the bounds, clipped (published in bounds)
     START = "start"
     GOAL = "goal"
     REASON = "reason"                  # why no plan was made

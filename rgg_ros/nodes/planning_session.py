@@ -209,7 +209,10 @@ class PlanningSession:
             PlanKeys.ATTEMPTS: outcome.attempts,
             PlanKeys.MAP_WALL_CROSSINGS: int(np.sum(plan.infeasible)) if plan.infeasible is not None else unavailable,
         }
-        warning = "; ".join(outcome.warnings)
+        values[PlanKeys.CLIPPED_ACTIONS] = plan.clipped_actions
+        clipped = (f"{plan.clipped_actions} planned action values outside the action bounds clipped to them "
+                   f"(by up to {plan.action_excess:.3g})" if plan.clipped_actions else "")
+        warning = "; ".join(w for w in (*outcome.warnings, clipped) if w)
         gap = plan.predicted_gap
         if gap is None:
             values[PlanKeys.PREDICTED_GAP] = unavailable

@@ -121,3 +121,14 @@ def test_a_start_state_older_than_max_state_age_is_refused_or_warned(diffuser):
 def test_an_unbounded_frame_id_is_clipped_in_the_reason(diffuser):
     outcome = diffuser.solve(request(goal_frame="x" * 100_000), RuntimeSettings())
     assert not outcome.ok and len(outcome.error) < 400 and "100002 chars" in outcome.error
+
+
+def test_clipped_actions_are_counted_and_said_in_a_warn(diffuser, monkeypatch):
+    from dataclasses import replace
+
+    outcome = diffuser.solve(request(), RuntimeSettings())
+    assert diffuser.assess(outcome).values[PlanKeys.CLIPPED_ACTIONS] == 0
+    clipped = replace(outcome, plan=replace(outcome.plan, clipped_actions=3, action_excess=0.27))
+    a = diffuser.assess(clipped)
+    assert a.level == "WARN" and a.values[PlanKeys.CLIPPED_ACTIONS] == 3
+    assert "3 planned action values outside the action bounds clipped to them (by up to 0.27)" in a.message
