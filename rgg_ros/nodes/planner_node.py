@@ -320,7 +320,7 @@ class PlannerNode(LifecycleNode):
         worker.submit(OBSERVATION_SLOT, PlanRequest(
             source=OBSERVATION_SLOT, goal=goal, goal_frame=frame, goal_stamp_ns=stamp, received_s=received,
             start=obs.values, start_frame=frame, start_stamp_ns=stamp, plan_id=next(self._plan_ids),
-            start_names=obs.names, step=obs.step))
+            start_names=obs.names, step=obs.step, start_from_topic=True))
 
     def _on_goal(self, msg: PoseStamped) -> None:
         request = PlanRequest(source=GOAL_SLOT, goal=cv.pose_xy(msg), goal_frame=msg.header.frame_id,

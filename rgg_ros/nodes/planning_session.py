@@ -57,6 +57,7 @@ class PlanRequest:
     plan_id: int = 0
     start_names: tuple[str, ...] | None = None   # the names a labelled start gives its values
     step: int | None = None           # closed loop: the state's control step (seeded as rgg eval seeds it)
+    start_from_topic: bool = False    # the given start is a state received on a topic (its age is checked)
 
 
 @dataclass
@@ -117,7 +118,7 @@ class PlanningSession:
             if request.goal is not None:
                 _check_frame("goal", request.goal_frame, settings.frame_id)   # before waiting for a start state
             self._check_names(request.start_names)
-            from_topic = request.start is None
+            from_topic = request.start is None or request.start_from_topic
             request = self._with_start(request, states)
             outcome.request = request
             _check_frame("start", request.start_frame, settings.frame_id)

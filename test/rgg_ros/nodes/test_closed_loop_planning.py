@@ -85,3 +85,21 @@ def test_parameters_nobody_gave_take_the_domains_defaults_and_given_ones_are_kep
     chosen = planner_config(values, hopper, given={"bundle", "method"})
     assert chosen.method == "gap-rank" and chosen.sampler == hopper.sampler and chosen.guidance == hopper.guidance
     assert planner_config(values) == planner_config(values, given=None)   # Maze2D: every parameter as declared
+
+
+def test_a_state_older_than_max_state_age_is_refused_on_observation(
+        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir, topic_inbox, publish_until, result_stamp):
+    import time
+
+    with planner_in_process(CLOSED_LOOP_PLANNER_DOMAIN + 2, bundle=str(tiny_hopper_bundle),
+                            max_state_age_s=1.0) as (ros, node, client):
+        results = topic_inbox(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        states = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
+        assert wait_for_subscribers(states, timeout_s=TIMEOUT_S)
+        old, fresh = time.time_ns() - 60_000_000_000, time.time_ns()   # a driver's stamps: 60 s ago, now
+        for stamp in (old, fresh):
+            msg = lm.observation_msg(STANDING, HOPPER.observations, stamp)
+            assert publish_until(states, msg, lambda: results.stamped(stamp, result_stamp))
+        stale = status_values(results.stamped(old, result_stamp)[0])
+        assert stale[itf.PlanKeys.RESULT] == "STALE_START" and "max_state_age_s 1" in stale[itf.PlanKeys.REASON]
+        assert status_values(results.stamped(fresh, result_stamp)[0])[itf.PlanKeys.RESULT] == "NONE"
