@@ -38,6 +38,10 @@ JOINT_RANGES = {"hopper": _LEG_RANGES, "walker2d": {**_LEG_RANGES, **{f"{j}_left
                 "halfcheetah": {"bthigh": (-0.52, 1.05), "bshin": (-0.785, 0.785), "bfoot": (-0.4, 0.785),
                                 "fthigh": (-1.0, 0.7), "fshin": (-1.2, 0.87), "ffoot": (-0.5, 0.5)}}
 JOINT_LIMIT_MARGIN = 1.0
+# The lowest root_z (the torso's height coordinate) a body can have: the torso lying on the floor,
+# its centre one capsule radius up (0.05 m; HalfCheetah's slide joint starts 0.7 m up, radius 0.046).
+# Below it the torso is inside the floor: an all-zero state is one.
+MIN_ROOT_Z = {"hopper": 0.05, "walker2d": 0.05, "halfcheetah": 0.046 - 0.7}
 
 
 def layout_of(robot: str) -> StateLayout:
@@ -153,6 +157,10 @@ class LocomotionDomain(Domain):
             raise PlanningInputError(f"start {self.layout.observations[i]} is {s[i]}: the start contains NaN or inf: "
                                      f"{s.tolist()}", INVALID_INPUT)
         names = self.layout.observations
+        z, floor = s[names.index("root_z")], MIN_ROOT_Z[self.robot]
+        if z < floor:
+            raise PlanningInputError(f"start root_z = {z:.3f} m puts the torso inside the floor (lying on it, "
+                                     f"root_z is {floor:.3f} m)", INVALID_INPUT)
         for joint, (lo, hi) in JOINT_RANGES[self.robot].items():
             q = s[names.index(joint)]
             if not lo - JOINT_LIMIT_MARGIN <= q <= hi + JOINT_LIMIT_MARGIN:

@@ -102,6 +102,7 @@ def artifact_kinds(states: np.ndarray, links: np.ndarray, lower: np.ndarray, upp
 BELOW_TABLE = 0.02          # m: a block's centre this far below its resting height is in the table
 QUATERNION_TOLERANCE = 0.05  # a block's quaternion norm must be 1 within this
 FLAG_TOLERANCE = 0.1         # an attached flag must be 0 or 1 within this
+FLOAT_TOLERANCE = 0.05       # m: a free block's centre this far above what could carry it is in mid-air
 
 
 def state_problem(state: np.ndarray, cfg: StackingCheckConfig = StackingCheckConfig()) -> str | None:
@@ -118,6 +119,12 @@ def state_problem(state: np.ndarray, cfg: StackingCheckConfig = StackingCheckCon
                     f"{cfg.block_half[2]:.3f} m)")
         if min(abs(flags[b]), abs(flags[b] - 1.0)) > FLAG_TOLERANCE:
             return f"block{b}_attached = {flags[b]:.4g}; it must be 0 (free) or 1 (held)"
+    held = np.flatnonzero(flags > 0.5)
+    if len(held) > 1:
+        return (f"blocks {' and '.join(map(str, held))} are all held (attached = 1): the hand holds one block "
+                f"at a time")
+    if (problem := floating_block(pos, flags, cfg)) is not None:
+        return problem
     # inside each other: centres closer than half a block's thickness, which two rigid blocks cannot be
     # in any orientation (the data's closest pair, one block pressed onto another, is 0.048 m apart;
     # the plans' looser block_overlap check is for artifacts of upright blocks)
@@ -127,4 +134,21 @@ def state_problem(state: np.ndarray, cfg: StackingCheckConfig = StackingCheckCon
         i, j = (int(v) for v in np.argwhere(dist < near)[0])
         return (f"blocks {i} and {j} are inside each other (centres {dist[i, j]:.3f} m apart, less than half a "
                 f"block's thickness, {near:.2f} m)")
+    return None
+
+
+
+def floating_block(pos: np.ndarray, flags: np.ndarray, cfg: StackingCheckConfig = StackingCheckConfig()) -> str | None:
+    """A free (not held) block whose centre is more than FLOAT_TOLERANCE above the highest support
+    under it (the table, or a block whose top face it overlaps), naming it; None otherwise."""
+    half = np.asarray(cfg.block_half)
+    for b in np.flatnonzero(flags <= 0.5):
+        support = half[2]                                   # resting on the table
+        for j in range(len(pos)):
+            overlaps = np.all(np.abs(pos[j, :2] - pos[b, :2]) < 2 * half[:2])
+            if j != b and overlaps and pos[j, 2] < pos[b, 2]:
+                support = max(support, pos[j, 2] + 2 * half[2])
+        if pos[b, 2] - support > FLOAT_TOLERANCE:
+            return (f"block{b} is free (not held) with its centre {pos[b, 2] - support:.3f} m above what could "
+                    f"carry it (the table or a block under it, resting at {support:.3f} m): it would be in mid-air")
     return None

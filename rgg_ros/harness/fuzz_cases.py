@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rgg_ros.domains import PlanningInputError, domain_for
+from rgg_ros.domains.locomotion import MIN_ROOT_Z
 
 HUGE = 1e30
 HUGE_TEXT_CHARS = 100_000          # a frame id of this many characters
@@ -264,6 +265,7 @@ CLOSED_LOOP_SIMULATOR_KINDS = ("joint_trajectory",)
 BURST_STATES = (4, 10)             # states of a burst (inclusive range)
 BURST_GAPS_S = (0.0, 0.0, 0.02, 0.1)   # between a burst's states: back to back, or while one is planned
 OFF_TABLE_M = 5.0                  # a block moved this far off the table
+FLOATING_M = 0.5                   # a free block lifted this far into the air
 BEYOND_LIMIT_RAD = 0.5             # a joint moved this far past its limit (beyond any soft-limit margin)
 HOPPER_BEYOND_LIMIT_RAD = 2.0      # locomotion limits are soft (the data go 0.75 rad past them)
 STATE_NAMES_OF_ANOTHER_TASK = ("root_z", "root_angle", "thigh", "leg", "foot", "root_vx", "root_vz", "root_vangle",
@@ -341,16 +343,25 @@ class ClosedLoopCaseMaker(CaseMaker):
                 (f"block{b} sunk into the table", lambda v: v.__setitem__(base + 2, -0.05)),
                 (f"block{b} {OFF_TABLE_M:g} m off the table", lambda v: v.__setitem__(base, v[base] + OFF_TABLE_M)),
                 (f"block{b} quaternion all zero", lambda v: v.__setitem__(slice(base + 3, base + 7), [0.0] * 4)),
-                (f"block{b} attached 0.5", lambda v: v.__setitem__(base + 7, 0.5))]
+                (f"block{b} attached 0.5", lambda v: v.__setitem__(base + 7, 0.5)),
+                (f"block{b} and block{c} held at once", lambda v: (v.__setitem__(base + 7, 1.0),
+                                                                           v.__setitem__(7 + 8 * c + 7, 1.0))),
+                (f"block{b} free {FLOATING_M:g} m up", lambda v: (v.__setitem__(base + 2, v[base + 2] + FLOATING_M),
+                                                                  v.__setitem__(base + 7, 0.0)))]
         else:
             joint = str(self.rng.choice([n for n in self.names if n.endswith(("thigh", "leg", "foot"))
                                          or n in ("bthigh", "fthigh", "bshin", "fshin", "bfoot", "ffoot")]))
             k = self.names.index(joint)
+            robot = self.domain.robot
             sign = float(self.rng.choice([-1.0, 1.0]))
             options += [(f"{joint} {HOPPER_BEYOND_LIMIT_RAD:g} rad past its limit",
                          lambda v: v.__setitem__(k, (3.0 if sign > 0 else -4.0) + sign * HOPPER_BEYOND_LIMIT_RAD)),
                         ("root_z -5 (under the floor)", lambda v: v.__setitem__(0, -5.0)),
+                        (f"root_z {MIN_ROOT_Z[robot] - 0.05:.3g} (torso in the floor)",
+                         lambda v: v.__setitem__(0, MIN_ROOT_Z[robot] - 0.05)),
                         ("root_vx 1e4", lambda v: v.__setitem__(self.names.index("root_vx"), 1e4))]
+            if robot != "halfcheetah":   # its root_z is relative to the start height: zero is standing
+                options.append(("all-zero state (torso in the floor)", lambda v: v.__setitem__(slice(None), [0.0] * len(v))))
         what, edit = options[int(self.rng.integers(len(options)))]
         if edit is None:
             _, values, names = next(x for x in sized if x[0] == what)
@@ -467,7 +478,8 @@ REASON_CLUES = (
     ("past its limit", r"= .* rad is outside its limits"), ("inside block", r"inside each other"),
     ("sunk into the table", r"inside the table"), ("off the table", r"block\d_x=.* far outside|off the table"),
     ("quaternion", r"quaternion"), ("attached 0.5", r"attached"), ("1e4", r"root_vx.*far outside"),
-    ("under the floor", r"root_z.*far outside"),
+    ("under the floor", r"root_z.*(far outside|inside the floor)"), ("in the floor", r"root_z.*inside the floor"),
+    ("held at once", r"all held.*one block at a time"), ("m up", r"free \(not held\).*mid-air"),
 )
 
 

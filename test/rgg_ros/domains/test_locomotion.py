@@ -130,3 +130,14 @@ def test_closed_loop_replans_every_step_and_records_the_protocol(tiny_hopper_bun
         assert 0.0 <= r["infeasible_plan_rate"] <= 1.0 and r["fell"] in (True, False)
     again = d.run_closed_loop(make_planner(tiny_hopper_bundle, cfg), tasks, seed=0, max_steps=4)
     assert [r["return"] for r in again] == [r["return"] for r in records]   # reproducible
+
+
+@pytest.mark.parametrize("env, z", [("hopper-medium", 0.0), ("walker2d-medium", 0.01), ("halfcheetah-medium", -0.7)])
+def test_a_torso_inside_the_floor_is_refused(env, z):
+    d = domain_for(env)
+    state = np.zeros(d.layout.observation_dim)      # all zeros: root_z 0 is inside the floor but for HalfCheetah
+    state[0] = z
+    with pytest.raises(PlanningInputError, match=r"root_z = .* puts the torso inside the floor"):
+        d.check_start(state)
+    state[0] = 1.25 if env != "halfcheetah-medium" else 0.0   # standing
+    assert d.check_start(state)[0] == state[0]

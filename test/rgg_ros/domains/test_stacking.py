@@ -41,7 +41,9 @@ def test_check_start_refuses_states_the_world_cannot_be_in(domain):
                                                                              s[b1][:3]),
              "block0_z = -0.05 m puts the block inside the table": lambda s: s.__setitem__(N_JOINTS + 2, -0.05),
              "block0's orientation .* not a unit quaternion": lambda s: s.__setitem__(slice(N_JOINTS + 3, N_JOINTS + 7), 0.0),
-             "block0_attached = 0.5; it must be 0": lambda s: s.__setitem__(N_JOINTS + 7, 0.5)}
+             "block0_attached = 0.5; it must be 0": lambda s: s.__setitem__(N_JOINTS + 7, 0.5),
+             "blocks 0 and 1 are all held .* one block at a time": lambda s: s.__setitem__([N_JOINTS + 7, N_JOINTS + 15], 1.0),
+             r"block0 is free \(not held\) with its centre 0.470 m above .* mid-air": lambda s: s.__setitem__(N_JOINTS + 2, 0.5)}
     for reason, edit in cases.items():
         bad = good.copy()
         edit(bad)
