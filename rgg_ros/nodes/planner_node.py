@@ -37,6 +37,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from rgg_ros.methods import available_methods, make_planner, refused_beside
+from rgg_ros.trusted_bundles import check_trusted, parse_trusted
 from rgg_ros.planner import PlanningInputError
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import messages as cv
@@ -167,9 +168,14 @@ class PlannerNode(LifecycleNode):
             if reasons:
                 raise ValueError("; ".join(reasons))
             env = values["env"] or None   # the task, where it is not the bundle's own
+            trusted = parse_trusted(values["trusted_bundles"])
+            check_trusted("bundle", values["bundle"], trusted)    # before a weight of it is read
             planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(
                 values["bundle"], values["method"] if "method" in self._given else None, env), self._given), env=env,
                 inference=values["inference"], device=values["device"])
+            for what, digest in (("gap predictor", planner.gap_bundle_id), ("value function", planner.value_bundle_id)):
+                if digest is not None:    # loaded beside the bundle: refused before the node serves a plan
+                    check_trusted(what, f"of {values['bundle']}", trusted, digest)
             closed_loop = closed_loop_messages(planner.domain) if planner.domain.closed_loop else None
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.

@@ -53,6 +53,16 @@ def _positive(v) -> str | None:
     return None if math.isfinite(v) and v > 0 else f"must be a finite number > 0, got {v!r}"
 
 
+def _trusted_list(v) -> str | None:
+    from rgg_ros.trusted_bundles import parse_trusted
+
+    try:
+        parse_trusted(v)
+    except ValueError as e:
+        return str(e).removeprefix("trusted_bundles ")
+    return None
+
+
 def _int_range(lo: int, hi: int) -> Check:
     return lambda v: None if lo <= v <= hi else f"must be in [{lo}, {hi}], got {v!r}"
 
@@ -155,6 +165,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      _int_range(0, MAX_TORCH_THREADS), read_only=True),
     PlannerParameter("autostart", True, "configure and activate at start-up (no lifecycle manager needed)",
                      False, read_only=True),
+    PlannerParameter("trusted_bundles", "", "content hashes (sha256, comma or space separated) of the only "
+                     "bundles this node loads (its Diffuser, gap predictor, value function); empty: any intact "
+                     "bundle", False, _trusted_list, read_only=True),
     PlannerParameter("lock_parameters", False, "refuse set_parameters of every configure-time parameter "
                      "(bundle, method, ...) in any lifecycle state: only start-up values are ever loaded",
                      False, read_only=True),
