@@ -26,5 +26,9 @@ setup(
             "planner_node = rgg_ros.nodes.planner_node:main",
             "sim_bridge_node = sim_bridge.nodes.sim_bridge_node:main",
         ],
+        # planning methods outside the product's table, loaded by name (rgg_ros.methods.registry)
+        "rgg_ros.methods": [
+            "dg = rgg_ros.research.discriminator_method:SPEC",
+        ],
     },
 )

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import re
 
-from sim_bridge.envs.maze_maps import MAZE_SPECS
+from rgg_ros.tasks.maze_maps import MAZE_SPECS
 
 DIFFUSER_KIND = "diffuser"
 GAP_KIND = "gap_predictor"

@@ -4,7 +4,8 @@
 Nodes, the CLI, evaluation and benchmarks all plan through this class, so input checks, samplers
 and timing are the same everywhere. What a task is comes from the injected domain (checks,
 conditioning, feasibility, execution); how candidates are guided and chosen from the method
-(``rgg_ros.methods``). Pure torch/numpy: no ROS, no simulator.
+(``rgg_ros.methods``); ``rgg_ros.planner_factory`` assembles one from a bundle. Pure
+torch/numpy: no ROS, no simulator.
 
 Its networks run on ``device`` (CPU by default; ``rgg_ros.device``): starts and goals go there
 from numpy, plans come back to numpy on the CPU. The noise is drawn from a CPU generator and
@@ -218,20 +219,6 @@ class Planner:
             p.timings = {"total_ms": 1e3 * (t3 - t0), "sample_ms": 1e3 * (t2 - t1),
                          "per_plan_ms": 1e3 * (t3 - t0) / n, "batch": n, "n_samples": n_samples}
         return plans
-
-    @classmethod
-    def from_bundle(cls, name_or_path, config: PlannerConfig | SamplerConfig | None = None, gap_bundle=None,
-                    data=None, device: str | torch.device | None = None) -> "Planner":
-        """``make_planner`` with no gap predictor unless the method needs one (or one is named);
-        a bare SamplerConfig means unguided Diffuser drawn with it; ``device``: where it plans."""
-        from rgg_ros.methods import AUTO_GAP_BUNDLE, make_planner
-        from rgg_ros.methods.registry import GAP_PREDICTOR, method_spec
-
-        if isinstance(config, SamplerConfig):
-            config = PlannerConfig(method="diffuser", sampler=config)
-        config = config or PlannerConfig(method="diffuser")
-        needs_gap = gap_bundle is None and GAP_PREDICTOR in method_spec(config.method).needs
-        return make_planner(name_or_path, config, AUTO_GAP_BUNDLE if needs_gap else gap_bundle, data, device=device)
 
     def plan(self, start, goal=None, seed: int = 0, n_samples: int | None = None, keep_candidates: bool = False) -> Plan:
         goals = None if goal is None else np.asarray(goal)[None]

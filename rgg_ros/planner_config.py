@@ -1,7 +1,7 @@
 """The one planner configuration: sampler + guidance + selection, with every default in one place.
 
 Nodes, commands, benchmarks and the evaluation build planners from a ``PlannerConfig`` (through
-``rgg_ros.methods.make_planner``) and write ``to_dict()`` beside their results, so a result always
+``rgg_ros.planner_factory.make_planner``) and write ``to_dict()`` beside their results, so a result always
 says how its plans were drawn. Plain python: no torch, no ROS.
 
 Defaults are what the evaluation shows to work best on the shipped Maze2D models (docs/findings.md):

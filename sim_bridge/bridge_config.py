@@ -4,8 +4,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from sim_bridge.envs.locomotion import EPISODE_STEPS, LOCOMOTION_SPECS
-from sim_bridge.envs.maze_maps import MAZE_SPECS
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, LOCOMOTION_SPECS
+from rgg_ros.tasks.maze_maps import MAZE_SPECS
 
 # How long an episode waits for the planner's first plan before it runs holding still: the
 # planner may still be starting (loading torch and its bundle takes seconds on a busy CPU).

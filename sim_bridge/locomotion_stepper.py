@@ -11,7 +11,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from sim_bridge.envs.locomotion import LocomotionEnv, normalized_score
+from rgg_ros.tasks.locomotion_spec import normalized_score
+from sim_bridge.envs.locomotion import LocomotionEnv
 from sim_bridge.plan_follower import InvalidPlan
 
 # MuJoCo's names of the root's joints -> the planning layout's (which names the rest of a joint

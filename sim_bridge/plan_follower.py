@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from sim_bridge.controllers.waypoint_tracking import diffuser_action, waypoint_at
+from rgg_ros.tasks.waypoint_tracking import diffuser_action, waypoint_at
 
 NS_PER_S = 1_000_000_000
 # A received plan may cover at most this many episodes' worth of steps: room for a planner whose

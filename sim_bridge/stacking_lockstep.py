@@ -16,7 +16,7 @@ import numpy as np
 
 from rgg_ros.interface.messages import NS_PER_S
 from rgg_ros.interface.stacking_messages import N_ARM_JOINTS, PLAN_JOINTS, StackingTrajectory
-from sim_bridge.envs.kuka_stacking import StackingConfig, stacking_score
+from rgg_ros.tasks.stacking_spec import StackingConfig, stacking_score
 from sim_bridge.plan_follower import InvalidPlan
 
 PLANS_PER_EPISODE = 3

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from sim_bridge.controllers.stacking_script import HOME
-from sim_bridge.envs.kuka_stacking import N_JOINTS, KukaStackingEnv, StackingConfig
+from rgg_ros.tasks.stacking_spec import N_JOINTS, StackingConfig
+from sim_bridge.envs.kuka_stacking import KukaStackingEnv
 
 
 class StackingStepper:

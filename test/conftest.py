@@ -24,7 +24,7 @@ def tiny_diffuser_config(env: str = "maze2d-umaze", horizon: int = 32, stride: i
     from rgg_ros.diffusion.normalizers import LimitsNormalizer
     from rgg_ros.diffusion.unet import UNetConfig
     from rgg_ros.model_config import DiffuserConfig
-    from sim_bridge.envs.geometry import MazeGeometry
+    from rgg_ros.tasks.maze_geometry import MazeGeometry
 
     xmin, xmax, ymin, ymax = MazeGeometry(env).bounds
     norm = LimitsNormalizer(mins=[xmin + 1, ymin + 1, -5, -5], maxs=[xmax - 1, ymax - 1, 5, 5])
@@ -56,11 +56,11 @@ def tiny_bundle_with_gap(tiny_bundle, tmp_path_factory):
     """The tiny Diffuser bundle with a random-weight gap predictor beside it (RGG, RGG+ available)."""
     from rgg_ros.guidance.gap_bundle import default_gap_bundle, save_gap_bundle
     from rgg_ros.guidance.gap_predictor import GapPredictor
-    from rgg_ros.planner import Planner
+    from rgg_ros.planner_factory import load_planner
 
     folder = tmp_path_factory.mktemp("gapped") / "tiny-umaze"
     shutil.copytree(tiny_bundle, folder)
-    planner = Planner.from_bundle(folder)
+    planner = load_planner(folder)
     torch.manual_seed(0)
     save_gap_bundle(default_gap_bundle(str(folder)), GapPredictor(planner.diffusion.model), planner.bundle_id,
                     {"command": "test fixture"})

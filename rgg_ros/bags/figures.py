@@ -9,7 +9,7 @@ import numpy as np
 from rgg_ros.bags.reader import BagContents
 from rgg_ros.bags.report import PlanRow
 from sim_bridge.envs.drawing import draw_maze, draw_trajectory, new_figure, save_figure
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.tasks.maze_geometry import MazeGeometry
 
 PANEL_SIZE = 3.6
 MAX_TICKS = 20   # plan ids labelled on the x axis

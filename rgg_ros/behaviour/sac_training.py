@@ -56,7 +56,7 @@ class SacRunConfig:
     medium_target_return: float | None = None
 
     def __post_init__(self):
-        from sim_bridge.envs.locomotion import locomotion_spec
+        from rgg_ros.tasks.locomotion_spec import locomotion_spec
 
         locomotion_spec(self.env)
         for name in ("total_steps", "batch_size", "replay_capacity", "eval_every", "eval_episodes"):
@@ -83,7 +83,7 @@ class SacRunConfig:
 
     @property
     def target_return(self) -> float:
-        from sim_bridge.envs.locomotion import locomotion_spec
+        from rgg_ros.tasks.locomotion_spec import locomotion_spec
 
         if self.medium_target_return is not None:
             return float(self.medium_target_return)

@@ -25,8 +25,8 @@ from rgg_ros.diffuser_model import build_diffusion
 from rgg_ros.diffusion.traced_inference import TRACE_AFTER_CALLS
 from rgg_ros.diffusion.unet import UNetConfig
 from rgg_ros.guidance.value_function import ValueFunction
-from rgg_ros.methods import available_methods
-from rgg_ros.methods import make_planner as _make_planner
+from rgg_ros.planner_factory import available_methods
+from rgg_ros.planner_factory import make_planner as _make_planner
 from rgg_ros.methods.diffuser import ValueSelection
 from rgg_ros.guidance.value_guidance import ValueGuide
 from rgg_ros.model_config import DiffuserConfig

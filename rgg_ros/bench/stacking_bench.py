@@ -18,7 +18,7 @@ from rgg_ros.bench.plan_bench import BenchRow
 from rgg_ros.diffuser_model import build_diffusion
 from rgg_ros.diffusion.gaussian_diffusion import DiffusionConfig
 from rgg_ros.diffusion.unet import UNetConfig
-from rgg_ros.methods import available_methods, make_planner
+from rgg_ros.planner_factory import available_methods, make_planner
 from rgg_ros.methods.selection import Selection
 from rgg_ros.model_config import DiffuserConfig
 from rgg_ros.planner import Planner

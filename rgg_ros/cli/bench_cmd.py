@@ -124,7 +124,8 @@ def run_scale(args) -> int:
 def run_fuzz_cmd(args) -> int:
     from rgg_ros.bundle import diffuser_env
     from rgg_ros.device import device_from_args
-    from rgg_ros.harness.fuzz import FUZZ_DOMAIN_ID, RSS_GROWTH_BOUND_MB, FuzzConfig, format_report, run_fuzz
+    from rgg_ros.harness.fuzz import FUZZ_DOMAIN_ID, RSS_GROWTH_BOUND_MB, FuzzConfig, format_report
+    from rgg_ros.harness.fuzz_run import run_fuzz
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
     from rgg_ros.domains import domain_for
@@ -195,7 +196,7 @@ def run_plan(args) -> int:
     from rgg_ros.bench.plan_bench import bench_plan
     from rgg_ros.device import device_from_args
     from rgg_ros.domains import domain_for
-    from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.planner_factory import load_diffusion_bundle
 
     device = device_from_args(args)
     if args.threads:
@@ -227,7 +228,7 @@ def run_stacking_plan(args, bundle) -> int:
     from rgg_ros.bench.stacking_bench import REFERENCE_DIM, REFERENCE_T, bench_stacking_plan
     from rgg_ros.device import device_from_args
     from rgg_ros.domains import domain_for
-    from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.planner_factory import load_diffusion_bundle
 
     device = device_from_args(args)
     c = load_diffusion_bundle(bundle).config
@@ -250,12 +251,11 @@ def run_stacking_plan(args, bundle) -> int:
 def run_control_step(args, bundle) -> int:
     """Locomotion: latency per control step (one receding-horizon plan) at batch 1 and at the
     candidate count, beside the reference planner's (random weights)."""
-    import torch
 
     from rgg_ros.bench.control_step_bench import (LOW_LATENCY_CANDIDATES, LOW_LATENCY_STEPS, REFERENCE_CANDIDATES,
                                                   REFERENCE_DIM, bench_control_step, machine_description)
     from rgg_ros.device import device_from_args
-    from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.planner_factory import load_diffusion_bundle
     from rgg_ros.nodes.planner_parameters import bundle_planner_defaults
 
     device = device_from_args(args)

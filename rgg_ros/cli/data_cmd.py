@@ -107,7 +107,7 @@ _LOCO_FLAGS = {"--minari": False, "--minari-dir": None, "--policies": None, "--d
 
 def _run_policy(args) -> int:
     from rgg_ros.behaviour.sac_training import SacRunConfig, publish_run, train_policy
-    from sim_bridge.envs.locomotion import locomotion_spec
+    from rgg_ros.tasks.locomotion_spec import locomotion_spec
 
     _refuse_flags(args, POLICY_TARGET, {**{k: v for k, v in _LOCO_FLAGS.items() if k != "--policies"},
                                         "--noise": DEFAULT_NOISE})

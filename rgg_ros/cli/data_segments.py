@@ -60,7 +60,7 @@ class SegmentedRollout:
     def __call__(self, env, act, steps, seed, sample, progress=True, desc=None):
         from sim_bridge.data.locomotion_rollout import RolloutStats, rollout_policy
         from sim_bridge.data.segments import join_arrays, segment_plan, segment_seed
-        from sim_bridge.envs.locomotion import normalized_score
+        from rgg_ros.tasks.locomotion_spec import normalized_score
 
         plan = segment_plan(steps, self.chunk_steps)
         if len(plan) == 1 and self.runner.serial:

@@ -52,14 +52,14 @@ def add_arguments(p) -> None:
 
 
 def make_planner(args):
-    """The planner of --planner through the one factory nodes use too (``rgg_ros.methods``).
+    """The planner of --planner through the one factory nodes use too (``rgg_ros.planner_factory``).
 
     Diffuser gets no gap predictor unless --gap-bundle names one, so its plans are timed alone.
     """
     from rgg_ros.cli.planner_args import planner_config_from_args
     from rgg_ros.device import device_from_args
     from rgg_ros.evaluation.expert_planner import ExpertPlanner
-    from rgg_ros.methods import AUTO_GAP_BUNDLE, make_planner as build
+    from rgg_ros.planner_factory import AUTO_GAP_BUNDLE, make_planner as build
     from rgg_ros.methods.registry import DATASET, method_spec
 
     from rgg_ros.domains import domain_for

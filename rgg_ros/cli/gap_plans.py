@@ -86,11 +86,12 @@ def open_gap_source(args) -> tuple:
     import torch
 
     from rgg_ros.evaluation.gap_detection import load_plans
-    from rgg_ros.planner import Planner, SamplerConfig
+    from rgg_ros.planner import SamplerConfig
+    from rgg_ros.planner_factory import load_planner
     from sim_bridge.data.dataset_io import load_dataset
 
     torch.set_num_threads(args.threads)
-    planner = Planner.from_bundle(args.bundle, SamplerConfig(args.plan_sampler, args.plan_steps))
+    planner = load_planner(args.bundle, SamplerConfig(args.plan_sampler, args.plan_steps))
     data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
     arrays, _ = load_dataset(data)
     loaded = None

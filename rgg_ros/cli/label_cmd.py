@@ -75,12 +75,13 @@ def label_context(args) -> tuple:
     import torch
 
     from rgg_ros.guidance.labelling import LabelConfig
-    from rgg_ros.planner import Planner, SamplerConfig
+    from rgg_ros.planner import SamplerConfig
+    from rgg_ros.planner_factory import load_planner
 
     from rgg_ros.bundle import diffuser_env
     from rgg_ros.domains import domain_for
-    from rgg_ros.methods import make_planner
-    from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
+    from rgg_ros.planner_factory import make_planner
+    from rgg_ros.planner_config import PlannerConfig
 
     device = device_from_args(args)
     torch.set_num_threads(args.threads)
@@ -97,7 +98,7 @@ def label_context(args) -> tuple:
     elif domain.value_guided:  # RGG's locomotion labels: the value-guided Diffuser's own plans
         planner = make_planner(args.bundle, replace(defaults, sampler=sampler), gap_bundle=None, device=device)
     else:
-        planner = Planner.from_bundle(args.bundle, sampler, device=device)
+        planner = load_planner(args.bundle, sampler, device=device)
     data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
     arrays, meta = planner.domain.read_dataset(data)
     gap_cfg = planner.domain.gap_config(args.gap_reading)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from rgg_ros.cli.demo_cmd import DEFAULT_LOCOMOTION_EPISODES, lockstep_choice, report_lockstep_bag, run_demo, say
+from rgg_ros.cli.demo_common import DEFAULT_LOCOMOTION_EPISODES, lockstep_choice, report_lockstep_bag, run_demo, say
 
 
 def run_locomotion_demo(args, domain) -> int:

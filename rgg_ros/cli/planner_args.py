@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from rgg_ros.methods.registry import METHODS
+from rgg_ros.methods.registry import method_names
 from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, GRAD_AT, INFERENCE_MODES, ON_REJECTION, PICKS,
                                     SAMPLERS, TV_KNOTS, TV_MODES, PlannerConfig)
 
@@ -38,7 +38,7 @@ FLAGS = {
 
 
 def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--planner", extra_methods=()) -> None:
-    p.add_argument(method_flag, dest="method", default=None, choices=tuple(METHODS) + tuple(extra_methods),
+    p.add_argument(method_flag, dest="method", default=None, choices=method_names() + tuple(extra_methods),
                    help=f"planning method (default {_D.method})")
     p.add_argument("--gap-bundle", help="gap predictor bundle (default: <bundle>-gap when the method needs one)")
     p.add_argument("--inference", choices=INFERENCE_MODES, default=DEFAULT_INFERENCE,

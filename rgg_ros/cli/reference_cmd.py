@@ -26,7 +26,7 @@ def run(args) -> int:
     from sim_bridge.controllers.expert import ExpertConfig, ShortestPathExpert
     from sim_bridge.controllers.rollout import mean_se, random_policy, run_episode
     from sim_bridge.envs.maze2d import Maze2DEnv
-    from sim_bridge.envs.maze_maps import MAZE_SPECS
+    from rgg_ros.tasks.maze_maps import MAZE_SPECS
 
     names = args.env or list(MAZE_SPECS)
     table = {}

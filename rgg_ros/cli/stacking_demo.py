@@ -14,7 +14,7 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from rgg_ros.cli.demo_cmd import lockstep_choice, report_lockstep_bag, run_demo, say
+from rgg_ros.cli.demo_common import lockstep_choice, report_lockstep_bag, run_demo, say
 
 DEFAULT_STACKING_EPISODES = 1
 EPISODE_STEPS = 384

@@ -45,6 +45,9 @@ def add_arguments(p) -> None:
     d.add_argument("--time-budget-min", type=float, help="stop (checkpointed) after this many minutes")
     d.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     d.add_argument("--resume", action="store_true")
+    d.add_argument("--repin-data", action="store_true",
+                   help="with --resume: continue on a dataset whose hash differs from the run's (a run carried to "
+                        "another machine, its data regenerated there); the run records the hash it replaces")
     d.add_argument("--init-from", metavar="BUNDLE",
                    help="continue training a diffuser bundle: a new run starts from its weights, normalizer and "
                         "step count (--steps is then the total); the model flags default to the bundle's")
@@ -165,7 +168,8 @@ def run(args) -> int:
     result, bundle = run_ranks(partial(call_on_device, str(device), train_diffuser), args.nproc, dict(
         data_path=data, model_cfg=model_cfg, train_cfg=train_cfg, run_dir=run_dir, bundle_out=bundle_out,
         resume=args.resume, time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
-        progress=not args.no_progress, command=command, init_from=args.init_from), threads=args.threads or None)
+        progress=not args.no_progress, command=command, init_from=args.init_from,
+        repin_data=args.repin_data), threads=args.threads or None)
     print(f"step {result.step}/{train_cfg.steps}, loss {result.final_loss:.5f}, {result.seconds / 60:.1f} min")
     if bundle:
         print(f"bundle written to {bundle}")
@@ -221,7 +225,7 @@ def _beside_bundle(args, suffix: str, default_bundle_out):
     dataset, the run folder, the bundle to write, the TrainConfig and the trainer's common keywords."""
     import torch
 
-    from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.planner_factory import load_diffusion_bundle
     from rgg_ros.training.trainer import TrainConfig
 
     device = device_from_args(args)
@@ -259,13 +263,13 @@ def run_pair_classifier(args) -> int:
     import torch
 
     from rgg_ros.domains.stacking_pairs import default_pair_bundle
-    from rgg_ros.domains.stacking_pairs_training import train_pair_classifier
+    from rgg_ros.training.stacking_pairs_training import train_pair_classifier
 
     device = device_from_args(args)
     if device.type not in PAIR_CLASSIFIER_DEVICES:
         raise ValueError(f"--device {device}: pair-classifier training runs on "
                          f"{' or '.join(PAIR_CLASSIFIER_DEVICES)} only for now (its held-out metrics, "
-                         f"rgg_ros/domains/stacking_pairs_training.py, are computed on CPU tensors)")
+                         f"rgg_ros/training/stacking_pairs_training.py, are computed on CPU tensors)")
     base, data, run_dir, bundle_out, cfg, common = _beside_bundle(args, "pairs", default_pair_bundle)
     with using_device(device):   # train_pair_classifier's Trainer trains there
         result, bundle, metrics = train_pair_classifier(base, data, cfg, run_dir, bundle_out, **common,
@@ -311,7 +315,7 @@ def run_gap_predictor(args, low_t_fraction: float = 0.0, train_backbone: bool = 
 def train_gap_predictor_of(bundle, device: str = "cpu", **kwargs):
     """``train_gap_predictor`` with the planner of ``bundle`` on ``device`` (what each training
     process loads; the predictor trains where the planner is)."""
-    from rgg_ros.planner import Planner
+    from rgg_ros.planner_factory import load_planner
     from rgg_ros.training.train_gap_predictor import train_gap_predictor
 
-    return train_gap_predictor(Planner.from_bundle(bundle, device=device), **kwargs)
+    return train_gap_predictor(load_planner(bundle, device=device), **kwargs)

@@ -50,7 +50,7 @@ class OneStepSimulator:
     """A simulator that can be put in any observed state and stepped once (for the check)."""
 
     def __init__(self, robot: str):
-        from sim_bridge.envs.locomotion import make_gym_env  # MuJoCo: only when a check is made
+        from sim_bridge.envs.locomotion import make_gym_env # MuJoCo: only when a check is made
 
         self._env = make_gym_env(robot)
         self._env.reset(seed=0)

@@ -18,7 +18,7 @@ from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Exe
 from rgg_ros.domains.dynamics_check import (DynamicsScale, OneStepSimulator, dynamic_error,
                                             measure_dynamics_scale, plan_dynamic_errors)
 from rgg_ros.domains.receding_horizon import run_receding_horizon
-from sim_bridge.envs.locomotion import EPISODE_STEPS, locomotion_spec, normalized_score
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, locomotion_spec, normalized_score
 
 FAMILY = "locomotion"
 DATASET_KINDS = ("medium", "medium-replay", "medium-expert")
@@ -300,7 +300,7 @@ class LocomotionDomain(Domain):
             sim.close()
 
     def open_simulator(self, multi_task: bool = False):
-        from sim_bridge.envs.locomotion import LocomotionEnv  # MuJoCo: only when episodes are run
+        from sim_bridge.envs.locomotion import LocomotionEnv # MuJoCo: only when episodes are run
 
         return LocomotionEnv(self.robot)
 

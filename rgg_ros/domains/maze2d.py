@@ -17,9 +17,9 @@ import numpy as np
 from rgg_ros.domains.base import (GOAL, GOAL_OCCUPIED, GOAL_OUTSIDE_MAP, INVALID_INPUT, START,
                                   START_OCCUPIED, START_OUTSIDE_MAP, Domain, EpisodeTask, Execution,
                                   PlanningInputError, StateLayout)
-from sim_bridge.controllers.waypoint_tracking import (controller_actions, diffuser_action,
+from rgg_ros.tasks.waypoint_tracking import (controller_actions, diffuser_action,
                                                       interpolate_waypoints, waypoint_at)
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.tasks.maze_geometry import MazeGeometry
 
 FAMILY = "maze2d"
 LAYOUT = StateLayout(observations=("x", "y", "vx", "vy"))

@@ -18,8 +18,7 @@ import numpy as np
 from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Execution, PlanningInputError,
                                   StateLayout)
 from rgg_ros.domains.stacking_checks import KINDS, StackingCheckConfig, artifact_kinds, state_problem
-from sim_bridge.envs.kuka_stacking import (N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig, attached_flags,
-                                           stacking_score, state_names)
+from rgg_ros.tasks.stacking_spec import N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig, attached_flags, stacking_score, state_names
 
 FAMILY = "stacking"
 ENVS = ("kuka-stacking", "kuka-stacking-conditional")

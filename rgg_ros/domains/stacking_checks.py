@@ -18,8 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.envs.kuka_stacking import (ATTACH_THRESHOLD, N_BLOCKS, N_JOINTS, attached_flags,
-                                           block_positions)
+from rgg_ros.tasks.stacking_spec import ATTACH_THRESHOLD, N_BLOCKS, N_JOINTS, attached_flags, block_positions
 
 KINDS = ("joint_limit", "arm_collision", "block_overlap", "block_drift", "grasp_reach")
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from sim_bridge.envs.kuka_stacking import BLOCK_FIELDS, N_BLOCKS, N_JOINTS, StackingConfig, stacked_on
+from rgg_ros.tasks.stacking_spec import BLOCK_FIELDS, N_BLOCKS, N_JOINTS, StackingConfig, stacked_on
 
 
 def next_goal_pair(start: np.ndarray, goals: np.ndarray,

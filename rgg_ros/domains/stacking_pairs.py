@@ -30,7 +30,7 @@ from rgg_ros.bundle_schema import PAIR_CLASSIFIER_KIND
 from rgg_ros.diffusion.unet_blocks import SinusoidalPosEmb
 from rgg_ros.domains.stacking_goal import GoalBoundValue
 from rgg_ros.guidance.value_bundle import check_plan_space
-from sim_bridge.envs.kuka_stacking import N_BLOCKS, STATE_DIM, StackingConfig, stacked_on
+from rgg_ros.tasks.stacking_spec import N_BLOCKS, STATE_DIM, StackingConfig, stacked_on
 
 PAIRS = tuple((i, j) for i in range(N_BLOCKS) for j in range(N_BLOCKS) if i != j)   # (upper, lower)
 N_PAIRS = len(PAIRS)

@@ -10,7 +10,7 @@ import numpy as np
 from rgg_ros.domains import domain_for
 from rgg_ros.planner import Plan, PlanningInputError
 from rgg_ros.planner_config import PlannerConfig
-from sim_bridge.controllers.waypoint_tracking import controller_actions, interpolate_waypoints
+from rgg_ros.tasks.waypoint_tracking import controller_actions, interpolate_waypoints
 from sim_bridge.controllers.expert import ExpertConfig, ShortestPathExpert
 from sim_bridge.envs.maze2d import Maze2DEnv
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from sim_bridge.envs.drawing import draw_maze, draw_trajectory, mark_segments, new_figure, save_figure
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.tasks.maze_geometry import MazeGeometry
 
 
 def plot_plans(env: str, drawn: list[dict], path: str | Path, title: str = "") -> Path:

@@ -19,7 +19,7 @@ from rgg_ros.diffuser_model import inpainting_conditions
 from rgg_ros.guidance import ranking
 from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
 from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, auroc_with_ci, badness, window_features
-from sim_bridge.controllers.waypoint_tracking import interpolate_waypoints
+from rgg_ros.tasks.waypoint_tracking import interpolate_waypoints
 
 PLAN_BATCH = 250                    # plans sampled per denoise call (bounds memory at 96 knots)
 TOP_K_PERCENTS = tuple(range(10, 101, 10))

@@ -8,7 +8,7 @@ import numpy as np
 
 from rgg_ros.evaluation.gap_detection import METRIC_LABELS, TOP_K_PERCENTS
 from sim_bridge.envs.drawing import draw_maze, draw_trajectory, mark_segments, new_figure, plt, save_figure
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.tasks.maze_geometry import MazeGeometry
 
 DENSITY_BINS = 40
 METRIC_COLORS = {"restoration_gap": "tab:red", "realism": "tab:blue", "rarity": "tab:green",

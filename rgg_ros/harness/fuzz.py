@@ -1,4 +1,5 @@
-"""``rgg bench fuzz``: seeded bad-but-legal inputs against planner_node and sim_bridge_node, each
+"""``rgg bench fuzz``'s Maze2D client and fuzzer, and what every fuzzer shares (config, report,
+verdicts; the entry point is ``fuzz_run``): seeded bad-but-legal inputs against planner_node and sim_bridge_node, each
 in its own process on one ROS domain, discovery kept on this machine.
 
 A client node with default QoS (as any peer on the domain has) sends the cases of ``fuzz_cases``
@@ -11,7 +12,6 @@ from /proc/<pid>/status at the start (after a warm-up plan), every REPORT_EVERY 
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 import threading
@@ -35,11 +35,10 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from rgg_ros.harness.fuzz_cases import LABELS, SHUTDOWN, TRANSITIONS, Case, make_cases
-from rgg_ros.harness.launcher import PLANNER_MODULE, SIM_BRIDGE_MODULE, NodeProcess
+from rgg_ros.harness.fuzz_cases import LABELS, SHUTDOWN, TRANSITIONS, Case
+from rgg_ros.harness.launcher import NodeProcess
 from rgg_ros.harness.proc_status import rss_mb
-from rgg_ros.harness.ros_context import spinning_context
-from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
+from rgg_ros.harness.ros_waits import call_service
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
@@ -533,138 +532,11 @@ def loopback_environment() -> dict:
     return env
 
 
-def run_fuzz(cfg: FuzzConfig, say: Callable[[str], None] = print) -> FuzzReport:
-    out = Path(cfg.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    env = loopback_environment()
-    os.environ.pop("ROS_STATIC_PEERS", None)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    closed_loop = domain_for(cfg.env).closed_loop
-    cases = make_cases(cfg.env, cfg.cases, cfg.seed, simulator=cfg.simulator)
-    report = FuzzReport({}, rss_growth_bound_mb=cfg.rss_growth_bound_mb)
-    params = {"bundle": cfg.bundle}
-    if cfg.sampler is not None:
-        params |= {"sampler": cfg.sampler, "n_steps": cfg.n_steps}
-    if cfg.method:
-        params["method"] = cfg.method
-    if cfg.device != "cpu":
-        params["device"] = cfg.device
-    if closed_loop:
-        from rgg_ros.bundle import diffuser_env
-        from rgg_ros.harness.fuzz_closed_loop import SIM_NAMESPACE, SIM_WAIT_S
-
-        if diffuser_env(cfg.bundle) != cfg.env:
-            params["env"] = cfg.env     # a model of the dataset planning another task of it
-        simulators = {"lockstep": NodeProcess(
-            "sim_lockstep", SIM_BRIDGE_MODULE, {"env": cfg.env, "seed": cfg.seed, "plan_timeout": SIM_WAIT_S,
-                                                "step_timeout": SIM_WAIT_S},
-            cfg.domain_id, out / "sim_bridge_lockstep.log", env, remaps={"__ns": SIM_NAMESPACE})} if cfg.simulator else {}
-        owner = {"joint_trajectory": "sim_bridge_node (lockstep)"}
-    else:
-        simulators = {kind: NodeProcess(f"sim_{kind}", SIM_BRIDGE_MODULE,
-                                        {"env": cfg.env, "rate": SIM_RATE_HZ, "wait_for_plan": False, "follow": kind,
-                                         "seed": cfg.seed}, cfg.domain_id, out / f"sim_bridge_{kind}.log", env,
-                                        remaps={"__ns": ns})
-                      for kind, ns in SIM_NAMESPACES.items()} if cfg.simulator else {}
-        owner = {"plan_trajectory": "sim_bridge_node (plan_trajectory)", "plan": "sim_bridge_node (plan)"}
-    planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, params, cfg.domain_id, out / "planner_node.log", env)
-    nodes = {"planner_node": planner, **{f"sim_bridge_node ({k})": p for k, p in simulators.items()}}
-    t0 = time.monotonic()
-    try:
-        for node in nodes.values():
-            node.start()
-        with spinning_context(cfg.domain_id) as ros:
-            if closed_loop:
-                from rgg_ros.harness.fuzz_closed_loop import ClosedLoopClient, ClosedLoopFuzzer, start_up
-
-                client = ros.add(ClosedLoopClient(cfg.env, bool(simulators), context=ros.context))
-                fuzzer = ClosedLoopFuzzer(client, planner, simulators, report)
-                start_up(client, fuzzer, planner, simulators, say)
-            else:
-                client = ros.add(FuzzClient(cfg.env, list(simulators), context=ros.context))
-                fuzzer = Fuzzer(client, planner, simulators)
-                _start_up(client, fuzzer, planner, simulators, say)
-            _run_cases(cfg, cases, fuzzer, nodes, report, say, t0, owner)
-    finally:
-        for node in nodes.values():
-            node.stop()
-        report.seconds = time.monotonic() - t0
-        (out / "fuzz.json").write_text(json.dumps(report.to_dict(), indent=2))
-    return report
-
-
-def _start_up(client: FuzzClient, fuzzer: Fuzzer, planner: NodeProcess, simulators: dict, say) -> None:
-    if not wait_until_active(client, itf.PLANNER_NODE_NAME, STARTUP_TIMEOUT_S, alive=lambda: planner.running):
-        raise RuntimeError(f"planner_node did not become active\n{planner.log_tail()}")
-    for kind, sim in simulators.items():
-        if not wait_for_subscribers(client.plan_pubs[kind], timeout_s=STARTUP_TIMEOUT_S):
-            raise RuntimeError(f"sim_bridge_node ({kind}) did not subscribe\n{sim.log_tail()}")
-    wait_for_subscribers(client.goal_pub, timeout_s=STARTUP_TIMEOUT_S)
-    for c in (client.get_plan, client.set_parameters, client.get_parameters):
-        c.wait_for_service(timeout_sec=STARTUP_TIMEOUT_S)
-    from rgg_ros.nodes.planner_parameters import PARAMETERS
-
-    fuzzer.read_originals([p.name for p in PARAMETERS if not p.read_only])
-    # Warm-up: the first plan allocates what every later one reuses; memory is sampled after it.
-    home = client.home
-    warm = fuzzer._request(dict(start=home, start_frame="map", start_stamp=None, goal=home, goal_frame="map",
-                                goal_stamp=None))
-    call_service(client.get_plan, warm, PLAN_TIMEOUT_S)
-    say("nodes up; warm-up plan done")
-
-
-def _sample_rss(label: str, nodes: dict, report: FuzzReport, say) -> None:
+def sample_rss(label: str, nodes: dict, report: FuzzReport, say) -> None:
     sample = {name: rss_mb(p.proc.pid) for name, p in nodes.items() if p.running}
     sample = {k: v for k, v in sample.items() if v is not None}
     report.rss_mb.append((label, sample))
     say(f"RSS at {label}: " + ", ".join(f"{k} {v:.0f} MB" for k, v in sample.items()))
-
-
-def _run_cases(cfg: FuzzConfig, cases: list[Case], fuzzer: Fuzzer, nodes: dict, report: FuzzReport, say, t0,
-               owner: dict) -> None:
-    """``owner``: the node a case kind goes to, where it is not planner_node."""
-    client = fuzzer.client
-    _sample_rss("start", nodes, report, say)
-    odom_before = dict(client.sim_odom)
-    for i, case in enumerate(cases, 1):
-        tally = report.tallies.setdefault(case.kind, Tally())
-        tally.cases += 1
-        node_name = owner.get(case.kind, "planner_node")
-        if node_name in report.crashes or time.monotonic() - t0 > cfg.max_seconds:
-            tally.skipped += 1
-            continue
-        verdict = getattr(fuzzer, f"run_{case.kind}")(case)
-        tally.answered += verdict.answered
-        tally.refused += verdict.refused
-        label = f"case {case.index} ({case.what})"
-        if not verdict.answered:
-            report.unanswered.append(label)
-        if verdict.wrong:
-            tally.wrong += 1
-            report.wrong.append(f"{label}: {verdict.wrong}")
-        for name, node in nodes.items():
-            if not node.running and name not in report.crashes:
-                report.crashes.append(name)
-                say(f"{name} died (exit {node.returncode}) after {label}\n{node.log_tail()}")
-        if i % REPORT_EVERY == 0:
-            _sample_rss(f"case {i}", nodes, report, say)
-            odom_before = _check_stepping(client, odom_before, report, nodes)
-    with client._cond:
-        report.wrong += [f"{p}" for p in client.plan_problems]
-    _check_stepping(client, odom_before, report, nodes, wait_s=1.0)
-    _sample_rss("end", nodes, report, say)
-
-
-def _check_stepping(client: FuzzClient, before: dict, report: FuzzReport, nodes: dict, wait_s: float = 0.0) -> dict:
-    """A simulator stalls when its odometry stopped since the last check (crashes are counted apart)."""
-    time.sleep(wait_s)
-    with client._cond:
-        now = dict(client.sim_odom)
-    for name, count in now.items():
-        label = f"sim_bridge_node ({name})"
-        if count <= before.get(name, 0) and label not in report.crashes and label not in report.stalls:
-            report.stalls.append(label)
-    return now
 
 
 def format_report(report: FuzzReport) -> str:

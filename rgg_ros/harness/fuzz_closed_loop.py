@@ -29,7 +29,7 @@ from std_msgs.msg import Float32MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rgg_ros.harness.fuzz import (PLAN_TIMEOUT_S, QUICK_TIMEOUT_S, STARTUP_TIMEOUT_S, Fuzzer, FuzzReport, Verdict,
-                                  _sample_rss, stamp_ns)
+                                  stamp_ns)
 from rgg_ros.harness.fuzz_cases import Case, reason_clue
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
 from rgg_ros.interface import locomotion_messages as lm
@@ -490,10 +490,6 @@ def start_up(client: ClosedLoopClient, fuzzer: ClosedLoopFuzzer, planner, simula
         raise RuntimeError(f"the warm-up state was not planned: {None if status is None else status.message}\n"
                            f"{planner.log_tail()}")
     say("nodes up; warm-up plan done")
-
-
-def sample_rss(label, nodes, report, say) -> None:
-    _sample_rss(label, nodes, report, say)
 
 
 __all__ = ["ClosedLoopClient", "ClosedLoopFuzzer", "start_up", "SIM_NAMESPACE", "SIM_WAIT_S", "stamp_ns"]

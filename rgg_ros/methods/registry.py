@@ -2,12 +2,16 @@
 count, whether the planner node serves it, and the module that builds it.
 
 Adding a method is one row here and its own module (which exposes ``build(name, ctx)``); no caller
-changes. Plain python: no torch, no ROS.
+changes. A method that lives outside the product (a research baseline, a user's own) is a plugin
+instead: a ``MethodSpec`` named in the ``rgg_ros.methods`` entry-point group of its package's
+setup.py (``dg = rgg_ros.research.discriminator_method:SPEC``), loaded by name only when asked for,
+so the product never imports it. Plain python: no torch, no ROS.
 """
 from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from importlib.metadata import entry_points
 
 # What a method may need at planning time
 GAP_PREDICTOR = "gap_predictor"   # a `<bundle>-gap` bundle (or one named explicitly)
@@ -53,20 +57,34 @@ METHODS: dict[str, MethodSpec] = {s.name: s for s in (
                needs=frozenset({DATASET}), served=False),
     MethodSpec("knn", "rgg_ros.methods.ranking", "unguided samples, closest to the real windows kept",
                needs=frozenset({DATASET}), served=False),
-    MethodSpec("dg", "rgg_ros.research.discriminator_method", "discriminator guidance (research baseline)",
-               needs=frozenset({DISCRIMINATOR}), served=False, guided=True),
 )}
+PLUGIN_GROUP = "rgg_ros.methods"   # entry points naming a MethodSpec each
 
 # Weakest to strongest of the served methods that need a predictor or not; the node's default
 # method is PlannerConfig's, this order only lists them.
 SERVED = tuple(name for name, spec in METHODS.items() if spec.served)
 
 
+def plugin_names() -> tuple[str, ...]:
+    """Methods installed as plugins (entry points of ``PLUGIN_GROUP``), not loaded."""
+    return tuple(sorted(ep.name for ep in entry_points(group=PLUGIN_GROUP) if ep.name not in METHODS))
+
+
+def method_names() -> tuple[str, ...]:
+    """Every method a planner can be built with: the table's, then the plugins'."""
+    return tuple(METHODS) + plugin_names()
+
+
 def method_spec(name: str) -> MethodSpec:
-    try:
+    if name in METHODS:
         return METHODS[name]
-    except KeyError:
-        raise ValueError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}") from None
+    found = [ep for ep in entry_points(group=PLUGIN_GROUP) if ep.name == name]
+    if not found:
+        raise ValueError(f"unknown method {name!r}; expected one of {', '.join(method_names())}")
+    spec = found[0].load()
+    if not isinstance(spec, MethodSpec) or spec.name != name:
+        raise ValueError(f"method plugin {found[0].value!r} is not a MethodSpec named {name!r}")
+    return spec
 
 
 def candidates_for(name: str, n_samples: int) -> int:

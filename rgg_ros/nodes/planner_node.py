@@ -36,7 +36,7 @@ from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from rgg_ros.methods import available_methods, make_planner, refused_beside
+from rgg_ros.planner_factory import available_methods, make_planner, refused_beside
 from rgg_ros.trusted_bundles import check_trusted, parse_trusted
 from rgg_ros.planner import PlanningInputError
 from rgg_ros.interface import locomotion_messages as lm

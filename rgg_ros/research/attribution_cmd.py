@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+from rgg_ros.planner_factory import load_planner
 
 HELP = "do attribution maps point at the wall crossings? (AUROC, pointing game, figure)"
 
@@ -51,14 +52,13 @@ def run(args) -> int:
                                                       transition_attributions)
     from rgg_ros.guidance.attribution import ATTRIBUTIONS
     from rgg_ros.guidance.gap_bundle import default_gap_bundle
-    from rgg_ros.planner import Planner
 
     torch.set_num_threads(args.threads)
     methods = [m.strip() for m in args.methods.split(",")]
     unknown = set(methods) - set(ATTRIBUTIONS)
     if unknown:
         raise ValueError(f"unknown attribution methods {sorted(unknown)}; expected some of {ATTRIBUTIONS}")
-    planner = Planner.from_bundle(args.bundle, gap_bundle=args.gap_bundle or default_gap_bundle(str(args.bundle)))
+    planner = load_planner(args.bundle, gap_bundle=args.gap_bundle or default_gap_bundle(str(args.bundle)))
     plans = _plans(args, planner)
     if plans.normalized.shape[1:] != (planner.config.knots, planner.config.transition_dim):
         raise ValueError(f"plans of shape {tuple(plans.normalized.shape[1:])} do not fit bundle {args.bundle}")

@@ -73,7 +73,7 @@ def plot_attribution_maps(env: str, world: np.ndarray, maps: np.ndarray, crossin
                           gaps: np.ndarray, path, title: str = "") -> None:
     """One panel per plan: the plan coloured by attribution (yellow = high), crossings in red."""
     from sim_bridge.envs.drawing import draw_maze, draw_trajectory, mark_segments, new_figure, save_figure
-    from sim_bridge.envs.geometry import MazeGeometry
+    from rgg_ros.tasks.maze_geometry import MazeGeometry
 
     geometry = MazeGeometry(env)
     fig, axes = new_figure(len(world), size=3.6)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+from rgg_ros.planner_factory import load_planner
 
 HELP = "train the discriminator-guidance baseline (real windows vs plans)"
 CHECKPOINT_EVERY = 500
@@ -32,11 +33,10 @@ def run(args) -> int:
     import torch
 
     from rgg_ros.research.discriminator_guidance import train_discriminator
-    from rgg_ros.planner import Planner
     from rgg_ros.training.trainer import TrainConfig
 
     torch.set_num_threads(args.threads)
-    planner = Planner.from_bundle(args.bundle)
+    planner = load_planner(args.bundle)
     data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
     run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-dg")
     out = Path(args.bundle_out or f"{str(args.bundle).rstrip('/')}-dg")

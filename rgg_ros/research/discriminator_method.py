@@ -7,7 +7,13 @@ import torch
 
 from rgg_ros.research.discriminator_guidance import DiscriminatorGuide
 from rgg_ros.guidance.gap_bundle import DISCRIMINATOR_KIND, default_discriminator_bundle, load_gap_predictor
+from rgg_ros.methods.registry import DISCRIMINATOR, MethodSpec
 from rgg_ros.methods.selection import CandidateScores, MethodContext, Selection
+
+# A plugin of the method registry (setup.py's ``rgg_ros.methods`` entry points): the product never
+# imports research, so the registry loads this row by name when ``dg`` is asked for.
+SPEC = MethodSpec("dg", __name__, "discriminator guidance (research baseline)", needs=frozenset({DISCRIMINATOR}),
+                  served=False, guided=True)
 
 
 class DiscriminatorSelection(Selection):

@@ -27,11 +27,12 @@ def run(args) -> int:
     from rgg_ros.evaluation.gap_detection import conditions_of, load_plans
     from rgg_ros.guidance.restoration_gap import GapConfig, restore_samples
     from rgg_ros.guidance.sample_quality import auroc
-    from rgg_ros.planner import Planner, SamplerConfig
+    from rgg_ros.planner import SamplerConfig
+    from rgg_ros.planner_factory import load_planner
     from rgg_ros.research.gap_readings import T_HATS, ensembles_and_reference, readings
 
     torch.set_num_threads(args.threads)
-    planner = Planner.from_bundle(args.bundle, SamplerConfig("ddim", 8))
+    planner = load_planner(args.bundle, SamplerConfig("ddim", 8))
     plans = load_plans(args.plans)
     x = plans.normalized.float()
     cond = conditions_of(x, planner.config.action_dim)

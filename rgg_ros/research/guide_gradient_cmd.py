@@ -55,7 +55,7 @@ def run(args) -> int:
     import torch
 
     from rgg_ros.guidance.rgg_guidance import RGGGuide
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
     from rgg_ros.planner_config import ATTRIBUTIONS, FINITE_DIFFERENCE_TV, TV_MODES
 
     torch.set_num_threads(args.threads)

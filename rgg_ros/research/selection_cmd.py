@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 
 from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+from rgg_ros.planner_factory import load_planner
 
 HELP = "which criterion picks a feasible plan among one task's candidates (RGG's selection)"
 
@@ -54,14 +55,14 @@ def run(args) -> int:
     from rgg_ros.guidance.ranking import BatchGapRanker, fit_real_manifold
     from rgg_ros.guidance.restoration_gap import GapConfig, restoration_gap
     from rgg_ros.guidance.sample_quality import badness, window_features
-    from rgg_ros.planner import Planner, SamplerConfig
+    from rgg_ros.planner import SamplerConfig
     from sim_bridge.data.dataset_io import load_dataset
     from sim_bridge.envs.maze2d import Maze2DEnv
 
     torch.set_num_threads(args.threads)
     bundle = args.bundle or args.env
     sampler = SamplerConfig(args.sampler, args.n_steps if args.sampler == "ddim" else None)
-    planner = Planner.from_bundle(bundle, sampler, gap_bundle=args.gap_bundle or default_gap_bundle(str(bundle)))
+    planner = load_planner(bundle, sampler, gap_bundle=args.gap_bundle or default_gap_bundle(str(bundle)))
     if planner.config.env != args.env:
         raise ValueError(f"bundle {bundle} was trained for {planner.config.env}, not {args.env}")
     env = Maze2DEnv(args.env, multi_task=args.multi_task)
@@ -127,7 +128,7 @@ def run(args) -> int:
 def _guidance_effect(args, planner, sampler, starts, goals, unguided: dict) -> dict:
     """RGG-guided candidates from the same seed beside the unguided ones (``guidance_effect``)."""
     from rgg_ros.research.selection_study import candidates_for_tasks, guidance_effect, path_lengths
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
     from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
 
     guidance = GuidanceConfig(alpha=args.guided_alpha, grad_at=args.guided_grad_at, t_stopgrad=args.guided_t_stopgrad)

@@ -41,7 +41,7 @@ def run(args) -> int:
 
     from rgg_ros.evaluation.episodes import EvalConfig, evaluate
     from rgg_ros.research.sweep_figure import plot_sweep
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
     from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig
 
     torch.set_num_threads(args.threads)

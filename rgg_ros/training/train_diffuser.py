@@ -38,15 +38,25 @@ def dataset_name(meta: dict) -> str | None:
     return params.get("env")
 
 
-def pin_run_data(run_dir: str | Path, data_path, meta: dict, resume: bool) -> None:
+def pin_run_data(run_dir: str | Path, data_path, meta: dict, resume: bool, repin: bool = False) -> None:
     """Record the dataset's hash in a new run; refuse to resume a run on other data (a dataset
-    regenerated under a run would silently change its normalizer and its windows mid-training)."""
+    regenerated under a run would silently change its normalizer and its windows mid-training).
+    ``repin``: resume on the new data anyway, recording the hash it replaces: for a run carried to
+    another machine, whose regenerated dataset is the same collection but not byte-identical (the
+    normalizer is the run's own, fitted at its start, so only the windows drawn change)."""
     pin = Path(run_dir) / RUN_DATA_NAME
     if resume and pin.is_file():
-        pinned = json.loads(pin.read_text())["content_sha256"]
-        if pinned != meta["content_sha256"]:
+        pinned_record = json.loads(pin.read_text())
+        pinned = pinned_record["content_sha256"]
+        if pinned == meta["content_sha256"]:
+            return
+        if not repin:
             raise ValueError(f"{data_path}: content hash {meta['content_sha256'][:12]} differs from the "
-                             f"{pinned[:12]} this run started on ({pin}); the dataset changed: start a new --run-dir")
+                             f"{pinned[:12]} this run started on ({pin}); the dataset changed: start a new --run-dir "
+                             f"(or resume on it with --repin-data, recorded in the run)")
+        replaced = pinned_record.get("replaced", []) + [{"path": pinned_record["path"], "content_sha256": pinned}]
+        pin.write_text(json.dumps({"path": str(data_path), "content_sha256": meta["content_sha256"],
+                                   "replaced": replaced}, indent=2))
         return
     Path(run_dir).mkdir(parents=True, exist_ok=True)
     pin.write_text(json.dumps({"path": str(data_path), "content_sha256": meta["content_sha256"]}, indent=2))
@@ -61,10 +71,11 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
                    run_dir: str | Path, bundle_out: str | Path | None = None, resume: bool = False,
                    stop_at: int | None = None, time_budget_s: float | None = None,
                    progress: bool = True, command: str | None = None,
-                   init_from: str | Path | None = None) -> tuple[TrainResult, Path | None]:
+                   init_from: str | Path | None = None, repin_data: bool = False) -> tuple[TrainResult, Path | None]:
     """Train (or resume) and, when the run finishes, write the bundle with the EMA weights.
     ``init_from``: a diffuser bundle whose weights, normalizer and step count a new run starts from
-    (training it further); ``model_cfg`` must then describe the same network."""
+    (training it further); ``model_cfg`` must then describe the same network. ``repin_data``: resume
+    on a dataset whose hash differs from the run's (``pin_run_data``)."""
     if not isinstance(train_cfg, TrainConfig):
         raise TypeError(f"train_cfg must be a TrainConfig, got {type(train_cfg).__name__}")
     check_model_config(model_cfg, fitted=False)
@@ -76,7 +87,7 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
         raise ValueError(f"{data_path}: {e}") from None
     if dataset_name(meta) not in (None, model_cfg.env, Path(domain.default_dataset()).stem):
         raise ValueError(f"{data_path}: dataset is for {dataset_name(meta)}, the model for {model_cfg.env}")
-    pin_run_data(run_dir, data_path, meta, resume)
+    pin_run_data(run_dir, data_path, meta, resume, repin_data)
     start = None
     if init_from is not None and not (resume and (Path(run_dir) / CHECKPOINT_NAME).is_file()):
         start = read_start_bundle(init_from, model_cfg)
@@ -125,6 +136,9 @@ def train_diffuser(data_path: str | Path, model_cfg: DiffuserConfig, train_cfg: 
     init = json.loads((Path(run_dir) / INIT_NAME).read_text()) if (Path(run_dir) / INIT_NAME).is_file() else None
     if init:
         training["init_from"] = init
+    replaced = json.loads((Path(run_dir) / RUN_DATA_NAME).read_text()).get("replaced")
+    if replaced:
+        training["data"]["replaced"] = replaced   # earlier parts of the run trained on these
     out = save_bundle(bundle_out, DIFFUSER_KIND, model_cfg.to_dict(), trainer.ema.state_dict(), training=training)
     return result, out
 

@@ -278,7 +278,8 @@ class Trainer:
 
     def train(self, resume: bool = False, stop_at: int | None = None, time_budget_s: float | None = None,
               progress: bool = True) -> TrainResult:
-        """Run to ``cfg.steps`` (or ``stop_at`` / the time budget, checkpointing there)."""
+        """Run to ``cfg.steps`` (or ``stop_at`` / ``time_budget_s`` seconds of this call, checkpointing
+        there)."""
         if resume and self.checkpoint_path.exists():
             self.load()
         target = self.cfg.steps if stop_at is None else min(stop_at, self.cfg.steps)
@@ -309,7 +310,9 @@ class Trainer:
                 bar.set_postfix(loss=f"{self.losses[-1]:.4f}")
             bar.update(1)
             self.seconds = seconds_at_start + time.perf_counter() - t0
-            out_of_time = time_budget_s is not None and self._any_rank(self.seconds >= time_budget_s)
+            # the budget is this invocation's: a resumed run (or one warm-started from a bundle)
+            # carries its earlier seconds in self.seconds
+            out_of_time = time_budget_s is not None and self._any_rank(self.seconds - seconds_at_start >= time_budget_s)
             if self.step % self.cfg.checkpoint_every == 0 or self.step == target or out_of_time:
                 self.save()
             if out_of_time:

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.tasks.maze_geometry import MazeGeometry
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.envs.locomotion import LocomotionEnv, locomotion_spec, normalized_score
+from rgg_ros.tasks.locomotion_spec import locomotion_spec, normalized_score
+from sim_bridge.envs.locomotion import LocomotionEnv
 
 
 @dataclass

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_bridge.envs.kuka_kinematics import KukaKinematics
-from sim_bridge.envs.kuka_stacking import N_BLOCKS, N_JOINTS, KukaStackingEnv, block_positions
+from rgg_ros.tasks.stacking_spec import N_BLOCKS, N_JOINTS, block_positions
+from sim_bridge.envs.kuka_stacking import KukaStackingEnv
 
 # The arm's posture at the start of every episode: end effector above the base's front, flange down.
 HOME = np.array([0.0, 0.23, 0.0, -1.83, 0.0, 1.08, 0.0])

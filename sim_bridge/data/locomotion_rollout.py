@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from sim_bridge.envs.locomotion import LocomotionEnv, normalized_score
+from rgg_ros.tasks.locomotion_spec import normalized_score
+from sim_bridge.envs.locomotion import LocomotionEnv
 
 RESET_SEED_RANGE = 2**31
 BAR_UPDATE_EVERY = 2000

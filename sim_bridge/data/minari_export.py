@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_bridge.envs.locomotion import locomotion_spec
+from rgg_ros.tasks.locomotion_spec import locomotion_spec
 
 MINARI_VERSION_SUFFIX = "-v0"
 MINARI_ROOT_ENV = "MINARI_DATASETS_PATH"

@@ -23,7 +23,8 @@ from tqdm import tqdm
 
 from sim_bridge.controllers.stacking_script import HOME, ScriptConfig, StackingScript, run_tower
 from sim_bridge.data.dataset_io import save_dataset
-from sim_bridge.envs.kuka_stacking import N_BLOCKS, N_JOINTS, STATE_DIM, KukaStackingEnv, StackingConfig
+from rgg_ros.tasks.stacking_spec import N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig
+from sim_bridge.envs.kuka_stacking import KukaStackingEnv
 
 COLLECTOR_VERSION = 2   # 2: a fresh simulator per chunk (1 shared one across chunks: not reproducible per chunk)
 DATASET_NAME = "kuka-stacking"

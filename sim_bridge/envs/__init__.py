@@ -1,5 +1,3 @@
-"""Maze2D simulators (gymnasium-robotics PointMaze on MuJoCo) and their geometry."""
-from sim_bridge.envs.maze_maps import MAZE_SPECS, MazeSpec, get_maze_spec
-from sim_bridge.envs.geometry import MazeGeometry
-
-__all__ = ["MAZE_SPECS", "MazeSpec", "get_maze_spec", "MazeGeometry"]
+"""The headless simulators: Maze2D (gymnasium-robotics PointMaze on MuJoCo), the MuJoCo locomotion
+envs and Kuka block stacking in PyBullet, with their renderers. The tasks' numbers they simulate
+(maps, state layouts, scores) live in ``rgg_ros.tasks``."""

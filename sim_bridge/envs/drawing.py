@@ -9,7 +9,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from sim_bridge.envs.geometry import MazeGeometry  # noqa: E402
+from rgg_ros.tasks.maze_geometry import MazeGeometry  # noqa: E402
 
 
 def draw_maze(ax, geometry: MazeGeometry, wall_color: str = "#3b3b3b") -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim_bridge.envs.kuka_stacking import EE_LINK, N_JOINTS
+from rgg_ros.tasks.stacking_spec import EE_LINK, N_JOINTS
 
 # Link points checked against the table and the blocks: links 2-6 (the base and shoulder cannot
 # reach either) and the flange.

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.envs.kuka_stacking import N_BLOCKS, N_JOINTS, KukaStackingEnv
+from rgg_ros.tasks.stacking_spec import N_BLOCKS, N_JOINTS
+from sim_bridge.envs.kuka_stacking import KukaStackingEnv
 
 FRAME_WIDTH, FRAME_HEIGHT = 320, 256
 # The camera looks at the arm's working circle (blocks at radius 0.6 around the base) from above

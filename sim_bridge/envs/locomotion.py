@@ -16,43 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-EPISODE_STEPS = 1000  # D4RL's and gymnasium's time limit for all three
-
-
-@dataclass(frozen=True)
-class LocomotionSpec:
-    name: str              # our short name: hopper | walker2d | halfcheetah
-    gym_id: str            # the gymnasium environment it drives
-    observation_dim: int
-    action_dim: int
-    random_return: float   # D4RL's reference return of a uniformly random policy
-    expert_return: float   # D4RL's reference return of its expert policy
-    terminates: bool       # whether an episode can end before the time limit (falling)
-    control_dt: float      # simulated seconds per step (MuJoCo's timestep x the env's frame skip)
-
-
-LOCOMOTION_SPECS: dict[str, LocomotionSpec] = {
-    "hopper": LocomotionSpec("hopper", "Hopper-v5", 11, 3, -20.272305, 3234.3, True, 0.008),
-    "walker2d": LocomotionSpec("walker2d", "Walker2d-v5", 17, 6, 1.629008, 4592.3, True, 0.008),
-    "halfcheetah": LocomotionSpec("halfcheetah", "HalfCheetah-v5", 17, 6, -280.178953, 12135.0, False, 0.05),
-}
-
-
-def locomotion_spec(name: str) -> LocomotionSpec:
-    """The spec of ``name``; an unknown name is refused with the known ones."""
-    if name not in LOCOMOTION_SPECS:
-        raise ValueError(f"unknown locomotion env {name!r}; expected one of {sorted(LOCOMOTION_SPECS)}")
-    return LOCOMOTION_SPECS[name]
-
-
-def normalized_score(name: str, episode_return: float | np.ndarray) -> float | np.ndarray:
-    """D4RL's normalized score: 0 is a random policy, 100 is D4RL's expert."""
-    spec = locomotion_spec(name)
-    r = np.asarray(episode_return, dtype=np.float64)
-    if not np.all(np.isfinite(r)):
-        raise ValueError(f"episode_return must be finite, got {episode_return!r}")
-    score = 100.0 * (r - spec.random_return) / (spec.expert_return - spec.random_return)
-    return float(score) if score.ndim == 0 else score
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, locomotion_spec
 
 
 def make_gym_env(name: str):

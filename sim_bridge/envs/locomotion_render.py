@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from sim_bridge.envs.locomotion import locomotion_spec
+from rgg_ros.tasks.locomotion_spec import locomotion_spec
 
 FRAME_WIDTH, FRAME_HEIGHT = 240, 240
 TORSO_BODY_ID = 1          # body 0 is the world; each of these models' first body is its torso

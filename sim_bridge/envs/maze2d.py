@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.envs.geometry import MazeGeometry
-from sim_bridge.envs.maze_maps import get_maze_spec
+from rgg_ros.tasks.maze_geometry import MazeGeometry
+from rgg_ros.tasks.maze_maps import get_maze_spec
 
 D4RL_GOAL_RADIUS = 0.5
 RESET_JITTER = 0.1

@@ -17,7 +17,7 @@ from std_msgs.msg import Float32MultiArray
 
 from rgg_ros.interface import locomotion_messages as lm
 from sim_bridge.bridge_config import BridgeConfig
-from sim_bridge.envs.locomotion import EPISODE_STEPS
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS
 from sim_bridge.locomotion_stepper import (EpisodeRecord, LockstepEpisode, check_joint_values, first_action,
                                            layout_joint_names, observation_names)
 from sim_bridge.nodes.lockstep_bridge import Decision, LockstepBridge
@@ -48,7 +48,7 @@ class LocomotionBridge(LockstepBridge):
     LATE_PLAN_NOTE = "ignored: the step stopped waiting for it"
 
     def __init__(self, node, config: BridgeConfig):
-        from sim_bridge.envs.locomotion import LocomotionEnv  # MuJoCo: once the settings are known good
+        from sim_bridge.envs.locomotion import LocomotionEnv # MuJoCo: once the settings are known good
 
         self.env = LocomotionEnv(config.robot)
         self.joints = layout_joint_names(self.env.joint_names())

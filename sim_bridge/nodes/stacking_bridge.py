@@ -25,7 +25,7 @@ from rgg_ros.interface import stacking_messages as sm
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from sim_bridge.bridge_config import BridgeConfig
-from sim_bridge.envs.kuka_stacking import N_BLOCKS, N_JOINTS, block_slice, state_names
+from rgg_ros.tasks.stacking_spec import N_BLOCKS, N_JOINTS, block_slice, state_names
 from sim_bridge.nodes.lockstep_bridge import Decision, LockstepBridge
 from sim_bridge.stacking_lockstep import (MAX_PLAN_POINTS, StackingEpisode, StackingRecord, control_dt, hold_actions,
                                           plan_actions)

@@ -21,7 +21,7 @@ def test_no_bounds_or_no_actions_leave_the_plan_as_it_is():
 
 
 def test_a_hopper_plan_never_leaves_the_torque_range():
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
 
     planner = make_planner("hopper-medium")   # the shipped model: its raw torques reach past 1
     low, high = planner.domain.action_bounds()

@@ -5,13 +5,13 @@ import pytest
 from safetensors.torch import load_file, save_file
 
 from rgg_ros.bundle import BundleError, resolve_bundle, save_bundle, sign_bundle
-from rgg_ros.planner import Planner
+from rgg_ros.planner_factory import load_planner
 
 
 def test_save_load_gives_the_same_plan_for_the_same_seed(tiny_bundle):
-    a = Planner.from_bundle(tiny_bundle).plan([-1.0, -1.0, 0.0, 0.0], [-1.0, 1.0], seed=5)
-    b = Planner.from_bundle(tiny_bundle).plan([-1.0, -1.0, 0.0, 0.0], [-1.0, 1.0], seed=5)
-    c = Planner.from_bundle(tiny_bundle).plan([-1.0, -1.0, 0.0, 0.0], [-1.0, 1.0], seed=6)
+    a = load_planner(tiny_bundle).plan([-1.0, -1.0, 0.0, 0.0], [-1.0, 1.0], seed=5)
+    b = load_planner(tiny_bundle).plan([-1.0, -1.0, 0.0, 0.0], [-1.0, 1.0], seed=5)
+    c = load_planner(tiny_bundle).plan([-1.0, -1.0, 0.0, 0.0], [-1.0, 1.0], seed=6)
     np.testing.assert_array_equal(a.states, b.states)
     assert not np.allclose(a.states, c.states)
 
@@ -29,7 +29,7 @@ def test_weights_that_disagree_with_the_config_are_refused(tiny_bundle, tmp_path
     (b / "config.json").write_text(json.dumps(cfg))
     sign_bundle(b)  # a consistent, signed config that still does not describe these weights
     with pytest.raises(BundleError, match="config and weights disagree: shape mismatch"):
-        Planner.from_bundle(b)
+        load_planner(b)
 
 
 def test_replaced_weights_are_refused_by_their_hash(tiny_bundle, tmp_path):
@@ -39,7 +39,7 @@ def test_replaced_weights_are_refused_by_their_hash(tiny_bundle, tmp_path):
     w[first] = w[first] + 1
     save_file(w, str(b / "model.safetensors"))
     with pytest.raises(BundleError, match="sha256 differs"):
-        Planner.from_bundle(b)
+        load_planner(b)
 
 
 def test_missing_tensors_are_named(tiny_bundle, tmp_path):
@@ -50,14 +50,14 @@ def test_missing_tensors_are_named(tiny_bundle, tmp_path):
     cfg = json.loads((b / "config.json").read_text())
     save_bundle(b, "diffuser", cfg["model"], w)
     with pytest.raises(BundleError, match=f"missing.*{dropped}"):
-        Planner.from_bundle(b)
+        load_planner(b)
 
 
 def test_malformed_and_unknown_bundles(tiny_bundle, tmp_path):
     b = _copy(tiny_bundle, tmp_path / "b")
     (b / "config.json").write_text("{not json")
     with pytest.raises(BundleError, match="unreadable bundle config"):
-        Planner.from_bundle(b)
+        load_planner(b)
     with pytest.raises(BundleError, match="not found.*shipped"):
         resolve_bundle("maze2d-nowhere")
 

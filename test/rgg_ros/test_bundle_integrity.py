@@ -13,7 +13,7 @@ from safetensors.torch import load_file
 from rgg_ros import atomic_folder
 from rgg_ros.bundle import (ROOTS_ENV, SHIPPED_DIR, BundleError, bundle_hash, config_content_hash, read_config,
                             resolve_bundle, save_bundle, shipped_bundles, sign_bundle)
-from rgg_ros.planner import Planner
+from rgg_ros.planner_factory import load_planner
 
 REPO = Path(__file__).resolve().parents[2]
 COMMITTED = sorted(SHIPPED_DIR.iterdir()) + sorted((REPO / "results" / "bundles").glob("*"))
@@ -57,14 +57,14 @@ def test_an_edited_env_is_refused_by_the_content_hash(tiny_bundle, tmp_path):
     b = _copy(tiny_bundle, tmp_path / "b")
     _edit(b, _set("model.env", "maze2d-large"), resign=False)  # same weights, another map's walls
     with pytest.raises(BundleError, match=r"b/config\.json: content hash .* differs"):
-        Planner.from_bundle(b)
+        load_planner(b)
 
 
 def test_nan_normalizer_bounds_are_refused_by_field(tiny_bundle, tmp_path):
     b = _copy(tiny_bundle, tmp_path / "b")
     _edit(b, _set("model.normalizer.mins.0", float("nan")), resign=False)
     with pytest.raises(BundleError, match=r"config\.json: model\.normalizer\.mins\[0\]: is NaN"):
-        Planner.from_bundle(b)
+        load_planner(b)
 
 
 @pytest.mark.parametrize("field, value", [
@@ -107,7 +107,7 @@ def test_every_field_is_range_checked_and_named(tiny_bundle, tmp_path, field, va
     _edit(b, _set(field, value))
     named = field.rsplit(".", 1)[0] if field.split(".")[-1].isdigit() else field
     with pytest.raises(BundleError) as e:
-        Planner.from_bundle(b)
+        load_planner(b)
     msg = str(e.value)
     assert "config.json" in msg and named.replace(".extra", "") in msg, msg
 
@@ -118,7 +118,7 @@ def test_weights_symlinked_out_of_the_bundle_are_refused(tiny_bundle, tmp_path):
     (b / "model.safetensors").rename(outside)
     (b / "model.safetensors").symlink_to(outside)
     with pytest.raises(BundleError, match="outside its bundle folder"):
-        Planner.from_bundle(b)
+        load_planner(b)
 
 
 def test_allowed_roots_and_the_environment_confine_loads(tiny_bundle, tmp_path, monkeypatch):
@@ -133,9 +133,9 @@ def test_allowed_roots_and_the_environment_confine_loads(tiny_bundle, tmp_path, 
         resolve_bundle(root / "link", allowed_roots=str(root))
 
     monkeypatch.setenv(ROOTS_ENV, os.pathsep.join([str(tmp_path / "nowhere"), str(root)]))
-    assert Planner.from_bundle(inside).config.env == "maze2d-umaze"
+    assert load_planner(inside).config.env == "maze2d-umaze"
     with pytest.raises(BundleError, match=ROOTS_ENV):
-        Planner.from_bundle(outside)
+        load_planner(outside)
     with pytest.raises(BundleError, match=ROOTS_ENV):
         bundle_hash(outside)
     if shipped_bundles():  # shipped names obey the limit too
@@ -154,7 +154,7 @@ def test_identity_covers_the_config_not_only_the_weights(tiny_bundle, tmp_path, 
     b = save_bundle(tmp_path / "b", "diffuser", medium.to_dict(), weights)
     assert read_config(a)["weights"]["sha256"] == read_config(b)["weights"]["sha256"]
     assert bundle_hash(a) != bundle_hash(b)
-    assert Planner.from_bundle(a).bundle_id == bundle_hash(a)
+    assert load_planner(a).bundle_id == bundle_hash(a)
 
 
 def test_saving_refuses_invalid_configs_and_nan_weights_and_keeps_the_old_bundle(tiny_bundle, tmp_path,
@@ -218,7 +218,7 @@ def test_a_kill_while_swapping_in_a_new_bundle_leaves_a_whole_bundle(tiny_bundle
         pass
     monkeypatch.setattr(os, "replace", real_replace)
     assert bundle_hash(b) in (before, after)  # whole: the old bundle or the new one, nothing between
-    Planner.from_bundle(b)
+    load_planner(b)
     if exchange_available:
         assert bundle_hash(b) != before  # swapped in one step, no rename onto the name needed
     else:
@@ -234,9 +234,9 @@ def test_unsigned_bundles_are_refused_until_signed(tiny_bundle, tmp_path):
         del cfg["content_sha256"]
     _edit(b, unsign, resign=False)
     with pytest.raises(BundleError, match="re-sign"):
-        Planner.from_bundle(b)
+        load_planner(b)
     sign_bundle(b)
-    Planner.from_bundle(b)
+    load_planner(b)
     _edit(b, _set("model.stride", 0), resign=False)
     with pytest.raises(BundleError, match=r"model\.stride"):
         sign_bundle(b)  # signing checks the fields first
@@ -262,14 +262,13 @@ def test_committed_bundles_are_signed_and_whole(folder):
 def test_a_forged_horizon_is_refused_by_name_before_anything_is_allocated(tiny_bundle, tmp_path):
     """Its hash recomputed to match, a horizon of 1e9 passes the integrity check; the range check
     refuses it, naming the field, with the process far below 1 GB."""
-    import resource
     import subprocess
     import sys
 
     b = _copy(tiny_bundle, tmp_path / "b")
     _edit(b, _set("model.horizon", 1_000_000_000))
-    code = ("import resource, sys\nfrom rgg_ros.planner import Planner\n"
-            "try:\n    Planner.from_bundle(sys.argv[1])\nexcept Exception as e:\n    print(e)\n"
+    code = ("import resource, sys\nfrom rgg_ros.planner_factory import load_planner\n"
+            "try:\n    load_planner(sys.argv[1])\nexcept Exception as e:\n    print(e)\n"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     out = subprocess.run([sys.executable, "-c", code, str(b)], capture_output=True, text=True, timeout=120)
     lines = out.stdout.strip().splitlines()
@@ -302,7 +301,7 @@ def test_an_empty_roots_entry_is_refused_not_read_as_no_limit(tiny_bundle, monke
 def test_a_gap_predictor_outside_the_roots_is_reported_not_dropped_silently(tmp_path, monkeypatch):
     import shutil
 
-    from rgg_ros.methods import available_methods, refused_beside
+    from rgg_ros.planner_factory import available_methods, refused_beside
 
     bundle = tmp_path / "maze2d-umaze"
     shutil.copytree(SHIPPED_DIR / "maze2d-umaze", bundle)

@@ -1,12 +1,13 @@
 import numpy as np
 import pytest
 
-from rgg_ros.planner import Planner, PlanningInputError, SamplerConfig
+from rgg_ros.planner import PlanningInputError, SamplerConfig
+from rgg_ros.planner_factory import load_planner
 
 
 @pytest.fixture(scope="module")
 def planner(tiny_bundle):
-    return Planner.from_bundle(tiny_bundle)
+    return load_planner(tiny_bundle)
 
 
 START = np.array([-1.0, -1.0, 0.1, -0.2])  # cell (3, 1) of U-Maze
@@ -15,7 +16,7 @@ GOAL = np.array([1.0, 1.0])                # cell (1, 3)
 
 @pytest.mark.parametrize("sampler", [SamplerConfig("ddpm"), SamplerConfig("ddim", 3)])
 def test_inpainting_is_exact_and_shapes_follow_the_config(tiny_bundle, sampler):
-    planner = Planner.from_bundle(tiny_bundle, sampler)
+    planner = load_planner(tiny_bundle, sampler)
     plan = planner.plan(START, GOAL, seed=0)
     k = planner.config.knots
     assert plan.states.shape == (k, 4)
@@ -61,7 +62,7 @@ def test_unknown_sampler_is_refused():
 
 
 def test_a_domain_that_plans_once_per_goal_runs_its_networks_eagerly_unless_told(tiny_bundle):
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
     from rgg_ros.planner_config import PlannerConfig
 
     assert make_planner(tiny_bundle, PlannerConfig(method="diffuser")).inference == "eager"

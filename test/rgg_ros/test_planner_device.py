@@ -5,15 +5,15 @@ import pytest
 import torch
 
 from rgg_ros.diffusion.inference_mode import resolve_inference_mode
-from rgg_ros.planner import Planner
+from rgg_ros.planner_factory import load_planner
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
 START, GOAL = np.array([-1.0, -1.0, 0.1, -0.2]), np.array([1.0, 1.0])   # U-Maze cells (3, 1), (1, 3)
 
 
 def test_a_planner_on_device_cpu_plans_what_the_default_plans_bit_for_bit(tiny_bundle):
-    default = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 4))
-    on_cpu = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 4), device="cpu")
+    default = load_planner(tiny_bundle, SamplerConfig("ddim", 4))
+    on_cpu = load_planner(tiny_bundle, SamplerConfig("ddim", 4), device="cpu")
     assert default.device == on_cpu.device == torch.device("cpu")
     assert {p.device.type for p in on_cpu.diffusion.parameters()} == {"cpu"}
     a, b = default.plan(START, GOAL, seed=5), on_cpu.plan(START, GOAL, seed=5)
@@ -24,7 +24,7 @@ def test_a_planner_on_device_cpu_plans_what_the_default_plans_bit_for_bit(tiny_b
 
 def test_a_gap_planner_on_device_cpu_scores_what_the_default_scores(tiny_bundle_with_gap):
     cfg = PlannerConfig(method="rgg", sampler=SamplerConfig("ddim", 4))
-    default, on_cpu = Planner.from_bundle(tiny_bundle_with_gap, cfg), Planner.from_bundle(tiny_bundle_with_gap, cfg,
+    default, on_cpu = load_planner(tiny_bundle_with_gap, cfg), load_planner(tiny_bundle_with_gap, cfg,
                                                                                          device="cpu")
     a, b = default.plan(START, GOAL, seed=2), on_cpu.plan(START, GOAL, seed=2)
     np.testing.assert_array_equal(a.states, b.states)
@@ -35,7 +35,7 @@ def test_a_gap_planner_on_device_cpu_scores_what_the_default_scores(tiny_bundle_
 def test_an_unavailable_device_is_refused_by_name(tiny_bundle, monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     with pytest.raises(ValueError, match="--device cuda: torch reports no CUDA device on this machine"):
-        Planner.from_bundle(tiny_bundle, device="cuda")
+        load_planner(tiny_bundle, device="cuda")
 
 
 def test_the_noise_of_a_seed_is_drawn_on_the_cpu_whatever_the_model_device():

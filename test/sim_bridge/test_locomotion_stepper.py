@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from rgg_ros.domains.locomotion import layout_of
-from sim_bridge.envs.locomotion import LOCOMOTION_SPECS, LocomotionEnv, make_gym_env
+from rgg_ros.tasks.locomotion_spec import LOCOMOTION_SPECS
+from sim_bridge.envs.locomotion import LocomotionEnv, make_gym_env
 from sim_bridge.locomotion_stepper import (LockstepEpisode, check_joint_values, first_action, layout_joint_names,
                                            observation_names)
 from sim_bridge.plan_follower import InvalidPlan

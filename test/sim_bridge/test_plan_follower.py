@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sim_bridge.controllers.waypoint_tracking import diffuser_action, interpolate_waypoints, waypoint_at
+from rgg_ros.tasks.waypoint_tracking import diffuser_action, interpolate_waypoints, waypoint_at
 from sim_bridge.plan_follower import (EpisodeResult, EpisodeScore, PlanFollower, TimedPlan, episode_start_goal,
                                       waypoints_from_timed_poses)
 

@@ -4,7 +4,7 @@ import torch
 
 from rgg_ros.bench.control_step_bench import (LOW_LATENCY_CANDIDATES, LOW_LATENCY_STEPS, REFERENCE_CANDIDATES,
                                               bench_control_step, machine_description, reference_planner)
-from rgg_ros.methods import make_planner
+from rgg_ros.planner_factory import make_planner
 
 
 def test_control_steps_are_timed_at_batch_1_and_at_each_methods_candidate_count(tiny_hopper_bundle, in_hopper_data_dir):

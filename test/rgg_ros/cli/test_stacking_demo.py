@@ -40,7 +40,7 @@ def test_the_stacking_demo_runs_an_episode_records_states_and_plans_and_draws_th
     # Over ROS the episode is rgg eval's episode of the same seed: the first plan is the one the
     # evaluation draws there, and the scores agree.
     from rgg_ros.domains.plan_sequence import plan_seed
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
     from rgg_ros.domains import domain_for
 
     planner = make_planner(str(tiny_stacking_bundle), domain_for("kuka-stacking").planner_defaults())

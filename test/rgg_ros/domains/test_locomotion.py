@@ -4,7 +4,7 @@ import pytest
 from rgg_ros.domains import PlanningInputError, domain_for
 from rgg_ros.domains.dynamics_check import THRESHOLD_FRACTION, dynamic_error
 from rgg_ros.domains.locomotion import LocomotionDomain
-from rgg_ros.methods import make_planner
+from rgg_ros.planner_factory import make_planner
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig, SelectionConfig
 from sim_bridge.data.locomotion_datasets import load_locomotion_dataset
 

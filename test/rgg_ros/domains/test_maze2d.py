@@ -3,7 +3,7 @@ import pytest
 
 from rgg_ros.domains import PlanningInputError, domain_for
 from rgg_ros.domains.maze2d import Maze2DDomain, run_plan
-from sim_bridge.controllers.waypoint_tracking import interpolate_waypoints
+from rgg_ros.tasks.waypoint_tracking import interpolate_waypoints
 from sim_bridge.envs.maze2d import Maze2DEnv
 
 

@@ -5,7 +5,7 @@ import pytest
 from rgg_ros.domains import PlanningInputError, domain_for
 from rgg_ros.domains.plan_sequence import run_plan_sequence
 from rgg_ros.domains.stacking import PLAN_STEPS, StackingDomain
-from sim_bridge.envs.kuka_stacking import N_JOINTS
+from rgg_ros.tasks.stacking_spec import N_JOINTS
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from rgg_ros.domains.stacking_checks import KINDS, artifact_kinds
-from sim_bridge.envs.kuka_stacking import block_slice
+from rgg_ros.tasks.stacking_spec import block_slice
 
 
 @pytest.fixture(scope="module")

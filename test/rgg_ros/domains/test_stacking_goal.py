@@ -4,7 +4,7 @@ import torch
 
 from rgg_ros.diffusion.normalizers import LimitsNormalizer
 from rgg_ros.domains.stacking_goal import GoalPairValue, next_goal_pair
-from sim_bridge.envs.kuka_stacking import STATE_DIM, block_slice
+from rgg_ros.tasks.stacking_spec import STATE_DIM, block_slice
 
 SPREAD = [(0.6, 0, 0.03), (0, 0.6, 0.03), (-0.6, 0, 0.03), (0, -0.6, 0.03)]
 

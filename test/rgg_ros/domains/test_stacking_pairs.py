@@ -9,10 +9,10 @@ from rgg_ros.domains import domain_for
 from rgg_ros.domains.stacking_pairs import (PAIR_INDEX, PAIRS, PairClassifier, PairClassifierConfig, PairGoalValue,
                                               load_pair_classifier, load_pair_goal_value, pair_labels,
                                               save_pair_bundle)
-from rgg_ros.domains.stacking_pairs_training import demonstration_of, holdout_split, train_pair_classifier, window_rows
-from rgg_ros.methods import load_diffusion_bundle, make_planner
+from rgg_ros.training.stacking_pairs_training import demonstration_of, holdout_split, train_pair_classifier, window_rows
+from rgg_ros.planner_factory import load_diffusion_bundle, make_planner
 from rgg_ros.training.trainer import TrainConfig
-from sim_bridge.envs.kuka_stacking import stacked_on
+from rgg_ros.tasks.stacking_spec import stacked_on
 
 TINY = PairClassifierConfig(hidden_dims=(32, 32), time_dim=16)
 

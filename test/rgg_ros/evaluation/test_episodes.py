@@ -1,8 +1,7 @@
-import numpy as np
 
 from rgg_ros.evaluation.episodes import EvalConfig, evaluate
 from rgg_ros.evaluation.expert_planner import ExpertPlanner
-from rgg_ros.methods import make_planner
+from rgg_ros.planner_factory import make_planner
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig, SelectionConfig
 
 

@@ -16,7 +16,7 @@ def test_the_finite_difference_guide_gradient_is_the_exact_one(bundle):
     if bundle not in shipped_bundles() or f"{bundle}-gap" not in shipped_bundles():
         pytest.skip(f"shipped bundles {bundle} / {bundle}-gap are absent")
     from rgg_ros.domains import domain_for
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
 
     planner = make_planner(bundle, domain_for(bundle).planner_defaults("rgg+"))
     cfg = planner.guidance

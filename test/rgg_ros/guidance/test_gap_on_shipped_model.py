@@ -23,9 +23,9 @@ WINDOW_SPACING = 40  # steps between the starts of the windows tried, so they di
 def planner():
     if BUNDLE not in shipped_bundles():
         pytest.skip(f"shipped bundle {BUNDLE} is absent (train it with scripts/train_shipped_bundles.sh)")
-    from rgg_ros.planner import Planner
+    from rgg_ros.planner_factory import load_planner
 
-    return Planner.from_bundle(BUNDLE)
+    return load_planner(BUNDLE)
 
 
 def mirror_second_half(window: np.ndarray) -> np.ndarray:

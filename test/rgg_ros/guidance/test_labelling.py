@@ -3,13 +3,14 @@ import pytest
 
 from rgg_ros.guidance.labelling import LabelConfig, chunk_path, label_plans, load_label_sets, load_labels
 from rgg_ros.guidance.restoration_gap import GapConfig
-from rgg_ros.planner import Planner, SamplerConfig
+from rgg_ros.planner import SamplerConfig
+from rgg_ros.planner_factory import load_planner
 from sim_bridge.data.collect import collect_maze2d
 
 
 @pytest.fixture(scope="module")
 def setup(tiny_bundle):
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    planner = load_planner(tiny_bundle, SamplerConfig("ddim", 2))
     arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
     return planner, arrays
 
@@ -92,14 +93,14 @@ def test_one_candidate_per_task_reproduces_the_paper_pairs(setup, tmp_path):
 
 
 def test_guided_labels_record_their_guidance_and_join_unguided_ones(tiny_bundle_with_gap, setup, tmp_path):
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
 
     _, arrays = setup
     from rgg_ros.planner_config import GuidanceConfig, PlannerConfig
 
     guided = make_planner(tiny_bundle_with_gap, PlannerConfig(method="rgg", sampler=SamplerConfig("ddim", 2),
                                                               guidance=GuidanceConfig(alpha=50.0)))
-    unguided = Planner.from_bundle(tiny_bundle_with_gap, SamplerConfig("ddim", 2))
+    unguided = load_planner(tiny_bundle_with_gap, SamplerConfig("ddim", 2))
     cfg = LabelConfig(plans=4, chunk_size=4, batch_size=4, seed=1)
     plain = label_plans(unguided, arrays, "hash", tmp_path / "plain", cfg, GAP, progress=False)
     steered = label_plans(guided, arrays, "hash", tmp_path / "guided", cfg, GAP, progress=False)

@@ -5,7 +5,7 @@ import torch
 
 from rgg_ros.guidance.labelling import LabelConfig, label_plans, load_labels
 from rgg_ros.guidance.restoration_gap import GapConfig, reduce_samples
-from rgg_ros.methods import make_planner
+from rgg_ros.planner_factory import make_planner
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig, SelectionConfig
 from rgg_ros.training.train_gap_predictor import train_gap_predictor
 from rgg_ros.training.trainer import TrainConfig

@@ -5,8 +5,7 @@ import torch
 
 from rgg_ros.guidance.ranking import QualityRanker
 from rgg_ros.guidance.sample_quality import QualityConfig, RealManifold, window_features
-from rgg_ros.methods import make_planner
-from rgg_ros.planner import Planner
+from rgg_ros.planner_factory import make_planner
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 from sim_bridge.data.collect import collect_maze2d
 from sim_bridge.data.dataset_io import save_dataset

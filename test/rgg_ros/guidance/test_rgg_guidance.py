@@ -4,8 +4,8 @@ import torch
 
 from rgg_ros.guidance.gap_predictor import GapPredictor
 from rgg_ros.guidance.rgg_guidance import RGGGuide
-from rgg_ros.methods import planner_from
-from rgg_ros.planner import Planner
+from rgg_ros.planner_factory import planner_from
+from rgg_ros.planner_factory import load_planner
 from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig
 
 START = np.array([-1.0, -1.0, 0.0, 0.0])
@@ -14,7 +14,7 @@ GOAL = np.array([1.0, 1.0])
 
 @pytest.fixture(scope="module")
 def base(tiny_bundle):
-    return Planner.from_bundle(tiny_bundle)
+    return load_planner(tiny_bundle)
 
 
 def _planner(base, method, **guidance):
@@ -43,7 +43,7 @@ def test_guidance_lowers_the_predicted_gap_at_the_same_seed():
 
     if "maze2d-umaze" not in shipped_bundles():
         pytest.skip("needs the shipped maze2d-umaze bundle (a trained denoiser)")
-    base = Planner.from_bundle("maze2d-umaze", SamplerConfig("ddim", 8))
+    base = load_planner("maze2d-umaze", SamplerConfig("ddim", 8))
     predictor = LeftwardGap()
     plain = planner_from(base, PlannerConfig(method="diffuser", sampler=base.sampler), predictor)
     guided = planner_from(base, PlannerConfig(method="rgg", sampler=base.sampler, guidance=GuidanceConfig(alpha=5.0)),

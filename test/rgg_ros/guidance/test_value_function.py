@@ -9,7 +9,7 @@ from rgg_ros.diffusion.unet import UNetConfig
 from rgg_ros.guidance.value_bundle import load_value_function, save_value_bundle
 from rgg_ros.guidance.value_function import ValueConfig, ValueFunction
 from rgg_ros.guidance.value_guidance import ValueGuide
-from rgg_ros.methods import load_diffusion_bundle
+from rgg_ros.planner_factory import load_diffusion_bundle
 from rgg_ros.planner_config import GuidanceConfig
 
 UNET = UNetConfig(dim=8, dim_mults=(1, 2))

@@ -1,7 +1,8 @@
 """`rgg bench fuzz` in small: every case answered, no crash, no silent wrong plan, bounded memory."""
 import numpy as np
 
-from rgg_ros.harness.fuzz import FuzzConfig, format_report, parameter_msg, plan_message, run_fuzz
+from rgg_ros.harness.fuzz import FuzzConfig, format_report, parameter_msg, plan_message
+from rgg_ros.harness.fuzz_run import run_fuzz
 from rgg_ros.harness.fuzz_cases import make_cases
 from rgg_ros.harness.proc_status import rss_mb
 from sim_bridge.nodes import conversions as cv

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from rgg_ros.domains import PlanningInputError, domain_for
-from rgg_ros.harness.fuzz import FuzzConfig, format_report, run_fuzz
+from rgg_ros.harness.fuzz import FuzzConfig, format_report
+from rgg_ros.harness.fuzz_run import run_fuzz
 from rgg_ros.harness.fuzz_cases import make_cases, reason_clue
 
 STACKING_DOMAIN, CONDITIONAL_DOMAIN, HOPPER_DOMAIN = 161, 162, 163
@@ -80,7 +81,7 @@ def test_a_conditional_task_is_planned_with_the_unconditional_model_by_the_env_p
 
 def _with_cases(monkeypatch, env, extra):
     """The seeded small cases, then ``extra(maker)`` (cases of its own), then the lifecycle ones."""
-    from rgg_ros.harness import fuzz
+    from rgg_ros.harness import fuzz_run
     from rgg_ros.harness.fuzz_cases import ClosedLoopCaseMaker
 
     def cases(env_, count, seed, simulator=True):
@@ -89,7 +90,7 @@ def _with_cases(monkeypatch, env, extra):
         maker = ClosedLoopCaseMaker(env, seed)
         maker._index = len(drawn)
         return drawn[:first] + extra(maker) + drawn[first:]
-    monkeypatch.setattr(fuzz, "make_cases", cases)
+    monkeypatch.setattr(fuzz_run, "make_cases", cases)
 
 
 def _small_fuzz(bundle, env, domain_id, out):

@@ -8,7 +8,7 @@ from visualization_msgs.msg import Marker
 from rgg_ros.interface import messages as cv
 from rgg_ros.interface.topics import level_name
 from rgg_ros.planner import Plan
-from sim_bridge.controllers.waypoint_tracking import interpolate_waypoints
+from rgg_ros.tasks.waypoint_tracking import interpolate_waypoints
 
 STRIDE = 4
 

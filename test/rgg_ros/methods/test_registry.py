@@ -1,8 +1,8 @@
 import pytest
 
-from rgg_ros.methods import available_methods, make_planner
-from rgg_ros.methods.registry import METHODS, SERVED, candidates_for, method_spec
-from rgg_ros.planner_config import GuidanceConfig, PlannerConfig, SamplerConfig, SelectionConfig
+from rgg_ros.planner_factory import available_methods, make_planner
+from rgg_ros.methods.registry import METHODS, SERVED, candidates_for, method_names, method_spec
+from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
 START, GOAL = [-1.0, -1.0, 0.0, 0.0], [1.0, 1.0]
 FAST = SamplerConfig("ddim", 2)
@@ -20,8 +20,10 @@ def gapped_bundle(tiny_bundle_with_gap):
 def test_every_method_names_a_module_with_a_builder():
     import importlib
 
-    for spec in METHODS.values():
+    for name in method_names():
+        spec = method_spec(name)
         assert callable(importlib.import_module(spec.module).build), spec.name
+    assert "dg" in method_names() and "dg" not in METHODS   # the research baseline is a plugin
     assert set(SERVED) == {"diffuser", "rgg", "rgg+", "gap-rank", "batch-gap"}
     assert candidates_for("diffuser", 0) == 1 and candidates_for("rgg", 0) == 8 and candidates_for("rgg+", 3) == 3
 
@@ -84,3 +86,17 @@ def test_the_config_reaches_the_guide(gapped_bundle):
 def test_sampler_steps_beyond_the_bundle_are_refused(tiny_bundle):
     with pytest.raises(ValueError, match="has 8 diffusion steps"):
         make_planner(tiny_bundle, PlannerConfig(method="diffuser", sampler=SamplerConfig("ddim", 9)))
+
+
+def test_a_plugin_that_is_not_a_method_spec_is_refused_by_name(monkeypatch):
+    from importlib.metadata import EntryPoint
+
+    from rgg_ros.methods import registry
+
+    fake = EntryPoint("bogus", "rgg_ros.methods.registry:PLUGIN_GROUP", registry.PLUGIN_GROUP)
+    monkeypatch.setattr(registry, "entry_points", lambda group: [fake] if group == registry.PLUGIN_GROUP else [])
+    assert "bogus" in method_names()
+    with pytest.raises(ValueError, match="is not a MethodSpec named 'bogus'"):
+        method_spec("bogus")
+    with pytest.raises(ValueError, match="unknown method 'nope'; expected one of .*bogus"):
+        method_spec("nope")

@@ -5,7 +5,7 @@ import pytest
 
 from rgg_ros.domains import PlanningInputError
 from rgg_ros.domains.stacking_goal import GoalPairValue
-from rgg_ros.methods import available_methods, make_planner
+from rgg_ros.planner_factory import available_methods, make_planner
 from rgg_ros.planner_config import PlannerConfig
 
 

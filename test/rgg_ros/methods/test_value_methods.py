@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from rgg_ros.guidance.gap_predictor import GapPredictor
-from rgg_ros.methods import available_methods, make_planner, planner_from
+from rgg_ros.planner_factory import available_methods, make_planner, planner_from
 from rgg_ros.methods.registry import VALUE_FUNCTION, method_spec
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig, SelectionConfig
 

@@ -3,7 +3,7 @@ import time
 import numpy as np
 import pytest
 
-from rgg_ros.methods import make_planner
+from rgg_ros.planner_factory import make_planner
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 from rgg_ros.interface.topics import PlanKeys
 from rgg_ros.nodes.latest_state import LatestState, StampedState

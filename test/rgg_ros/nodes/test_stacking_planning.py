@@ -31,7 +31,7 @@ def first_state(data_path) -> np.ndarray:
 def test_a_state_gets_a_joint_trajectory_end_effector_path_attribution_and_result(
         planner_in_process, tiny_stacking_bundle, tiny_stacking_data, topic_inbox, publish_until, result_stamp):
     from sim_bridge.envs.kuka_kinematics import KukaKinematics
-    from sim_bridge.envs.kuka_stacking import state_names
+    from rgg_ros.tasks.stacking_spec import state_names
 
     state = first_state(tiny_stacking_data)
     with planner_in_process(STACKING_PLANNER_DOMAIN, bundle=str(tiny_stacking_bundle)) as (ros, node, client):
@@ -75,7 +75,7 @@ def test_a_state_gets_a_joint_trajectory_end_effector_path_attribution_and_resul
 
 def test_nan_wrong_size_and_joints_outside_limits_are_refused_and_the_node_stays_up(
         planner_in_process, tiny_stacking_bundle, tiny_stacking_data, topic_inbox, publish_until, result_stamp):
-    from sim_bridge.envs.kuka_stacking import state_names
+    from rgg_ros.tasks.stacking_spec import state_names
 
     state = first_state(tiny_stacking_data)
     nan, outside = state.copy(), state.copy()
@@ -113,7 +113,7 @@ def test_the_conditional_tasks_goal_order_reaches_a_planner_that_takes_it(
         planner_in_process, tiny_conditional_stacking_bundle, tiny_stacking_data, topic_inbox, publish_until, result_stamp):
     from rgg_ros.domains import domain_for
     from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
-    from sim_bridge.envs.kuka_stacking import state_names
+    from rgg_ros.tasks.stacking_spec import state_names
 
     state = first_state(tiny_stacking_data)
     takes_goal = closed_loop_messages(domain_for("kuka-stacking-conditional")).takes_goal

@@ -6,6 +6,7 @@ from rgg_ros.guidance.gap_predictor import GapPredictor
 from rgg_ros.guidance.labelling import LabelConfig, label_plans
 from rgg_ros.guidance.restoration_gap import GapConfig
 from rgg_ros.planner import Planner
+from rgg_ros.planner_factory import load_planner
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 from rgg_ros.research.discriminator_method import DiscriminatorSelection
 from rgg_ros.training.trainer import TrainConfig
@@ -14,7 +15,7 @@ from sim_bridge.data.dataset_io import save_dataset
 
 
 def test_discriminator_trains_and_dg_picks_the_most_real_candidate(tiny_bundle, tmp_path):
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    planner = load_planner(tiny_bundle, SamplerConfig("ddim", 2))
     arrays, _, params = collect_maze2d("maze2d-umaze", 2000, seed=0, progress=False)
     data = save_dataset(tmp_path, "maze2d-umaze", arrays, params)
     label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=16, chunk_size=16, batch_size=16),

@@ -6,14 +6,15 @@ import torch
 from rgg_ros.guidance.gap_bundle import load_gap_predictor
 from rgg_ros.guidance.labelling import LabelConfig, label_plans
 from rgg_ros.guidance.restoration_gap import GapConfig
-from rgg_ros.planner import Planner, SamplerConfig
+from rgg_ros.planner import SamplerConfig
+from rgg_ros.planner_factory import load_planner
 from rgg_ros.training.train_gap_predictor import train_gap_predictor
 from rgg_ros.training.trainer import TrainConfig
 from sim_bridge.data.collect import collect_maze2d
 
 
 def test_gap_predictor_training_fits_labels_and_writes_a_bundle_tied_to_its_model(tiny_bundle, tmp_path):
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    planner = load_planner(tiny_bundle, SamplerConfig("ddim", 2))
     arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
     label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=80, chunk_size=40, batch_size=40),
                 GapConfig(n_samples=2, n_steps=2), progress=False)
@@ -39,7 +40,7 @@ def test_task_relative_targets_and_task_holdout(tiny_bundle, tmp_path):
     held, train = holdout_split(len(task), task, seed=0)
     assert len(held) == 8 and not set(task[held]) & set(task[train])   # whole tasks held out
 
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    planner = load_planner(tiny_bundle, SamplerConfig("ddim", 2))
     arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
     cfg = TrainConfig(steps=20, batch_size=8, checkpoint_every=20, ema_start=1000)
     label_plans(planner, arrays, "hash", tmp_path / "one", LabelConfig(plans=40, chunk_size=40, batch_size=40),
@@ -76,7 +77,7 @@ def test_low_t_fraction_draws_that_share_of_the_batch_from_the_lowest_eighth():
 def test_train_backbone_fine_tunes_the_copied_down_path_only(tiny_bundle, tmp_path):
     from rgg_ros.guidance.gap_predictor import GapPredictorConfig
 
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    planner = load_planner(tiny_bundle, SamplerConfig("ddim", 2))
     before = [p.clone() for p in planner.diffusion.model.downs.parameters()]
     arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
     label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=40, chunk_size=40, batch_size=40),
@@ -96,7 +97,7 @@ def test_train_backbone_fine_tunes_the_copied_down_path_only(tiny_bundle, tmp_pa
 def test_crossing_target_regresses_the_wall_crossing_label(tiny_bundle, tmp_path, monkeypatch):
     import rgg_ros.training.train_gap_predictor as tgp
 
-    planner = Planner.from_bundle(tiny_bundle, SamplerConfig("ddim", 2))
+    planner = load_planner(tiny_bundle, SamplerConfig("ddim", 2))
     arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
     label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=40, chunk_size=40, batch_size=40),
                 GapConfig(n_samples=2, n_steps=2), progress=False)

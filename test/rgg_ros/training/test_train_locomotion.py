@@ -8,7 +8,7 @@ import torch
 from rgg_ros.cli.train_cmd import model_config_from_args
 from rgg_ros.diffusion.unet import UNetConfig
 from rgg_ros.guidance.value_bundle import load_value_function
-from rgg_ros.methods import load_diffusion_bundle
+from rgg_ros.planner_factory import load_diffusion_bundle
 from rgg_ros.training.train_diffuser import train_diffuser
 from rgg_ros.training.train_value import train_value
 from rgg_ros.training.trainer import TrainConfig
@@ -74,6 +74,14 @@ def test_a_run_refuses_to_resume_on_a_regenerated_dataset(tiny_hopper_data, tmp_
     cfg, _ = model_config_from_args(args(horizon=8, dim=8, dim_mults="1,2", n_timesteps=8))
     with pytest.raises(ValueError, match="the dataset changed"):
         train_diffuser(data, cfg, train, tmp_path / "run", None, resume=True, progress=False)
+    # carried to another machine: resumed on purpose, and the run says what it replaced
+    pinned = json.loads((tmp_path / "run" / "data.json").read_text())["content_sha256"]
+    cfg, _ = model_config_from_args(args(horizon=8, dim=8, dim_mults="1,2", n_timesteps=8))
+    result, bundle = train_diffuser(data, cfg, train, tmp_path / "run", tmp_path / "b", resume=True, progress=False,
+                                    repin_data=True)
+    assert result.finished and result.step == 4
+    recorded = json.loads((bundle / "config.json").read_text())["training"]["data"]
+    assert recorded["content_sha256"] != pinned and recorded["replaced"][0]["content_sha256"] == pinned
 
 
 def test_init_from_continues_a_bundle_with_its_normalizer_and_step_count(tiny_hopper_data, tmp_path):

@@ -36,6 +36,14 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(make_tiny_config,
     assert not list((tmp_path / "split").glob("*.tmp"))
 
 
+def test_the_time_budget_counts_this_call_only(make_tiny_config, tmp_path):
+    """A run continued from a bundle trained for an hour still gets the minutes it is given."""
+    t = _trainer(make_tiny_config, tmp_path, steps=12)
+    t.start_from(t.model.state_dict(), step=2, seconds=3600.0, losses=[])
+    result = t.train(resume=True, time_budget_s=600.0, progress=False)
+    assert result.finished and t.step == 12 and t.seconds > 3600.0
+
+
 def test_resume_with_other_settings_is_refused(make_tiny_config, tmp_path):
     t = _trainer(make_tiny_config, tmp_path, steps=10)
     t.train(progress=False)

@@ -4,7 +4,7 @@ import pytest
 
 from sim_bridge.data.collect import collect_maze2d
 from sim_bridge.data.dataset_io import DatasetError, load_dataset, save_dataset
-from sim_bridge.envs.geometry import MazeGeometry
+from rgg_ros.tasks.maze_geometry import MazeGeometry
 
 
 @pytest.fixture(scope="module")

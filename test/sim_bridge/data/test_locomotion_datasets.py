@@ -10,7 +10,7 @@ from sim_bridge.data.locomotion_datasets import (build_locomotion_dataset, gener
                                                  save_replay)
 from sim_bridge.data.locomotion_rollout import rollout_policy
 from sim_bridge.data.minari_export import episode_bounds, load_minari_dataset
-from sim_bridge.envs.locomotion import normalized_score
+from rgg_ros.tasks.locomotion_spec import normalized_score
 
 KEYS = {"observations", "actions", "rewards", "terminals", "timeouts", "next_observations"}
 

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from sim_bridge.envs.geometry import MazeGeometry
-from sim_bridge.envs.maze_maps import MAZE_SPECS, get_maze_spec
+from rgg_ros.tasks.maze_geometry import MazeGeometry
+from rgg_ros.tasks.maze_maps import MAZE_SPECS, get_maze_spec
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from sim_bridge.envs.kuka_stacking import (N_BLOCKS, STATE_DIM, KukaStackingEnv, block_positions, block_slice,
-                                           order_reward, stacking_score, tower_height)
+from rgg_ros.tasks.stacking_spec import N_BLOCKS, STATE_DIM, block_positions, block_slice, order_reward, stacking_score, tower_height
+from sim_bridge.envs.kuka_stacking import KukaStackingEnv
 
 
 def state_with(positions, attached=(0, 0, 0, 0)):

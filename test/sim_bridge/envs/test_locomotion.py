@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from sim_bridge.envs.locomotion import LOCOMOTION_SPECS, LocomotionEnv, locomotion_spec, normalized_score
+from rgg_ros.tasks.locomotion_spec import LOCOMOTION_SPECS, locomotion_spec, normalized_score
+from sim_bridge.envs.locomotion import LocomotionEnv
 
 
 @pytest.mark.parametrize("name,obs_dim,act_dim", [("hopper", 11, 3), ("walker2d", 17, 6), ("halfcheetah", 17, 6)])

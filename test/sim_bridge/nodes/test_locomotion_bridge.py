@@ -15,7 +15,8 @@ from rgg_ros.harness.ros_waits import wait_for_subscribers
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
-from sim_bridge.envs.locomotion import LocomotionEnv, normalized_score
+from rgg_ros.tasks.locomotion_spec import normalized_score
+from sim_bridge.envs.locomotion import LocomotionEnv
 
 LOCOMOTION_BRIDGE_DOMAIN = 167
 STEPS = 3

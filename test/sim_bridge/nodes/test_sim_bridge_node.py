@@ -4,7 +4,7 @@ import pytest
 
 from rgg_ros.bundle import shipped_bundles
 from rgg_ros.harness.closed_loop import ClosedLoopConfig, run_closed_loop
-from sim_bridge.controllers.waypoint_tracking import diffuser_action, waypoint_at
+from rgg_ros.tasks.waypoint_tracking import diffuser_action, waypoint_at
 
 CLOSED_LOOP_DOMAIN = 175
 SHIPPED = "maze2d-umaze"
@@ -32,7 +32,7 @@ def test_the_closed_loop_reaches_the_goal_in_umaze_within_the_episode(tmp_path):
     assert episode["steps"] == 300 and episode["plans_adopted"] == 1   # the whole episode, one plan at t = 0
 
     # Over ROS the episode is exactly the paper's protocol on the same plan, computed here.
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
     from sim_bridge.envs.maze2d import Maze2DEnv
     from sim_bridge.plan_follower import episode_start_goal

@@ -16,7 +16,7 @@ from rgg_ros.harness.ros_waits import wait_for_subscribers
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import stacking_messages as sm
 from rgg_ros.interface import topics as itf
-from sim_bridge.envs.kuka_stacking import state_names
+from rgg_ros.tasks.stacking_spec import state_names
 from sim_bridge.stacking_lockstep import PLAN_STEPS, control_dt
 
 STACKING_BRIDGE_DOMAIN = 150

@@ -3,7 +3,7 @@
 The layouts are D4RL's (``#`` wall, ``O`` open, ``G`` goal), which gymnasium-robotics also ships as
 ``U_MAZE``, ``MEDIUM_MAZE`` and ``LARGE_MAZE`` (a test checks they agree). Rows count downwards,
 columns to the right; world coordinates are gymnasium-robotics' (cell size 1.0, origin at the map
-centre, y pointing up), see :class:`sim_bridge.envs.geometry.MazeGeometry`.
+centre, y pointing up), see :class:`rgg_ros.tasks.maze_geometry.MazeGeometry`.
 """
 from __future__ import annotations
 

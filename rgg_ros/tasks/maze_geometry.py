@@ -12,7 +12,7 @@ from functools import cached_property
 
 import numpy as np
 
-from sim_bridge.envs.maze_maps import MazeSpec, get_maze_spec
+from rgg_ros.tasks.maze_maps import MazeSpec, get_maze_spec
 
 BALL_RADIUS = 0.1
 # Four-connected moves between open cells: the expert never cuts a wall corner diagonally.

@@ -1,6 +1,6 @@
 """The learned pair classifier beside the exact goal objective, on the planner's own candidates.
 
-``python -m rgg_ros.domains.stacking_pairs_study --pairs B --out R.json`` draws 8 unguided
+``python -m rgg_ros.research.stacking_pairs_study --pairs B --out R.json`` draws 8 unguided
 candidates (DDIM-8, alpha 0) from the first state of each of ``--tasks`` evaluation episodes
 (seeds 0..), and for the next goal pair of each (the first of its order not yet stacked) records
 whether a candidate's final knot stacks it (``stacked_on``, the task's criterion) beside the exact J
@@ -26,7 +26,7 @@ ENV = "kuka-stacking-conditional"
 def candidates_and_truth(planner, tasks, seed: int = 0):
     """(normalized candidates (N, 8, K, C), next pairs (N, 2) lower/upper, done (N,), stacked (N, 8))."""
     from rgg_ros.domains.stacking_goal import next_goal_pair
-    from sim_bridge.envs.kuka_stacking import stacked_on
+    from rgg_ros.tasks.stacking_spec import stacked_on
 
     starts = np.stack([t.start for t in tasks])
     goals = np.stack([t.goal for t in tasks]).astype(int)
@@ -91,7 +91,7 @@ def latency_ms(planner, task, repeats: int) -> float:
 def main(argv=None) -> int:
     from rgg_ros.domains import domain_for
     from rgg_ros.domains.stacking_pairs import load_pair_goal_value
-    from rgg_ros.methods import make_planner
+    from rgg_ros.planner_factory import make_planner
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--bundle", default="rgg_ros/models/kuka-stacking")
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
 
 
 def unguided_base(bundle):
-    from rgg_ros.methods import load_diffusion_bundle
+    from rgg_ros.planner_factory import load_diffusion_bundle
 
     return load_diffusion_bundle(bundle)
 
