@@ -20,7 +20,7 @@ import torch
 from tqdm import tqdm
 
 from rgg_ros.guidance.sample_quality import average_ranks, spearman
-from rgg_ros.methods import make_planner
+from rgg_ros.planner_factory import make_planner
 
 
 def within(a: np.ndarray, b: np.ndarray) -> float:

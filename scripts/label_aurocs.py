@@ -19,7 +19,7 @@ import torch
 from rgg_ros.evaluation.gap_detection import detection_aurocs, fit_real_manifold, quality_scores
 from rgg_ros.guidance.labelling import load_labels
 from rgg_ros.guidance.sample_quality import QualityConfig
-from rgg_ros.methods import make_planner
+from rgg_ros.planner_factory import make_planner
 from rgg_ros.planner_config import PlannerConfig
 
 
