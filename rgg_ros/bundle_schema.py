@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import re
 
-from rgg_ros.tasks.maze_maps import MAZE_SPECS
+from rgg_ros.tasks.families import family_of, known_env
 
 DIFFUSER_KIND = "diffuser"
 GAP_KIND = "gap_predictor"
@@ -113,23 +113,6 @@ def first_non_finite(obj, field: str = "") -> str | None:
 
 
 # ---------------------------------------------------------------------- the model sections
-def known_env(env) -> bool:
-    """A Maze2D map, a locomotion robot-dataset pair (``hopper-medium``) or a stacking task."""
-    if env in MAZE_SPECS:
-        return True
-    from rgg_ros.domains.stacking import ENVS as STACKING_ENVS
-
-    if env in STACKING_ENVS:
-        return True
-    from rgg_ros.domains.locomotion import robot_of  # the domain owns the names it accepts
-
-    try:
-        robot_of(str(env))
-    except ValueError:
-        return False
-    return True
-
-
 def check_normalizer(norm: dict, dims: int, field: str) -> None:
     kind = norm.get("kind") if isinstance(norm, dict) else None
     if kind not in NORMALIZER_KINDS:
@@ -154,9 +137,10 @@ def check_diffuser_model(model: dict, field: str = "model") -> None:
     m = fields(model, field, {"env", "horizon", "stride", "observation_dim", "action_dim",
                                            "unet", "diffusion", "normalizer"})
     if not known_env(m["env"]):
-        raise FieldError(f"{field}.env", f"must be a known maze ({', '.join(MAZE_SPECS)}), locomotion "
-                                         f"dataset (hopper-medium, ...) or stacking task (kuka-stacking, "
-                                         f"kuka-stacking-conditional), got {m['env']!r}")
+        try:
+            family_of(str(m["env"]))
+        except ValueError as e:
+            raise FieldError(f"{field}.env", str(e)) from None
     horizon = int_at_least(m["horizon"], 1, f"{field}.horizon", LIMITS["horizon"])
     stride = int_at_least(m["stride"], 1, f"{field}.stride", horizon)
     if horizon % stride:

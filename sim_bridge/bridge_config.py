@@ -4,8 +4,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, LOCOMOTION_SPECS
+from rgg_ros.tasks.families import LOCOMOTION, STACKING, family_of
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, LOCOMOTION_SPECS, robot_of
 from rgg_ros.tasks.maze_maps import MAZE_SPECS
+from rgg_ros.tasks.stacking_spec import ENVS as STACKING_ENVS
 
 # How long an episode waits for the planner's first plan before it runs holding still: the
 # planner may still be starting (loading torch and its bundle takes seconds on a busy CPU).
@@ -17,7 +19,6 @@ DEFAULT_STEP_TIMEOUT_S = 5.0
 
 FOLLOW_TOPICS = ("plan_trajectory", "plan")
 # Kuka iiwa block stacking (PyBullet): three plans of 128 control steps per episode
-STACKING_ENVS = ("kuka-stacking", "kuka-stacking-conditional")
 STACKING_EPISODE_STEPS = 384
 
 
@@ -38,15 +39,19 @@ class BridgeConfig:
     step_timeout: float = DEFAULT_STEP_TIMEOUT_S   # locomotion: a later step's wait for its plan
 
     @property
+    def family(self) -> str:
+        """The task family of ``env`` (``rgg_ros.tasks.families``)."""
+        return family_of(self.env)
+
+    @property
     def robot(self) -> str | None:
-        """The locomotion robot of ``env`` (hopper-medium -> hopper); None for a maze."""
-        robot = self.env.partition("-")[0]
-        return robot if robot in LOCOMOTION_SPECS else None
+        """The locomotion robot of ``env`` (hopper-medium -> hopper); None for another family."""
+        return robot_of(self.env) if self.family == LOCOMOTION else None
 
     @property
     def stacking(self) -> bool:
         """Kuka block stacking (lockstep, a plan every 128 control steps)."""
-        return self.env in STACKING_ENVS
+        return self.family == STACKING
 
     @property
     def lockstep(self) -> bool:
@@ -59,9 +64,7 @@ class BridgeConfig:
         return self.max_steps or (STACKING_EPISODE_STEPS if self.stacking else EPISODE_STEPS)
 
     def __post_init__(self):
-        if self.env not in MAZE_SPECS and self.robot is None and not self.stacking:
-            raise ValueError(f"env must be one of {', '.join((*MAZE_SPECS, *STACKING_ENVS))} or <robot>-<dataset> with "
-                             f"robot one of {', '.join(LOCOMOTION_SPECS)} (e.g. hopper-medium), got {self.env!r}")
+        family_of(self.env)   # ValueError naming the env forms
         if self.lockstep and not self.wait_for_plan:
             raise ValueError(f"{self.env} runs in lockstep with the planner: wait_for_plan must be true")
         limit = STACKING_EPISODE_STEPS if self.stacking else EPISODE_STEPS

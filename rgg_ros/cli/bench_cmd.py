@@ -191,21 +191,26 @@ def run_node(args) -> int:
 
 
 def run_plan(args) -> int:
+    """``rgg bench plan``: the bench of the env's family (``rgg_ros.families``)."""
+    import torch
+
+    from rgg_ros.device import device_from_args
+    from rgg_ros.families import env_part
+
+    device_from_args(args)   # a bad --device is refused before anything loads
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    return env_part(args.env, "plan_bench")(args, args.bundle or args.env)
+
+
+def run_maze_plan(args, bundle) -> int:
     import torch
 
     from rgg_ros.bench.plan_bench import bench_plan
     from rgg_ros.device import device_from_args
-    from rgg_ros.domains import domain_for
     from rgg_ros.planner_factory import load_diffusion_bundle
 
     device = device_from_args(args)
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    bundle = args.bundle or args.env
-    if domain_for(args.env).family == "stacking":
-        return run_stacking_plan(args, bundle)
-    if domain_for(args.env).closed_loop:
-        return run_control_step(args, bundle)
     c = load_diffusion_bundle(bundle).config
     print(f"{args.env}: shipped H={c.horizon} stride={c.stride} ({c.knots} knots) T={c.diffusion.n_timesteps} "
           f"dim_mults={tuple(c.unet.dim_mults)}; paper H={c.horizon} stride=1 dim_mults=(1, 4, 8); "

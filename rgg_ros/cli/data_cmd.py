@@ -148,7 +148,7 @@ def _default_policies() -> Path:
     return POLICIES_DIR
 
 
-def _run_maze(args) -> int:
+def run_maze(args) -> int:
     _refuse_flags(args, args.env, {**_LOCO_FLAGS, **_POLICY_FLAGS})
     from rgg_ros.cli.data_segments import runner_of
 
@@ -161,7 +161,7 @@ def _run_maze(args) -> int:
     return 0 if stats.states_in_wall == 0 else 1
 
 
-def _run_locomotion(args) -> int:
+def run_locomotion(args) -> int:
     from rgg_ros.cli.data_segments import SegmentedRollout, runner_of
     from sim_bridge.data.locomotion_datasets import generate_locomotion_dataset
 
@@ -175,7 +175,7 @@ def _run_locomotion(args) -> int:
     return 0
 
 
-def _run_stacking(args) -> int:
+def run_stacking(args) -> int:
     from sim_bridge.data.stacking_datasets import generate_stacking_dataset
 
     _refuse_flags(args, args.env, {**_LOCO_FLAGS, **_POLICY_FLAGS, "--noise": DEFAULT_NOISE, "--steps": None,
@@ -199,15 +199,9 @@ def run(args) -> int:
         raise ValueError("--demos and --chunk-demos apply to `rgg data kuka-stacking` only")
     if args.env == POLICY_TARGET:
         return _run_policy(args)
-    if args.env == STACKING_TARGET:
-        return _run_stacking(args)
-    if args.env.startswith("maze2d"):
-        return _run_maze(args)
-    from sim_bridge.data.locomotion_datasets import is_locomotion_dataset
+    from rgg_ros.families import env_part
+    from rgg_ros.tasks.stacking_spec import ENVS as STACKING_ENVS
 
-    if is_locomotion_dataset(args.env):
-        return _run_locomotion(args)
-    if args.env.startswith(("hopper", "walker2d", "halfcheetah")):
-        raise ValueError(f"unknown locomotion dataset {args.env!r}; expected <env>-medium, <env>-medium-replay "
-                         f"or <env>-medium-expert with env hopper, walker2d or halfcheetah")
-    return _run_maze(args)  # the maze layer names the unknown maze
+    if args.env in STACKING_ENVS and args.env != STACKING_TARGET:
+        raise ValueError(f"{args.env} plans on the {STACKING_TARGET} dataset: rgg data {STACKING_TARGET}")
+    return env_part(args.env, "dataset")(args)   # ValueError naming the env forms for an unknown env

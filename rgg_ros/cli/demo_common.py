@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+DEFAULT_EPISODES = 3
 DEFAULT_LOCOMOTION_EPISODES = 1
 
 

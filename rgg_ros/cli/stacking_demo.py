@@ -26,7 +26,6 @@ PLAN_WAIT_S = 60.0
 def run_stacking_demo(args, domain) -> int:
     from rgg_ros.bundle import bundle_hash
     from rgg_ros.harness.closed_loop import ClosedLoopConfig
-    from rgg_ros.interface.topics import STACKING_RECORDED_TOPICS
 
     c = lockstep_choice(args, domain, DEFAULT_STACKING_EPISODES, max_steps=EPISODE_STEPS, zero_steps="the episode")
     steps = args.max_steps or f"{EPISODE_STEPS} (three plans of 128)"
@@ -35,7 +34,7 @@ def run_stacking_demo(args, domain) -> int:
         f"control steps, seed {args.seed}; each plan executed whole, then the next planned from where it left")
     cfg = ClosedLoopConfig(env=args.env, bundle=c.bundle, method=c.method, episodes=c.episodes, seed=args.seed,
                            sampler=c.sampler, n_steps=c.n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
-                           closed_loop=True, max_steps=args.max_steps, topics=STACKING_RECORDED_TOPICS,
+                           closed_loop=True, max_steps=args.max_steps,
                            sim_params={"step_timeout": PLAN_WAIT_S},
                            # the conditional task is planned with the model of the unconditional one
                            planner_params={"env": args.env})

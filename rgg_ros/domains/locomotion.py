@@ -18,10 +18,9 @@ from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Exe
 from rgg_ros.domains.dynamics_check import (DynamicsScale, OneStepSimulator, dynamic_error,
                                             measure_dynamics_scale, plan_dynamic_errors)
 from rgg_ros.domains.receding_horizon import run_receding_horizon
-from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, locomotion_spec, normalized_score
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, locomotion_spec, normalized_score, robot_of
+from rgg_ros.tasks.families import LOCOMOTION as FAMILY
 
-FAMILY = "locomotion"
-DATASET_KINDS = ("medium", "medium-replay", "medium-expert")
 REFERENCE_EPISODES = 15     # seeds 0-14
 
 # |torque| the MuJoCo actuators accept, the same for every joint of the three robots
@@ -110,14 +109,6 @@ OFFICIAL_GAP = {"n_samples": 64, "sampler": "ddpm", "n_steps": None, "reduction"
 FAST_GAP = {"n_samples": 16, "sampler": "ddim", "n_steps": 8, "reduction": "mean_l2", "dims": "all",
             "distance": "whole", "include_actions": True, "restore_guide": "none"}
 GAP_READINGS = {"official": OFFICIAL_GAP, "fast": FAST_GAP}
-
-
-def robot_of(env: str) -> str:
-    robot, _, kind = env.partition("-")
-    if robot not in JOINTS or kind not in DATASET_KINDS:
-        raise ValueError(f"unknown locomotion env {env!r}; expected <robot>-<dataset> with robot one of "
-                         f"{', '.join(JOINTS)} and dataset one of {', '.join(DATASET_KINDS)}")
-    return robot
 
 
 class LocomotionDomain(Domain):

@@ -20,8 +20,8 @@ from rgg_ros.domains.base import (GOAL, GOAL_OCCUPIED, GOAL_OUTSIDE_MAP, INVALID
 from rgg_ros.tasks.waypoint_tracking import (controller_actions, diffuser_action,
                                                       interpolate_waypoints, waypoint_at)
 from rgg_ros.tasks.maze_geometry import MazeGeometry
+from rgg_ros.tasks.families import MAZE2D as FAMILY
 
-FAMILY = "maze2d"
 LAYOUT = StateLayout(observations=("x", "y", "vx", "vy"))
 REFERENCE_FILE = Path(__file__).resolve().parents[2] / "sim_bridge" / "envs" / "reference_returns.json"
 

@@ -18,10 +18,10 @@ import numpy as np
 from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Execution, PlanningInputError,
                                   StateLayout)
 from rgg_ros.domains.stacking_checks import KINDS, StackingCheckConfig, artifact_kinds, state_problem
-from rgg_ros.tasks.stacking_spec import N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig, attached_flags, stacking_score, state_names
+from rgg_ros.tasks.families import STACKING as FAMILY
+from rgg_ros.tasks.stacking_spec import (ENVS, N_BLOCKS, N_JOINTS, STATE_DIM, StackingConfig, attached_flags,
+                                        stacking_score, state_names)
 
-FAMILY = "stacking"
-ENVS = ("kuka-stacking", "kuka-stacking-conditional")
 PLANS_PER_EPISODE = 3
 PLAN_STEPS = 128              # control steps one plan covers (Diffuser's stacking horizon)
 REFERENCE_EPISODES = 100

@@ -65,7 +65,7 @@ class ClosedLoopConfig:
     planner_params: dict = field(default_factory=dict)   # more planner_node parameters
     closed_loop: bool = False      # locomotion: lockstep, a plan per control step
     max_steps: int = 0             # closed loop: steps per episode (0: the simulator's time limit)
-    topics: tuple | None = None    # what to record (None: the protocol's own list)
+    topics: tuple | None = None    # what to record (None: the family's list, rgg_ros.families)
     sim_params: dict = field(default_factory=dict)       # more sim_bridge_node parameters
 
     @property
@@ -83,7 +83,9 @@ class ClosedLoopConfig:
     def recorded_topics(self) -> tuple:
         if self.topics is not None:
             return tuple(self.topics)
-        return CLOSED_LOOP_RECORDED_TOPICS if self.closed_loop else itf.RECORDED_TOPICS
+        from rgg_ros.families import env_part
+
+        return tuple(env_part(self.env, "recorded_topics"))
 
 
 @dataclass

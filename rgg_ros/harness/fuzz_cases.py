@@ -17,6 +17,7 @@ import numpy as np
 
 from rgg_ros.domains import PlanningInputError, domain_for
 from rgg_ros.domains.locomotion import MIN_ROOT_Z
+from rgg_ros.tasks.families import LOCOMOTION, STACKING
 
 HUGE = 1e30
 HUGE_TEXT_CHARS = 100_000          # a frame id of this many characters
@@ -233,10 +234,16 @@ class CaseMaker:
 
 
 def make_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[Case]:
-    """``count`` cases: the other kinds shuffled, then the lifecycle ones (which end the node's life).
-    A closed-loop domain (locomotion, stacking) gets its own kinds (``closed_loop_cases``)."""
-    if domain_for(env).closed_loop:
-        return closed_loop_cases(env, count, seed, simulator)
+    """``count`` cases of the env's family's kinds (``rgg_ros.families``: ``maze_cases``, or
+    ``closed_loop_cases`` for locomotion and stacking)."""
+    from rgg_ros.families import env_part
+
+    return env_part(env, "fuzz_cases")(env, count, seed, simulator)
+
+
+def maze_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[Case]:
+    """``count`` Maze2D cases: the other kinds shuffled, then the lifecycle ones (which end the
+    node's life)."""
     maker = CaseMaker(env, seed)
     weights = {k: w for k, w in WEIGHTS.items() if simulator or k not in SIMULATOR_KINDS}
     total = sum(weights.values())
@@ -279,6 +286,15 @@ TRAJECTORY_DEFECTS = {   # defect -> what the simulator must do with it: refuse 
 LOCOMOTION_DEFECTS = {"NaN effort": True, "NaN velocity": True, "efforts of the wrong size": True}
 
 
+def closed_loop_family(domain) -> str:
+    """The family of a closed-loop domain, one of those the closed-loop fuzzer knows the cases of:
+    a family it does not know is refused, never fuzzed as another."""
+    if domain.family not in (LOCOMOTION, STACKING):
+        raise ValueError(f"the closed-loop fuzzer has no cases for the {domain.family} family "
+                         f"(it knows {LOCOMOTION} and {STACKING})")
+    return domain.family
+
+
 class ClosedLoopCaseMaker(CaseMaker):
     """Cases for a closed-loop domain: states (values, names, labels), stamps, goal orders, bursts,
     Maze2D-style requests it cannot serve, parameters, the lifecycle, and plans to its simulator."""
@@ -286,7 +302,7 @@ class ClosedLoopCaseMaker(CaseMaker):
     def __init__(self, env: str, seed: int):
         self.domain = domain_for(env)
         self.rng = np.random.default_rng(seed)
-        self.family = self.domain.family
+        self.family = closed_loop_family(self.domain)
         self.conditional = env.endswith("-conditional")
         self.names = tuple(self.domain.layout.observations)
         tasks = self.domain.episode_tasks(seed, VALID_POOL, multi_task=True)
@@ -296,7 +312,7 @@ class ClosedLoopCaseMaker(CaseMaker):
         self._walls = []
         self._index = 0
         self._stamps = 0
-        if self.family == "stacking":
+        if self.family == STACKING:
             kin = self.domain.kinematics
             self.lower, self.upper = np.asarray(kin.lower, float), np.asarray(kin.upper, float)
 
@@ -326,11 +342,11 @@ class ClosedLoopCaseMaker(CaseMaker):
                    (f"{self.names[i]} 1e30", lambda v: v.__setitem__(i, HUGE))]
         sized = [(f"{n - 1} values", s[:-1], self.names[:-1]), (f"{n + 1} values", s + [0.0], self.names + ("extra",)),
                  ("no values", [], ()), ("7 values", s[:7], self.names[:7]),
-                 ("names of another task", (s + [0.0] * 11)[:11] if self.family == "stacking" else s,
-                  STATE_NAMES_OF_ANOTHER_TASK if self.family == "stacking" else STACKING_NAMES[:n]),
+                 ("names of another task", (s + [0.0] * 11)[:11] if self.family == STACKING else s,
+                  STATE_NAMES_OF_ANOTHER_TASK if self.family == STACKING else STACKING_NAMES[:n]),
                  ("names in another order", s, tuple(reversed(self.names)))]
         options += [(w, None) for w, _, _ in sized]
-        if self.family == "stacking":
+        if self.family == STACKING:
             j = int(self.rng.integers(len(self.lower)))
             b, c = (int(v) for v in self.rng.choice(4, size=2, replace=False))
             base = 7 + 8 * b
@@ -392,7 +408,7 @@ class ClosedLoopCaseMaker(CaseMaker):
         if self.rng.random() < 0.2 and not self.conditional:
             return self._state("valid_state", "valid unlabelled state", "plan", values, names=None, stamp=None,
                                step=None, goal=None, match="any")
-        step = int(self.rng.choice([0, 128, 256])) if self.family == "stacking" else int(self.rng.integers(0, 1000))
+        step = int(self.rng.choice([0, 128, 256])) if self.family == STACKING else int(self.rng.integers(0, 1000))
         return self._state("valid_state", "valid state", "plan", values, step=step)
 
     def stamp(self) -> Case:
@@ -410,7 +426,7 @@ class ClosedLoopCaseMaker(CaseMaker):
     def goal(self) -> Case:
         values, order = self.valid()
         if not self.conditional:
-            if self.family == "stacking":   # a task without goals refuses one
+            if self.family == STACKING:   # a task without goals refuses one
                 return self._state("goal", "goal order [0, 1, 2, 3] to a task without goals", "refuse", values,
                                    goal=[0, 1, 2, 3])
             return self._state("goal", "goal label on a task without goals", "either", values, goal=[0, 1, 2, 3])
@@ -447,7 +463,7 @@ class ClosedLoopCaseMaker(CaseMaker):
 
     # ------------------------------------------------------------------ simulator
     def trajectory(self) -> Case:
-        defects = dict(TRAJECTORY_DEFECTS, **(LOCOMOTION_DEFECTS if self.family != "stacking" else {}))
+        defects = dict(TRAJECTORY_DEFECTS, **(LOCOMOTION_DEFECTS if self.family != STACKING else {}))
         names = list(defects)
         defect = names[int(self.rng.integers(len(names)))]
         return self._case("joint_trajectory", f"plan_joint_trajectory: {defect}", defects[defect], defect=defect)

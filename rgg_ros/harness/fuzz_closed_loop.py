@@ -30,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rgg_ros.harness.fuzz import (PLAN_TIMEOUT_S, QUICK_TIMEOUT_S, STARTUP_TIMEOUT_S, Fuzzer, FuzzReport, Verdict,
                                   stamp_ns)
-from rgg_ros.harness.fuzz_cases import Case, reason_clue
+from rgg_ros.harness.fuzz_cases import Case, closed_loop_family, reason_clue
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import messages as cv
@@ -38,6 +38,7 @@ from rgg_ros.interface import stacking_messages as sm
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.domains import domain_for
+from rgg_ros.tasks.families import STACKING
 
 SIM_NAMESPACE = "/fuzz_sim"
 SIM_WAIT_S = 600.0             # the simulator waits this long for a plan: the client's cases decide
@@ -186,7 +187,7 @@ class ClosedLoopFuzzer(Fuzzer):
     def __init__(self, client: ClosedLoopClient, planner, simulators, report: FuzzReport):
         super().__init__(client, planner, simulators)
         self.report = report
-        self.family = client.domain.family
+        self.family = closed_loop_family(client.domain)
         self.messages = None
         self.last_stamp: int | None = None
         self.planned_stamps: list[int] = []
@@ -279,7 +280,7 @@ class ClosedLoopFuzzer(Fuzzer):
             return "planned, but its plan_joint_trajectory is empty"
         first = np.asarray(trajectory.points[0].positions, dtype=np.float64)
         state = np.asarray(values, dtype=np.float32).astype(np.float64)
-        if self.family == "stacking":
+        if self.family == STACKING:
             expected = state[:sm.N_ARM_JOINTS]
             first = first[:sm.N_ARM_JOINTS]
         else:
@@ -408,7 +409,7 @@ class ClosedLoopFuzzer(Fuzzer):
         """A plan for the simulator's state with ``defect`` (fuzz_cases.TRAJECTORY_DEFECTS)."""
         domain = self.client.domain
         dt = float(domain.control_dt)
-        if self.family == "stacking":
+        if self.family == STACKING:
             names = list(sm.PLAN_JOINTS)
             row = list(state[:sm.N_ARM_JOINTS]) + [float(state[c]) for c in sm.ATTACHED_COLUMNS]
             rows = [list(row) for _ in range(32)]
@@ -442,7 +443,7 @@ class ClosedLoopFuzzer(Fuzzer):
         elif defect == "span of years":
             times[-1] = (2**31 - 1) * cv.NS_PER_S
         elif defect == "beyond the limits":
-            if self.family == "stacking":
+            if self.family == STACKING:
                 for r in rows[1:]:
                     r[0] = 10.0
             else:

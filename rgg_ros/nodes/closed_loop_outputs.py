@@ -2,7 +2,7 @@
 state the plan was made from. Locomotion: the planned joints as a JointTrajectory, the planned
 torso as a Path. Block stacking: the planned arm joints and attach values as a JointTrajectory,
 the planned end effector (forward kinematics of the planned joints) as a Path. Names and the
-control step come from the planner's domain; ``closed_loop_messages`` picks the builder."""
+control step come from the planner's domain; ``closed_loop_messages`` picks the family's builder."""
 from __future__ import annotations
 
 import numpy as np
@@ -13,14 +13,12 @@ from visualization_msgs.msg import MarkerArray
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import stacking_messages as sm
 
-STACKING_FAMILY = "stacking"
-
-
 def closed_loop_messages(domain):
-    """The message builders of a closed-loop domain (ValueError if it cannot say what they need)."""
-    if domain.family == STACKING_FAMILY:
-        return StackingMessages(domain)
-    return ClosedLoopMessages(domain)
+    """The message builders of a closed-loop domain, its family's (``rgg_ros.families``); ValueError
+    for a family without them, or a domain that cannot say what they need."""
+    from rgg_ros.families import family_part
+
+    return family_part(domain.family, "messages")(domain)
 
 
 def _control_dt(domain) -> float:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 EPISODE_STEPS = 1000  # D4RL's and gymnasium's time limit for all three
+DATASET_KINDS = ("medium", "medium-replay", "medium-expert")   # a locomotion env is <robot>-<kind>
 
 
 @dataclass(frozen=True)
@@ -52,3 +53,13 @@ def normalized_score(name: str, episode_return: float | np.ndarray) -> float | n
         raise ValueError(f"episode_return must be finite, got {episode_return!r}")
     score = 100.0 * (r - spec.random_return) / (spec.expert_return - spec.random_return)
     return float(score) if score.ndim == 0 else score
+
+
+def robot_of(env: str) -> str:
+    """The robot of a locomotion env name (``hopper-medium-replay`` -> ``hopper``); ValueError naming
+    the robots and dataset kinds for any other name."""
+    robot, _, kind = str(env).partition("-")
+    if robot not in LOCOMOTION_SPECS or kind not in DATASET_KINDS:
+        raise ValueError(f"unknown locomotion env {env!r}; expected <robot>-<dataset> with robot one of "
+                         f"{', '.join(LOCOMOTION_SPECS)} and dataset one of {', '.join(DATASET_KINDS)}")
+    return robot

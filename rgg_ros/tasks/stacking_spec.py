@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+ENVS = ("kuka-stacking", "kuka-stacking-conditional")   # any tower; a goal order of blocks
 N_JOINTS = 7
 N_BLOCKS = 4
 BLOCK_FIELDS = 8  # position 3, quaternion 4, attached 1

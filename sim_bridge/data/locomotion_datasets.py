@@ -21,9 +21,8 @@ from sim_bridge.controllers.mlp_policy import MlpPolicy, PolicyError
 from sim_bridge.data.dataset_io import DatasetError, load_dataset, read_sidecar, save_dataset
 from sim_bridge.data.locomotion_rollout import RolloutStats, rollout_policy
 from sim_bridge.data.minari_export import episode_bounds
-from rgg_ros.tasks.locomotion_spec import LOCOMOTION_SPECS, locomotion_spec, normalized_score
+from rgg_ros.tasks.locomotion_spec import DATASET_KINDS, LOCOMOTION_SPECS, locomotion_spec, normalized_score
 
-DATASET_KINDS = ("medium", "medium-replay", "medium-expert")
 LOCOMOTION_COLLECTOR_VERSION = 1
 REPLAY_NAME = "replay"         # <policies>/<env>-medium/replay.npz (+ .json)
 EXPERT_PART_STREAM = 1         # the medium-expert's second half draws from SeedSequence([seed, 1])

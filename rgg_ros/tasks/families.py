@@ -1,0 +1,39 @@
+"""Which task family an env name belongs to: the one answer both the planner's side (domains,
+messages, demos, fuzzing) and the simulator's side (its bridges) look their parts up by.
+
+A family's env names: Maze2D maps (``maze2d-large``), locomotion ``<robot>-<dataset>``
+(``hopper-medium``), block stacking (``kuka-stacking``, ``kuka-stacking-conditional``).
+"""
+from __future__ import annotations
+
+from rgg_ros.tasks.locomotion_spec import robot_of
+from rgg_ros.tasks.maze_maps import MAZE_SPECS
+from rgg_ros.tasks.stacking_spec import ENVS as STACKING_ENVS
+
+MAZE2D = "maze2d"
+LOCOMOTION = "locomotion"
+STACKING = "stacking"
+FAMILY_NAMES = (MAZE2D, LOCOMOTION, STACKING)
+
+
+def family_of(env: str) -> str:
+    """The family of ``env``; ValueError naming every env form for a name no family accepts."""
+    if env in MAZE_SPECS:
+        return MAZE2D
+    if env in STACKING_ENVS:
+        return STACKING
+    try:
+        robot_of(env)
+    except ValueError:
+        raise ValueError(f"unknown env {env!r}: expected a Maze2D map ({', '.join(MAZE_SPECS)}), a locomotion "
+                         f"<robot>-<dataset> (e.g. hopper-medium) or block stacking ({', '.join(STACKING_ENVS)})") from None
+    return LOCOMOTION
+
+
+def known_env(env) -> bool:
+    """Whether any family plans ``env``."""
+    try:
+        family_of(str(env))
+    except ValueError:
+        return False
+    return True
