@@ -5,7 +5,8 @@
   <version>0.1.0</version>
   <description>
     Diffusion planner (Diffuser) refined by Restoration Gap Guidance (RGG, RGG+) served as a ROS 2
-    planning node, with a headless simulation bridge (Maze2D on MuJoCo).
+    planning node, with a headless simulation bridge (Maze2D and MuJoCo locomotion on MuJoCo, Kuka
+    block stacking on PyBullet).
   </description>
   <maintainer email="dev@rgg-ros.local">rgg_ros developers</maintainer>
   <license>MIT</license>

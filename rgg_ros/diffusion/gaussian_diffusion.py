@@ -11,6 +11,7 @@ from typing import Sequence
 import torch
 from torch import nn
 
+from rgg_ros.diffusion.cancellation import raise_if_cancelled
 from rgg_ros.diffusion.conditioning import Conditions, apply_conditioning
 from rgg_ros.diffusion.guided_step import Guide, guided_update
 from rgg_ros.diffusion.noise import standard_normal, uniform_timesteps
@@ -115,6 +116,7 @@ class GaussianDiffusion(nn.Module):
         values = None
         x = self.apply_conditioning(x, cond)
         for i, step in enumerate(steps):
+            raise_if_cancelled()   # a plan abandoned by its caller stops here (rgg_ros.diffusion.cancellation)
             t = torch.full((x.shape[0],), step, dtype=torch.long, device=x.device)
             if guide is not None:
                 variance = extract(self.schedule.posterior_variance, t, x)

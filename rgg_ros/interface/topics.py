@@ -165,7 +165,7 @@ class PlanResultCode:
     NO_START = 321            # a goal, but no odometry / observation received yet
     STALE_START = 322         # the newest state is older than max_state_age_s
     BUSY = 323                # superseded by a newer request before planning started
-    INACTIVE = 324            # the node is not active, or was deactivated before planning
+    INACTIVE = 324            # the node is not active, or was deactivated before the plan was made
 
 
 RESULT_CODES = {k: v for k, v in vars(PlanResultCode).items() if not k.startswith("_")}

@@ -6,6 +6,10 @@ supersedes it (the superseded job is finished as such, never run), so nothing qu
 bound. Slots are served in priority order (a waiting service caller before a topic goal).
 An optional ``after`` hook runs on the same thread once a job is finished, so a caller waiting
 for the result is answered before slower follow-up work (publishing it on topics) is done.
+
+``stop()`` cancels every pending job and the running one: the running plan stops at its next
+denoising step (``rgg_ros.diffusion.cancellation``), so stopping takes one step, not a whole
+plan. Each cancelled job is handed to ``on_cancelled`` once, so its requester can be answered.
 """
 from __future__ import annotations
 
@@ -13,7 +17,9 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-THREAD_JOIN_TIMEOUT_S = 5.0   # how long stop() waits for a plan in progress to finish
+from rgg_ros.diffusion.cancellation import PlanningCancelled, cancellable
+
+THREAD_JOIN_TIMEOUT_S = 5.0   # how long stop() waits for a plan in progress to reach its next step
 
 
 @dataclass
@@ -44,8 +50,11 @@ class LatestWinsWorker:
     def __init__(self, handler: Callable[[Any], Any], slots: tuple[str, ...],
                  on_superseded: Callable[[Job], None] | None = None,
                  on_error: Callable[[Job, Exception], None] | None = None,
-                 after: Callable[[Job], None] | None = None, name: str = "planner"):
+                 after: Callable[[Job], None] | None = None, name: str = "planner",
+                 on_cancelled: Callable[[Job], None] | None = None):
         self._handler = handler
+        self._on_cancelled = on_cancelled
+        self._cancel_running = threading.Event()   # set by stop(): the running plan stops at its next step
         self._after = after
         self._slots = tuple(slots)
         self._pending: dict[str, Job | None] = {s: None for s in self._slots}
@@ -64,12 +73,13 @@ class LatestWinsWorker:
             raise KeyError(f"unknown slot {slot!r}; slots are {self._slots}")
         job = Job(slot, payload)
         with self._wake:
-            if self._stopping:
-                job.cancelled = True
-                job.finish()
-                return job
-            old, self._pending[slot] = self._pending[slot], job
-            self._wake.notify()
+            stopping = self._stopping
+            if not stopping:
+                old, self._pending[slot] = self._pending[slot], job
+                self._wake.notify()
+        if stopping:            # raced with stop(): answered as cancelled, like the pending ones
+            self._cancelled(job)
+            return job
         if old is not None:
             old.superseded = True
             old.finish()
@@ -93,18 +103,29 @@ class LatestWinsWorker:
             return self._running is not None or any(self._pending.values())
 
     def stop(self, timeout_s: float = THREAD_JOIN_TIMEOUT_S) -> bool:
-        """Cancel pending jobs, let a running one finish; True if the thread ended in time."""
+        """Cancel pending jobs and the running one (at its next denoising step); True if the
+        thread ended in time."""
         with self._wake:
             self._stopping = True
             pending = [j for j in self._pending.values() if j is not None]
             self._pending = {s: None for s in self._slots}
+            self._cancel_running.set()
             self._wake.notify_all()
         for job in pending:
-            job.cancelled = True
-            job.finish()
+            self._cancelled(job)
         if self._thread.is_alive():
             self._thread.join(timeout_s)
         return not self._thread.is_alive()
+
+    def _cancelled(self, job: Job) -> None:
+        job.cancelled = True
+        job.finish()
+        if self._on_cancelled:
+            try:
+                self._on_cancelled(job)
+            except Exception as e:   # answering one requester must not keep the others waiting
+                if self._on_error:
+                    self._on_error(job, e)
 
     def _next_job(self) -> Job | None:
         with self._wake:
@@ -119,7 +140,13 @@ class LatestWinsWorker:
     def _loop(self) -> None:
         while (job := self._next_job()) is not None:
             try:
-                job.result = self._handler(job.payload)
+                with cancellable(self._cancel_running):
+                    job.result = self._handler(job.payload)
+            except PlanningCancelled:
+                self._cancelled(job)
+                with self._wake:
+                    self._running = None
+                continue
             except Exception as e:  # the worker must survive any bad job
                 job.error = e
             job.finish()

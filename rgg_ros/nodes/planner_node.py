@@ -10,7 +10,8 @@ active by itself. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``pla
 (locomotion) or end effector (stacking).
 
 The node only translates: requests go to a PlanningSession on the planning thread (newest goal
-wins a single slot), outcomes come back as messages (``conversions``).
+wins a single slot), outcomes come back as messages (``rgg_ros.interface.messages``,
+``closed_loop_outputs``).
 """
 from __future__ import annotations
 
@@ -53,6 +54,7 @@ from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile, reader_profile
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
+DEACTIVATED = "deactivated before the plan was made"
 # A closed-loop domain's requests: one per received state, the newest wins
 OBSERVATION_SLOT = itf.OBSERVATION.name
 # A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes
@@ -215,7 +217,8 @@ class PlannerNode(LifecycleNode):
         result = super().on_activate(state)   # enables the lifecycle publishers first
         self._worker = LatestWinsWorker(self._plan_request, (GET_PLAN_SLOT, GOAL_SLOT, OBSERVATION_SLOT),
                                         after=self._publish,
-                                        on_superseded=self._on_superseded, on_error=self._on_worker_error)
+                                        on_superseded=self._on_superseded, on_error=self._on_worker_error,
+                                        on_cancelled=self._on_cancelled)
         self._worker.start()
         self._inputs = [
             self.create_subscription(Odometry, itf.ODOM.name, self._on_odom, reader_profile(itf.ODOM),
@@ -258,7 +261,8 @@ class PlannerNode(LifecycleNode):
         for entity in self._inputs:
             self.destroy_subscription(entity)
         self._inputs = []
-        # Pending jobs are cancelled: their GetPlan callers are answered INACTIVE.
+        # Pending jobs and the one in planning (at its next denoising step) are cancelled: each
+        # is answered INACTIVE once.
         if self._worker is not None:
             if not self._worker.stop():
                 self.get_logger().warning("the planning thread did not finish its plan in time")
@@ -363,7 +367,7 @@ class PlannerNode(LifecycleNode):
             self._report_unplanned(plan_request, itf.PlanResultCode.TIMEOUT,
                                    f"no plan within {PLAN_SERVICE_TIMEOUT_S} s")
         elif job.cancelled:
-            self._report_unplanned(plan_request, itf.PlanResultCode.INACTIVE, "deactivated before planning")
+            self._report_unplanned(plan_request, itf.PlanResultCode.INACTIVE, DEACTIVATED)
         elif job.result is not None and job.result[2] is not None:
             response.plan = job.result[2]
         return response
@@ -487,6 +491,12 @@ class PlannerNode(LifecycleNode):
     def _on_superseded(self, job: Job) -> None:
         self._report_unplanned(job.payload, itf.PlanResultCode.BUSY,
                                "superseded by a newer request before planning started")
+
+    def _on_cancelled(self, job: Job) -> None:
+        """A goal or state pending or in planning when the node stopped planning gets its one result;
+        a GetPlan caller's is given by its own callback, which was waiting on the job."""
+        if job.slot != GET_PLAN_SLOT:
+            self._report_unplanned(job.payload, itf.PlanResultCode.INACTIVE, DEACTIVATED)
 
     def _on_worker_error(self, job: Job, error: Exception) -> None:
         self.get_logger().error(f"plan {job.payload.plan_id} failed: {type(error).__name__}: {error}")

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from rgg_ros.diffusion.cancellation import PlanningCancelled
 from rgg_ros.methods.registry import candidates_for
 from rgg_ros.domains.receding_horizon import step_seed
 from rgg_ros.planner_config import PlannerConfig
@@ -125,6 +126,8 @@ class PlanningSession:
             if from_topic and now_ns is not None:
                 self._check_age(outcome, settings, now_ns)
             outcome.plan = self._plan(outcome, settings)
+        except PlanningCancelled:
+            raise               # the worker answers a cancelled request (INACTIVE), not as a failure
         except PlanningInputError as e:
             outcome.error, outcome.code = clip(e, MAX_REASON_CHARS), result_code(getattr(e, "code", "INVALID_INPUT"))
         except Exception as e:  # a planner failure must not take the node down: report it instead

@@ -1,1 +1,2 @@
-"""Offline Maze2D datasets: collection by the expert, D4RL key names, verified loading."""
+"""Offline datasets: Maze2D by the shortest-path expert, locomotion from the behaviour policies,
+stacking from the scripted demonstrator; D4RL key names, verified loading, Minari export."""

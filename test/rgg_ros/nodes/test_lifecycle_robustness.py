@@ -14,7 +14,7 @@ from rgg_ros.harness.ros_waits import call_service, lifecycle_state, wait_until_
 from rgg_ros.interface import topics as itf
 from sim_bridge.nodes.conversions import goal_msg
 
-INVALID_TRANSITION_DOMAIN, DEACTIVATE_DOMAIN = 182, 183
+INVALID_TRANSITION_DOMAIN, DEACTIVATE_DOMAIN, CANCEL_DOMAIN = 182, 183, 186
 FAST = {"sampler": "ddim", "n_steps": 2}
 # A refused transition is answered at once; PROMPT_S leaves room for a loaded machine.
 STARTUP_S, CALL_S, PROMPT_S = 60.0, 30.0, 3.0
@@ -77,4 +77,61 @@ def test_deactivate_while_calls_are_in_flight_answers_them_all(tiny_bundle, tmp_
         assert planner.running, planner.log_tail()
         assert change_state(client, Transition.TRANSITION_ACTIVATE, CALL_S).success
         assert call_service(plans, get_plan(), CALL_S).plan.poses
+    assert planner.returncode == 0, planner.log_tail()
+
+
+def test_deactivate_mid_plan_stops_the_plan_within_a_second_and_answers_every_request_once(tmp_path):
+    """A slow plan (64 DDPM candidates over 64 steps: about 2 s on one core) is in progress, a newer
+    goal and a GetPlan call wait behind it; the deactivate returns at once and each of the three
+    stamps gets exactly one result on plan_result (INACTIVE, or BUSY for the superseded goal)."""
+    import time
+
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+
+    from sim_bridge.nodes.conversions import odometry_msg
+
+    slow = {"bundle": "maze2d-umaze", "method": "diffuser", "sampler": "ddpm", "n_steps": 0, "n_samples": 64}
+    planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, slow, CANCEL_DOMAIN, tmp_path / "planner_node.log")
+    with spinning_context(CANCEL_DOMAIN) as ros, planner:
+        client = ros.add(create_node("lifecycle_client", context=ros.context))
+        assert wait_until_active(client, itf.PLANNER_NODE_NAME, STARTUP_S, alive=lambda: planner.running), planner.log_tail()
+        results, cond = [], threading.Condition()
+
+        def on_result(msg):
+            with cond:
+                results.append({kv.key: kv.value for kv in msg.values})
+                cond.notify_all()
+        client.create_subscription(DiagnosticStatus, itf.PLAN_RESULT.name, on_result, QoSProfile(depth=50))
+        goals = client.create_publisher(PoseStamped, itf.GOAL_POSE.name, QoSProfile(depth=10))
+        odom = client.create_publisher(Odometry, itf.ODOM.name, QoSProfile(depth=10))
+        plans = client.create_client(GetPlan, itf.GET_PLAN_SERVICE)
+        assert plans.wait_for_service(timeout_sec=CALL_S)
+        for _ in range(10):                               # discovery, and the robot's pose to start from
+            odom.publish(odometry_msg((-1.0, -1.0, 0.0, 0.0), time.time_ns(), "map", "base_link"))
+            time.sleep(0.1)
+        goals.publish(goal_msg((1.0, 1.0), 101, "map"))   # planning starts on this one
+        time.sleep(0.5)
+        goals.publish(goal_msg((1.0, 1.0), 102, "map"))   # waits behind it
+        call = plans.call_async(get_plan(103))            # and so does a GetPlan caller
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        assert change_state(client, Transition.TRANSITION_DEACTIVATE, CALL_S).success
+        took = time.monotonic() - t0
+        with cond:
+            cond.wait_for(lambda: {101, 102, 103} <= {int(r[itf.PlanKeys.GOAL_STAMP]) for r in results}, CALL_S)
+        deadline = time.monotonic() + CALL_S
+        while not call.done() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)                                   # a second result, were there one, would be here
+        assert call.done(), planner.log_tail()
+        by_stamp = {}
+        for r in results:
+            by_stamp.setdefault(int(r[itf.PlanKeys.GOAL_STAMP]), []).append(r)
+        assert sorted(by_stamp) == [101, 102, 103], (results, planner.log_tail())
+        assert all(len(v) == 1 for v in by_stamp.values()), by_stamp
+        assert by_stamp[101][0][itf.PlanKeys.RESULT] == "INACTIVE", (by_stamp[101], planner.log_tail())
+        assert by_stamp[103][0][itf.PlanKeys.RESULT] == "INACTIVE", by_stamp
+        assert took < 1.5, f"deactivate took {took:.1f} s\n{planner.log_tail()}"
+        assert "did not finish" not in planner.log_tail()
     assert planner.returncode == 0, planner.log_tail()

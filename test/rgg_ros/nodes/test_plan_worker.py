@@ -110,3 +110,47 @@ def test_latest_state_waits_for_one_at_least_as_new_as_asked():
     assert states.wait_newer(20, 0.01).stamp_ns == 10           # timed out: the newest will do
     threading.Timer(0.05, states.update, [StampedState([1, 0, 0, 0], "map", 20, "odom")]).start()
     assert states.wait_newer(20, WAIT_S).stamp_ns == 20
+
+
+def test_stop_cancels_the_running_plan_at_its_next_step_and_answers_every_job_once():
+    import time
+
+    from rgg_ros.diffusion.cancellation import raise_if_cancelled
+
+    started, cancelled = threading.Event(), []
+
+    def long_plan(payload):        # a plan of many denoising steps, each checking for cancellation
+        started.set()
+        for _ in range(1000):
+            raise_if_cancelled()
+            time.sleep(0.01)
+        return payload
+
+    worker = LatestWinsWorker(long_plan, ("service", "goal"), on_cancelled=lambda job: cancelled.append(job.payload))
+    worker.start()
+    running = worker.submit("goal", 1)
+    assert started.wait(WAIT_S)
+    pending = worker.submit("service", 2)
+    t0 = time.monotonic()
+    assert worker.stop()
+    assert time.monotonic() - t0 < 1.0                    # one step, not the 10 s plan
+    assert running.cancelled and pending.cancelled and running.result is None and running.error is None
+    late = worker.submit("goal", 3)
+    assert late.cancelled and sorted(cancelled) == [1, 2, 3]
+
+
+def test_a_plan_outside_a_cancellable_block_never_sees_a_token():
+    from rgg_ros.diffusion.cancellation import PlanningCancelled, cancellable, raise_if_cancelled
+
+    raise_if_cancelled()   # no token: nothing to cancel
+    event = threading.Event()
+    with cancellable(event):
+        raise_if_cancelled()
+        event.set()
+        try:
+            raise_if_cancelled()
+        except PlanningCancelled:
+            pass
+        else:
+            raise AssertionError("a set token did not cancel")
+    raise_if_cancelled()   # the block's token is gone with it
