@@ -87,15 +87,16 @@ def main() -> int:
     p.add_argument("--json")
     args = p.parse_args()
     points = [read_point(f) for f in sorted(Path(args.folder).iterdir(), key=lambda f: steps_of(f.name)) if f.is_dir()]
-    print("| base model | feasible plans | gap AUROC (infeasible) | Spearman gap / worst error | "
-          "Diffuser (seeds) | RGG - Diffuser | RGG+ - RGG |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| base model | feasible plans | median worst error (data stds) | gap AUROC (infeasible) | "
+          "Spearman gap / worst error | Diffuser (seeds) | RGG - Diffuser | RGG+ - RGG |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for pt in points:
         lab = pt.get("labels") or {}
         dif = pt.get("diffuser")
         feasible = "-" if not lab else f"{100 * lab['feasible_share']:.1f}% of {lab['plans']}"
         diffuser = "-" if dif is None else f"{dif['score']:.1f} +- {fmt(dif['se'], '.1f')} ({dif['seeds']})"
-        print(f"| {pt['point']} steps | {feasible} | {fmt(lab.get('gap_auroc'))} | "
+        print(f"| {pt['point']} steps | {feasible} | {fmt(lab.get('median_worst_error'), '.2f')} | "
+              f"{fmt(lab.get('gap_auroc'))} | "
               f"{fmt(lab.get('gap_error_spearman'))} | {diffuser} | {fmt_diff(pt['rgg_minus_diffuser'])} | "
               f"{fmt_diff(pt['rggplus_minus_rgg'])} |")
     if args.json:

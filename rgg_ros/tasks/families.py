@@ -6,7 +6,7 @@ A family's env names: Maze2D maps (``maze2d-large``), locomotion ``<robot>-<data
 """
 from __future__ import annotations
 
-from rgg_ros.tasks.locomotion_spec import robot_of
+from rgg_ros.tasks.locomotion_spec import DATASET_KINDS, LOCOMOTION_SPECS, robot_of
 from rgg_ros.tasks.maze_maps import MAZE_SPECS
 from rgg_ros.tasks.stacking_spec import ENVS as STACKING_ENVS
 
@@ -25,6 +25,12 @@ def family_of(env: str) -> str:
     try:
         robot_of(env)
     except ValueError:
+        # the family a name was meant for says what it expects: a maze, a robot's datasets
+        head = str(env).partition("-")[0]
+        meant = ("maze", ", ".join(MAZE_SPECS)) if head == "maze2d" else \
+            ("locomotion dataset", f"{head}-{'|'.join(DATASET_KINDS)}") if head in LOCOMOTION_SPECS else None
+        if meant:
+            raise ValueError(f"unknown {meant[0]} {env!r}; known: {meant[1]}") from None
         raise ValueError(f"unknown env {env!r}: expected a Maze2D map ({', '.join(MAZE_SPECS)}), a locomotion "
                          f"<robot>-<dataset> (e.g. hopper-medium) or block stacking ({', '.join(STACKING_ENVS)})") from None
     return LOCOMOTION

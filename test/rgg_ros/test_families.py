@@ -25,10 +25,14 @@ def test_an_env_name_belongs_to_one_family_and_its_domain_says_so(env, family):
     assert env_part(env, "domain") is type(domain_for(env))
 
 
-@pytest.mark.parametrize("env", ["maze2d-huge", "hopper-expert", "ant-medium", "kuka", ""])
-def test_an_unknown_env_is_refused_with_the_forms_it_could_take(env):
+@pytest.mark.parametrize("env, said", [
+    ("maze2d-huge", "unknown maze 'maze2d-huge'; known: maze2d-umaze"),
+    ("hopper-expert", "unknown locomotion dataset 'hopper-expert'; known: hopper-medium|medium-replay|medium-expert"),
+    ("ant-medium", "expected a Maze2D map .*locomotion <robot>-<dataset>.*block stacking"),
+    ("kuka", "expected a Maze2D map"), ("", "unknown env ''")])
+def test_an_unknown_env_is_refused_with_the_forms_it_could_take(env, said):
     assert not known_env(env)
-    with pytest.raises(ValueError, match="expected a Maze2D map .*locomotion <robot>-<dataset>.*block stacking"):
+    with pytest.raises(ValueError, match=said):
         domain_for(env)
 
 
