@@ -48,6 +48,33 @@ def stamp_to_ns(stamp) -> int:
     return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
 
 
+class MalformedMessage(ValueError):
+    """A serialized message too short or inconsistent to read (a raw message from a faulty peer)."""
+
+
+def _readable(read):
+    """``read(raw, ...)``, with a message it cannot read refused as MalformedMessage."""
+    def guarded(raw: bytes, *args):
+        try:
+            return read(raw, *args)
+        except (struct.error, IndexError, TypeError) as e:
+            raise MalformedMessage(f"malformed message ({len(raw) if hasattr(raw, '__len__') else '?'} bytes: "
+                                   f"{e})") from None
+    guarded.__doc__, guarded.__name__ = read.__doc__, read.__name__
+    return guarded
+
+
+def deserialize_plan(raw: bytes, msg_type):
+    """``raw`` as a ``msg_type`` message; MalformedMessage where the bytes do not hold one."""
+    from rclpy.serialization import deserialize_message
+
+    try:
+        return deserialize_message(raw, msg_type)
+    except Exception as e:   # rclpy raises its own error types for bytes that are no such message
+        raise MalformedMessage(f"malformed {msg_type.__name__} ({len(raw)} bytes): {type(e).__name__}: {e}") from None
+
+
+@_readable
 def cdr_header_stamp_ns(raw: bytes) -> int:
     """The header stamp of a serialized message that starts with a std_msgs/Header, read without
     deserializing the rest (a 381-pose Path takes milliseconds to deserialize in Python).
@@ -68,6 +95,7 @@ def _cdr_after_string(raw: bytes, offset: int, order: str) -> int:
     return (offset + 4 + length + 3) & ~3
 
 
+@_readable
 def cdr_sequence_length(raw: bytes, strings_before: int = 0) -> int:
     """The length of the first sequence after a std_msgs/Header, read from the serialized message
     (nav_msgs/Path: its poses); ``strings_before``: 1 for MultiDOFJointTrajectory, whose points

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, String
 from std_srvs.srv import Trigger
@@ -24,7 +23,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import topics as itf
-from rgg_ros.interface.messages import cdr_header_stamp_ns, cdr_sequence_length, diagnostics_msg
+from rgg_ros.interface.messages import (MalformedMessage, cdr_header_stamp_ns, cdr_sequence_length, deserialize_plan,
+                                       diagnostics_msg)
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import BridgeConfig
 from sim_bridge.episode_loop import EpisodeLoop
@@ -144,22 +144,22 @@ class LockstepBridge:
 
     # ------------------------------------------------------------------ callbacks (executor thread)
     def _on_plan(self, raw: bytes) -> None:
-        stamp = cdr_header_stamp_ns(raw)
-        points = cdr_sequence_length(raw, STRINGS_BEFORE_POINTS)
+        stamp = points = -1          # unknown until the message reads
         awaited = self._mailbox.awaited()
         level, outcome = "ERROR", ""
         try:
+            stamp, points = cdr_header_stamp_ns(raw), cdr_sequence_length(raw, STRINGS_BEFORE_POINTS)
             if points > self.max_points:   # refused before it costs any time or memory
                 raise InvalidPlan(f"{points} points, more than {self.max_points}")
             if stamp != awaited:
                 level, outcome = "WARN", (f"ignored: planned from state {stamp}, the simulator waits on "
                                           f"{awaited if awaited is not None else 'no state'}")
             else:
-                decision = self._decide(lm.joint_trajectory_arrays(deserialize_message(raw, JointTrajectory)))
+                decision = self._decide(lm.joint_trajectory_arrays(deserialize_plan(raw, JointTrajectory)))
                 level, outcome = decision.level, decision.note
                 if not self._mailbox.post(stamp, decision):
                     level, outcome = "WARN", self.LATE_PLAN_NOTE
-        except InvalidPlan as e:
+        except (InvalidPlan, MalformedMessage) as e:
             outcome = f"refused: {e}"
             if self._record is not None:
                 self._record.refused_plans += 1

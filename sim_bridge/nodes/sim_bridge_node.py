@@ -28,12 +28,12 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from rgg_ros.interface import topics as itf
+from rgg_ros.interface.messages import MalformedMessage, deserialize_plan
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from rgg_ros.interface.spinning import spin_containing_errors
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
@@ -118,16 +118,16 @@ class SimBridgeNode(Node):
     def _follow(self, topic: str, raw: bytes, msg_type, to_plan, strings_before: int) -> None:
         """Check a received plan, hand it to the follower, and say what became of it on /diagnostics.
         A plan that fails the checks is refused (ERROR) and the episode goes on as before."""
-        stamp = cv.cdr_header_stamp_ns(raw)
-        points = cv.cdr_sequence_length(raw, strings_before)
+        stamp = points = -1          # unknown until the message reads
         level = "ERROR"
         try:
+            stamp, points = cv.cdr_header_stamp_ns(raw), cv.cdr_sequence_length(raw, strings_before)
             if points > self._limits.max_points:   # refused before it costs any time or memory
                 raise InvalidPlan(f"{points} points, more than {self._limits.max_points} "
                                   f"({MAX_PLAN_EPISODES} episodes of steps)")
-            outcome = self.follower.offer(to_plan(deserialize_message(raw, msg_type), self._limits))
+            outcome = self.follower.offer(to_plan(deserialize_plan(raw, msg_type), self._limits))
             level = "WARN" if outcome.startswith(IGNORED) else "OK"
-        except InvalidPlan as e:
+        except (InvalidPlan, MalformedMessage) as e:
             outcome = f"refused: {e}"
         text = f"{topic} with {points} points: {outcome}"
         if level == "ERROR":   # one logger call per severity: rclpy refuses a call site that changes it

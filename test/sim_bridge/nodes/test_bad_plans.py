@@ -130,6 +130,13 @@ def test_bad_plans_are_refused_on_diagnostics_and_the_simulator_keeps_stepping(t
                 assert status.level == DiagnosticStatus.ERROR, status.message
                 assert problem in status.message, status.message
             assert node.running, node.log_tail()
+        for node, _, topic, _ in cases[:1] + cases[-1:]:   # raw bytes no message reads from, on each topic
+            publishers[(id(node), topic.name)].publish(b"\x00\x01\x00\x00\x07\x00")
+            status = watchers[id(node)].status(-1, ANSWER_S)
+            assert status is not None, f"no answer to a truncated message on {topic.name}\n{node.log_tail()}"
+            assert status.level == DiagnosticStatus.ERROR and "refused: malformed message (" in status.message, \
+                status.message
+            assert node.running and "callback failed" not in node.log_tail(), node.log_tail()
         for node in nodes:   # still stepping: odometry keeps coming
             w = watchers[id(node)]
             before = w.odom_count

@@ -67,7 +67,7 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
                 seen.add(obs.stamp_ns)
                 t = step[0]
                 step[0] += 1
-            if t == 0:   # two malformed plans first: refused, and the step keeps waiting
+            if t == 0:   # three malformed plans first: refused, and the step keeps waiting
                 threading.Thread(target=bad_plans_then_a_good_one, args=(obs,), daemon=True).start()
             else:
                 plans.publish(plan_for(obs, actions[t]))
@@ -82,7 +82,8 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
             nan.points[1].effort = [float("nan")] * 3
             short = plan_for(obs, actions[0])
             short.points[0].effort = [0.1, 0.2]
-            for n, bad in enumerate((nan, short), start=1):
+            truncated = b"\x00\x01\x00\x00\x07\x00"    # raw bytes no message reads from
+            for n, bad in enumerate((nan, short, truncated), start=1):
                 plans.publish(bad)
                 diagnostics.wait(lambda m: len(refusals(m)) >= n)
             plans.publish(plan_for(obs, actions[0]))
@@ -97,15 +98,16 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
             (msg,) = episodes.wait(timeout_s=TIMEOUT_S)
             record = json.loads(msg.data)
             diags = diagnostics.wait(lambda m: len([s for a in m for s in a.status
-                                                    if s.name == itf.FOLLOW_STATUS_NAME]) >= 3)
+                                                    if s.name == itf.FOLLOW_STATUS_NAME]) >= 4)
             states = joint_states.wait(lambda m: len(m) >= STEPS + 1)
         finally:
             node.stop()
     assert record["steps"] == STEPS and record["plans_applied"] == STEPS and record["zero_actions"] == 0
-    assert record["refused_plans"] == 2 and record["clipped_actions"] == 1
+    assert record["refused_plans"] == 3 and record["clipped_actions"] == 1
     follow = [s for a in diags for s in a.status if s.name == itf.FOLLOW_STATUS_NAME]
     refusals = [s.message for s in follow if itf.level_name(s.level) == "ERROR"]
     assert any("NaN" in m for m in refusals) and any("2 torques" in m for m in refusals)
+    assert any("refused: malformed message (" in m for m in refusals)
     assert any("clipped" in s.message for s in follow if itf.level_name(s.level) == "WARN")
 
     # The episode is the simulator's own under the first planned actions (clipped).
