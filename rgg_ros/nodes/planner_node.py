@@ -47,8 +47,8 @@ from rgg_ros.nodes.lifecycle_guard import transition_refusal
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
 from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
-from rgg_ros.nodes.planner_parameters import (PARAMETERS, bundle_planner_defaults, coerce, planner_config, refusal,
-                                              runtime_settings)
+from rgg_ros.nodes.planner_parameters import (PARAMETERS, PLANNER_SETTINGS, bundle_planner_defaults, coerce, flat_values,
+                                              planner_config, refusal, runtime_settings)
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
 from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile, reader_profile
@@ -84,6 +84,7 @@ class PlannerNode(LifecycleNode):
         # The parameters someone gave (start-up overrides, then successful sets): the others take
         # the bundle's domain defaults at configure. rclpy keeps the start-up ones in this attribute.
         self._given = set(getattr(self, "_parameter_overrides", {}))
+        self._showing = False
         self.add_pre_set_parameters_callback(self._as_declared_types)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._guard_change_state()
@@ -124,7 +125,25 @@ class PlannerNode(LifecycleNode):
         return [Parameter(p.name, value=coerce(p.name, p.value)) if p.type_ == Parameter.Type.INTEGER else p
                 for p in params]
 
+    def _show_serving(self, config) -> None:
+        """Set every planner parameter nobody gave to the value the configured planner runs with
+        (the domain's defaults: ``bundle:=hopper-medium`` alone plans with value-guided diffuser,
+        DDIM-5), so get_parameters and the logs say what runs. Not counted as given: a later
+        configure with another bundle takes that bundle's defaults again."""
+        shown = flat_values(config)
+        updates = [Parameter(name, value=type(self.get_parameter(name).value)(shown[flat]))
+                   for name, flat in PLANNER_SETTINGS.items()
+                   if name not in self._given and self.get_parameter(name).value != shown[flat]]
+        if updates:
+            self._showing = True
+            try:
+                self.set_parameters(updates)
+            finally:
+                self._showing = False
+
     def _on_set_parameters(self, params) -> SetParametersResult:
+        if self._showing:    # the node itself, saying what it serves (_show_serving)
+            return SetParametersResult(successful=True)
         configured = self._session is not None
         for p in params:
             reason = refusal(p.name, p.value, configured, locked=self._locked)
@@ -172,9 +191,10 @@ class PlannerNode(LifecycleNode):
             env = values["env"] or None   # the task, where it is not the bundle's own
             trusted = parse_trusted(values["trusted_bundles"])
             check_trusted("bundle", values["bundle"], trusted)    # before a weight of it is read
-            planner = make_planner(values["bundle"], planner_config(values, bundle_planner_defaults(
-                values["bundle"], values["method"] if "method" in self._given else None, env), self._given), env=env,
-                inference=values["inference"], device=values["device"])
+            config = planner_config(values, bundle_planner_defaults(
+                values["bundle"], values["method"] if "method" in self._given else None, env), self._given)
+            planner = make_planner(values["bundle"], config, env=env, inference=values["inference"],
+                                   device=values["device"])
             for what, digest in (("gap predictor", planner.gap_bundle_id), ("value function", planner.value_bundle_id)):
                 if digest is not None:    # loaded beside the bundle: refused before the node serves a plan
                     check_trusted(what, f"of {values['bundle']}", trusted, digest)
@@ -185,6 +205,8 @@ class PlannerNode(LifecycleNode):
             self.get_logger().error(f"configure failed: {reason}")
             self._lifecycle_status("ERROR", f"configure failed: {reason}")
             return TransitionCallbackReturn.FAILURE
+        self._show_serving(config)
+        values = self._values()
         self._session = PlanningSession(planner, values["bundle"])
         self._plan_pub = self.create_lifecycle_publisher(Path, itf.PLAN.name, qos_profile(itf.PLAN))
         self._attribution_pub = self.create_lifecycle_publisher(

@@ -13,7 +13,7 @@ double (``coerce``) instead of ending the node.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Callable
 
 from rgg_ros.device import DEFAULT_DEVICE, DEVICE_NAMES, device_problem
@@ -206,6 +206,14 @@ PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_step
                     "lambda": "lambda_", "attribution": "attribution", "tv_mode": "tv_mode", "pick": "pick",
                     "n_samples": "n_samples",
                     "gap_threshold": "gap_threshold"}
+
+
+def flat_values(config: PlannerConfig) -> dict:
+    """``config`` by the flat names ``with_flat`` takes (the node's parameters, e.g. ``lambda_``)."""
+    out = {"method": config.method}
+    for part in (config.sampler, config.guidance, config.selection):
+        out |= {f.name: getattr(part, f.name) for f in fields(part)}
+    return out
 
 
 def planner_config(values: dict, base: PlannerConfig = DEFAULTS, given: set[str] | None = None) -> PlannerConfig:

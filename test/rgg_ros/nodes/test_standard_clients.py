@@ -35,3 +35,32 @@ def test_default_qos_publishers_of_odom_and_goal_pose_get_a_plan(planner_in_proc
                 break
         assert plans, "no plan for a default-QoS goal"
         assert cv.stamp_to_ns(plans[-1].header.stamp) == stamp and len(plans[-1].poses) > 1
+
+
+def test_get_parameters_says_what_the_configured_planner_runs(tmp_path):
+    """``bundle:=hopper-medium`` alone serves the domain's planner (value-guided diffuser, DDIM-5):
+    a standard parameter client reads exactly that, not the declared Maze2D defaults; a parameter
+    someone gave stays theirs."""
+    from rcl_interfaces.srv import GetParameters
+    from rclpy import create_node
+
+    from rgg_ros.domains import domain_for
+    from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
+    from rgg_ros.harness.ros_context import spinning_context
+    from rgg_ros.harness.ros_waits import call_service, wait_until_active
+
+    domain_id, names = 189, ["method", "sampler", "n_steps", "alpha", "n_samples"]
+    planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, {"bundle": "hopper-medium", "seed": 3}, domain_id,
+                          tmp_path / "planner_node.log")
+    with spinning_context(domain_id) as ros, planner:
+        client = ros.add(create_node("parameter_client", context=ros.context))
+        assert wait_until_active(client, itf.PLANNER_NODE_NAME, 120.0, alive=lambda: planner.running), planner.log_tail()
+        get = client.create_client(GetParameters, f"/{itf.PLANNER_NODE_NAME}/get_parameters")
+        assert get.wait_for_service(timeout_sec=MATCH_TIMEOUT_S)
+        reply = call_service(get, GetParameters.Request(names=names + ["seed"]), MATCH_TIMEOUT_S)
+    values = [v.string_value or v.integer_value or v.double_value for v in reply.values]
+    served = domain_for("hopper-medium").planner_defaults()
+    assert values[:5] == [served.method, served.sampler.sampler, served.sampler.n_steps, served.guidance.alpha,
+                          served.selection.n_samples], (values, planner.log_tail())
+    assert values[5] == 3
+    assert "method diffuser" in planner.log_tail()
