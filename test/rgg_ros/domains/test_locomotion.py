@@ -17,7 +17,7 @@ def test_each_robot_names_its_channels_and_plans_from_its_start_only():
         assert (d.layout.observation_dim, len(d.layout.actions)) == (obs, act)
         assert d.layout.observations[:2] == ("root_z", "root_angle") and d.condition_knots(32) == {"start": 0}
     assert domain_for("hopper-medium").default_episodes == 15
-    with pytest.raises(ValueError, match="unknown locomotion env 'hopper-expertish'"):
+    with pytest.raises(ValueError, match="unknown locomotion dataset 'hopper-expertish'; known: hopper-medium"):
         domain_for("hopper-expertish")
 
 

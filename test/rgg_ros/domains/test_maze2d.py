@@ -10,7 +10,7 @@ from sim_bridge.envs.maze2d import Maze2DEnv
 def test_domains_are_found_by_their_env_prefix():
     d = domain_for("maze2d-umaze")
     assert isinstance(d, Maze2DDomain) and d.env == "maze2d-umaze" and d.layout.observation_dim == 4
-    with pytest.raises(ValueError, match="no planning domain for env 'ant-medium'"):
+    with pytest.raises(ValueError, match="unknown env 'ant-medium': expected a Maze2D map"):
         domain_for("ant-medium")
 
 

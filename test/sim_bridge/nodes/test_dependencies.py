@@ -1,10 +1,10 @@
-"""The simulator side depends on the planner package's public ROS interface only."""
+"""The simulator side depends on the planner package's public ROS interface and the task specs only."""
 import ast
 from pathlib import Path
 
 import sim_bridge
 
-ALLOWED = "rgg_ros.interface"
+ALLOWED = ("rgg_ros.interface", "rgg_ros.tasks")
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -17,10 +17,10 @@ def imported_modules(path: Path) -> set[str]:
     return names
 
 
-def test_sim_bridge_imports_nothing_of_rgg_ros_but_its_interface():
+def test_sim_bridge_imports_nothing_of_rgg_ros_but_its_interface_and_the_task_specs():
     root = Path(sim_bridge.__file__).parent
     offenders = {f"{path.relative_to(root)}: {name}" for path in root.rglob("*.py")
                  for name in imported_modules(path)
                  if (name == "rgg_ros" or name.startswith("rgg_ros.")) and not
-                 (name == ALLOWED or name.startswith(ALLOWED + "."))}
+                 any(name == a or name.startswith(a + ".") for a in ALLOWED)}
     assert not offenders, sorted(offenders)
