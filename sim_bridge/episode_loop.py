@@ -17,8 +17,10 @@ class EpisodeLoop(Generic[Result]):
     (reset or shutdown): it takes its index but does not count against ``episodes``."""
 
     def __init__(self, episodes: int, run_episode: Callable[[int], Result | None],
-                 report: Callable[[Result], None], logger, stop: threading.Event, reset: threading.Event):
+                 report: Callable[[Result], None], logger, stop: threading.Event, reset: threading.Event,
+                 alive: Callable[[], bool] = lambda: True):
         self._episodes = episodes
+        self._alive = alive          # False once the node's ROS context is shut down (Ctrl-C, SIGTERM)
         self._run_episode, self._report, self._logger = run_episode, report, logger
         self._stop, self._reset = stop, reset
         self.next_episode = 0                       # index of the next episode to run
@@ -47,6 +49,14 @@ class EpisodeLoop(Generic[Result]):
         return False
 
     def run(self) -> None:
+        try:
+            self._run()
+        except Exception:
+            if not self._alive():   # the context ended under a publish (Ctrl-C): nothing left to report
+                return
+            raise
+
+    def _run(self) -> None:
         while not self._stop.is_set():
             if self._reset.is_set():
                 self._reset.clear()

@@ -552,9 +552,12 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.release()
-        executor.shutdown()
-        node.destroy_node()
+        try:
+            node.release()
+            executor.shutdown()
+            node.destroy_node()
+        except KeyboardInterrupt:   # a second Ctrl-C while stopping: end now, without a traceback
+            pass
         rclpy.try_shutdown()
     return 0
 

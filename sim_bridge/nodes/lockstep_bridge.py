@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, String
@@ -114,7 +115,7 @@ class LockstepBridge:
         self._stop = threading.Event()
         self._reset = threading.Event()
         self._episodes = EpisodeLoop(config.episodes, self._run_episode, self._report_episode, node.get_logger(),
-                                     self._stop, self._reset)
+                                     self._stop, self._reset, alive=lambda: rclpy.ok(context=node.context))
         node.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
         self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
 

@@ -87,7 +87,7 @@ class SimBridgeNode(Node):
         self._stop = threading.Event()
         self._reset = threading.Event()
         self._episodes = EpisodeLoop(self.config.episodes, self._run_episode, self._report, self.get_logger(),
-                                     self._stop, self._reset)
+                                     self._stop, self._reset, alive=lambda: rclpy.ok(context=self.context))
         self.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
         self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
         self.get_logger().info(
@@ -225,10 +225,13 @@ def main(args=None) -> int:
         rclpy.logging.get_logger(itf.SIM_BRIDGE_NODE_NAME).error(str(e))
         return 2
     finally:
-        if node is not None:
-            node.stop()
-            node.destroy_node()
-        executor.shutdown()
+        try:
+            if node is not None:
+                node.stop()
+                node.destroy_node()
+            executor.shutdown()
+        except KeyboardInterrupt:   # a second Ctrl-C while stopping: end now, without a traceback
+            pass
         rclpy.try_shutdown()
     return 0
 
