@@ -3,10 +3,7 @@ what counts as stacked and the score; the PyBullet simulation is ``sim_bridge.en
 
 Four 0.2 x 0.2 x 0.06 blocks lie on the table (the ground plane) at radius 0.6 around the arm's
 base, at random angles without overlap. The state is 39 numbers: the 7 joint angles, then per
-block its position (3), quaternion (4, x y z w) and attached flag (1). A control step sets
-position targets for the joints and the blocks to attach, then runs ``substeps`` physics steps.
-A grasp is a fixed constraint between the end effector and a block, held while the block's
-attach value is > 0.5 (no gripper is simulated, as in the reference task).
+block its position (3), quaternion (4, x y z w) and attached flag (1, > 0.5 while it is held).
 
 Score: a block is stacked on another when their xy distance is < 0.2, the upper one is more than
 0.05 higher, and neither is attached. Unconditional reward: the height of the tallest tower (in

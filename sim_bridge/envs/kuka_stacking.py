@@ -1,18 +1,9 @@
-"""Kuka iiwa block stacking in PyBullet (DIRECT mode, headless), as Diffuser's stacking task.
-
-Four 0.2 x 0.2 x 0.06 blocks lie on the table (the ground plane) at radius 0.6 around the arm's
-base, at random angles without overlap. The state is 39 numbers: the 7 joint angles, then per
-block its position (3), quaternion (4, x y z w) and attached flag (1). A control step sets
-position targets for the joints and the blocks to attach, then runs ``substeps`` physics steps.
-A grasp is a fixed constraint between the end effector and a block, held while the block's
-attach value is > 0.5 (no gripper is simulated, as in the reference task).
-
-Score: a block is stacked on another when their xy distance is < 0.2, the upper one is more than
-0.05 higher, and neither is attached. Unconditional reward: the height of the tallest tower (in
-blocks above the lowest, at most 3). Conditional reward: +1 for each adjacent pair of the goal
-order (goal[i + 1] on goal[i]) that is stacked. Score = reward / 3 in percent. The reference code
-tests the upper block's attached flag twice where it means the lower one's; here both are tested.
-"""
+"""Kuka iiwa block stacking in PyBullet (DIRECT mode, headless), as Diffuser's stacking task: the
+simulation of the task ``rgg_ros.tasks.stacking_spec`` lays out (the 39-number state, what counts
+as stacked, the score). A control step sets position targets for the joints and the blocks to
+attach, then runs ``substeps`` physics steps; a grasp is a fixed constraint between the end
+effector and a block, held while the block's attach value is > 0.5 (no gripper is simulated, as
+in the reference task)."""
 from __future__ import annotations
 
 import math

@@ -1,13 +1,8 @@
-"""D4RL-style MuJoCo locomotion: gymnasium's Hopper-v5, Walker2d-v5, HalfCheetah-v5, headless.
-
-The v5 models have D4RL's observation / action sizes (11/3, 17/6, 17/6) and its 1,000-step episodes.
-Hopper and Walker2d terminate when the body falls (gymnasium's healthy checks, as D4RL's v2 envs);
-HalfCheetah never terminates. A reset with a seed is deterministic: the same seed gives the same
-initial state, and the same seed plus the same actions give the same episode.
-
-The normalized score is D4RL's: 100 (R - R_random) / (R_expert - R_random), with D4RL's reference
-returns, so scores read like the published tables.
-"""
+"""D4RL-style MuJoCo locomotion: gymnasium's Hopper-v5, Walker2d-v5, HalfCheetah-v5, headless, the
+simulation of the envs ``rgg_ros.tasks.locomotion_spec`` lists (sizes, reference returns, the
+normalized score). Hopper and Walker2d terminate when the body falls (gymnasium's healthy checks);
+a reset with a seed is deterministic, and the same seed plus the same actions give the same
+episode."""
 from __future__ import annotations
 
 import os
