@@ -73,6 +73,9 @@ class NodeProcess:
     proc: subprocess.Popen | None = field(default=None, repr=False)
 
     def start(self) -> "NodeProcess":
+        if self.module == PLANNER_MODULE:
+            # no lifecycle manager here: the planner walks itself to active, unless told otherwise
+            self.params = {"autostart": True, **self.params}
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         log = open(self.log_path, "wb")
         try:

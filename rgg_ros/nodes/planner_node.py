@@ -546,7 +546,10 @@ def main(args=None) -> int:
     executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
     executor.add_node(node)
     try:
-        if node.get_parameter("autostart").value and not node.autostart():
+        if not node.get_parameter("autostart").value:
+            node.get_logger().info("unconfigured: waiting for a lifecycle manager to configure and activate it "
+                                   "(autostart:=true walks a node run on its own to active)")
+        elif not node.autostart():
             node.get_logger().error("autostart: the node stays unconfigured; fix the parameters and configure it")
         spin_containing_errors(executor, node, report=node.report_error)
     except (KeyboardInterrupt, ExternalShutdownException):

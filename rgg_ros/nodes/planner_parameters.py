@@ -163,7 +163,8 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("torch_threads", DEFAULT_TORCH_THREADS, "torch threads of the planning thread (0: torch's "
                      "default, one per core; more than one only contends on a busy machine)", False,
                      _int_range(0, MAX_TORCH_THREADS), read_only=True),
-    PlannerParameter("autostart", True, "configure and activate at start-up (no lifecycle manager needed)",
+    PlannerParameter("autostart", False, "configure and activate at start-up, for a node run on its own; false "
+                     "(the default, as Nav2's servers): a lifecycle manager configures and activates it",
                      False, read_only=True),
     PlannerParameter("trusted_bundles", "", "content hashes (sha256, comma or space separated) of the only "
                      "bundles this node loads (its Diffuser, gap predictor, value function); empty: any intact "

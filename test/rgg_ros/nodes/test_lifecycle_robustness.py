@@ -14,7 +14,7 @@ from rgg_ros.harness.ros_waits import call_service, lifecycle_state, wait_until_
 from rgg_ros.interface import topics as itf
 from sim_bridge.nodes.conversions import goal_msg
 
-INVALID_TRANSITION_DOMAIN, DEACTIVATE_DOMAIN, CANCEL_DOMAIN = 182, 183, 186
+INVALID_TRANSITION_DOMAIN, DEACTIVATE_DOMAIN, CANCEL_DOMAIN, MANAGED_DOMAIN = 182, 183, 186, 187
 FAST = {"sampler": "ddim", "n_steps": 2}
 # A refused transition is answered at once; PROMPT_S leaves room for a loaded machine.
 STARTUP_S, CALL_S, PROMPT_S = 60.0, 30.0, 3.0
@@ -134,4 +134,27 @@ def test_deactivate_mid_plan_stops_the_plan_within_a_second_and_answers_every_re
         assert by_stamp[103][0][itf.PlanKeys.RESULT] == "INACTIVE", by_stamp
         assert took < 1.5, f"deactivate took {took:.1f} s\n{planner.log_tail()}"
         assert "did not finish" not in planner.log_tail()
+    assert planner.returncode == 0, planner.log_tail()
+
+
+def test_by_default_the_node_waits_for_a_lifecycle_manager_to_configure_and_activate_it(tiny_bundle, tmp_path):
+    """As Nav2's lifecycle_manager drives its servers: the node starts unconfigured (autostart is
+    false unless set), then configure and activate from a manager's change_state calls succeed."""
+    import time
+
+    planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, {"bundle": str(tiny_bundle), "autostart": False,
+                                                                  **FAST}, MANAGED_DOMAIN, tmp_path / "planner_node.log")
+    with spinning_context(MANAGED_DOMAIN) as ros, planner:
+        manager = ros.add(create_node("lifecycle_manager", context=ros.context))
+        deadline = time.monotonic() + STARTUP_S
+        state = None
+        while state is None and time.monotonic() < deadline and planner.running:
+            state = lifecycle_state(manager, itf.PLANNER_NODE_NAME, timeout_s=2.0)
+        assert state == "unconfigured", (state, planner.log_tail())
+        assert change_state(manager, Transition.TRANSITION_CONFIGURE, CALL_S).success, planner.log_tail()
+        assert change_state(manager, Transition.TRANSITION_ACTIVATE, CALL_S).success, planner.log_tail()
+        assert lifecycle_state(manager, itf.PLANNER_NODE_NAME) == "active"
+        plans = manager.create_client(GetPlan, itf.GET_PLAN_SERVICE)
+        assert plans.wait_for_service(timeout_sec=CALL_S)
+        assert call_service(plans, get_plan(), CALL_S).plan.poses
     assert planner.returncode == 0, planner.log_tail()
