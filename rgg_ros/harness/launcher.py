@@ -34,10 +34,11 @@ def ros_environment(domain_id: int, base: dict | None = None) -> dict:
     return env
 
 
-def ros_args(params: dict, remaps: dict | None = None) -> list[str]:
-    """``--ros-args -p k:=v ... -r from:=to ...``; floats keep a decimal point so ROS types them as
-    doubles. ``remaps`` renames topics, or puts the node in a namespace (``{"__ns": "/sim"}``)."""
-    out = ["--ros-args"]
+def ros_args(params: dict, remaps: dict | None = None, params_file: Path | None = None) -> list[str]:
+    """``--ros-args [--params-file F] -p k:=v ... -r from:=to ...``; floats keep a decimal point so
+    ROS types them as doubles (``-p`` values override the file's). ``remaps`` renames topics, or
+    puts the node in a namespace (``{"__ns": "/sim"}``)."""
+    out = ["--ros-args"] + (["--params-file", str(params_file)] if params_file is not None else [])
     for key, value in params.items():
         if isinstance(value, bool):
             text = "true" if value else "false"
@@ -70,6 +71,7 @@ class NodeProcess:
     log_path: Path
     env: dict | None = None
     remaps: dict = field(default_factory=dict)
+    params_file: Path | None = None   # a ROS 2 params file (``--params-file``) under the -p values
     proc: subprocess.Popen | None = field(default=None, repr=False)
 
     def start(self) -> "NodeProcess":
@@ -80,7 +82,7 @@ class NodeProcess:
         log = open(self.log_path, "wb")
         try:
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", self.module, *ros_args(self.params, self.remaps)],
+                [sys.executable, "-m", self.module, *ros_args(self.params, self.remaps, self.params_file)],
                 env=ros_environment(self.domain_id, self.env), stdout=log, stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL, start_new_session=True,
                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
