@@ -158,3 +158,22 @@ def test_by_default_the_node_waits_for_a_lifecycle_manager_to_configure_and_acti
         assert plans.wait_for_service(timeout_sec=CALL_S)
         assert call_service(plans, get_plan(), CALL_S).plan.poses
     assert planner.returncode == 0, planner.log_tail()
+
+
+def test_sigterm_ends_the_planner_within_two_seconds_unconfigured_and_active(tiny_bundle, tmp_path):
+    import signal
+    import time
+
+    for autostart, state in ((False, "unconfigured"), (True, "active")):
+        planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, {"bundle": str(tiny_bundle), "autostart": autostart,
+                                                                      **FAST}, MANAGED_DOMAIN, tmp_path / f"{state}.log")
+        with spinning_context(MANAGED_DOMAIN) as ros, planner:
+            client = ros.add(create_node("watcher", context=ros.context))
+            deadline = time.monotonic() + STARTUP_S
+            while lifecycle_state(client, itf.PLANNER_NODE_NAME, timeout_s=2.0) != state:
+                assert time.monotonic() < deadline and planner.running, planner.log_tail()
+            t0 = time.monotonic()
+            planner.proc.send_signal(signal.SIGTERM)
+            planner.proc.wait(CALL_S)
+            assert time.monotonic() - t0 < 2.0 and planner.returncode == 0, (state, planner.log_tail())
+            assert "Traceback" not in planner.log_tail()

@@ -144,24 +144,26 @@ def test_bad_plans_are_refused_on_diagnostics_and_the_simulator_keeps_stepping(t
             assert w.odom_count > before and node.running, node.log_tail()
 
 
-def test_ctrl_c_ends_every_simulator_cleanly_mid_episode(tmp_path):
-    """SIGINT while an episode waits for its plan: exit code 0 and no traceback, for the Maze2D and
-    both lockstep simulators; pressed twice, the second may end the process at once (by the signal),
-    still without a traceback."""
+def test_ctrl_c_or_sigterm_ends_every_simulator_cleanly_mid_episode(tmp_path):
+    """SIGINT or SIGTERM while an episode waits for its plan: exit code 0 within 2 s and no traceback,
+    for the Maze2D and both lockstep simulators; Ctrl-C pressed twice, the second may end the process
+    at once (by the signal), still without a traceback."""
     import signal
 
     for env in ("maze2d-umaze", "hopper-medium", "kuka-stacking"):
-        for presses in (1, 2):
+        for presses, sig in ((1, signal.SIGINT), (2, signal.SIGINT), (1, signal.SIGTERM)):
             node = NodeProcess(itf.SIM_BRIDGE_NODE_NAME, SIM_BRIDGE_MODULE, {"env": env}, BAD_PLAN_DOMAIN,
-                               tmp_path / f"{env}-{presses}.log")
+                               tmp_path / f"{env}-{presses}-{sig}.log")
             with node:
                 deadline = time.monotonic() + STARTUP_S
                 while "episode 0" not in node.log_tail() and time.monotonic() < deadline and node.running:
                     time.sleep(0.1)
                 assert "episode 0" in node.log_tail(), node.log_tail()
+                t0 = time.monotonic()
                 for _ in range(presses):
-                    node.proc.send_signal(signal.SIGINT)
+                    node.proc.send_signal(sig)
                     time.sleep(0.2)
                 node.proc.wait(ANSWER_S)
+                assert time.monotonic() - t0 < 2.0, (env, sig, node.log_tail())
                 ends = (0,) if presses == 1 else (0, -signal.SIGINT)
                 assert node.returncode in ends and "Traceback" not in node.log_tail(), (env, presses, node.log_tail())
