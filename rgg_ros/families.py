@@ -33,7 +33,7 @@ FAMILIES: dict[str, FamilyParts] = {
         demo="rgg_ros.cli.maze_demo:run_maze_demo",
         plan_bench="rgg_ros.cli.bench_cmd:run_maze_plan",
         dataset="rgg_ros.cli.data_cmd:run_maze",
-        fuzz_cases="rgg_ros.harness.fuzz_cases:maze_cases"),
+        fuzz_cases="rgg_ros.fuzz.cases:maze_cases"),
     LOCOMOTION: FamilyParts(
         domain="rgg_ros.domains.locomotion:LocomotionDomain",
         messages="rgg_ros.nodes.closed_loop_outputs:ClosedLoopMessages",
@@ -41,7 +41,7 @@ FAMILIES: dict[str, FamilyParts] = {
         demo="rgg_ros.cli.locomotion_demo:run_locomotion_demo",
         plan_bench="rgg_ros.cli.bench_cmd:run_control_step",
         dataset="rgg_ros.cli.data_cmd:run_locomotion",
-        fuzz_cases="rgg_ros.harness.fuzz_cases:closed_loop_cases"),
+        fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases"),
     STACKING: FamilyParts(
         domain="rgg_ros.domains.stacking:StackingDomain",
         messages="rgg_ros.nodes.closed_loop_outputs:StackingMessages",
@@ -49,7 +49,7 @@ FAMILIES: dict[str, FamilyParts] = {
         demo="rgg_ros.cli.stacking_demo:run_stacking_demo",
         plan_bench="rgg_ros.cli.bench_cmd:run_stacking_plan",
         dataset="rgg_ros.cli.data_cmd:run_stacking",
-        fuzz_cases="rgg_ros.harness.fuzz_cases:closed_loop_cases"),
+        fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases"),
 }
 PARTS = tuple(f.name for f in fields(FamilyParts))
 

@@ -8,6 +8,7 @@ CORE = ["rgg_ros/diffusion", "rgg_ros/guidance", "rgg_ros/methods", "rgg_ros/pla
         "rgg_ros/bundle.py", "rgg_ros/rejection.py", "rgg_ros/diffuser_model.py", "rgg_ros/model_config.py"]
 # Take a domain; never a map or a simulator
 DOMAIN_USERS = CORE + ["rgg_ros/evaluation/episodes.py", "rgg_ros/nodes", "rgg_ros/interface", "rgg_ros/harness",
+                       "rgg_ros/fuzz",
                        "rgg_ros/cli/demo_cmd.py"]
 
 

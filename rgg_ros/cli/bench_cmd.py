@@ -124,8 +124,8 @@ def run_scale(args) -> int:
 def run_fuzz_cmd(args) -> int:
     from rgg_ros.bundle import diffuser_env
     from rgg_ros.device import device_from_args
-    from rgg_ros.harness.fuzz import FUZZ_DOMAIN_ID, RSS_GROWTH_BOUND_MB, FuzzConfig, format_report
-    from rgg_ros.harness.fuzz_run import run_fuzz
+    from rgg_ros.fuzz.maze_fuzzer import FUZZ_DOMAIN_ID, RSS_GROWTH_BOUND_MB, FuzzConfig, format_report
+    from rgg_ros.fuzz.run import run_fuzz
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
     from rgg_ros.domains import domain_for

@@ -46,7 +46,7 @@ def test_a_part_a_family_lacks_or_a_family_not_in_the_table_is_named():
 
 
 def test_the_closed_loop_edges_refuse_a_family_they_do_not_know_rather_than_treat_it_as_locomotion():
-    from rgg_ros.harness.fuzz_cases import closed_loop_family
+    from rgg_ros.fuzz.cases import closed_loop_family
     from rgg_ros.nodes.closed_loop_outputs import ClosedLoopMessages, StackingMessages, closed_loop_messages
 
     maze = domain_for("maze2d-umaze")

@@ -28,9 +28,9 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import Float32MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from rgg_ros.harness.fuzz import (PLAN_TIMEOUT_S, QUICK_TIMEOUT_S, STARTUP_TIMEOUT_S, Fuzzer, FuzzReport, Verdict,
+from rgg_ros.fuzz.maze_fuzzer import (PLAN_TIMEOUT_S, QUICK_TIMEOUT_S, STARTUP_TIMEOUT_S, Fuzzer, FuzzReport, Verdict,
                                   stamp_ns)
-from rgg_ros.harness.fuzz_cases import Case, closed_loop_family, reason_clue
+from rgg_ros.fuzz.cases import Case, closed_loop_family, reason_clue
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import messages as cv
@@ -340,7 +340,7 @@ class ClosedLoopFuzzer(Fuzzer):
 
     def run_goal_pose(self, case: Case) -> Verdict:
         stamp = self.client.fresh_stamp()
-        from rgg_ros.harness.fuzz import _pose
+        from rgg_ros.fuzz.maze_fuzzer import _pose
 
         self.client.sent.add(stamp)
         self.client.goal_pub.publish(_pose(case.data["goal"], case.data["frame"], divmod(stamp, cv.NS_PER_S)))

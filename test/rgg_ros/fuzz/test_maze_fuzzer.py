@@ -1,9 +1,9 @@
 """`rgg bench fuzz` in small: every case answered, no crash, no silent wrong plan, bounded memory."""
 import numpy as np
 
-from rgg_ros.harness.fuzz import FuzzConfig, format_report, parameter_msg, plan_message
-from rgg_ros.harness.fuzz_run import run_fuzz
-from rgg_ros.harness.fuzz_cases import make_cases
+from rgg_ros.fuzz.maze_fuzzer import FuzzConfig, format_report, parameter_msg, plan_message
+from rgg_ros.fuzz.run import run_fuzz
+from rgg_ros.fuzz.cases import make_cases
 from rgg_ros.harness.proc_status import rss_mb
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import InvalidPlan, PlanLimits

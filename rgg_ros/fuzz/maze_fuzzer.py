@@ -35,7 +35,7 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from rgg_ros.harness.fuzz_cases import LABELS, SHUTDOWN, TRANSITIONS, Case
+from rgg_ros.fuzz.cases import LABELS, SHUTDOWN, TRANSITIONS, Case
 from rgg_ros.harness.launcher import NodeProcess
 from rgg_ros.harness.proc_status import rss_mb
 from rgg_ros.harness.ros_waits import call_service

@@ -11,11 +11,11 @@ from pathlib import Path
 from typing import Callable
 
 from rgg_ros.domains import domain_for
-from rgg_ros.harness.fuzz import (PLAN_TIMEOUT_S, REPORT_EVERY, SIM_NAMESPACES, SIM_RATE_HZ, STARTUP_TIMEOUT_S,
+from rgg_ros.fuzz.maze_fuzzer import (PLAN_TIMEOUT_S, REPORT_EVERY, SIM_NAMESPACES, SIM_RATE_HZ, STARTUP_TIMEOUT_S,
                                   FuzzClient, FuzzConfig, Fuzzer, FuzzReport, Tally, loopback_environment,
                                   sample_rss)
-from rgg_ros.harness.fuzz_cases import Case, make_cases
-from rgg_ros.harness.fuzz_closed_loop import SIM_NAMESPACE, SIM_WAIT_S, ClosedLoopClient, ClosedLoopFuzzer, start_up
+from rgg_ros.fuzz.cases import Case, make_cases
+from rgg_ros.fuzz.closed_loop_fuzzer import SIM_NAMESPACE, SIM_WAIT_S, ClosedLoopClient, ClosedLoopFuzzer, start_up
 from rgg_ros.harness.launcher import PLANNER_MODULE, SIM_BRIDGE_MODULE, NodeProcess
 from rgg_ros.harness.ros_context import spinning_context
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active

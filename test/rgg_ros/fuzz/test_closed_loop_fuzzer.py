@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from rgg_ros.domains import PlanningInputError, domain_for
-from rgg_ros.harness.fuzz import FuzzConfig, format_report
-from rgg_ros.harness.fuzz_run import run_fuzz
-from rgg_ros.harness.fuzz_cases import make_cases, reason_clue
+from rgg_ros.fuzz.maze_fuzzer import FuzzConfig, format_report
+from rgg_ros.fuzz.run import run_fuzz
+from rgg_ros.fuzz.cases import make_cases, reason_clue
 
 STACKING_DOMAIN, CONDITIONAL_DOMAIN, HOPPER_DOMAIN = 161, 162, 163
 SMALL_CASES = 20
@@ -81,8 +81,8 @@ def test_a_conditional_task_is_planned_with_the_unconditional_model_by_the_env_p
 
 def _with_cases(monkeypatch, env, extra):
     """The seeded small cases, then ``extra(maker)`` (cases of its own), then the lifecycle ones."""
-    from rgg_ros.harness import fuzz_run
-    from rgg_ros.harness.fuzz_cases import ClosedLoopCaseMaker
+    from rgg_ros.fuzz import run as fuzz_run
+    from rgg_ros.fuzz.cases import ClosedLoopCaseMaker
 
     def cases(env_, count, seed, simulator=True):
         drawn = make_cases(env_, count, seed, simulator)
