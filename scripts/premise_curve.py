@@ -10,7 +10,9 @@ The folder holds one sub-folder per base model, named by its training steps (``3
     rgg eval --env E --bundle B --planner diffuser --seed 100 --episodes 15 --out <point>/diffuser.json
     rgg eval ... --planner rgg  (and rgg+) ... --out <point>/rgg.json       # with B's gap predictor
 
-and prints per point: the share of labelled plans the dynamics check passes, the measured gap's
+and prints per point: the share of labelled plans the dynamics check passes (and, where
+``scripts/premise_transitions.py`` wrote ``transitions.json``, the share of infeasible transitions
+and of plans whose first, executed, transition is feasible), the measured gap's
 AUROC for infeasible plans (n/a while every plan or none is infeasible) and its Spearman rank
 correlation with each plan's worst dynamic error, Diffuser's score on the held-out seeds, and
 RGG - Diffuser and RGG+ - RGG paired over the shared seeds.
@@ -57,6 +59,8 @@ def read_point(folder: Path) -> dict:
                          "gap_error_spearman": spearman(labels["gaps"], labels["worst_errors"]),
                          "median_worst_error": float(np.median(labels["worst_errors"])),
                          "gap_config": manifest["gap_config"]}
+    if (folder / "transitions.json").is_file():    # scripts/premise_transitions.py
+        out["transitions"] = json.loads((folder / "transitions.json").read_text())
     runs = {m: json.loads((folder / f"{m}.json").read_text()) for m in ("diffuser", "rgg", "rgg+")
             if (folder / f"{m}.json").is_file()}
     for m, r in runs.items():
@@ -87,15 +91,20 @@ def main() -> int:
     p.add_argument("--json")
     args = p.parse_args()
     points = [read_point(f) for f in sorted(Path(args.folder).iterdir(), key=lambda f: steps_of(f.name)) if f.is_dir()]
-    print("| base model | feasible plans | median worst error (data stds) | gap AUROC (infeasible) | "
-          "Spearman gap / worst error | Diffuser (seeds) | RGG - Diffuser | RGG+ - RGG |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| base model | feasible plans | infeasible transitions | first transition feasible | "
+          "median worst error (data stds) | gap AUROC (infeasible) | Spearman gap / worst error | "
+          "Diffuser (seeds) | RGG - Diffuser | RGG+ - RGG |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for pt in points:
         lab = pt.get("labels") or {}
         dif = pt.get("diffuser")
         feasible = "-" if not lab else f"{100 * lab['feasible_share']:.1f}% of {lab['plans']}"
         diffuser = "-" if dif is None else f"{dif['score']:.1f} +- {fmt(dif['se'], '.1f')} ({dif['seeds']})"
-        print(f"| {pt['point']} steps | {feasible} | {fmt(lab.get('median_worst_error'), '.2f')} | "
+        tr = pt.get("transitions") or {}
+        shares = ["-" if key not in tr else f"{100 * tr[key]:.1f}%"
+                  for key in ("infeasible_transition_share", "first_transition_feasible_share")]
+        print(f"| {pt['point']} steps | {feasible} | {shares[0]} | {shares[1]} | "
+              f"{fmt(lab.get('median_worst_error'), '.2f')} | "
               f"{fmt(lab.get('gap_auroc'))} | "
               f"{fmt(lab.get('gap_error_spearman'))} | {diffuser} | {fmt_diff(pt['rgg_minus_diffuser'])} | "
               f"{fmt_diff(pt['rggplus_minus_rgg'])} |")
