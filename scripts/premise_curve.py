@@ -92,9 +92,9 @@ def main() -> int:
     args = p.parse_args()
     points = [read_point(f) for f in sorted(Path(args.folder).iterdir(), key=lambda f: steps_of(f.name)) if f.is_dir()]
     print("| base model | feasible plans | infeasible transitions | first transition feasible | "
-          "median worst error (data stds) | gap AUROC (infeasible) | Spearman gap / worst error | "
-          "Diffuser (seeds) | RGG - Diffuser | RGG+ - RGG |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "median worst error (data stds) | gap AUROC (infeasible plan) | gap AUROC (infeasible first transition) | "
+          "Spearman gap / worst error | Diffuser (seeds) | RGG - Diffuser | RGG+ - RGG |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for pt in points:
         lab = pt.get("labels") or {}
         dif = pt.get("diffuser")
@@ -105,7 +105,7 @@ def main() -> int:
                   for key in ("infeasible_transition_share", "first_transition_feasible_share")]
         print(f"| {pt['point']} steps | {feasible} | {shares[0]} | {shares[1]} | "
               f"{fmt(lab.get('median_worst_error'), '.2f')} | "
-              f"{fmt(lab.get('gap_auroc'))} | "
+              f"{fmt(lab.get('gap_auroc'))} | {fmt(tr.get('gap_auroc_first_transition_infeasible'))} | "
               f"{fmt(lab.get('gap_error_spearman'))} | {diffuser} | {fmt_diff(pt['rgg_minus_diffuser'])} | "
               f"{fmt_diff(pt['rggplus_minus_rgg'])} |")
     if args.json:

@@ -24,6 +24,21 @@ from rgg_ros.guidance.labelling import load_labels
 from rgg_ros.planner_factory import load_diffusion_bundle
 
 
+def spearman(a, b) -> float:
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def auroc_or_none(scores, positives) -> float | None:
+    """AUROC of ``scores`` for ``positives`` (None while one class is empty)."""
+    from rgg_ros.guidance.sample_quality import auroc
+
+    positives = np.asarray(positives, dtype=bool)
+    if positives.all() or not positives.any():
+        return None
+    return float(auroc(np.asarray(scores, dtype=np.float64), positives))
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("point")
@@ -45,6 +60,9 @@ def main() -> int:
            "median_transition_error": float(np.median(errors)),
            "median_first_transition_error": float(np.median(errors[:, 0])),
            "infeasible_share_by_knot": [round(float(v), 4) for v in infeasible.mean(axis=0)],
+           # does the measured gap rank plans by how much of them is infeasible?
+           "gap_spearman_infeasible_share": spearman(labels["gaps"], infeasible.mean(axis=1)),
+           "gap_auroc_first_transition_infeasible": auroc_or_none(labels["gaps"], infeasible[:, 0]),
            "bundle_sha256": base.bundle_id}
     (Path(args.point) / "transitions.json").write_text(json.dumps(out, indent=1))
     print(json.dumps({k: v for k, v in out.items() if k != "infeasible_share_by_knot"}, indent=1))
