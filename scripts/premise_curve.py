@@ -65,7 +65,8 @@ def read_point(folder: Path) -> dict:
             if (folder / f"{m}.json").is_file()}
     for m, r in runs.items():
         seeds = sorted(e["seed"] for e in r["per_episode"])
-        out[m] = {"score": r["score"], "se": r.get("score_se"), "seeds": f"{seeds[0]}-{seeds[-1]}",
+        score = r["score"] if isinstance(r["score"], dict) else {"mean": r["score"], "se": r.get("score_se")}
+        out[m] = {"score": score["mean"], "se": score["se"], "seeds": f"{seeds[0]}-{seeds[-1]}",
                   "infeasible_plan_rate": r.get("infeasible_plan_rate")}
     out["rgg_minus_diffuser"] = paired(runs.get("diffuser"), runs.get("rgg"))
     out["rggplus_minus_rgg"] = paired(runs.get("rgg"), runs.get("rgg+"))
