@@ -267,9 +267,11 @@ def test_a_forged_horizon_is_refused_by_name_before_anything_is_allocated(tiny_b
 
     b = _copy(tiny_bundle, tmp_path / "b")
     _edit(b, _set("model.horizon", 1_000_000_000))
-    code = ("import resource, sys\nfrom rgg_ros.planner_factory import load_planner\n"
+    # VmHWM, the peak RSS of this process's own memory: getrusage's ru_maxrss survives exec, so a
+    # child of a large test process would report its parent's peak
+    code = ("import re, sys\nfrom rgg_ros.planner_factory import load_planner\n"
             "try:\n    load_planner(sys.argv[1])\nexcept Exception as e:\n    print(e)\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            "print(re.search(r'VmHWM:\\s+(\\d+) kB', open('/proc/self/status').read()).group(1))")
     out = subprocess.run([sys.executable, "-c", code, str(b)], capture_output=True, text=True, timeout=120)
     lines = out.stdout.strip().splitlines()
     assert "model.horizon" in lines[0] and "more than the 65536 this planner serves" in lines[0], out

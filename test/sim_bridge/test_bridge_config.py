@@ -4,7 +4,7 @@ from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 
 
 @pytest.mark.parametrize("kw, message", [
-    ({"env": "maze2d-huge"}, "unknown env .maze2d-huge.: expected a Maze2D map"),
+    ({"env": "maze2d-huge"}, "unknown maze .maze2d-huge.; known: maze2d-umaze"),
     ({"rate": -1.0}, "rate must be"),
     ({"episodes": -1}, "episodes must be"),
     ({"seed": -3}, "seed must be"),
