@@ -13,7 +13,8 @@ import json
 import sys
 from pathlib import Path
 
-EPISODE_KEYS = ("return", "artifact", "artifact_inflated", "wall_contact", "contact_step")
+EPISODE_KEYS = ("return", "artifact", "artifact_inflated", "wall_contact", "contact_step",   # Maze2D
+                "steps", "fell", "dynamic_error", "infeasible_plan_rate")                      # locomotion
 GAP_TOLERANCE = 1e-5
 
 
@@ -21,10 +22,13 @@ def same_episode(a: dict, b: dict) -> bool:
     """Same outcome; the predicted gap must agree where both runs had a gap predictor loaded."""
     ga, gb = a.get("predicted_gap"), b.get("predicted_gap")
     gaps_agree = ga is None or (gb is not None and abs(ga - gb) < GAP_TOLERANCE)
-    return gaps_agree and all(a[k] == b[k] for k in EPISODE_KEYS)
+    keys = [k for k in EPISODE_KEYS if k in a or k in b]
+    return gaps_agree and all(a.get(k) == b.get(k) for k in keys)
 
 
 def summary(d: dict) -> str:
+    if "score_strict_walls" not in d:      # locomotion
+        return f"score {d['score']['mean']:.2f}, falls {100 * d['fall_rate']:.1f}%"
     return (f"score {d['score']['mean']:.2f}, strict {d['score_strict_walls']['mean']:.2f}, "
             f"artifacts {100 * d['artifact_rate']:.1f}%, collisions {100 * d['collision_rate']:.1f}%")
 
