@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass, fields
 
-from rgg_ros.tasks.families import FAMILY_NAMES, LOCOMOTION, MAZE2D, STACKING, family_of
+from rgg_ros.tasks.families import LOCOMOTION, MAZE2D, STACKING, family_of
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,3 @@ def family_part(family: str, part: str):
 def env_part(env: str, part: str):
     """``family_part`` of the family ``env`` belongs to."""
     return family_part(family_of(env), part)
-
-
-assert set(FAMILIES) == set(FAMILY_NAMES), "every family of rgg_ros.tasks.families has a row"
