@@ -1,8 +1,8 @@
 """planner_node: diffusion plans over ROS 2, as a managed (lifecycle) node like Nav2's planner_server.
 
 configure loads and checks the bundle, activate starts serving (subscriptions, the get_plan
-service, a planning thread), deactivate and cleanup release them; ``autostart`` walks the node to
-active by itself. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``plan`` (latched),
+service, a planning thread), deactivate and cleanup release them; a lifecycle manager drives the
+transitions, or ``autostart:=true`` walks a node run on its own to active. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``plan`` (latched),
 ``plan_trajectory`` (the plan with its planned velocities), ``plan_attribution``, ``plan_markers``,
 ``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan). A bundle of a goal-less domain
 (locomotion, block stacking: ``planner.domain.closed_loop``) plans from every state received on
