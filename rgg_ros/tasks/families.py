@@ -13,27 +13,37 @@ from rgg_ros.tasks.stacking_spec import ENVS as STACKING_ENVS
 MAZE2D = "maze2d"
 LOCOMOTION = "locomotion"
 STACKING = "stacking"
-FAMILY_NAMES = (MAZE2D, LOCOMOTION, STACKING)
+
+
+def _is_locomotion(env: str) -> bool:
+    try:
+        robot_of(env)
+    except ValueError:
+        return False
+    return True
+
+
+# family -> whether it plans an env name; a new family adds its row (and its row of rgg_ros.families)
+ACCEPTS = {MAZE2D: lambda env: env in MAZE_SPECS, LOCOMOTION: _is_locomotion,
+           STACKING: lambda env: env in STACKING_ENVS}
+FAMILY_NAMES = tuple(ACCEPTS)
 
 
 def family_of(env: str) -> str:
     """The family of ``env``; ValueError naming every env form for a name no family accepts."""
-    if env in MAZE_SPECS:
-        return MAZE2D
-    if env in STACKING_ENVS:
-        return STACKING
-    try:
-        robot_of(env)
-    except ValueError:
-        # the family a name was meant for says what it expects: a maze, a robot's datasets
-        head = str(env).partition("-")[0]
-        meant = ("maze", ", ".join(MAZE_SPECS)) if head == "maze2d" else \
-            ("locomotion dataset", f"{head}-{'|'.join(DATASET_KINDS)}") if head in LOCOMOTION_SPECS else None
-        if meant:
-            raise ValueError(f"unknown {meant[0]} {env!r}; known: {meant[1]}") from None
-        raise ValueError(f"unknown env {env!r}: expected a Maze2D map ({', '.join(MAZE_SPECS)}), a locomotion "
-                         f"<robot>-<dataset> (e.g. hopper-medium) or block stacking ({', '.join(STACKING_ENVS)})") from None
-    return LOCOMOTION
+    for family, accepts in ACCEPTS.items():
+        if accepts(env):
+            return family
+    # the family a name was meant for says what it expects: a maze, a robot's datasets
+    head = str(env).partition("-")[0]
+    meant = ("maze", ", ".join(MAZE_SPECS)) if head == "maze2d" else \
+        ("locomotion dataset", f"{head}-{'|'.join(DATASET_KINDS)}") if head in LOCOMOTION_SPECS else None
+    if meant:
+        raise ValueError(f"unknown {meant[0]} {env!r}; known: {meant[1]}")
+    others = [f for f in ACCEPTS if f not in (MAZE2D, LOCOMOTION, STACKING)]
+    raise ValueError(f"unknown env {env!r}: expected a Maze2D map ({', '.join(MAZE_SPECS)}), a locomotion "
+                     f"<robot>-<dataset> (e.g. hopper-medium) or block stacking ({', '.join(STACKING_ENVS)})"
+                     + (f", or an env of {', '.join(others)}" if others else ""))
 
 
 def known_env(env) -> bool:

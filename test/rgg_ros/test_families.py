@@ -56,3 +56,80 @@ def test_the_closed_loop_edges_refuse_a_family_they_do_not_know_rather_than_trea
         closed_loop_family(maze)
     assert type(closed_loop_messages(domain_for("hopper-medium"))) is ClosedLoopMessages
     assert type(closed_loop_messages(domain_for("kuka-stacking"))) is StackingMessages
+
+
+TOY_FAMILY = '''
+"""A fourth task family, as a user would add one: its domain, message builders and fuzz cases."""
+import numpy as np
+
+from rgg_ros.domains.base import Domain
+from rgg_ros.fuzz.cases import Case
+
+
+class ToyArmDomain(Domain):
+    family = "toy-arm"
+    closed_loop = True
+
+    def __init__(self, env):
+        self.env = env
+
+    def check_start(self, start):
+        return np.asarray(start, dtype=np.float64)
+
+    def condition_knots(self, knots):
+        return {"start": 0}
+
+    def read_dataset(self, path):
+        raise FileNotFoundError(path)
+
+    def infeasible_transitions(self, states):
+        return np.zeros(len(states) - 1, dtype=bool)
+
+    def execution(self, states, stride, actions=None):
+        raise NotImplementedError
+
+    def episode_tasks(self, seed, episodes, multi_task):
+        return []
+
+    def open_simulator(self, multi_task):
+        raise NotImplementedError
+
+    def normalized_score(self, episode_return):
+        return float(episode_return)
+
+
+class ToyArmMessages:
+    takes_goal = False
+
+    def __init__(self, domain):
+        self.env = domain.env
+
+
+def toy_arm_cases(env, count, seed, simulator=True):
+    return [Case(i, "state", f"toy state {i}", should_refuse=False) for i in range(count)]
+'''
+
+
+def test_a_new_family_is_its_own_module_plus_its_rows_and_every_edge_finds_its_parts(tmp_path, monkeypatch):
+    """What adding a task family costs: its own module and one row in each table; the domain
+    registry, the node's message path and the fuzz case maker then take its parts, unchanged."""
+    from rgg_ros import families
+    from rgg_ros.fuzz.cases import make_cases
+    from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
+    from rgg_ros.tasks import families as task_families
+
+    (tmp_path / "toy_arm_family.py").write_text(TOY_FAMILY)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(task_families.ACCEPTS, "toy-arm", lambda env: env.startswith("toy-arm-"))
+    monkeypatch.setitem(families.FAMILIES, "toy-arm", families.FamilyParts(
+        domain="toy_arm_family:ToyArmDomain", messages="toy_arm_family:ToyArmMessages",
+        recorded_topics="rgg_ros.interface.topics:RECORDED_TOPICS", demo="toy_arm_family:missing",
+        plan_bench="toy_arm_family:missing", dataset="toy_arm_family:missing", fuzz_cases="toy_arm_family:toy_arm_cases"))
+
+    domain = domain_for("toy-arm-reach")
+    assert type(domain).__name__ == "ToyArmDomain" and domain.env == "toy-arm-reach" and known_env("toy-arm-reach")
+    assert type(closed_loop_messages(domain)).__name__ == "ToyArmMessages"
+    cases = make_cases("toy-arm-reach", 3, seed=0)
+    assert [c.what for c in cases] == ["toy state 0", "toy state 1", "toy state 2"]
+    with pytest.raises(ValueError, match=", or an env of toy-arm"):
+        family_of("toy-other")
