@@ -25,7 +25,7 @@ from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.harness.ros_context import spinning_context
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
-from sim_bridge.nodes.conversions import goal_msg, odometry_msg
+from rgg_ros.interface.messages import goal_msg, odometry_msg
 
 BENCH_DOMAIN_ID = 78
 STARTUP_TIMEOUT_S = 180.0

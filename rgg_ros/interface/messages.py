@@ -17,7 +17,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped, Transform, Twist
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
@@ -114,6 +114,23 @@ def cdr_sequence_length(raw: bytes, strings_before: int = 0) -> int:
 
 def header(frame_id: str, stamp_ns: int) -> Header:
     return Header(frame_id=frame_id, stamp=ns_to_stamp(stamp_ns))
+
+
+def odometry_msg(state, stamp_ns: int, frame_id: str, child_frame_id: str) -> Odometry:
+    """(x, y, vx, vy) as Odometry. The ball does not rotate: identity orientation, so the twist's
+    child frame has the map's axes."""
+    msg = Odometry(header=header(frame_id, stamp_ns), child_frame_id=child_frame_id)
+    msg.pose.pose.position.x, msg.pose.pose.position.y = float(state[0]), float(state[1])
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(state[2]), float(state[3])
+    return msg
+
+
+def goal_msg(goal_xy, stamp_ns: int, frame_id: str) -> PoseStamped:
+    msg = PoseStamped(header=header(frame_id, stamp_ns))
+    msg.pose.position.x, msg.pose.position.y = float(goal_xy[0]), float(goal_xy[1])
+    msg.pose.orientation.w = 1.0
+    return msg
 
 
 # ------------------------------------------------------------------ poses

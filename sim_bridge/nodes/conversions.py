@@ -1,33 +1,15 @@
-"""Simulator states, goals and episode results to ROS messages, and received plans back (no node)."""
+"""Episode results to ROS messages, and received plans back as the follower takes them (no node).
+A simulator state and goal as Odometry / PoseStamped are the public interface's
+(``rgg_ros.interface.messages.odometry_msg``, ``goal_msg``): clients build them the same way."""
 from __future__ import annotations
 
 import json
 
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
-from rgg_ros.interface.messages import (cdr_header_stamp_ns, cdr_sequence_length, diagnostics_msg, header,
-                                       path_times_ns, path_xy, stamp_to_ns, trajectory_arrays)
+from rgg_ros.interface.messages import diagnostics_msg, path_times_ns, path_xy, stamp_to_ns, trajectory_arrays
 from rgg_ros.interface.topics import EPISODE_STATUS_NAME, clip
 from sim_bridge.plan_follower import MAX_PLAN_EPISODES, EpisodeResult, InvalidPlan, PlanLimits, TimedPlan, check_plan
-
-
-def odometry_msg(state, stamp_ns: int, frame_id: str, child_frame_id: str) -> Odometry:
-    """(x, y, vx, vy) as Odometry. The ball does not rotate: identity orientation, so the twist's
-    child frame has the map's axes."""
-    msg = Odometry(header=header(frame_id, stamp_ns), child_frame_id=child_frame_id)
-    msg.pose.pose.position.x, msg.pose.pose.position.y = float(state[0]), float(state[1])
-    msg.pose.pose.orientation.w = 1.0
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(state[2]), float(state[3])
-    return msg
-
-
-def goal_msg(goal_xy, stamp_ns: int, frame_id: str) -> PoseStamped:
-    msg = PoseStamped(header=header(frame_id, stamp_ns))
-    msg.pose.position.x, msg.pose.position.y = float(goal_xy[0]), float(goal_xy[1])
-    msg.pose.orientation.w = 1.0
-    return msg
 
 
 def timed_plan(path, limits: PlanLimits | None = None) -> TimedPlan:

@@ -33,7 +33,8 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from rgg_ros.interface import topics as itf
-from rgg_ros.interface.messages import MalformedMessage, deserialize_plan
+from rgg_ros.interface.messages import (MalformedMessage, cdr_header_stamp_ns, cdr_sequence_length, deserialize_plan,
+                                       diagnostics_msg, goal_msg, odometry_msg)
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from rgg_ros.interface.spinning import spin_containing_errors
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
@@ -121,7 +122,7 @@ class SimBridgeNode(Node):
         stamp = points = -1          # unknown until the message reads
         level = "ERROR"
         try:
-            stamp, points = cv.cdr_header_stamp_ns(raw), cv.cdr_sequence_length(raw, strings_before)
+            stamp, points = cdr_header_stamp_ns(raw), cdr_sequence_length(raw, strings_before)
             if points > self._limits.max_points:   # refused before it costs any time or memory
                 raise InvalidPlan(f"{points} points, more than {self._limits.max_points} "
                                   f"({MAX_PLAN_EPISODES} episodes of steps)")
@@ -136,7 +137,7 @@ class SimBridgeNode(Node):
             self.get_logger().info(text)
         values = {itf.FollowKeys.TOPIC: topic, itf.FollowKeys.PLAN_STAMP: stamp, itf.FollowKeys.POINTS: points,
                   itf.FollowKeys.OUTCOME: outcome}
-        self._diagnostics.publish(cv.diagnostics_msg(itf.FOLLOW_STATUS_NAME, self.config.env, level, text, values,
+        self._diagnostics.publish(diagnostics_msg(itf.FOLLOW_STATUS_NAME, self.config.env, level, text, values,
                                                      self._now_ns()))
 
     # ------------------------------------------------------------------ simulator thread
@@ -146,7 +147,7 @@ class SimBridgeNode(Node):
     def _publish_state(self, state, step: int) -> int:
         stamp = self._now_ns()
         self.follower.record_state(stamp, step, state)
-        self._odom_pub.publish(cv.odometry_msg(state, stamp, self.config.frame_id, self.config.child_frame_id))
+        self._odom_pub.publish(odometry_msg(state, stamp, self.config.frame_id, self.config.child_frame_id))
         return stamp
 
     def _run_episode(self, index: int) -> EpisodeResult | None:
@@ -159,7 +160,7 @@ class SimBridgeNode(Node):
         self.follower.new_episode(obs)
         stamp = self._publish_state(obs, 0)
         # The goal carries the stamp of the episode's first state: the planner plans from that state.
-        self._goal_pub.publish(cv.goal_msg(goal, stamp, cfg.frame_id))
+        self._goal_pub.publish(goal_msg(goal, stamp, cfg.frame_id))
         self.get_logger().info(f"episode {index}: start {obs[:2].round(3).tolist()}, goal {goal.round(3).tolist()}")
         score = EpisodeScore(EpisodeResult(index, cfg.seed + index, cfg.env, obs.round(6).tolist(),
                                            goal.round(6).tolist(), start_stamp_ns=stamp), env.normalized_score)
@@ -193,7 +194,7 @@ class SimBridgeNode(Node):
         The standing state is published again every poll, as a robot's odometry keeps coming:
         a planner reading odometry best-effort may have lost the first one."""
         deadline = time.monotonic() + self.config.plan_timeout
-        odom = cv.odometry_msg(state, stamp_ns, self.config.frame_id, self.config.child_frame_id)
+        odom = odometry_msg(state, stamp_ns, self.config.frame_id, self.config.child_frame_id)
         while not self.follower.wait_decision(IDLE_POLL_S):
             self._odom_pub.publish(odom)
             if self._stop.is_set() or self._reset.is_set():

@@ -12,7 +12,7 @@ from rgg_ros.harness.launcher import PLANNER_MODULE, NodeProcess
 from rgg_ros.harness.ros_context import spinning_context
 from rgg_ros.harness.ros_waits import call_service, lifecycle_state, wait_until_active
 from rgg_ros.interface import topics as itf
-from sim_bridge.nodes.conversions import goal_msg
+from rgg_ros.interface.messages import goal_msg
 
 INVALID_TRANSITION_DOMAIN, DEACTIVATE_DOMAIN, CANCEL_DOMAIN, MANAGED_DOMAIN = 182, 183, 186, 187
 FAST = {"sampler": "ddim", "n_steps": 2}
@@ -89,7 +89,7 @@ def test_deactivate_mid_plan_stops_the_plan_within_a_second_and_answers_every_re
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
 
-    from sim_bridge.nodes.conversions import odometry_msg
+    from rgg_ros.interface.messages import odometry_msg
 
     slow = {"bundle": "maze2d-umaze", "method": "diffuser", "sampler": "ddpm", "n_steps": 0, "n_samples": 64}
     planner = NodeProcess(itf.PLANNER_NODE_NAME, PLANNER_MODULE, slow, CANCEL_DOMAIN, tmp_path / "planner_node.log")

@@ -11,7 +11,7 @@ from rgg_ros.harness.ros_waits import call_service
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.interface.topics import PlanKeys, PlanResultCode
-from sim_bridge.nodes.conversions import goal_msg
+from rgg_ros.interface.messages import goal_msg
 
 RESULT_DOMAIN, REJECTION_DOMAIN, BURST_DOMAIN, STARTUP_DOMAIN = 178, 179, 180, 181
 FAST = {"sampler": "ddim", "n_steps": 2}

@@ -16,7 +16,7 @@ from rgg_ros.interface.qos import qos_profile
 from rgg_ros.harness.ros_context import spinning_context
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
 from sim_bridge.envs.maze2d import D4RL_GOAL_RADIUS
-from sim_bridge.nodes.conversions import goal_msg, odometry_msg
+from rgg_ros.interface.messages import goal_msg, odometry_msg
 
 GET_PLAN_DOMAIN, LATE_SUBSCRIBER_DOMAIN, BAD_INPUT_DOMAIN, PARAMETER_DOMAIN = 171, 172, 173, 174
 CALL_TIMEOUT_S = 30.0

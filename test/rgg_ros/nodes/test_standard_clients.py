@@ -6,7 +6,7 @@ from nav_msgs.msg import Odometry, Path
 from rgg_ros.interface import messages as cv
 from rgg_ros.harness.ros_waits import wait_for_subscribers
 from rgg_ros.interface import topics as itf
-from sim_bridge.nodes.conversions import goal_msg, odometry_msg
+from rgg_ros.interface.messages import goal_msg, odometry_msg
 
 DEFAULT_QOS_DOMAIN = 177
 FAST = {"sampler": "ddim", "n_steps": 2}

@@ -2,13 +2,13 @@ import numpy as np
 from nav_msgs.msg import Path
 from geometry_msgs.msg import PoseStamped
 
-from rgg_ros.interface.messages import odometry_state, stamp_to_ns
+from rgg_ros.interface.messages import odometry_msg, odometry_state, stamp_to_ns
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.plan_follower import EpisodeResult
 
 
 def test_odometry_round_trip_in_the_map_frame():
-    msg = cv.odometry_msg(np.array([1.0, -2.0, 0.3, 0.4]), 123, "map", "base_link")
+    msg = odometry_msg(np.array([1.0, -2.0, 0.3, 0.4]), 123, "map", "base_link")
     assert msg.header.frame_id == "map" and msg.child_frame_id == "base_link" and stamp_to_ns(msg.header.stamp) == 123
     assert msg.pose.pose.orientation.w == 1.0
     np.testing.assert_allclose(odometry_state(msg), [1.0, -2.0, 0.3, 0.4])
