@@ -132,7 +132,7 @@ def test_deactivate_mid_plan_stops_the_plan_within_a_second_and_answers_every_re
         assert all(len(v) == 1 for v in by_stamp.values()), by_stamp
         assert by_stamp[101][0][itf.PlanKeys.RESULT] == "INACTIVE", (by_stamp[101], planner.log_tail())
         assert by_stamp[103][0][itf.PlanKeys.RESULT] == "INACTIVE", by_stamp
-        assert took < 1.0, f"deactivate took {took:.1f} s\n{planner.log_tail()}"   # measured: 0.04 s
+        assert took < 1.0, f"deactivate took {took:.1f} s\n{planner.log_tail()}"
         assert "did not finish" not in planner.log_tail()
     assert planner.returncode == 0, planner.log_tail()
 
