@@ -21,7 +21,7 @@ from sim_bridge.controllers.mlp_policy import MlpPolicy, PolicyError
 from sim_bridge.data.dataset_io import DatasetError, load_dataset, read_sidecar, save_dataset
 from sim_bridge.data.locomotion_rollout import RolloutStats, rollout_policy
 from sim_bridge.data.minari_export import episode_bounds
-from rgg_ros.tasks.locomotion_spec import DATASET_KINDS, LOCOMOTION_SPECS, locomotion_spec, normalized_score
+from rgg_ros.tasks.locomotion_spec import DATASET_KINDS, LOCOMOTION_SPECS, locomotion_spec, normalized_score, robot_of
 
 LOCOMOTION_COLLECTOR_VERSION = 1
 REPLAY_NAME = "replay"         # <policies>/<env>-medium/replay.npz (+ .json)
@@ -37,19 +37,12 @@ def locomotion_schema(env: str) -> dict[str, tuple[str, tuple[int, ...]]]:
 
 def parse_dataset_name(name: str) -> tuple[str, str]:
     """``hopper-medium-replay`` -> ("hopper", "medium-replay"); anything else is refused by name."""
-    env, _, kind = name.partition("-")
-    if env not in LOCOMOTION_SPECS or kind not in DATASET_KINDS:
-        raise ValueError(f"unknown locomotion dataset {name!r}; expected <env>-<kind> with env one of "
-                         f"{sorted(LOCOMOTION_SPECS)} and kind one of {list(DATASET_KINDS)}")
-    return env, kind
-
-
-def is_locomotion_dataset(name: str) -> bool:
     try:
-        parse_dataset_name(name)
+        env = robot_of(name)
     except ValueError:
-        return False
-    return True
+        raise ValueError(f"unknown locomotion dataset {name!r}; expected <env>-<kind> with env one of "
+                         f"{sorted(LOCOMOTION_SPECS)} and kind one of {list(DATASET_KINDS)}") from None
+    return env, name.partition("-")[2]
 
 
 def policy_folder(policies_dir: str | os.PathLike, env: str, role: str) -> Path:
