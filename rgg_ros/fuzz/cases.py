@@ -245,17 +245,19 @@ def maze_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[
     """``count`` Maze2D cases: the other kinds shuffled, then the lifecycle ones (which end the
     node's life)."""
     maker = CaseMaker(env, seed)
-    weights = {k: w for k, w in WEIGHTS.items() if simulator or k not in SIMULATOR_KINDS}
-    total = sum(weights.values())
-    n_lifecycle = round(count * weights.pop("lifecycle") / total)
-    kinds = list(weights)
-    p = np.array([weights[k] for k in kinds]) / sum(weights.values())
-    drawn = maker.rng.choice(len(kinds), size=max(0, count - n_lifecycle), p=p)
-    cases = []
-    for k in drawn:
-        kind = kinds[k]
-        cases.append(maker.plan_message(kind) if kind in SIMULATOR_KINDS else getattr(maker, kind)())
+    drawn, n_lifecycle = draw_kinds(maker.rng, WEIGHTS, SIMULATOR_KINDS, count, simulator)
+    cases = [maker.plan_message(kind) if kind in SIMULATOR_KINDS else getattr(maker, kind)() for kind in drawn]
     return cases + maker.lifecycle(n_lifecycle)
+
+
+def draw_kinds(rng: np.random.Generator, weights: dict, simulator_kinds, count: int, simulator: bool):
+    """The kinds of ``count`` cases drawn by ``weights`` (the simulator's only with ``simulator``),
+    and how many lifecycle cases end the run (they end the node's life, so they come last)."""
+    weights = {k: w for k, w in weights.items() if simulator or k not in simulator_kinds}
+    n_lifecycle = round(count * weights["lifecycle"] / sum(weights.values()))
+    kinds = [k for k in weights if k != "lifecycle"]
+    p = np.array([weights[k] for k in kinds]) / sum(weights[k] for k in kinds)
+    return [kinds[k] for k in rng.choice(len(kinds), size=max(0, count - n_lifecycle), p=p)], n_lifecycle
 
 
 # ---------------------------------------------------------------------- closed-loop domains
@@ -472,14 +474,9 @@ class ClosedLoopCaseMaker(CaseMaker):
 def closed_loop_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[Case]:
     """``count`` cases of a closed-loop domain: the others shuffled, then the lifecycle ones."""
     maker = ClosedLoopCaseMaker(env, seed)
-    weights = {k: w for k, w in CLOSED_LOOP_WEIGHTS.items() if simulator or k not in CLOSED_LOOP_SIMULATOR_KINDS}
-    total = sum(weights.values())
-    n_lifecycle = round(count * weights.pop("lifecycle") / total)
-    kinds = list(weights)
-    p = np.array([weights[k] for k in kinds]) / sum(weights.values())
-    drawn = maker.rng.choice(len(kinds), size=max(0, count - n_lifecycle), p=p)
+    drawn, n_lifecycle = draw_kinds(maker.rng, CLOSED_LOOP_WEIGHTS, CLOSED_LOOP_SIMULATOR_KINDS, count, simulator)
     make = {"get_plan": maker.get_plan_case, "goal_pose": maker.goal_pose_case, "joint_trajectory": maker.trajectory}
-    cases = [(make[kinds[k]] if kinds[k] in make else getattr(maker, kinds[k]))() for k in drawn]
+    cases = [(make[kind] if kind in make else getattr(maker, kind))() for kind in drawn]
     return cases + maker.lifecycle(n_lifecycle)
 
 
