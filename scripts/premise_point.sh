@@ -26,6 +26,10 @@ for stage in $stages; do
         --out "$dir/labels" --threads 1 --no-progress ;;
     gap)
       [ -d "$bundle-gap" ] && [ -f "$dir/gap-training.json" ] && continue
+      case "$(realpath -m "$bundle")" in "$(realpath -m rgg_ros/models)"/*)
+        echo "the gap stage writes $bundle-gap: run it on a copy of a shipped bundle, not on rgg_ros/models" >&2
+        exit 2 ;;
+      esac
       "$rgg" label --bundle "$bundle" --data "$data" --plans "${GAP_PLANS:-1500}" --chunk-size 100 --batch-size 50 \
         --seed 1 --out "runs/premise/$env-$point/gap-labels" --threads 1 --no-progress
       "$rgg" train gap-predictor --bundle "$bundle" --labels "runs/premise/$env-$point/gap-labels" \
