@@ -29,11 +29,7 @@ import numpy as np
 
 from rgg_ros.evaluation.gap_detection import detection_aurocs
 from rgg_ros.guidance.labelling import load_labels
-
-
-def spearman(a: np.ndarray, b: np.ndarray) -> float:
-    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
-    return float(np.corrcoef(ra, rb)[0, 1])
+from rgg_ros.guidance.sample_quality import spearman
 
 
 def paired(base: dict | None, other: dict | None) -> tuple[float, float, int] | None:

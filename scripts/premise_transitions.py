@@ -21,12 +21,8 @@ import numpy as np
 from rgg_ros.diffusion.normalizers import normalizer_from_dict
 from rgg_ros.domains import domain_for
 from rgg_ros.guidance.labelling import load_labels
+from rgg_ros.guidance.sample_quality import spearman
 from rgg_ros.planner_factory import load_diffusion_bundle
-
-
-def spearman(a, b) -> float:
-    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
-    return float(np.corrcoef(ra, rb)[0, 1])
 
 
 def auroc_or_none(scores, positives) -> float | None:
