@@ -1,7 +1,8 @@
 """A recorder node: subscribes to topics and writes them to a rosbag2 bag with ``rosbags``.
 
 Messages are received raw (their CDR bytes, as rmw delivers them) and written unchanged, which
-is exactly what ``ros2 bag record`` stores; rosbags' typestore supplies the message definitions
+is exactly what ``ros2 bag record`` stores (with ``use_sim_time``, as ``rgg demo`` runs it, each
+under the simulated time it arrived at, as ``ros2 bag record --use-sim-time``); rosbags' typestore supplies the message definitions
 and type hashes. Odometry is decimated (every ODOM_RECORD_EVERY-th message), and each topic's
 QoS goes into the bag's metadata so a replay latches the plan and the goal again.
 """
@@ -19,7 +20,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Writer
 from rosbags.typesys import Stores, get_typestore
 
-from rgg_ros.interface.topics import ODOM, ODOM_RECORD_EVERY, RECORDED_TOPICS, RECORDER_DEPTH, Topic
+from rgg_ros.interface.topics import CLOCK, ODOM, ODOM_RECORD_EVERY, RECORDED_TOPICS, RECORDER_DEPTH, Topic
 from rgg_ros.interface.qos import qos_profile
 
 BAG_VERSION = 9                 # rosbag2's format in Jazzy
@@ -52,7 +53,8 @@ class BagRecorder(Node):
                  decimate: dict[str, int] | None = None, name: str = "bag_recorder", **kwargs):
         super().__init__(name, **kwargs)
         self.path = Path(path)
-        self.decimate = {ODOM.name: ODOM_RECORD_EVERY} if decimate is None else dict(decimate)
+        self.decimate = ({ODOM.name: ODOM_RECORD_EVERY, CLOCK.name: ODOM_RECORD_EVERY} if decimate is None
+                         else dict(decimate))
         self.received: Counter = Counter()   # per topic, before decimation
         self.written: Counter = Counter()
         self._topics = tuple(topics)

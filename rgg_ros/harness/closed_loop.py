@@ -22,6 +22,7 @@ from typing import Callable
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -47,6 +48,8 @@ PROGRESS_EVERY_S = 30.0        # how often a running locomotion episode says how
 STEP_TIMEOUT_S = 2.0
 # What a locomotion run records: every state, the planner's input and every plan (no decimation).
 CLOSED_LOOP_RECORDED_TOPICS = (itf.OBSERVATION, *itf.LOCOMOTION_RECORDED_TOPICS)
+# The recorder logs each message under the simulated time it arrived at: bag and stamps line up.
+SIM_TIME = Parameter("use_sim_time", Parameter.Type.BOOL, True)
 
 
 @dataclass
@@ -149,8 +152,9 @@ class LoopMonitor(Node):
 
 
 def planner_parameters(cfg: ClosedLoopConfig) -> dict:
+    # The simulator stamps everything with its own time (/clock): the planner plans on it too.
     return {"bundle": cfg.bundle, "method": cfg.method, "sampler": cfg.sampler, "n_steps": cfg.n_steps,
-            "seed": cfg.seed, **cfg.planner_params}
+            "seed": cfg.seed, "use_sim_time": True, **cfg.planner_params}
 
 
 def sim_parameters(cfg: ClosedLoopConfig) -> dict:
@@ -188,7 +192,8 @@ def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,
             if cfg.bag_path.exists():
                 shutil.rmtree(cfg.bag_path)   # rosbags never overwrites; the demo owns out_dir
             recorder = ros.add(BagRecorder(cfg.bag_path, topics=cfg.recorded_topics,
-                                           decimate={} if cfg.closed_loop else None, context=ros.context))
+                                           decimate={} if cfg.closed_loop else None, context=ros.context,
+                                           parameter_overrides=[SIM_TIME]))
             out.bag_path = cfg.bag_path
         try:
             say(f"starting {itf.PLANNER_NODE_NAME} (bundle {cfg.bundle}, method {cfg.method}, "

@@ -80,6 +80,10 @@ PLAN_RESULT_DEPTH = 64
 PLAN_RESULT = Topic("plan_result", "diagnostic_msgs/msg/DiagnosticStatus",
                     QosSpec(PLAN_RESULT_DEPTH, transient_local=True))
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosSpec(DIAGNOSTICS_DEPTH))
+# The simulator's time (sim_bridge.sim_clock), one message per simulator step, as Gazebo's bridge
+# offers it: reliable and volatile (rclpy's use_sim_time reads it best-effort, depth 1, and
+# matches); only the newest time matters.
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", QosSpec(1), QosSpec(1, reliable=False))
 # Episode results as JSON in a std_msgs/String: no standard message carries return, normalized
 # score and success, and a custom message would need a compiled interface package.
 EPISODE = Topic("episode", "std_msgs/msg/String", QosSpec(EPISODE_DEPTH, transient_local=True))
@@ -96,14 +100,15 @@ JOINT_STATES = Topic("joint_states", "sensor_msgs/msg/JointState", QosSpec(ODOM_
 PLAN_JOINT_TRAJECTORY = Topic("plan_joint_trajectory", "trajectory_msgs/msg/JointTrajectory",
                               QosSpec(LATCHED_DEPTH, transient_local=True), PLAN_READER)
 # What `rgg demo --env hopper-medium` records: every state and every plan (at most 1,000 of each).
-LOCOMOTION_RECORDED_TOPICS = (JOINT_STATES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_ATTRIBUTION, DIAGNOSTICS, EPISODE)
+LOCOMOTION_RECORDED_TOPICS = (JOINT_STATES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_ATTRIBUTION, DIAGNOSTICS, EPISODE,
+                              CLOCK)
 # Block stacking: the blocks' poses at every control step (geometry_msgs/PoseArray, block 0 first),
 # published latched beside joint_states and read as joint_states is.
 BLOCK_POSES = Topic("block_poses", "geometry_msgs/msg/PoseArray", QosSpec(ODOM_DEPTH, transient_local=True),
                     STATE_READER)
 # What `rgg demo --env kuka-stacking` records: every state (384 per episode) and every plan (3).
 STACKING_RECORDED_TOPICS = (OBSERVATION, JOINT_STATES, BLOCK_POSES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_ATTRIBUTION,
-                            PLAN_MARKERS, DIAGNOSTICS, EPISODE)
+                            PLAN_MARKERS, DIAGNOSTICS, EPISODE, CLOCK)
 # One status per control step of a locomotion episode where something went wrong: no plan in
 # time (a zero action was applied), a plan refused, an action clipped.
 STEP_STATUS_NAME = "sim_bridge_node: step"
@@ -140,9 +145,9 @@ class FollowKeys:
     POINTS = "points"
     OUTCOME = "outcome"                # what the follower did, or why the plan was refused
 
-# What `rgg demo` records, and how often: odometry arrives every simulator step (800 per
-# Maze2D-Large episode), so only every ODOM_RECORD_EVERY-th message goes into the bag.
-RECORDED_TOPICS = (PLAN, PLAN_ATTRIBUTION, ODOM, GOAL_POSE, DIAGNOSTICS, EPISODE)
+# What `rgg demo` records, and how often: odometry and /clock arrive every simulator step (800
+# per Maze2D-Large episode), so only every ODOM_RECORD_EVERY-th of each goes into the bag.
+RECORDED_TOPICS = (PLAN, PLAN_ATTRIBUTION, ODOM, GOAL_POSE, DIAGNOSTICS, EPISODE, CLOCK)
 ODOM_RECORD_EVERY = 10
 # The recorder's own queue depth: the simulator may publish a whole episode of odometry faster
 # than Python consumes it, and a keep-last reader would drop what it has not taken yet.

@@ -29,6 +29,7 @@ from rgg_ros.interface.messages import (MalformedMessage, cdr_header_stamp_ns, c
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from sim_bridge.bridge_config import BridgeConfig
 from sim_bridge.episode_loop import EpisodeLoop
+from sim_bridge.nodes.clock_publisher import ClockPublisher
 from sim_bridge.plan_follower import InvalidPlan
 
 # While a step waits for its plan, its state goes out again this often: the planner reads states
@@ -95,10 +96,13 @@ class LockstepBridge:
     REPORTS_APPLIED_PLANS = False
     LATE_PLAN_NOTE = "ignored: the simulator stopped waiting for it"
 
-    def __init__(self, node, config: BridgeConfig, state_publishers: tuple = ()):
-        """``state_publishers``: (publisher, topic) the side publishes its state on besides
-        observation and joint_states; the episodes wait for their readers too."""
+    def __init__(self, node, config: BridgeConfig, control_dt: float, state_publishers: tuple = ()):
+        """``control_dt``: the simulator's step (s), the unit of its clock; ``state_publishers``:
+        (publisher, topic) the side publishes its state on besides observation and joint_states;
+        the episodes wait for their readers too."""
         self.node, self.config = node, config
+        # Every stamp is simulated time, on /clock: one control step apart, still while a step waits.
+        self.clock = ClockPublisher(node, control_dt)
         self._mailbox = PlanMailbox()
         self._record = None             # the running episode's record (refused_plans is counted here)
         self._observation_pub = node.create_publisher(Float32MultiArray, itf.OBSERVATION.name,
@@ -182,7 +186,7 @@ class LockstepBridge:
 
     # ------------------------------------------------------------------ simulator thread
     def _now_ns(self) -> int:
-        return self.node.get_clock().now().nanoseconds
+        return self.clock.now_ns
 
     def _wait_for_plan(self, stamp: int, msg: Float32MultiArray, timeout_s: float) -> Decision | None:
         self._mailbox.await_stamp(stamp)

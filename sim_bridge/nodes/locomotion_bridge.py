@@ -58,7 +58,7 @@ class LocomotionBridge(LockstepBridge):
         # A plan may be longer than a shortened episode (max_steps), never longer than two time limits.
         self.max_points = MAX_PLAN_EPISODES * EPISODE_STEPS + 1
         self.max_span_ns = round(MAX_PLAN_EPISODES * EPISODE_STEPS * self.env.spec.control_dt * 1e9)
-        super().__init__(node, config)
+        super().__init__(node, config, self.env.spec.control_dt)
         node.get_logger().info(
             f"{config.env} ({self.env.spec.gym_id}), seed {config.seed}, {config.episodes or 'unlimited'} episode(s) "
             f"of at most {config.episode_steps} steps in lockstep with the planner; joints {', '.join(self.joints)}")
@@ -97,6 +97,7 @@ class LocomotionBridge(LockstepBridge):
         if cfg.min_subscribers and not self._wait_for_subscribers():
             return None
         episode = LockstepEpisode(self.env, cfg.env, index, cfg.seed + index, cfg.episode_steps)
+        self.clock.advance()   # a reset takes a step too: every state has its own stamp
         self._record = episode.record
         self.node.get_logger().info(f"episode {index} (seed {cfg.seed + index}): start "
                                     f"{np.round(episode.observation, 3).tolist()}")
@@ -112,9 +113,11 @@ class LocomotionBridge(LockstepBridge):
                 if decision is None:
                     self._report_step(episode.t, stamp, f"no plan within {timeout:g} s: zero action")
                 episode.apply(episode.zero_action())
+                self.clock.advance()
             else:
                 episode.record.plans_applied += 1
                 episode.apply(decision.action)
+                self.clock.advance()
         self._publish_state(episode.observation, episode.t, with_observation=False)   # where the episode ended
         return episode.result()
 

@@ -10,7 +10,8 @@ std_msgs/String) and ``/diagnostics``; service ``reset`` (std_srvs/Trigger) aban
 episode and starts the next.
 
 The simulator runs on its own thread (paced by ``rate``, or as fast as possible); the executor
-thread only hands plans to the follower. With ``wait_for_plan`` the simulated clock stands still
+thread only hands plans to the follower. Every stamp is simulated time, published on ``/clock``
+(``sim_bridge.sim_clock``): run the other nodes with ``use_sim_time`` to share it. With ``wait_for_plan`` the simulated clock stands still
 at each episode start until the planner answers, as in the paper's protocol (plan at t = 0).
 """
 from __future__ import annotations
@@ -40,6 +41,7 @@ from rgg_ros.interface.spinning import spin_containing_errors
 from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 from sim_bridge.episode_loop import IDLE_POLL_S, EpisodeLoop
 from sim_bridge.nodes import conversions as cv
+from sim_bridge.nodes.clock_publisher import ClockPublisher
 from sim_bridge.plan_follower import (IGNORED, MAX_PLAN_EPISODES, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
                                       episode_start_goal)
 
@@ -73,6 +75,7 @@ class SimBridgeNode(Node):
         self.env = Maze2DEnv(self.config.env, multi_task=self.config.multi_task)
         self.follower = PlanFollower(self.env.dt)
         self._limits = PlanLimits.for_episode(self.config.frame_id, self.env.episode_steps, self.env.dt)
+        self._clock = ClockPublisher(self, self.env.dt)   # every stamp is simulated time
 
         self._odom_pub = self.create_publisher(Odometry, itf.ODOM.name, qos_profile(itf.ODOM))
         self._goal_pub = self.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
@@ -142,7 +145,7 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ simulator thread
     def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return self._clock.now_ns
 
     def _publish_state(self, state, step: int) -> int:
         stamp = self._now_ns()
@@ -157,6 +160,7 @@ class SimBridgeNode(Node):
             return None
         start, goal = episode_start_goal(env.sample_start_goal, cfg.seed, index)
         obs = env.reset(start=start, goal=goal)
+        self._clock.advance()   # a reset takes a step too: every state has its own stamp
         self.follower.new_episode(obs)
         stamp = self._publish_state(obs, 0)
         # The goal carries the stamp of the episode's first state: the planner plans from that state.
@@ -172,6 +176,7 @@ class SimBridgeNode(Node):
             if self._stop.is_set() or self._reset.is_set():
                 return None
             r = env.step(self.follower.action(obs, t))
+            self._clock.advance()
             score.add(r.reward, r.wall_contact)
             obs = r.observation
             self._publish_state(obs, t + 1)

@@ -52,7 +52,7 @@ class StackingBridge(LockstepBridge):
         self._steps_awaited = 0          # control steps the awaited plan is executed for
         self._goal = None                # conditional: the episode's goal order, labelled on the observation
         self._blocks_pub = node.create_publisher(PoseArray, itf.BLOCK_POSES.name, qos_profile(itf.BLOCK_POSES))
-        super().__init__(node, config, state_publishers=((self._blocks_pub, itf.BLOCK_POSES.name),))
+        super().__init__(node, config, self.dt, state_publishers=((self._blocks_pub, itf.BLOCK_POSES.name),))
         node.get_logger().info(
             f"{config.env} (Kuka iiwa, {N_BLOCKS} blocks, PyBullet), seed {config.seed}, "
             f"{config.episodes or 'unlimited'} episode(s) of {config.episode_steps} control steps "
@@ -93,6 +93,7 @@ class StackingBridge(LockstepBridge):
         if cfg.min_subscribers and not self._wait_for_subscribers():
             return None
         episode = StackingEpisode(self.stepper, cfg.env, index, cfg.seed + index, cfg.episode_steps)
+        self.clock.advance()   # a reset takes a step too: every state has its own stamp
         self._record = episode.record
         self._goal = episode.record.goal_order if episode.conditional else None
         self.node.get_logger().info(f"episode {index} (seed {cfg.seed + index}): goal order "
@@ -123,6 +124,7 @@ class StackingBridge(LockstepBridge):
                 if self._stop.is_set() or self._reset.is_set():
                     return None
                 state = episode.execute(action)
+                self.clock.advance()
                 last = episode.done or i == steps - 1
                 if not last:   # a plan's last state goes out once, as the next plan's start
                     self._publish_state(state, episode.t, with_observation=False)

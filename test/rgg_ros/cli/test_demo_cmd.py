@@ -1,7 +1,8 @@
 """`rgg demo` end to end on a tiny random model, then its bag read back and reported."""
 import math
+from collections import Counter
 
-from rgg_ros.bags.reader import read_bag
+from rgg_ros.bags.reader import bag_messages, read_bag
 from rgg_ros.cli.main import main
 from rgg_ros.interface import topics as itf
 
@@ -37,7 +38,29 @@ def test_the_recorded_bag_reads_back_with_the_expected_topics_and_counts(tiny_bu
         assert plan.attribution_label == "unavailable (method gap-rank)"   # the default method, no gap predictor
         assert len(bag.episode_odom(episode)) > 0
 
+    _assert_simulated_time_stamps_everything(out / "bag")
+
     assert main(["bag-report", str(out / "bag")]) == 0
     report = capsys.readouterr().out
     assert f"{EPISODES} plan requests: {EPISODES} planned" in report
     assert (out / "bag-report.png").stat().st_size > 0
+
+
+MAZE_STEP_NS = 10_000_000          # PointMaze's simulator step, 0.01 s
+
+
+def _assert_simulated_time_stamps_everything(bag_path):
+    """/clock is the simulator's time: states one step apart, every header stamp and (after the
+    first clock message) every bag time on it."""
+    messages = list(bag_messages(bag_path, Counter(), {}))
+    clocks = [m.clock.sec * 10**9 + m.clock.nanosec for t, _, m in messages if t == itf.CLOCK.name]
+    assert clocks == sorted(clocks) and len(clocks) > 1
+    odom = sorted({m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for t, _, m in messages if t == "odom"})
+    assert set(odom) <= set(range(odom[0], odom[-1] + 1, MAZE_STEP_NS))   # on the simulator's step grid
+    assert odom[0] >= clocks[0] and odom[-1] <= clocks[-1] + itf.ODOM_RECORD_EVERY * MAZE_STEP_NS
+    for topic in ("plan", "goal_pose"):
+        stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for t, _, m in messages if t == topic]
+        assert stamps and set(stamps) <= set(odom) | set(range(odom[0], odom[-1] + 1, MAZE_STEP_NS)), topic
+    first_clock = next(bag_time for t, bag_time, _ in messages if t == itf.CLOCK.name)
+    later = [bag_time for t, bag_time, _ in messages if bag_time >= first_clock]
+    assert max(later) <= clocks[-1] + itf.ODOM_RECORD_EVERY * MAZE_STEP_NS   # bag times are simulated, not wall

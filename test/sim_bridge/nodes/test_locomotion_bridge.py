@@ -17,6 +17,7 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.tasks.locomotion_spec import normalized_score
 from sim_bridge.envs.locomotion import LocomotionEnv
+from sim_bridge.sim_clock import SIM_EPOCH_NS
 
 LOCOMOTION_BRIDGE_DOMAIN = 167
 STEPS = 3
@@ -119,6 +120,9 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
     assert abs(record["normalized_score"] - normalized_score("hopper", ret)) < 1e-9
     names, positions, velocities, _ = lm.joint_state_arrays(states[0])
     assert names == ("root_x", "root_z", "root_angle", "thigh", "leg", "foot") and len(positions) == len(velocities) == 6
+    # Stamped with the simulator's time: one 8 ms control step apart, however long a plan took.
+    stamps = [lm.joint_state_arrays(m)[3] for m in states[:STEPS + 1]]
+    assert np.all(np.diff(stamps) == round(DT * 1e9)) and stamps[0] == SIM_EPOCH_NS + round(DT * 1e9)
 
 
 @pytest.mark.parametrize("env", ["hopper-medium", "walker2d-medium", "halfcheetah-medium-replay"])
