@@ -126,6 +126,41 @@ def joint_state_arrays(msg) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, in
             np.asarray(msg.velocity, dtype=np.float64), stamp_to_ns(msg.header.stamp))
 
 
+# Observation names of velocities whose joint is not ``<name>`` minus VELOCITY_SUFFIX (the root's).
+ROOT_VELOCITY_JOINTS = {"root_vx": "root_x", "root_vz": ROOT_Z, "root_vangle": ROOT_ANGLE}
+
+
+def observed_joint(name: str) -> tuple[str, bool]:
+    """(joint, is_velocity) an observation value reads: ``thigh`` -> thigh's position, ``thigh_vel``
+    -> its velocity, ``root_vx`` -> root_x's velocity."""
+    if name in ROOT_VELOCITY_JOINTS:
+        return ROOT_VELOCITY_JOINTS[name], True
+    if name.endswith(VELOCITY_SUFFIX):
+        return name[:-len(VELOCITY_SUFFIX)], True
+    return name, False
+
+
+def observation_from_joint_state(msg, observation_names, velocity_clip: float | None = None) -> LabelledObservation:
+    """The observation a JointState holds, matched by joint name (any order, other joints
+    ignored), stamped with its header; velocities clipped to +-``velocity_clip`` as the simulator's
+    observation clips them. ValueError names a missing joint or a message whose arrays disagree."""
+    names, positions, velocities, stamp = joint_state_arrays(msg)
+    if len(positions) != len(names) or len(velocities) != len(names):
+        raise ValueError(f"joint_states names {len(names)} joints but carries {len(positions)} positions and "
+                         f"{len(velocities)} velocities: the state needs both for each joint")
+    index = {n: i for i, n in enumerate(names)}
+    values = np.empty(len(observation_names), dtype=np.float64)
+    for k, name in enumerate(observation_names):
+        joint, is_velocity = observed_joint(name)
+        if joint not in index:
+            raise ValueError(f"joint_states has no joint {joint!r} (for the state's {name}); it names "
+                             f"{', '.join(names)[:200] or 'none'}")
+        values[k] = (velocities if is_velocity else positions)[index[joint]]
+        if is_velocity and velocity_clip is not None:
+            values[k] = np.clip(values[k], -velocity_clip, velocity_clip)
+    return LabelledObservation(values, tuple(observation_names), stamp or None)
+
+
 # ------------------------------------------------------------------ plans
 @dataclass(frozen=True)
 class JointLayout:

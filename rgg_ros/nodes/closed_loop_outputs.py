@@ -34,10 +34,17 @@ class ClosedLoopMessages:
     takes_goal = False     # a locomotion state is the whole task
 
     def __init__(self, domain):
+        from rgg_ros.tasks.locomotion_spec import locomotion_spec
+
         layout = domain.layout
         self.dt = _control_dt(domain)
         self.observations = tuple(layout.observations)
         self.joints = lm.JointLayout.of(layout.observations, layout.actions)
+        self.velocity_clip = locomotion_spec(domain.robot).velocity_clip
+
+    def state_from_joint_states(self, msg) -> lm.LabelledObservation:
+        """The planned state of a JointState, joints matched by name (ValueError naming what is missing)."""
+        return lm.observation_from_joint_state(msg, self.observations, self.velocity_clip)
 
     def trajectory(self, plan, frame_id: str, stamp_ns: int) -> JointTrajectory:
         return lm.plan_joint_trajectory(plan.states, plan.actions, self.joints, self.dt, frame_id, stamp_ns)

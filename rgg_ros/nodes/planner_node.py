@@ -33,6 +33,7 @@ from rclpy.qos import QoSProfile
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -57,6 +58,9 @@ GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service cal
 DEACTIVATED = "deactivated before the plan was made"
 # A closed-loop domain's requests: one per received state, the newest wins
 OBSERVATION_SLOT = itf.OBSERVATION.name
+JOINT_STATES_INPUT = itf.JOINT_STATES.name   # state_input: states from sensor_msgs/JointState
+# A closed-loop request's source names the topic its state came on
+STATE_SOURCES = (OBSERVATION_SLOT, JOINT_STATES_INPUT)
 # A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes
 # about 4 s on 2 CPU cores; guidance multiplies that).
 PLAN_SERVICE_TIMEOUT_S = 60.0
@@ -102,6 +106,7 @@ class PlannerNode(LifecycleNode):
             torch.set_num_threads(threads)
         self._states = LatestState()
         self._closed_loop = None   # message builders, set at configure for a goal-less domain
+        self._state_input = itf.OBSERVATION.name   # where it reads its states (state_input)
         self._last_state_stamp: int | None = None             # closed loop: each labelled state is planned once
         self._plan_ids = itertools.count(1)
         self._session: PlanningSession | None = None
@@ -199,6 +204,10 @@ class PlannerNode(LifecycleNode):
                 if digest is not None:    # loaded beside the bundle: refused before the node serves a plan
                     check_trusted(what, f"of {values['bundle']}", trusted, digest)
             closed_loop = closed_loop_messages(planner.domain) if planner.domain.closed_loop else None
+            if values["state_input"] == JOINT_STATES_INPUT and not hasattr(closed_loop, "state_from_joint_states"):
+                raise ValueError(f"state_input {JOINT_STATES_INPUT}: {planner.config.env} does not plan from "
+                                 f"joint_states alone; use state_input {itf.OBSERVATION.name}")
+            self._state_input = values["state_input"]
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
             reason = str(e) if isinstance(e, ValueError) else f"{type(e).__name__}: {e}"
@@ -247,10 +256,13 @@ class PlannerNode(LifecycleNode):
                                      callback_group=self._topic_group),
             self.create_subscription(Float32MultiArray, itf.OBSERVATION.name, self._on_observation,
                                      reader_profile(itf.OBSERVATION), callback_group=self._topic_group),
+            *([self.create_subscription(JointState, itf.JOINT_STATES.name, self._on_joint_states,
+                                        reader_profile(itf.JOINT_STATES), callback_group=self._topic_group)]
+              if self._closed_loop is not None and self._state_input == JOINT_STATES_INPUT else []),
             self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, reader_profile(itf.GOAL_POSE),
                                      callback_group=self._topic_group),
         ]
-        self.get_logger().info("active: planning from every state on observation" if self._closed_loop
+        self.get_logger().info(f"active: planning from every state on {self._state_input}" if self._closed_loop
                                else "active: planning on goal_pose and get_plan")
         self._lifecycle_status("OK", "active")
         return result
@@ -306,20 +318,27 @@ class PlannerNode(LifecycleNode):
 
     def _on_observation(self, msg: Float32MultiArray) -> None:
         if self._closed_loop is not None:
-            return self._on_closed_loop_state(msg)
+            if self._state_input == itf.OBSERVATION.name:
+                self._on_closed_loop_state(msg)
+            return
         # No header: the observation is taken to be in the planner's frame, measured now.
         self._states.update(StampedState(np.asarray(msg.data, dtype=np.float64), self._settings().frame_id,
                                          self.get_clock().now().nanoseconds, itf.OBSERVATION.name))
 
-    def _on_closed_loop_state(self, msg: Float32MultiArray) -> None:
+    def _on_joint_states(self, msg: JointState) -> None:
+        self._on_closed_loop_state(msg, self._closed_loop.state_from_joint_states)
+
+    def _on_closed_loop_state(self, msg, read=lm.observation_from_msg) -> None:
         """A goal-less domain: the state is a request of its own. A labelled state (names, stamp)
         is planned once per stamp and its plan carries that stamp; an unlabelled one is stamped now."""
         frame, received = self._settings().frame_id, time.perf_counter()
         try:
-            obs = lm.observation_from_msg(msg)
+            obs = read(msg)
         except ValueError as e:
-            stamp = self.get_clock().now().nanoseconds
-            request = PlanRequest(source=OBSERVATION_SLOT, goal=None, goal_frame="", goal_stamp_ns=stamp,
+            # a JointState's header still names the state it failed for; an observation has none
+            stamp = cv.stamp_to_ns(msg.header.stamp) if hasattr(msg, "header") else 0
+            stamp = stamp or self.get_clock().now().nanoseconds
+            request = PlanRequest(source=self._state_input, goal=None, goal_frame="", goal_stamp_ns=stamp,
                                   received_s=received, start_stamp_ns=stamp, plan_id=next(self._plan_ids))
             self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT, str(e))
             return
@@ -328,7 +347,7 @@ class PlannerNode(LifecycleNode):
             return   # the same state again (a simulator waiting for its plan repeats it)
         if stamp >= MAX_HEADER_STAMP_NS:   # its plan could not carry it: a header stamp's sec is int32
             self._last_state_stamp = stamp
-            request = PlanRequest(source=OBSERVATION_SLOT, goal=None, goal_frame="", goal_stamp_ns=stamp,
+            request = PlanRequest(source=self._state_input, goal=None, goal_frame="", goal_stamp_ns=stamp,
                                   received_s=received, start_stamp_ns=stamp, plan_id=next(self._plan_ids))
             self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT,
                                    f"observation stamp_ns={stamp} is past what a header stamp holds (int32 seconds: "
@@ -344,13 +363,13 @@ class PlannerNode(LifecycleNode):
         goal = obs.goal if obs.goal is not None and takes_goal else None
         if takes_goal and goal is None and (reason := self._missing_goal(self._session)):
             # a task that needs its goal (the order) is not planned without one
-            request = PlanRequest(source=OBSERVATION_SLOT, goal=None, goal_frame=frame, goal_stamp_ns=stamp,
+            request = PlanRequest(source=self._state_input, goal=None, goal_frame=frame, goal_stamp_ns=stamp,
                                   received_s=received, start_stamp_ns=stamp, plan_id=next(self._plan_ids))
             self._joint_trajectory_pub.publish(self._closed_loop.empty_trajectory(frame, stamp))
             self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT, reason)
             return
         worker.submit(OBSERVATION_SLOT, PlanRequest(
-            source=OBSERVATION_SLOT, goal=goal, goal_frame=frame, goal_stamp_ns=stamp, received_s=received,
+            source=self._state_input, goal=goal, goal_frame=frame, goal_stamp_ns=stamp, received_s=received,
             start=obs.values, start_frame=frame, start_stamp_ns=stamp, plan_id=next(self._plan_ids),
             start_names=obs.names, step=obs.step, start_from_topic=True))
 
@@ -421,7 +440,7 @@ class PlannerNode(LifecycleNode):
         outcome = session.solve(request, self._settings(), self._states, now_ns=self.get_clock().now().nanoseconds)
         stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
         path = None
-        if outcome.ok and request.source != OBSERVATION_SLOT:
+        if outcome.ok and request.source not in STATE_SOURCES:
             path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp)
         if request.source == GET_PLAN_SLOT:   # the result goes out before the caller's response
             outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
@@ -432,7 +451,7 @@ class PlannerNode(LifecycleNode):
         """After the job is done (a GetPlan caller is already answered): topics and diagnostics."""
         session, outcome, path = job.result
         request, frame = outcome.request, outcome.settings.frame_id
-        if request.source == OBSERVATION_SLOT:
+        if request.source in STATE_SOURCES:
             return self._report(session, outcome, self._publish_closed_loop(session, outcome))
         assessment = session.assess(outcome)
         assessment = self._publish_topics(session, outcome, assessment, path)
@@ -501,6 +520,8 @@ class PlannerNode(LifecycleNode):
         """The result of a request that was never planned (busy, inactive, timed out)."""
         values = {itf.PlanKeys.SOURCE: request.source, itf.PlanKeys.PLAN_ID: request.plan_id,
                   itf.PlanKeys.GOAL_STAMP: request.goal_stamp_ns, itf.PlanKeys.REASON: reason, **result_values(code)}
+        if request.start_stamp_ns:   # a state refused before planning: name it, as a planned one's result does
+            values[itf.PlanKeys.START_STAMP] = request.start_stamp_ns
         self.get_logger().warning(f"{request.source} request {request.plan_id}: {reason}")
         self._publish_status("ERROR", f"no plan: {reason}", values, str(self.get_parameter("bundle").value))
 

@@ -26,6 +26,10 @@ from rgg_ros.nodes.planning_session import RuntimeSettings
 DEFAULT_BUNDLE = "maze2d-large"
 DEFAULT_FRAME = "map"
 ON_STALE_START = ("refuse", "warn")
+# Where a closed-loop domain's state comes from: the labelled ``observation`` (the bridge's fast
+# path, with the episode's step: plans seeded as rgg eval's) or ``joint_states`` (a robot driver's
+# sensor_msgs/JointState, joints matched by name).
+STATE_INPUTS = ("observation", "joint_states")
 # One torch thread: the node's models are small, and a second thread on a machine whose other
 # core is busy (the simulator, a recorder, other jobs) spins in OpenMP barriers; measured 15x
 # slower plans on the 2-core machine under load.
@@ -135,6 +139,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      f"faster)", True, _one_of(TV_MODES)),
     PlannerParameter("pick", DEFAULTS.guidance.pick, f"RGG / RGG+: which candidate is kept: {', '.join(PICKS)} "
                      f"(objective: the lowest -J + beta G + lambda TV, the official code's)", True, _one_of(PICKS)),
+    PlannerParameter("state_input", STATE_INPUTS[0], f"where a closed-loop task (locomotion) reads its state: "
+                     f"{' or '.join(STATE_INPUTS)} (sensor_msgs/JointState, joints matched by name)", True,
+                     _one_of(STATE_INPUTS)),
     PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {', '.join(INFERENCE_MODES)} "
                      f"(fast: traced, small-batch convolution kernels; eager: plain modules; auto: fast where "
                      f"the bundle's domain replans every control step)", True, _one_of(INFERENCE_MODES)),

@@ -29,11 +29,14 @@ class LocomotionSpec:
     expert_return: float   # D4RL's reference return of its expert policy
     terminates: bool       # whether an episode can end before the time limit (falling)
     control_dt: float      # simulated seconds per step (MuJoCo's timestep x the env's frame skip)
+    # gymnasium v5 clips the observed joint velocities of Hopper and Walker2d to +-10 (not
+    # HalfCheetah's): a state built from joint_states must clip them the same way
+    velocity_clip: float | None = None
 
 
 LOCOMOTION_SPECS: dict[str, LocomotionSpec] = {
-    "hopper": LocomotionSpec("hopper", "Hopper-v5", 11, 3, -20.272305, 3234.3, True, 0.008),
-    "walker2d": LocomotionSpec("walker2d", "Walker2d-v5", 17, 6, 1.629008, 4592.3, True, 0.008),
+    "hopper": LocomotionSpec("hopper", "Hopper-v5", 11, 3, -20.272305, 3234.3, True, 0.008, 10.0),
+    "walker2d": LocomotionSpec("walker2d", "Walker2d-v5", 17, 6, 1.629008, 4592.3, True, 0.008, 10.0),
     "halfcheetah": LocomotionSpec("halfcheetah", "HalfCheetah-v5", 17, 6, -280.178953, 12135.0, False, 0.05),
 }
 

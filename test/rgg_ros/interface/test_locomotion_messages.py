@@ -89,3 +89,24 @@ def test_the_torso_markers_follow_the_path_in_the_x_z_plane_coloured_per_knot():
     (marker,) = lm.torso_markers(path, np.array([0.0, 1.0]), True).markers
     assert [(p.x, p.y, p.z) for p in marker.points] == [(0.0, 0.0, 1.25), (0.008, 0.0, 1.25), (0.016, 0.0, 1.25)]
     assert len(marker.colors) == 3 and marker.colors[0].b > marker.colors[2].b   # low blue, high red
+
+
+def test_a_joint_state_gives_the_observation_by_joint_name_with_the_simulators_velocity_clip():
+    names = ("leg", "root_x", "foot", "root_angle", "thigh", "root_z")
+    q = {"root_x": 5.0, "root_z": 1.2, "root_angle": 0.1, "thigh": -0.3, "leg": -0.4, "foot": 0.2}
+    v = {"root_x": 12.0, "root_z": -0.5, "root_angle": -11.0, "thigh": 0.3, "leg": 0.0, "foot": 3.0}
+    msg = lm.joint_state_msg(names, [q[n] for n in names], [v[n] for n in names], 42)
+    observation_names = layout_of("hopper").observations
+    obs = lm.observation_from_joint_state(msg, observation_names, velocity_clip=10.0)
+    assert obs.names == observation_names and obs.stamp_ns == 42
+    np.testing.assert_array_equal(obs.values, [1.2, 0.1, -0.3, -0.4, 0.2, 10.0, -0.5, -10.0, 0.3, 0.0, 3.0])
+    unclipped = lm.observation_from_joint_state(msg, observation_names)
+    assert unclipped.values[5] == 12.0 and unclipped.values[7] == -11.0
+
+
+def test_a_joint_state_without_a_needed_joint_or_with_short_arrays_is_refused_by_name():
+    names = ("root_x", "root_z", "root_angle", "thigh", "leg")
+    with pytest.raises(ValueError, match="no joint 'foot'"):
+        lm.observation_from_joint_state(lm.joint_state_msg(names, [0.0] * 5, [0.0] * 5, 1), layout_of("hopper").observations)
+    with pytest.raises(ValueError, match="carries 5 positions and 0 velocities"):
+        lm.observation_from_joint_state(lm.joint_state_msg(names, [0.0] * 5, [], 1), layout_of("hopper").observations)

@@ -3,6 +3,7 @@ and the plan comes back stamped with that state, to a client using default QoS."
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Path
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
@@ -72,6 +73,38 @@ def test_a_state_with_other_names_or_nan_is_refused_with_an_empty_trajectory_and
             values = status_values(results.stamped(stamp, result_stamp)[0])
             assert values[itf.PlanKeys.RESULT] == "INVALID_INPUT" and reason in values[itf.PlanKeys.REASON]
         assert len(trajectories.stamped(13)[0].points) == 8    # still planning
+
+
+def test_a_robot_drivers_joint_states_are_planned_by_joint_name_with_the_observation_topic_ignored(
+        planner_in_process, tiny_hopper_bundle, in_hopper_data_dir, topic_inbox, publish_until, result_stamp):
+    with planner_in_process(CLOSED_LOOP_PLANNER_DOMAIN + 2, bundle=str(tiny_hopper_bundle),
+                            state_input="joint_states") as (ros, node, client):
+        trajectories = topic_inbox(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        results = topic_inbox(client, DiagnosticStatus, itf.PLAN_RESULT.name)
+        drivers = client.create_publisher(JointState, itf.JOINT_STATES.name, DEFAULT_DEPTH)
+        observations = client.create_publisher(Float32MultiArray, itf.OBSERVATION.name, DEFAULT_DEPTH)
+        assert wait_for_subscribers(drivers, timeout_s=TIMEOUT_S), "the planner's joint_states reader did not match"
+        # A driver's order, with a joint the state does not use
+        names = ("foot", "thigh", "root_angle", "camera_pan", "leg", "root_x", "root_z")
+        positions = {"root_x": 3.0, "root_z": 1.2, "root_angle": 0.05, "thigh": -0.1, "leg": -0.2, "foot": 0.3,
+                     "camera_pan": 9.0}
+        velocities = {"root_x": 0.5, "root_z": -0.1, "root_angle": 0.2, "thigh": 1.0, "leg": -2.0, "foot": 0.5,
+                      "camera_pan": 0.0}
+        stamp = 1_700_000_000_000_000_008
+        msg = lm.joint_state_msg(names, [positions[n] for n in names], [velocities[n] for n in names], stamp)
+        assert publish_until(drivers, msg, lambda: trajectories.stamped(stamp) and results.stamped(stamp, result_stamp))
+        (trajectory,) = trajectories.stamped(stamp)
+        np.testing.assert_allclose(trajectory.points[0].positions, [-0.1, -0.2, 0.3], atol=1e-5)   # thigh, leg, foot
+        np.testing.assert_allclose(trajectory.points[0].velocities, [1.0, -2.0, 0.5], atol=1e-5)
+        values = status_values(results.stamped(stamp, result_stamp)[0])
+        assert values[itf.PlanKeys.RESULT] == "NONE" and values[itf.PlanKeys.SOURCE] == "joint_states"
+
+        observations.publish(lm.observation_msg(STANDING, HOPPER.observations, 99))   # not read in this mode
+        missing = lm.joint_state_msg(names[:-1], [0.0] * 6, [0.0] * 6, 100)            # no root_z
+        assert publish_until(drivers, missing, lambda: results.stamped(100, result_stamp))
+        values = status_values(results.stamped(100, result_stamp)[0])
+        assert values[itf.PlanKeys.RESULT] == "INVALID_INPUT" and "no joint 'root_z'" in values[itf.PlanKeys.REASON]
+        assert trajectories.stamped(99) == [] and results.stamped(99, result_stamp) == []
 
 
 def test_parameters_nobody_gave_take_the_domains_defaults_and_given_ones_are_kept():
