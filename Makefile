@@ -8,11 +8,12 @@ STAMP  := $(VENV)/.installed
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt setup.py
+$(STAMP): requirements.txt setup.py scripts/build_interfaces.sh $(wildcard interfaces/*/* interfaces/*/*/*)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip >/dev/null
 	$(PY) -m pip install -r requirements.txt
 	$(PY) -m pip install --no-deps -e .
+	bash scripts/build_interfaces.sh $(VENV)
 	touch $(STAMP)
 
 test: setup
