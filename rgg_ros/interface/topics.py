@@ -148,12 +148,15 @@ ODOM_RECORD_EVERY = 10
 # than Python consumes it, and a keep-last reader would drop what it has not taken yet.
 RECORDER_DEPTH = 2000
 
-# Result codes of a request (``PlanKeys.CODE``): Nav2's ComputePathToPose codes and names where one
-# fits, then ours. PlanningInputError.code of the planner names one of them.
+# Result codes of a request (``PlanKeys.CODE``): Nav2's numbers and names where one fits (those of
+# nav2_msgs/action/ComputePathThroughPoses: NONE 0, UNKNOWN 300 ... NO_VALID_PATH 308; its
+# ComputePathToPose names the same errors 200-208, and the node's actions answer in each action's
+# own numbering: rgg_ros.interface.nav2_messages), then ours from 320. PlanningInputError.code of
+# the planner names one of them.
 class PlanResultCode:
     NONE = 0
     UNKNOWN = 300
-    INVALID_PLANNER = 301     # the node is not configured with a usable planner
+    INVALID_PLANNER = 301     # no usable planner configured, or an action's planner_id names none
     TF_ERROR = 302            # start or goal in another frame (no TF transform is applied)
     START_OUTSIDE_MAP = 303
     GOAL_OUTSIDE_MAP = 304
@@ -166,6 +169,7 @@ class PlanResultCode:
     STALE_START = 322         # the newest state is older than max_state_age_s
     BUSY = 323                # superseded by a newer request before planning started
     INACTIVE = 324            # the node is not active, or was deactivated before the plan was made
+    CANCELED = 325            # an action goal its client canceled
 
 
 RESULT_CODES = {k: v for k, v in vars(PlanResultCode).items() if not k.startswith("_")}

@@ -9,7 +9,8 @@ for the result is answered before slower follow-up work (publishing it on topics
 
 ``stop()`` cancels every pending job and the running one: the running plan stops at its next
 denoising step (``rgg_ros.diffusion.cancellation``), so stopping takes one step, not a whole
-plan. Each cancelled job is handed to ``on_cancelled`` once, so its requester can be answered.
+plan. ``cancel(job)`` does the same for one job (an action client's cancel request). Each
+cancelled job is handed to ``on_cancelled`` once, so its requester can be answered.
 """
 from __future__ import annotations
 
@@ -31,6 +32,8 @@ class Job:
     superseded: bool = False
     cancelled: bool = False
     _done: threading.Event = field(default_factory=threading.Event, repr=False)
+    # set to stop this job's plan at its next denoising step (stop() sets the running job's)
+    _cancel: threading.Event = field(default_factory=threading.Event, repr=False)
 
     def wait(self, timeout_s: float | None = None) -> bool:
         """True once the job was run, superseded or cancelled."""
@@ -54,7 +57,6 @@ class LatestWinsWorker:
                  on_cancelled: Callable[[Job], None] | None = None):
         self._handler = handler
         self._on_cancelled = on_cancelled
-        self._cancel_running = threading.Event()   # set by stop(): the running plan stops at its next step
         self._after = after
         self._slots = tuple(slots)
         self._pending: dict[str, Job | None] = {s: None for s in self._slots}
@@ -97,6 +99,15 @@ class LatestWinsWorker:
                 return True
         return False
 
+    def cancel_running(self, job: Job) -> bool:
+        """Stop ``job`` if it is being planned, at its next denoising step (it then goes to
+        ``on_cancelled``); True if it was running."""
+        with self._wake:
+            if self._running is job:
+                job._cancel.set()
+                return True
+        return False
+
     @property
     def busy(self) -> bool:
         with self._wake:
@@ -109,7 +120,8 @@ class LatestWinsWorker:
             self._stopping = True
             pending = [j for j in self._pending.values() if j is not None]
             self._pending = {s: None for s in self._slots}
-            self._cancel_running.set()
+            if self._running is not None:
+                self._running._cancel.set()
             self._wake.notify_all()
         for job in pending:
             self._cancelled(job)
@@ -140,7 +152,7 @@ class LatestWinsWorker:
     def _loop(self) -> None:
         while (job := self._next_job()) is not None:
             try:
-                with cancellable(self._cancel_running):
+                with cancellable(job._cancel):
                     job.result = self._handler(job.payload)
             except PlanningCancelled:
                 self._cancelled(job)

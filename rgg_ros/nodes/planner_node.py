@@ -4,7 +4,9 @@ configure loads and checks the bundle, activate starts serving (subscriptions, t
 service, a planning thread), deactivate and cleanup release them; a lifecycle manager drives the
 transitions, or ``autostart:=true`` walks a node run on its own to active. Topics: in ``odom``, ``observation``, ``goal_pose``; out ``plan`` (latched),
 ``plan_trajectory`` (the plan with its planned velocities), ``plan_attribution``, ``plan_markers``,
-``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan). A bundle of a goal-less domain
+``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan); Nav2's planner actions
+``compute_path_to_pose`` and ``compute_path_through_poses`` where nav2_msgs is importable
+(``nav2_actions``). A bundle of a goal-less domain
 (locomotion, block stacking: ``planner.domain.closed_loop``) plans from every state received on
 ``observation`` instead and publishes ``plan_joint_trajectory`` and on ``plan`` the planned torso
 (locomotion) or end effector (stacking).
@@ -46,6 +48,9 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.lifecycle_guard import transition_refusal
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
+from rgg_ros.nodes import nav2_actions
+from rgg_ros.nodes.planner_ids import PlannerIds
+from rgg_ros.nodes.through_poses import LegsRequest, plan_through
 from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
 from rgg_ros.nodes.planner_parameters import (PARAMETERS, PLANNER_SETTINGS, bundle_planner_defaults, coerce, flat_values,
                                               planner_config, refusal, runtime_settings)
@@ -60,10 +65,11 @@ OBSERVATION_SLOT = itf.OBSERVATION.name
 # A GetPlan caller waits at most this long for its plan (paper-setting DDPM on Maze2D-Large takes
 # about 4 s on 2 CPU cores; guidance multiplies that).
 PLAN_SERVICE_TIMEOUT_S = 60.0
-# GetPlan callbacks block until their plan is done; at most two do at a time (the call being
-# planned and the one waiting in the slot: a newer call makes the waiting one BUSY at once), so
-# two threads for them beside lifecycle services and topic callbacks never run out.
-EXECUTOR_THREADS = 5
+# GetPlan and action callbacks block until their plan is done; at most two per slot do at a time
+# (the request being planned and the one waiting in the slot: a newer one makes the waiting one
+# BUSY at once), so six threads for the three slots beside lifecycle services, action cancels and
+# topic callbacks never run out.
+EXECUTOR_THREADS = 9
 # Requests the service's reader keeps while callbacks are busy: rclpy's default of 10 drops the
 # rest of a burst unanswered; these are answered (most of them BUSY, at once).
 SERVICE_QUEUE_DEPTH = 1000
@@ -114,6 +120,12 @@ class PlannerNode(LifecycleNode):
         self._service = self.create_service(GetPlan, itf.GET_PLAN_SERVICE, self._on_get_plan,
                                             qos_profile=QoSProfile(depth=SERVICE_QUEUE_DEPTH),
                                             callback_group=ReentrantCallbackGroup())
+        self._planner_ids: PlannerIds | None = None   # planner_id -> session, set at configure
+        self._nav2 = None
+        if (reason := nav2_actions.unavailable_reason()) is None:
+            self._nav2 = nav2_actions.Nav2PlannerActions(self)
+        else:
+            self.get_logger().warning(reason)
 
     # ------------------------------------------------------------------ parameters
     def _values(self) -> dict:
@@ -208,6 +220,7 @@ class PlannerNode(LifecycleNode):
         self._show_serving(config)
         values = self._values()
         self._session = PlanningSession(planner, values["bundle"])
+        self._planner_ids = PlannerIds(self._session, available_methods(values["bundle"]))
         self._plan_pub = self.create_lifecycle_publisher(Path, itf.PLAN.name, qos_profile(itf.PLAN))
         self._attribution_pub = self.create_lifecycle_publisher(
             Float32MultiArray, itf.PLAN_ATTRIBUTION.name, qos_profile(itf.PLAN_ATTRIBUTION))
@@ -237,7 +250,8 @@ class PlannerNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         result = super().on_activate(state)   # enables the lifecycle publishers first
-        self._worker = LatestWinsWorker(self._plan_request, (GET_PLAN_SLOT, GOAL_SLOT, OBSERVATION_SLOT),
+        self._worker = LatestWinsWorker(self._plan_request,
+                                        (GET_PLAN_SLOT, *nav2_actions.ACTION_SLOTS, GOAL_SLOT, OBSERVATION_SLOT),
                                         after=self._publish,
                                         on_superseded=self._on_superseded, on_error=self._on_worker_error,
                                         on_cancelled=self._on_cancelled)
@@ -297,7 +311,34 @@ class PlannerNode(LifecycleNode):
             self.destroy_lifecycle_publisher(pub)
         self._outputs = []
         self._session = None
+        self._planner_ids = None
         self._closed_loop = None
+
+    def destroy_node(self):
+        if self._nav2 is not None:
+            self._nav2.destroy()
+            self._nav2 = None
+        return super().destroy_node()
+
+    # ------------------------------------------------------------------ for the action servers
+    @property
+    def worker(self) -> LatestWinsWorker | None:
+        """The planning thread while active (None otherwise)."""
+        return self._worker
+
+    @property
+    def planner_ids(self) -> PlannerIds | None:
+        return self._planner_ids
+
+    def next_plan_id(self) -> int:
+        return next(self._plan_ids)
+
+    def pose_requests_refusal(self, what: str) -> str | None:
+        """Why this bundle takes no pose requests (a closed-loop task), or None."""
+        return self._no_pose_requests(what) if self._closed_loop is not None else None
+
+    def report_unplanned(self, request, code: int, reason: str) -> None:
+        self._report_unplanned(request, code, reason)
 
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
@@ -415,15 +456,23 @@ class PlannerNode(LifecycleNode):
     def _settings(self):
         return runtime_settings(self._values())
 
-    def _plan_request(self, request: PlanRequest) -> tuple[PlanningSession, PlanOutcome, Path | None]:
-        """Plan (on the planning thread); the Path is built here because a GetPlan caller gets it."""
-        session = self._session
-        outcome = session.solve(request, self._settings(), self._states, now_ns=self.get_clock().now().nanoseconds)
+    def _plan_request(self, request: PlanRequest | LegsRequest) -> tuple[PlanningSession, PlanOutcome, Path | None]:
+        """Plan (on the planning thread); the Path is built here because a GetPlan caller (or an
+        action client) gets it. An action goal (LegsRequest) plans with the method its planner_id
+        names, one leg per pose."""
+        now_ns = self.get_clock().now().nanoseconds
+        if isinstance(request, LegsRequest):
+            session = request.session
+            outcome = plan_through(request, self._settings(), self._states, now_ns, cv.SIMULATOR_STEP_S)
+            request = outcome.request
+        else:
+            session = self._session
+            outcome = session.solve(request, self._settings(), self._states, now_ns=now_ns)
         stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
         path = None
         if outcome.ok and request.source != OBSERVATION_SLOT:
             path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp)
-        if request.source == GET_PLAN_SLOT:   # the result goes out before the caller's response
+        if request.source in (GET_PLAN_SLOT, *nav2_actions.ACTION_SLOTS):   # before the caller's response
             outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
             self._report(session, outcome)
         return session, outcome, path
@@ -438,6 +487,7 @@ class PlannerNode(LifecycleNode):
         assessment = self._publish_topics(session, outcome, assessment, path)
         if request.source == GOAL_SLOT:      # the result goes out once the plan is on its topics
             self._report(session, outcome, assessment)
+        # get_plan and action requests: reported before their callers were answered
 
     def _publish_topics(self, session, outcome, assessment, path):
         """The plan (or, for a goal that cannot be planned, empty ones) on the topics; returns the
@@ -517,7 +567,7 @@ class PlannerNode(LifecycleNode):
     def _on_cancelled(self, job: Job) -> None:
         """A goal or state pending or in planning when the node stopped planning gets its one result;
         a GetPlan caller's is given by its own callback, which was waiting on the job."""
-        if job.slot != GET_PLAN_SLOT:
+        if job.slot not in (GET_PLAN_SLOT, *nav2_actions.ACTION_SLOTS):   # those answer their own
             self._report_unplanned(job.payload, itf.PlanResultCode.INACTIVE, DEACTIVATED)
 
     def _on_worker_error(self, job: Job, error: Exception) -> None:
