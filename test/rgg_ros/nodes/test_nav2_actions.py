@@ -204,3 +204,18 @@ def test_a_newer_goal_supersedes_one_still_waiting(nav2_planner):
                                            GoalStatus.STATUS_SUCCEEDED], [a.result.error_msg for a in answers]
     assert answers[1].result.error_code == ComputePathToPose.Result.UNKNOWN
     assert "superseded" in answers[1].result.error_msg
+
+
+def test_each_result_of_ours_is_the_code_of_its_nav2_name_in_each_action():
+    from rgg_ros.interface.nav2_messages import NAV2_NAME_OF, nav2_code
+    from rgg_ros.interface.topics import RESULT_CODES
+
+    for result_type, unknown in ((ComputePathToPose.Result, 200), (ComputePathThroughPoses.Result, 300)):
+        for name, code in RESULT_CODES.items():
+            expected = getattr(result_type, name if hasattr(result_type, name) else NAV2_NAME_OF[name])
+            assert nav2_code(result_type, code) == expected, name
+        assert nav2_code(result_type, 999) == unknown
+    # plan_result's own numbers are ComputePathThroughPoses' where Nav2 names the result
+    for name, code in RESULT_CODES.items():
+        if hasattr(ComputePathThroughPoses.Result, name):
+            assert getattr(ComputePathThroughPoses.Result, name) == code, name
