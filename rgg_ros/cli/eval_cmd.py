@@ -26,7 +26,7 @@ def add_arguments(p) -> None:
     from rgg_ros.cli.dataset_source import add_dataset_arguments
     from rgg_ros.cli.planner_args import add_planner_arguments
 
-    p.add_argument("--env", required=True)
+    p.add_argument("--env", help="the env to evaluate on (default: the env of --dataset)")
     p.add_argument("--multi-task", action="store_true", help="Multi2D: a random goal per episode")
     add_planner_arguments(p, extra_methods=(EXPERT,))
     p.add_argument("--bundle", help="bundle name or path (default: the shipped bundle for --env)")
@@ -39,7 +39,7 @@ def add_arguments(p) -> None:
     p.add_argument("--max-steps", type=int, help="locomotion: end episodes after this many control steps "
                                                  "(default: the 1,000-step time limit)")
     p.add_argument("--batch-size", type=int, default=50)
-    add_dataset_arguments(p, "the realism / rarity / knn rankings")
+    add_dataset_arguments(p, "the realism / rarity / knn rankings", sources=True)
     p.add_argument("--out", required=True, help="results JSON path (the PNG goes beside it)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (per worker with --workers)")
     p.add_argument("--no-progress", action="store_true")
@@ -74,7 +74,8 @@ def make_planner(args):
     if DATASET in method_spec(config.method).needs:
         from rgg_ros.cli.dataset_source import ensure_dataset
 
-        data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
+        data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress,
+                              dataset=getattr(args, "dataset", None))
     model = build(bundle, config, gap_bundle=gap, data=data, env=args.env,
                   goal_value=getattr(args, "goal_value", "exact"), inference=args.inference, device=device)
     if expert:
@@ -85,14 +86,29 @@ def make_planner(args):
 KEEP_PATHS = 8   # episodes drawn in the PNG
 
 
+def use_dataset(domain, args) -> None:
+    """What --dataset tells the domain: its reference returns score the episodes (where it carries
+    them), and a locomotion dynamic check is scaled on it rather than on the default dataset."""
+    from rgg_ros.cli.dataset_source import resolve_dataset
+
+    resolved = resolve_dataset(args.dataset, args.env, progress=not args.no_progress)
+    domain.score_reference = resolved.reference
+    if hasattr(domain, "scale_dynamics_on"):
+        domain.scale_dynamics_on(resolved.path)
+
+
 def eval_context(args):
     """(planner, EvalConfig) of the flags."""
     import torch
 
+    from rgg_ros.cli.dataset_source import env_from_dataset
     from rgg_ros.evaluation.episodes import EvalConfig
 
     torch.set_num_threads(args.threads)
+    env_from_dataset(args)
     planner = make_planner(args)
+    if getattr(args, "dataset", None) is not None:
+        use_dataset(planner.domain, args)
     episodes = args.episodes or planner.domain.default_episodes
     cfg = EvalConfig(env=args.env, episodes=episodes, seed=args.seed, multi_task=args.multi_task,
                      strict_walls=args.strict_walls, batch_size=args.batch_size, n_samples=planner.n_samples,
@@ -117,11 +133,15 @@ def run(args) -> int:
 
     results = evaluate(planner, cfg, progress=not args.no_progress, keep_paths=KEEP_PATHS, runner=runner)
     drawn = results.pop("_drawn")
+    results["score_references"] = planner.domain.score_references()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1))
+    refs = results["score_references"]
     if planner.domain.closed_loop:
         print_closed_loop(results)
+        if refs is not None:
+            print(f"  normalized with {refs['source']} (random {refs['random']:g}, expert {refs['expert']:g})")
         print(f"wrote {out}")
         return 0
     for d, e in zip(drawn, results["per_episode"]):
@@ -135,6 +155,8 @@ def run(args) -> int:
           f"artifacts {100 * results['artifact_rate']:.1f}% ({100 * results['artifact_rate_inflated']:.1f}% "
           f"with walls inflated by the ball radius), collisions {100 * results['collision_rate']:.1f}%, "
           f"latency p50 {results['latency_ms']['p50']:.1f} ms/plan")
+    if refs is not None:
+        print(f"  normalized with {refs['source']} (random {refs['random']:g}, expert {refs['expert']:g})")
     if results["own_score"]:
         print(f"  own-normalized score {results['own_score']['mean']:.1f} +- {results['own_score']['se']:.1f}")
     print(f"wrote {out} and {png}")

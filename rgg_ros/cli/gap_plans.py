@@ -22,7 +22,7 @@ def add_plan_arguments(p, default_plans: int) -> None:
 
     gap, quality = GapConfig(), QualityConfig()
     p.add_argument("--bundle", default="maze2d-large", help="Diffuser bundle name or path")
-    add_dataset_arguments(p, "start/goal pairs and real windows")
+    add_dataset_arguments(p, "start/goal pairs and real windows", sources=True)
     p.add_argument("--plans", type=int, default=default_plans, help=f"plans to draw (default {default_plans})")
     p.add_argument("--seed", type=int, default=0, help="start/goal pairs, plan samples and gap noise")
     p.add_argument("--plan-sampler", default="ddpm", choices=SAMPLERS, help="how the plans are drawn")
@@ -92,7 +92,8 @@ def open_gap_source(args) -> tuple:
 
     torch.set_num_threads(args.threads)
     planner = load_planner(args.bundle, SamplerConfig(args.plan_sampler, args.plan_steps))
-    data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
+    data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress,
+                          dataset=getattr(args, "dataset", None))
     arrays, _ = load_dataset(data)
     loaded = None
     if args.from_plans:

@@ -18,7 +18,7 @@ HELP = "label Diffuser plans with their restoration gap (chunked, resumable)"
 
 def add_arguments(p) -> None:
     p.add_argument("--bundle", required=True, help="diffusion bundle (name or path)")
-    add_dataset_arguments(p, "start/goal pairs")
+    add_dataset_arguments(p, "start/goal pairs", sources=True)
     p.add_argument("--plans", type=int, default=20_000)
     p.add_argument("--chunk-size", type=int, default=500)
     p.add_argument("--batch-size", type=int, default=100)
@@ -99,7 +99,8 @@ def label_context(args) -> tuple:
         planner = make_planner(args.bundle, replace(defaults, sampler=sampler), gap_bundle=None, device=device)
     else:
         planner = load_planner(args.bundle, sampler, device=device)
-    data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress)
+    data = ensure_dataset(planner.config.env, args.data, args.data_steps, progress=not args.no_progress,
+                          dataset=getattr(args, "dataset", None))
     arrays, meta = planner.domain.read_dataset(data)
     gap_cfg = planner.domain.gap_config(args.gap_reading)
     if args.gap_reduction:

@@ -14,7 +14,7 @@ import sys
 from functools import partial
 from pathlib import Path
 
-from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset
+from rgg_ros.cli.dataset_source import add_dataset_arguments, ensure_dataset, env_from_dataset
 from rgg_ros.device import add_device_argument, call_on_device, check_processes, device_from_args, using_device
 
 HELP = "train a Diffuser model (checkpointed, resumable)"
@@ -28,8 +28,8 @@ MAZE_DEFAULTS = {"stride": 4, "n_timesteps": 64, "dim": 32, "dim_mults": (1, 2, 
 def add_arguments(p) -> None:
     sub = p.add_subparsers(dest="what", required=True)
     d = sub.add_parser("diffuser", help="the diffusion planner")
-    d.add_argument("--env", required=True)
-    add_dataset_arguments(d, "training windows")
+    d.add_argument("--env", help="the env to plan (default: the env of --dataset)")
+    add_dataset_arguments(d, "training windows", sources=True)
     d.add_argument("--run-dir", help="checkpoint folder (default runs/<env>)")
     d.add_argument("--bundle-out", help="bundle folder written at the end (default <run-dir>/bundle)")
     d.add_argument("--steps", type=int, default=20_000)
@@ -65,7 +65,7 @@ def add_arguments(p) -> None:
 
     v = sub.add_parser("value", help="the value function J of a locomotion diffusion bundle (value-guided sampling)")
     v.add_argument("--bundle", required=True, help="the diffusion bundle it belongs to")
-    add_dataset_arguments(v, "training windows (default: the bundle's env)")
+    add_dataset_arguments(v, "training windows (default: the bundle's env)", sources=True)
     v.add_argument("--run-dir", help="checkpoint folder (default runs/<bundle>-value)")
     v.add_argument("--bundle-out", help="bundle folder written at the end (default <bundle>-value beside it)")
     v.add_argument("--steps", type=int, default=20_000)
@@ -82,7 +82,7 @@ def add_arguments(p) -> None:
     c = sub.add_parser("pair-classifier", help="the stacked-pair classifier of a stacking diffusion bundle "
                                                "(the learned goal objective of kuka-stacking-conditional)")
     c.add_argument("--bundle", required=True, help="the diffusion bundle whose plans it reads")
-    add_dataset_arguments(c, "training windows (default: the bundle's env)")
+    add_dataset_arguments(c, "training windows (default: the bundle's env)", sources=True)
     c.add_argument("--run-dir", help="checkpoint folder (default runs/<bundle>-pairs)")
     c.add_argument("--bundle-out", help="bundle folder written at the end (default <bundle>-pairs beside it)")
     c.add_argument("--steps", type=int, default=20_000)
@@ -155,8 +155,10 @@ def run(args) -> int:
     check_processes(device, args.nproc)
     if args.threads:
         torch.set_num_threads(args.threads)
+    env_from_dataset(args)
     model_cfg, batch_size = model_config_from_args(args)
-    data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
+    data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress,
+                          dataset=getattr(args, "dataset", None))
     train_cfg = TrainConfig(steps=args.steps, batch_size=batch_size, learning_rate=args.lr,
                             checkpoint_every=args.checkpoint_every, seed=args.seed)
     run_dir = Path(args.run_dir or f"runs/{args.env}")
@@ -232,7 +234,8 @@ def _beside_bundle(args, suffix: str, default_bundle_out):
     if args.threads:
         torch.set_num_threads(args.threads)
     base = load_diffusion_bundle(args.bundle, device=device)   # its schedule noises the batches there
-    data = ensure_dataset(base.config.env, args.data, args.data_steps, progress=not args.no_progress)
+    data = ensure_dataset(base.config.env, args.data, args.data_steps, progress=not args.no_progress,
+                          dataset=getattr(args, "dataset", None))
     run_dir = Path(args.run_dir or f"runs/{Path(args.bundle).name}-{suffix}")
     bundle_out = Path(args.bundle_out or default_bundle_out(str(Path(args.bundle))))
     cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr,

@@ -222,3 +222,25 @@ class Domain(ABC):
     @abstractmethod
     def normalized_score(self, episode_return: float) -> float:
         """The reference-normalized score x 100."""
+
+    # A dataset's own reference returns (``rgg_ros.datasets.imported.ReferenceReturns``: random,
+    # expert, source), set by a command that reads one; None: the domain's table.
+    score_reference = None
+
+    def table_references(self) -> tuple[float, float, str] | None:
+        """(random return, expert return, where from) of the domain's own table; None where the
+        score is not a normalized return."""
+        return None
+
+    def score_references(self) -> dict | None:
+        """The returns the normalized score maps to 0 and 100, and where they come from."""
+        if self.score_reference is not None:
+            r = self.score_reference
+            return {"random": r.random, "expert": r.expert, "source": r.source}
+        table = self.table_references()
+        return None if table is None else dict(zip(("random", "expert", "source"), table))
+
+    def reference_normalized(self, episode_return: float) -> float:
+        """100 (R - R_random) / (R_expert - R_random) with ``score_references()``."""
+        refs = self.score_references()
+        return 100.0 * (episode_return - refs["random"]) / (refs["expert"] - refs["random"])

@@ -321,7 +321,18 @@ class LocomotionDomain(Domain):
                 "plan_ms": float(np.median(log.plan_ms)) if log.plan_ms else None}
 
     def normalized_score(self, episode_return: float) -> float:
-        return normalized_score(self.robot, episode_return)
+        if self.score_reference is None:
+            return normalized_score(self.robot, episode_return)   # D4RL's, with its finiteness check
+        return self.reference_normalized(episode_return)
+
+    def table_references(self) -> tuple[float, float, str]:
+        return self.spec.random_return, self.spec.expert_return, f"D4RL's reference returns of {self.robot}"
+
+    def scale_dynamics_on(self, path) -> None:
+        """Measure the dynamic check's scale on the dataset at ``path`` instead of the default one
+        (a command told which dataset this env's data is)."""
+        self._dynamics = measure_dynamics_scale(self.check_simulator(), self.load_dataset(path))
+        self._dynamics_measured = True
 
     def close(self) -> None:
         if self._check_sim is not None:

@@ -174,8 +174,11 @@ class Maze2DDomain(Domain):
         }
 
     def normalized_score(self, episode_return: float) -> float:
-        lo, hi = self.geometry.spec.d4rl_random_score, self.geometry.spec.d4rl_expert_score
-        return 100.0 * (episode_return - lo) / (hi - lo)
+        return self.reference_normalized(episode_return)
+
+    def table_references(self) -> tuple[float, float, str]:
+        spec = self.geometry.spec
+        return spec.d4rl_random_score, spec.d4rl_expert_score, f"D4RL's reference returns of {self.env}"
 
     def own_references(self, multi_task: bool) -> dict | None:
         return own_references(self.env, multi_task)
