@@ -49,13 +49,13 @@ def hopper_minari(minari_root, hopper_arrays):
 @pytest.fixture(scope="session")
 def umaze_episodes():
     """Two episodes on D4RL/pointmaze/umaze-v2's env (PointMaze_UMaze-v3, continuing, sparse) under a
-    goal-seeking PD controller with noise, as dict observations: (env spec, [EpisodeBuffer])."""
+    noisy goal-seeking PD controller (a new goal on arrival), as dict observations: (env spec, [EpisodeBuffer])."""
     import gymnasium as gym
     import gymnasium_robotics
     from minari.data_collector import EpisodeBuffer
 
     gym.register_envs(gymnasium_robotics)
-    env = gym.make("PointMaze_UMaze-v3", continuing_task=True, reset_target=False, reward_type="sparse",
+    env = gym.make("PointMaze_UMaze-v3", continuing_task=True, reset_target=True, reward_type="sparse",
                    max_episode_steps=UMAZE_EPISODE_STEPS)
     rng = np.random.default_rng(0)
     buffers = []
@@ -66,7 +66,7 @@ def umaze_episodes():
         actions, rewards, terms, truncs = [], [], [], []
         for _ in range(UMAZE_EPISODE_STEPS):
             o = obs["observation"]
-            a = np.clip(2.0 * (obs["desired_goal"] - o[:2]) - 0.5 * o[2:] + rng.normal(0, 0.3, 2), -1, 1)
+            a = np.clip(2.0 * (obs["desired_goal"] - o[:2]) - 0.5 * o[2:] + rng.normal(0, 1.0, 2), -1, 1)
             obs, r, term, trunc, _ = env.step(a.astype(np.float32))
             for k in keys:
                 rows[k].append(obs[k])
