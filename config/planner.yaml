@@ -41,6 +41,12 @@ planner_node:
     # one, else mps, else cpu); one this machine lacks is refused at configure [string, configure
     # time]
     device: "cpu"
+    # the most memory the planner may need by its estimate (weights, and the activations of candidates
+    # x knots x channels per U-Net level, kept for the backward pass where guidance takes gradients),
+    # in MB; a configuration estimated above it is refused at configure, a plan drawing more
+    # candidates than fit is refused (INVALID_INPUT); 0: half of the memory available when the node
+    # configures [integer, configure time]
+    max_memory_mb: 0
     # samples per plan (0: the method's default; at most 64) [integer, read for every plan]
     # n_samples: 0
     # sampling seed, the same for every plan (same request, same plan) [integer, read for every plan]

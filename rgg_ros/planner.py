@@ -97,6 +97,9 @@ class Planner:
         self.gap_bundle_id = gap_bundle_id
         self.value_function = value_function
         self.value_bundle_id = value_bundle_id
+        # rgg_ros.planner_memory.MemoryBudget: each plan's batch is estimated before it is drawn
+        # (set by make_planner; None: no limit)
+        self.memory_budget = None
         # "fast" or "eager"; eager off the CPU (traces and small-batch kernels are CPU measures)
         self.inference = resolve_inference_mode(inference, domain.closed_loop, self.device)
         for network in (self.diffusion, gap_predictor, value_function):
@@ -183,6 +186,11 @@ class Planner:
             if len(starts) != len(goals):
                 raise PlanningInputError(f"{len(starts)} starts but {len(goals)} goals")
         n = len(starts)
+        if self.memory_budget is not None:
+            try:
+                self.memory_budget.check(n * n_samples)
+            except ValueError as e:    # MemoryLimitError: refused before anything is allocated
+                raise PlanningInputError(str(e), INVALID_INPUT) from None
         if goals is not None and hasattr(self.value_function, "bind_goals"):
             self.value_function.bind_goals(np.repeat(goals, n_samples, 0))   # J depends on each plan's goal
         cond = self.conditions(np.repeat(starts, n_samples, 0),

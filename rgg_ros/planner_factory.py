@@ -11,11 +11,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rgg_ros.bundle import (CONFIG_NAME, SHIPPED_DIR, BundleError, bundle_hash, check_bundle_location, diffuser_env,
-                            load_weights_into, read_diffuser_config, resolve_bundle)
+                            load_weights_into, read_config, read_diffuser_config, resolve_bundle)
+from rgg_ros.memory_estimate import resolve_limit_mb
 from rgg_ros.domains import domain_for
 from rgg_ros.methods.registry import DATASET, GAP_PREDICTOR, VALUE_FUNCTION, method_names, method_spec
 from rgg_ros.methods.selection import MethodContext
 from rgg_ros.planner import Planner
+from rgg_ros.planner_memory import MemoryBudget, planner_workload
 from rgg_ros.planner_config import DEFAULT_INFERENCE, PlannerConfig, SamplerConfig
 
 AUTO_GAP_BUNDLE = "auto"  # the gap predictor beside the bundle (``<bundle>-gap``), if any
@@ -23,8 +25,8 @@ AUTO_VALUE_BUNDLE = "auto"  # the value function beside the bundle (``<bundle>-v
 EXACT_GOAL_VALUE = "exact"  # a domain's own goal objective (conditional stacking: ``stacking_goal``)
 
 __all__ = ["AUTO_GAP_BUNDLE", "AUTO_VALUE_BUNDLE", "EXACT_GOAL_VALUE", "LoadedDiffusion", "available_methods",
-           "gap_bundle_for", "load_diffusion_bundle", "load_planner", "make_planner", "planner_from", "refused_beside",
-           "task_domain", "value_bundle_for"]
+           "gap_bundle_for", "load_diffusion_bundle", "load_planner", "make_planner", "memory_budget", "planner_from",
+           "refused_beside", "task_domain", "value_bundle_for"]
 
 
 def gap_bundle_for(bundle) -> str | None:
@@ -114,7 +116,7 @@ def load_diffusion_bundle(name_or_path, device=None) -> LoadedDiffusion:
 
 def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GAP_BUNDLE, data=None,
                  value_bundle=AUTO_VALUE_BUNDLE, env: str | None = None, goal_value: str = EXACT_GOAL_VALUE,
-                 inference: str = DEFAULT_INFERENCE, device=None):
+                 inference: str = DEFAULT_INFERENCE, device=None, max_memory_mb: float | None = None):
     """A planner for ``bundle`` configured by ``config`` (default: the domain's
     ``planner_defaults()``, ``PlannerConfig()`` for Maze2D).
 
@@ -129,8 +131,11 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     (``rgg_ros.domains.stacking_pairs``). ``inference``: how the networks run, "auto" (the
     domain's choice), "fast" or "eager" (``rgg_ros.diffusion.inference_mode``). ``device``: where
     the planner's networks run (``rgg_ros.device``; default CPU; everything is loaded on the CPU and
-    moved there by the Planner). Raises ValueError naming what is missing, or the steps the bundle
-    does not have.
+    moved there by the Planner). ``max_memory_mb``: the most memory the planner may need by its
+    estimate (``rgg_ros.memory_estimate``), checked before any network is built and again for each
+    plan's batch; None or 0: half of the memory this machine has available. Raises ValueError
+    naming what is missing, the steps the bundle does not have, or the estimate over the limit
+    (``MemoryLimitError``).
     """
     from rgg_ros.diffusion.normalizers import normalizer_from_dict
     from rgg_ros.guidance.gap_bundle import load_gap_predictor
@@ -142,6 +147,8 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
     if GAP_PREDICTOR in spec.needs and gap is None:
         raise ValueError(f"method {spec.name!r} needs a gap predictor bundle; none beside {bundle!s} "
                          f"(available: {', '.join(available_methods(bundle, served_only=False))})")
+    budget = memory_budget(bundle, config, env, gap, value_bundle, goal_value, max_memory_mb)
+    budget.check()    # before a network is built: a configuration that cannot fit is refused by name
     base = load_diffusion_bundle(bundle)
     model_config, diffusion, bundle_id = base.config, base.diffusion, base.bundle_id
     n_timesteps = model_config.diffusion.n_timesteps
@@ -175,8 +182,30 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
                         load_dataset=(lambda: domain.load_dataset(data or domain.default_dataset()))
                         if DATASET in spec.needs else None)
     selection = spec.build(ctx)
-    return Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id,
-                   value, value_id, inference=inference, device=device)
+    planner = Planner(model_config, diffusion, ctx.normalizer, domain, config, selection, bundle_id, predictor, gap_id,
+                      value, value_id, inference=inference, device=device)
+    planner.memory_budget = budget
+    return planner
+
+
+def memory_budget(bundle, config: PlannerConfig, env: str | None = None, gap_bundle=None,
+                  value_bundle=AUTO_VALUE_BUNDLE, goal_value: str = EXACT_GOAL_VALUE,
+                  max_memory_mb: float | None = None) -> MemoryBudget:
+    """What planning ``bundle`` with ``config`` will need, from the validated configs of the bundle
+    and of the gap predictor (``gap_bundle``: a name or path, None for none) and value function it
+    loads, before any of them is built."""
+    _, raw = read_diffuser_config(bundle)
+    model = raw["model"]
+    domain = task_domain(model["env"], env)
+    gap_model = read_config(resolve_bundle(gap_bundle))["model"] if gap_bundle is not None else None
+    value_model = None
+    own_value = domain.has_task_value and goal_value == EXACT_GOAL_VALUE   # computed, no network
+    if VALUE_FUNCTION in method_spec(config.method).needs_on(domain.value_guided) and not own_value:
+        named = value_bundle_for(bundle) if value_bundle == AUTO_VALUE_BUNDLE else value_bundle
+        if named is not None:
+            value_model = read_config(resolve_bundle(named))["model"]
+    shape, work = planner_workload(model, config, domain, gap_model, value_model)
+    return MemoryBudget(shape, work, resolve_limit_mb(max_memory_mb), f"bundle {bundle!s} ({config.method})")
 
 
 def task_domain(model_env: str, env: str | None):

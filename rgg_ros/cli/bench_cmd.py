@@ -24,6 +24,7 @@ HELP = "benchmarks (plan latency, ...)"
 
 
 def add_arguments(p) -> None:
+    from rgg_ros.cli.planner_args import add_memory_argument
     from rgg_ros.device import add_device_argument
 
     sub = p.add_subparsers(dest="what", required=True)
@@ -48,6 +49,7 @@ def add_arguments(p) -> None:
     nd.add_argument("--warmup", type=int, default=3)
     nd.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the benchmark's own)")
     nd.add_argument("--out", default="out/bench-node", help="folder for the node's log")
+    add_memory_argument(nd)
     add_device_argument(nd)
     sc = sub.add_parser("scale", help="labels and eval episodes per hour: serial, 1 and 2 Ray workers")
     sc.add_argument("--bundle", default="maze2d-large")
@@ -174,6 +176,8 @@ def run_node(args) -> int:
     params = {"bundle": bundle, "method": method, "sampler": args.sampler, "n_steps": args.n_steps}
     if args.device != "cpu":
         params["device"] = args.device
+    if args.max_memory_mb is not None:
+        params["max_memory_mb"] = args.max_memory_mb
     domain = BENCH_DOMAIN_ID if args.domain_id is None else args.domain_id
     print(f"{args.env}: planner_node (bundle {bundle}, method {method}, sampler {args.sampler}"
           f"{'-' + str(args.n_steps) if args.n_steps else ''}) in its own process, ROS domain {domain}", flush=True)

@@ -76,7 +76,8 @@ def make_planner(args):
 
         data = ensure_dataset(args.env, args.data, args.data_steps, progress=not args.no_progress)
     model = build(bundle, config, gap_bundle=gap, data=data, env=args.env,
-                  goal_value=getattr(args, "goal_value", "exact"), inference=args.inference, device=device)
+                  goal_value=getattr(args, "goal_value", "exact"), inference=args.inference, device=device,
+                  max_memory_mb=args.max_memory_mb)
     if expert:
         return ExpertPlanner(args.env, model.config.horizon, model.config.stride)
     return model

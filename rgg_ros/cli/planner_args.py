@@ -37,6 +37,14 @@ FLAGS = {
 }
 
 
+def add_memory_argument(p: argparse.ArgumentParser) -> None:
+    """``--max-memory-mb``: the planner's memory limit (``rgg_ros.memory_estimate``), as the node's
+    ``max_memory_mb`` parameter; a configuration estimated above it is refused before it is built."""
+    p.add_argument("--max-memory-mb", type=int, default=None,
+                   help="refuse a planner whose estimated memory exceeds this many MB, before anything is "
+                        "allocated (default: half of the memory this machine has available)")
+
+
 def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--planner", extra_methods=()) -> None:
     p.add_argument(method_flag, dest="method", default=None, choices=method_names() + tuple(extra_methods),
                    help=f"planning method (default {_D.method})")
@@ -45,6 +53,7 @@ def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--plan
                    help="how the networks run: fast (traced, small-batch convolution kernels), eager (plain "
                         "modules, as the results recorded without an 'inference' key ran) or auto (default: "
                         "fast where the domain replans every control step, eager where it plans once per goal)")
+    add_memory_argument(p)
     for flag, (dest, typ, choices, help_) in FLAGS.items():
         p.add_argument(flag, dest=f"planner_{dest}", type=typ, choices=choices, default=None, help=help_)
 

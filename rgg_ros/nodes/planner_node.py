@@ -194,7 +194,7 @@ class PlannerNode(LifecycleNode):
             config = planner_config(values, bundle_planner_defaults(
                 values["bundle"], values["method"] if "method" in self._given else None, env), self._given)
             planner = make_planner(values["bundle"], config, env=env, inference=values["inference"],
-                                   device=values["device"])
+                                   device=values["device"], max_memory_mb=values["max_memory_mb"])
             for what, digest in (("gap predictor", planner.gap_bundle_id), ("value function", planner.value_bundle_id)):
                 if digest is not None:    # loaded beside the bundle: refused before the node serves a plan
                     check_trusted(what, f"of {values['bundle']}", trusted, digest)
@@ -225,7 +225,9 @@ class PlannerNode(LifecycleNode):
         message = (f"configured: bundle {values['bundle']} ({c.env}, {c.knots} knots x stride {c.stride}, "
                    f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
                    f"{', '.join(available_methods(values['bundle']))}), sampler {planner.sampler.sampler}"
-                   f"{'-' + str(planner.sampler.n_steps) if planner.sampler.n_steps else ''}, device {planner.device}")
+                   f"{'-' + str(planner.sampler.n_steps) if planner.sampler.n_steps else ''}, device {planner.device}, "
+                   f"memory estimate {planner.memory_budget.estimate().total_mb:,.0f} MB of max_memory_mb "
+                   f"{planner.memory_budget.limit_mb:,.0f}")
         refused = refused_beside(values["bundle"])
         if refused:
             message += "; " + "; ".join(refused)

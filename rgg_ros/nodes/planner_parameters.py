@@ -31,6 +31,7 @@ ON_STALE_START = ("refuse", "warn")
 # slower plans on the 2-core machine under load.
 DEFAULT_TORCH_THREADS = 1
 MAX_TORCH_THREADS = 256
+MAX_MEMORY_MB = 1 << 30        # a petabyte: beyond any machine, so any real limit fits
 MAX_SEED = 2**63 - 1           # torch.Generator.manual_seed takes a 64-bit seed
 DEFAULTS = PlannerConfig()     # every planner default lives there
 
@@ -141,6 +142,11 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
     PlannerParameter("device", DEFAULT_DEVICE, f"torch device of the planner's networks: {', '.join(DEVICE_NAMES)} "
                      f"(auto: cuda when torch sees one, else mps, else cpu); one this machine lacks is refused at "
                      f"configure", True, device_problem),
+    PlannerParameter("max_memory_mb", 0, "the most memory the planner may need by its estimate (weights, and the "
+                     "activations of candidates x knots x channels per U-Net level, kept for the backward pass "
+                     "where guidance takes gradients), in MB; a configuration estimated above it is refused at "
+                     "configure, a plan drawing more candidates than fit is refused (INVALID_INPUT); 0: half of "
+                     "the memory available when the node configures", True, _int_range(0, MAX_MEMORY_MB)),
     PlannerParameter("n_samples", DEFAULTS.selection.n_samples, f"samples per plan (0: the method's default; "
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
