@@ -29,6 +29,7 @@ class BridgeConfig:
     seed: int = 0                  # episode i draws its start and goal from seed + i
     rate: float = 0.0              # simulator steps per second; 0: as fast as possible
     episodes: int = 0              # episodes to run; 0: until stopped
+    wait_after_episodes: bool = False   # after the last episode: stay, idle until reset (else exit)
     frame_id: str = "map"
     child_frame_id: str = "base_link"
     follow: str = "plan_trajectory"   # or "plan": a Path, velocities from its timing
@@ -96,6 +97,8 @@ DESCRIPTIONS = {
     "seed": "episode i draws its start and goal from seed + i (the same episodes as rgg eval)",
     "rate": "simulator steps per second; 0 runs as fast as possible",
     "episodes": "episodes to run; 0 runs until stopped",
+    "wait_after_episodes": "after the last of episodes: stay up, idle until the reset service runs one more "
+                           "(false: the node exits with code 0 once its episodes are done)",
     "frame_id": "frame of odom and goal_pose",
     "child_frame_id": "child frame of odom",
     "follow": "plan_trajectory (planned positions and velocities, as Diffuser's controller uses) or plan "

@@ -1,7 +1,8 @@
 """The simulator thread's run of episodes, the same for every simulator node: the configured number
-of episodes (0: no limit), each reported when it finishes, then idle until a reset asks for one
-more; the ``reset`` service and the wait for subscribers before an episode. A node supplies how
-one episode runs and how a finished one is reported."""
+of episodes (0: no limit), each reported when it finishes, then done (the node exits) or, where
+the node is told to wait, idle until a reset asks for one more; the ``reset`` service and the wait
+for subscribers before an episode. A node supplies how one episode runs, how a finished one is
+reported and what happens when all are done."""
 from __future__ import annotations
 
 import threading
@@ -18,8 +19,11 @@ class EpisodeLoop(Generic[Result]):
 
     def __init__(self, episodes: int, run_episode: Callable[[int], Result | None],
                  report: Callable[[Result], None], logger, stop: threading.Event, reset: threading.Event,
-                 alive: Callable[[], bool] = lambda: True):
+                 alive: Callable[[], bool] = lambda: True, on_done: Callable[[], None] | None = None):
+        """``on_done``: called once the last episode is reported, and the loop ends; None: it idles
+        until a reset runs one more (the reset service keeps working)."""
         self._episodes = episodes
+        self._on_done = on_done
         self._alive = alive          # False once the node's ROS context is shut down (Ctrl-C, SIGTERM)
         self._run_episode, self._report, self._logger = run_episode, report, logger
         self._stop, self._reset = stop, reset
@@ -71,5 +75,9 @@ class EpisodeLoop(Generic[Result]):
                 if self._remaining is not None:
                     self._remaining -= 1
                 self._report(result)
+                if self._remaining == 0 and self._on_done is not None:
+                    self._logger.info(f"all {self._episodes} episode(s) done; exiting")
+                    self._on_done()
+                    return
                 if self._remaining == 0:
                     self._logger.info(f"all {self._episodes} episode(s) done; idle until reset")

@@ -158,16 +158,18 @@ def sim_parameters(cfg: ClosedLoopConfig) -> dict:
         # Every topic of the locomotion simulator has the recorder and one more reader (observation:
         # the planner; joint_states, episode, /diagnostics: the monitor).
         return {"env": cfg.env, "episodes": cfg.episodes, "seed": cfg.seed, "max_steps": cfg.max_steps,
-                "wait_for_plan": True, "min_subscribers": 2 if cfg.record else 1, **cfg.sim_params}
+                "wait_for_plan": True, "wait_after_episodes": True, "min_subscribers": 2 if cfg.record else 1,
+                **cfg.sim_params}
     return _maze_sim_parameters(cfg)
 
 
 def _maze_sim_parameters(cfg: ClosedLoopConfig) -> dict:
     # Each of the simulator's topics has two readers here (odom, goal_pose: the planner and the
     # recorder; episode, /diagnostics: the monitor and the recorder), one without a recorder. The
-    # simulator starts an episode only once they are all matched, so nothing is missed.
+    # simulator starts an episode only once they are all matched, so nothing is missed. It stays up
+    # after its episodes (wait_after_episodes) until the recorder has drained and this loop stops it.
     return {"env": cfg.env, "episodes": cfg.episodes, "seed": cfg.seed, "multi_task": cfg.multi_task,
-            "rate": 0.0, "wait_for_plan": True, "min_subscribers": 2 if cfg.record else 1}
+            "rate": 0.0, "wait_for_plan": True, "wait_after_episodes": True, "min_subscribers": 2 if cfg.record else 1}
 
 
 def run_closed_loop(cfg: ClosedLoopConfig, say: Callable[[str], None] = print,

@@ -115,7 +115,8 @@ class LockstepBridge:
         self._stop = threading.Event()
         self._reset = threading.Event()
         self._episodes = EpisodeLoop(config.episodes, self._run_episode, self._report_episode, node.get_logger(),
-                                     self._stop, self._reset, alive=lambda: rclpy.ok(context=node.context))
+                                     self._stop, self._reset, alive=lambda: rclpy.ok(context=node.context),
+                                     on_done=node.episodes_done_callback())
         node.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
         self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
 

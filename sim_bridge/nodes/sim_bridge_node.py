@@ -44,6 +44,8 @@ from sim_bridge.plan_follower import (IGNORED, MAX_PLAN_EPISODES, EpisodeResult,
                                       episode_start_goal)
 
 THREAD_JOIN_TIMEOUT_S = 5.0
+# How long a node done with its episodes waits for reliable readers to acknowledge what it sent
+FLUSH_TIMEOUT_S = 2.0
 # Flow control at rate 0: every this many steps wait (at most ACK_TIMEOUT_S) until reliable
 # readers acknowledged the odometry; half the writer's depth, so none is overwritten unread.
 ACK_EVERY_STEPS = itf.ODOM_DEPTH // 2
@@ -57,6 +59,7 @@ class SimBridgeNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=DESCRIPTIONS[name], read_only=True))
         # Invalid settings end the node here, with the reason (ValueError from BridgeConfig).
         self.config = BridgeConfig(**{name: self.get_parameter(name).value for name, _ in config_fields()})
+        self.done = threading.Event()   # set once the episodes are done (main then ends the process)
         self.locomotion = None   # the lockstep side (locomotion or stacking), where env names one
         if self.config.robot is not None:
             from sim_bridge.nodes.locomotion_bridge import LocomotionBridge
@@ -88,13 +91,27 @@ class SimBridgeNode(Node):
         self._stop = threading.Event()
         self._reset = threading.Event()
         self._episodes = EpisodeLoop(self.config.episodes, self._run_episode, self._report, self.get_logger(),
-                                     self._stop, self._reset, alive=lambda: rclpy.ok(context=self.context))
+                                     self._stop, self._reset, alive=lambda: rclpy.ok(context=self.context),
+                                     on_done=self.episodes_done_callback())
         self.create_service(Trigger, itf.RESET_SERVICE, self._episodes.on_reset)
         self._thread = threading.Thread(target=self._episodes.run, name="simulator", daemon=True)
         self.get_logger().info(
             f"{self.config.env}{' multi-task' if self.config.multi_task else ''}, seed {self.config.seed}, "
             f"{self.config.episodes or 'unlimited'} episode(s) of {self.env.episode_steps} steps, "
             f"rate {self.config.rate or 'as fast as possible'}{' Hz' if self.config.rate else ''}")
+
+    def episodes_done_callback(self):
+        """What the episode loop calls after the last episode: None (idle until reset) where
+        ``wait_after_episodes`` says to stay, else a flush of what was published and ``done``."""
+        if self.config.wait_after_episodes:
+            return None
+
+        def finish() -> None:
+            # the last episode's record must reach its readers before the process ends
+            for publisher in self.publishers:
+                publisher.wait_for_all_acked(Duration(seconds=FLUSH_TIMEOUT_S))
+            self.done.set()
+        return finish
 
     def start(self) -> None:
         if self.locomotion is not None:
@@ -218,6 +235,9 @@ def main(args=None) -> int:
     try:
         node = SimBridgeNode()
         executor.add_node(node)
+        # done with its episodes (unless wait_after_episodes): the spin below returns, exit code 0
+        threading.Thread(target=lambda: node.done.wait() and executor.shutdown(), name="exit when done",
+                         daemon=True).start()
         node.start()
         spin_containing_errors(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):

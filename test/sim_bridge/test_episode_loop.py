@@ -58,3 +58,16 @@ def test_waiting_for_subscribers_says_so_once_and_ends_with_stop():
     threading.Timer(0.3, stop.set).start()
     assert not loop.wait_for_subscribers([ready, alone], 1, "each topic")
     assert logger.lines == ["waiting for 1 subscriber(s) on each topic"]
+
+
+def test_with_on_done_it_calls_it_once_after_the_last_episode_and_ends():
+    stop, reset, logger = threading.Event(), threading.Event(), Logger()
+    reported, done = [], []
+    loop = EpisodeLoop(2, lambda i: f"episode {i}", reported.append, logger, stop, reset,
+                       on_done=lambda: done.append(len(reported)))
+    thread = threading.Thread(target=loop.run, daemon=True)
+    thread.start()
+    thread.join(5.0)
+    assert not thread.is_alive() and not stop.is_set()      # ended by itself, not stopped
+    assert reported == ["episode 0", "episode 1"] and done == [2]   # after the last report, once
+    assert logger.lines[-1] == "all 2 episode(s) done; exiting"
