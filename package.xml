@@ -21,6 +21,32 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>nav2_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+
+  <!-- Python libraries, by their keys in rosdep's python.yaml (ros/rosdistro): an apt package
+       where there is one, else a -pip key that rosdep installs with pip -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-h5py</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
+  <exec_depend>python3-gymnasium-pip</exec_depend>
+  <exec_depend>python3-gymnasium-robotics-pip</exec_depend>
+  <exec_depend>python3-pybullet-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-stable-baselines3-pip</exec_depend>
+  <!-- no rosdep key: pip install from requirements.txt: safetensors, minari, cloudpickle, ray
+       (ray only for scale-out, imported when asked for) -->
+  <!-- ros-jazzy-common-interfaces (requirements.txt, the pip venv's ROS messages): the message
+       packages above; rclpy and lifecycle_msgs likewise come from the ROS install -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -13,6 +13,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", ["config/planner.yaml"]),
+        (f"share/{PACKAGE}/launch", ["launch/rgg.launch.py"]),
+        (f"share/{PACKAGE}/rviz", ["rviz/rgg.rviz"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
