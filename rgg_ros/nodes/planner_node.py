@@ -501,7 +501,7 @@ class PlannerNode(LifecycleNode):
     def _publish(self, job: Job) -> None:
         """After the job is done (a GetPlan caller is already answered): topics and diagnostics."""
         session, outcome, path = job.result
-        request, frame = outcome.request, outcome.settings.frame_id
+        request = outcome.request
         if request.source in STATE_SOURCES:
             return self._report(session, outcome, self._publish_closed_loop(session, outcome))
         assessment = session.assess(outcome)
