@@ -113,6 +113,16 @@ class LatestWinsWorker:
         with self._wake:
             return self._running is not None or any(self._pending.values())
 
+    def planning(self, slot: str) -> bool:
+        """Whether a job of ``slot`` is being planned now."""
+        with self._wake:
+            return self._running is not None and self._running.slot == slot
+
+    def waiting(self, slot: str) -> bool:
+        """Whether a job of ``slot`` waits for the planning thread."""
+        with self._wake:
+            return self._pending.get(slot) is not None
+
     def stop(self, timeout_s: float = THREAD_JOIN_TIMEOUT_S) -> bool:
         """Cancel pending jobs and the running one (at its next denoising step); True if the
         thread ended in time."""

@@ -572,7 +572,7 @@ class PlannerNode(LifecycleNode):
         """The result of a request that was never planned (busy, inactive, timed out)."""
         values = {itf.PlanKeys.SOURCE: request.source, itf.PlanKeys.PLAN_ID: request.plan_id,
                   itf.PlanKeys.GOAL_STAMP: request.goal_stamp_ns, itf.PlanKeys.REASON: reason, **result_values(code)}
-        if request.start_stamp_ns:   # a state refused before planning: name it, as a planned one's result does
+        if getattr(request, "start_stamp_ns", None):   # a state refused before planning: named as planned ones are
             values[itf.PlanKeys.START_STAMP] = request.start_stamp_ns
         self.get_logger().warning(f"{request.source} request {request.plan_id}: {reason}")
         self._publish_status("ERROR", f"no plan: {reason}", values, str(self.get_parameter("bundle").value))

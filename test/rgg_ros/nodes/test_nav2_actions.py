@@ -17,6 +17,7 @@ from rclpy.action import ActionClient  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from rgg_ros.interface.messages import goal_msg, odometry_msg, path_xy  # noqa: E402
+from rgg_ros.nodes.nav2_actions import COMPUTE_PATH_TO_POSE  # noqa: E402
 from rgg_ros.interface import topics as itf  # noqa: E402
 from rgg_ros.harness.ros_waits import wait_for_subscribers  # noqa: E402
 
@@ -187,16 +188,28 @@ def test_cancel_stops_the_plan_in_progress(nav2_planner):
     assert status == GoalStatus.STATUS_SUCCEEDED, result.error_msg
 
 
+def until(condition, timeout_s=TIMEOUT_S, poll_s=0.005) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(poll_s)
+    return True
+
+
 def test_a_newer_goal_supersedes_one_still_waiting(nav2_planner):
     """Nav2 replans by sending a newer goal: the one waiting behind the plan in progress aborts,
     the plan in progress and the newest are served."""
     node, _, to_pose, _ = nav2_planner
     set_samples(node, SLOW_SAMPLES)
     try:
-        handles = []
-        for _ in range(3):
-            handles.append(wait(to_pose.send_goal_async(to_pose_goal())))
-            time.sleep(0.2)
+        # each goal sent once the one before is where this test wants it: the first planning, the
+        # second waiting behind it (however the executor schedules their callbacks)
+        handles = [wait(to_pose.send_goal_async(to_pose_goal()))]
+        assert until(lambda: node.worker.planning(COMPUTE_PATH_TO_POSE))
+        handles.append(wait(to_pose.send_goal_async(to_pose_goal())))
+        assert until(lambda: node.worker.waiting(COMPUTE_PATH_TO_POSE))
+        handles.append(wait(to_pose.send_goal_async(to_pose_goal())))
     finally:
         set_samples(node, 0)   # read when each plan starts
     answers = [wait(h.get_result_async()) for h in handles]
