@@ -54,8 +54,21 @@ planner_node:
     # n_samples: 0
     # sampling seed, the same for every plan (same request, same plan) [integer, read for every plan]
     seed: 0
-    # frame of plans; goals and starts in another frame are refused [string, read for every plan]
+    # frame of plans (global_frame, where given, overrides it); starts and goals in another frame are
+    # transformed into it through TF [string, read for every plan]
     frame_id: "map"
+    # as Nav2's: the frame plans are made in ('': frame_id) [string, read for every plan]
+    global_frame: ""
+    # as Nav2's: the robot's frame on TF; the global_frame -> robot_base_frame transform is the start
+    # when no odometry has come (always with start_from_tf) [string, read for every plan]
+    robot_base_frame: "base_link"
+    # as Nav2's: seconds a TF lookup may reach past the newest (or before the oldest) transform
+    # [double, read for every plan]
+    transform_tolerance: 0.1
+    # plan every goal without a start from the robot's TF pose (global_frame -> robot_base_frame), as
+    # Nav2 does; false: from the newest odometry, and from TF only while no odometry has come [bool,
+    # read for every plan]
+    start_from_tf: false
     # b: a plan whose predicted restoration gap exceeds it is flagged (WARN); 0: the gap bundle's
     # calibrated b [double, read for every plan]
     # gap_threshold: 0.0

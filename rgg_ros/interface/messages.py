@@ -234,10 +234,13 @@ def pose_xy(pose_stamped) -> np.ndarray:
 
 
 def odometry_state(odom) -> np.ndarray:
-    """(x, y, vx, vy) from nav_msgs/Odometry. The twist is in the child frame; our bodies do not
-    rotate (identity orientation), so the child frame's axes are the map's."""
-    p, v = odom.pose.pose.position, odom.twist.twist.linear
-    return np.array([p.x, p.y, v.x, v.y], dtype=np.float64)
+    """(x, y, vx, vy) from nav_msgs/Odometry, all in its header frame: the pose is in
+    ``header.frame_id``, the twist in ``child_frame_id`` (the body's axes), so the twist is turned
+    by the pose's heading into the header frame's axes."""
+    p, q, v = odom.pose.pose.position, odom.pose.pose.orientation, odom.twist.twist.linear
+    yaw = quaternion_yaw(q)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([p.x, p.y, c * v.x - s * v.y, s * v.x + c * v.y], dtype=np.float64)
 
 
 # ------------------------------------------------------------------ attribution

@@ -25,6 +25,8 @@ from rgg_ros.nodes.planning_session import RuntimeSettings
 
 DEFAULT_BUNDLE = "maze2d-large"
 DEFAULT_FRAME = "map"
+DEFAULT_BASE_FRAME = "base_link"
+DEFAULT_TRANSFORM_TOLERANCE_S = 0.1   # Nav2's planner_server default
 ON_STALE_START = ("refuse", "warn")
 # Where a closed-loop domain's state comes from: the labelled ``observation`` (the bridge's fast
 # path, with the episode's step: plans seeded as rgg eval's) or ``joint_states`` (a robot driver's
@@ -158,8 +160,17 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      f"at most {MAX_SAMPLES})", False, _int_range(0, MAX_SAMPLES)),
     PlannerParameter("seed", 0, "sampling seed, the same for every plan (same request, same plan)", False,
                      _int_range(0, MAX_SEED)),
-    PlannerParameter("frame_id", DEFAULT_FRAME, "frame of plans; goals and starts in another frame are refused",
-                     False, _non_empty),
+    PlannerParameter("frame_id", DEFAULT_FRAME, "frame of plans (global_frame, where given, overrides it); starts "
+                     "and goals in another frame are transformed into it through TF", False, _non_empty),
+    PlannerParameter("global_frame", "", "as Nav2's: the frame plans are made in ('': frame_id)", False),
+    PlannerParameter("robot_base_frame", DEFAULT_BASE_FRAME, "as Nav2's: the robot's frame on TF; the "
+                     "global_frame -> robot_base_frame transform is the start when no odometry has come "
+                     "(always with start_from_tf)", False, _non_empty),
+    PlannerParameter("transform_tolerance", DEFAULT_TRANSFORM_TOLERANCE_S, "as Nav2's: seconds a TF lookup may "
+                     "reach past the newest (or before the oldest) transform", False, _non_negative),
+    PlannerParameter("start_from_tf", False, "plan every goal without a start from the robot's TF pose "
+                     "(global_frame -> robot_base_frame), as Nav2 does; false: from the newest odometry, and "
+                     "from TF only while no odometry has come", False),
     PlannerParameter("gap_threshold", DEFAULTS.selection.gap_threshold,
                      "b: a plan whose predicted restoration gap exceeds it is flagged (WARN); "
                      "0: the gap bundle's calibrated b", False, _non_negative),
@@ -252,7 +263,10 @@ def bundle_planner_defaults(bundle, method: str | None = None, env: str | None =
 
 
 def runtime_settings(values: dict) -> RuntimeSettings:
-    return RuntimeSettings(frame_id=values["frame_id"], seed=values["seed"], n_samples=values["n_samples"],
+    return RuntimeSettings(frame_id=values["global_frame"].strip() or values["frame_id"],
+                           robot_base_frame=values["robot_base_frame"],
+                           transform_tolerance_s=values["transform_tolerance"],
+                           start_from_tf=values["start_from_tf"], seed=values["seed"], n_samples=values["n_samples"],
                            gap_threshold=values["gap_threshold"], max_replans=values["max_replans"],
                            on_rejection=values["on_rejection"], max_state_age_s=values["max_state_age_s"],
                            on_stale_start=values["on_stale_start"])

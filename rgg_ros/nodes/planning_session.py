@@ -1,7 +1,9 @@
 """What the planner node does with one request, without ROS: check it, plan it, judge the result.
 
 A request carries a goal and either a start (GetPlan) or none (a goal on ``goal_pose``: the
-start is the newest odometry, waited for until it is at least as new as the goal). In a domain
+start is the newest odometry, waited for until it is at least as new as the goal; without
+odometry, or with ``start_from_tf``, the robot's pose on TF). Starts and goals in another frame
+are transformed into the planner's through TF (``frames``). In a domain
 without goals (locomotion, closed loop) every received state is a request of its own: a start
 and no goal. Any input
 the planner cannot use ends as an outcome with an error and no plan, never as an exception.
@@ -20,9 +22,11 @@ from rgg_ros.methods.registry import candidates_for
 from rgg_ros.domains.receding_horizon import step_seed
 from rgg_ros.planner_config import PlannerConfig
 from rgg_ros.interface.topics import MAX_ECHO_CHARS, RESULT_NAMES, PlanKeys, PlanResultCode, clip, result_code
+from rgg_ros.nodes.frames import in_planning_frame, pose_from_tf
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.planner import Plan, Planner, PlanningInputError
 from rgg_ros.rejection import plan_with_rejection
+from rgg_ros.tf.buffer import NS_PER_S, TransformBuffer, TransformError
 
 # How long a goal waits for odometry at least as new as itself: the simulator publishes the
 # episode's first state and its goal together, and DDS may deliver them in either order.
@@ -35,7 +39,10 @@ MAX_REASON_CHARS = 4 * MAX_ECHO_CHARS   # a reason quotes a few clipped inputs
 class RuntimeSettings:
     """Parameters read for every plan (they may change while the node is active)."""
 
-    frame_id: str = "map"
+    frame_id: str = "map"            # the frame plans are made in (the node's global_frame)
+    robot_base_frame: str = "base_link"   # the robot's frame on TF: its pose is the start without odometry
+    transform_tolerance_s: float = 0.1    # how far a TF lookup may reach past the transforms' times
+    start_from_tf: bool = False      # the start is always the TF pose (odometry gives only its velocity)
     seed: int = 0
     n_samples: int = 0           # 0: the method's default
     gap_threshold: float = PlannerConfig().selection.gap_threshold
@@ -112,17 +119,23 @@ class PlanningSession:
         return candidates_for(self.method, settings.n_samples or self.default_samples)
 
     def solve(self, request: PlanRequest, settings: RuntimeSettings, states: LatestState | None = None,
-              now_ns: int | None = None) -> PlanOutcome:
-        """``now_ns``: the clock the start states are stamped with (for their age)."""
+              now_ns: int | None = None, tf: TransformBuffer | None = None) -> PlanOutcome:
+        """``now_ns``: the clock the start states are stamped with (for their age); ``tf``: the
+        transforms that bring starts and goals of other frames into the planner's."""
         outcome = PlanOutcome(request, settings)
         try:
-            if request.goal is not None:
-                _check_frame("goal", request.goal_frame, settings.frame_id)   # before waiting for a start state
+            if request.goal is not None:   # before waiting for a start state
+                request = replace(request, goal=self._in_frame("goal", request.goal, request.goal_frame,
+                                                               request.goal_stamp_ns, settings, tf),
+                                  goal_frame=settings.frame_id)
+                outcome.request = request
             self._check_names(request.start_names)
             from_topic = request.start is None or request.start_from_topic
-            request = self._with_start(request, states)
+            request = self._with_start(request, states, settings, tf)
+            request = replace(request, start=self._in_frame("start", request.start, request.start_frame,
+                                                            request.start_stamp_ns, settings, tf),
+                              start_frame=settings.frame_id)
             outcome.request = request
-            _check_frame("start", request.start_frame, settings.frame_id)
             if from_topic and now_ns is not None:
                 self._check_age(outcome, settings, now_ns)
             outcome.plan = self._plan(outcome, settings)
@@ -170,13 +183,38 @@ class PlanningSession:
                 raise PlanningInputError(what, "STALE_START")
             outcome.warnings.append(what)
 
-    def _with_start(self, request: PlanRequest, states: LatestState | None) -> PlanRequest:
+    def _in_frame(self, what: str, values, frame: str, stamp_ns: int, settings: RuntimeSettings,
+                  tf: TransformBuffer | None):
+        """``values`` in the planner's frame; a closed-loop state is in it by construction."""
+        if self.closed_loop:
+            return values
+        return in_planning_frame(what, values, frame, stamp_ns, settings.frame_id, settings.transform_tolerance_s, tf)
+
+    def _with_start(self, request: PlanRequest, states: LatestState | None, settings: RuntimeSettings,
+                    tf: TransformBuffer | None) -> PlanRequest:
+        """The request with its start: the one given, the newest state, or the TF pose (when
+        ``start_from_tf``, or when TF is read and no state has come at all)."""
         if request.start is not None:
             return request
+        no_state = states is None or states.latest() is None
+        if not self.closed_loop and (settings.start_from_tf or (tf is not None and no_state)):
+            return self._start_from_tf(request, states, settings, tf)
         latest = states.wait_newer(request.goal_stamp_ns, self.fresh_state_timeout_s) if states else None
         if latest is None:
             raise PlanningInputError("no start state: nothing received on 'odom' or 'observation' yet", "NO_START")
         return replace(request, start=latest.state, start_frame=latest.frame_id, start_stamp_ns=latest.stamp_ns)
+
+    def _start_from_tf(self, request: PlanRequest, states: LatestState | None, settings: RuntimeSettings,
+                       tf: TransformBuffer | None) -> PlanRequest:
+        """The start at the ``frame_id`` -> ``robot_base_frame`` transform, waited for until it is
+        as new as the goal; its velocity the newest odometry's (zero without one)."""
+        if tf is None:
+            raise PlanningInputError("start_from_tf: no TF is read (tf2_msgs is not importable)", "TF_ERROR")
+        xy, stamp = pose_from_tf(tf, settings.frame_id, settings.robot_base_frame, request.goal_stamp_ns,
+                                 self.fresh_state_timeout_s)
+        velocity = _state_velocity(states.latest() if states else None, settings, tf)
+        return replace(request, start=np.concatenate([xy, velocity]), start_frame=settings.frame_id,
+                       start_stamp_ns=stamp or request.goal_stamp_ns)
 
     def gap_threshold(self, settings: RuntimeSettings) -> float:
         """b: the parameter when set (> 0), else the planner's (its gap bundle's calibrated b, else the fallback)."""
@@ -253,11 +291,20 @@ def result_values(code: int) -> dict:
     return {PlanKeys.CODE: int(code), PlanKeys.RESULT: RESULT_NAMES.get(int(code), "UNKNOWN")}
 
 
-def _check_frame(what: str, frame: str, expected: str) -> None:
-    # No TF lookups here: a pose in another frame cannot be transformed, so it is refused.
-    if frame != expected:
-        raise PlanningInputError(f"{what} is in frame {clip(repr(frame))}, the planner plans in {expected!r} "
-                                 f"(no TF transform is applied)", "TF_ERROR")
+def _state_velocity(latest, settings: RuntimeSettings, tf: TransformBuffer) -> np.ndarray:
+    """The newest state's (vx, vy) turned into the planner's frame; zero without a state that
+    has one, or where TF cannot turn it (the TF pose is the start still: a robot at rest)."""
+    if latest is None or np.asarray(latest.state).size < 4:
+        return np.zeros(2)
+    v = np.asarray(latest.state[2:4], dtype=np.float64)
+    if latest.frame_id == settings.frame_id:
+        return v
+    try:
+        found = tf.lookup(settings.frame_id, latest.frame_id, latest.stamp_ns,
+                          round(settings.transform_tolerance_s * NS_PER_S))
+    except TransformError:
+        return np.zeros(2)
+    return found.transform.apply_vector(v)
 
 
 def _fmt(values) -> str:

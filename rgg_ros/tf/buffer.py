@@ -73,6 +73,7 @@ class TransformBuffer:
         self.cache_ns = round(cache_time_s * NS_PER_S)
         self._links: dict[str, _Link] = {}
         self._lock = threading.Lock()
+        self._added = threading.Condition(self._lock)   # wakes those waiting for a newer transform
 
     # ------------------------------------------------------------------ adding
     def add(self, t: StampedTransform, static: bool = False) -> None:
@@ -91,6 +92,7 @@ class TransformBuffer:
                 link = self._links[child] = _Link(parent, static)   # a new parent replaces the link
             if static:
                 link.stamps, link.transforms = [t.stamp_ns], [t.transform]
+                self._added.notify_all()
                 return
             i = bisect.bisect_left(link.stamps, t.stamp_ns)
             if i < len(link.stamps) and link.stamps[i] == t.stamp_ns:
@@ -100,6 +102,7 @@ class TransformBuffer:
                 link.transforms.insert(i, t.transform)
             oldest_kept = bisect.bisect_left(link.stamps, link.stamps[-1] - self.cache_ns)
             del link.stamps[:oldest_kept], link.transforms[:oldest_kept]
+            self._added.notify_all()
 
     def clear(self) -> None:
         with self._lock:
@@ -114,18 +117,39 @@ class TransformBuffer:
     def lookup(self, target: str, source: str, stamp_ns: int = 0, tolerance_ns: int = 0) -> LookedUp:
         """The transform from ``source`` coordinates to ``target`` coordinates at ``stamp_ns``
         (0: the newest time the whole chain has), as tf2's lookupTransform(target, source, time)."""
-        target, source = normalized_frame(target), normalized_frame(source)
         with self._lock:
-            up_source, up_target = self._path_up(source, "source"), self._path_up(target, "target")
-            common = next((f for f in up_source if f in set(up_target)), None)
-            if common is None:
-                raise TransformError(f"could not find a connection between {target!r} and {source!r}: they are "
-                                     f"not part of the same tree (known frames: {', '.join(self._known()) or 'none'})")
-            chain_source = up_source[:up_source.index(common)]   # children whose links lead up to common
-            chain_target = up_target[:up_target.index(common)]
-            links = [(f, self._links[f]) for f in (*chain_source, *chain_target)]
-            when = stamp_ns or self._latest_common(links)
-            at = {f: self._at(f, link, when, tolerance_ns, target, source) for f, link in links}
+            return self._lookup(normalized_frame(target), normalized_frame(source), stamp_ns, tolerance_ns)
+
+    def wait_latest(self, target: str, source: str, min_stamp_ns: int, timeout_s: float) -> LookedUp:
+        """The newest transform (as ``lookup`` at stamp 0) once it holds at ``min_stamp_ns`` or
+        later, or is static; after ``timeout_s``, whatever is newest (TransformError if none)."""
+        target, source = normalized_frame(target), normalized_frame(source)
+        found: list[LookedUp] = []
+
+        def fresh() -> bool:
+            try:
+                found[:] = [self._lookup(target, source, 0, 0)]
+            except TransformError:
+                return False
+            return found[0].stamp_ns == 0 or found[0].stamp_ns >= min_stamp_ns
+
+        with self._added:
+            if not self._added.wait_for(fresh, timeout=timeout_s) and not found:
+                return self._lookup(target, source, 0, 0)   # raises: the reason there is none
+            return found[0]
+
+    def _lookup(self, target: str, source: str, stamp_ns: int, tolerance_ns: int) -> LookedUp:
+        """``lookup`` with the lock held."""
+        up_source, up_target = self._path_up(source, "source"), self._path_up(target, "target")
+        common = next((f for f in up_source if f in set(up_target)), None)
+        if common is None:
+            raise TransformError(f"could not find a connection between {target!r} and {source!r}: they are "
+                                 f"not part of the same tree (known frames: {', '.join(self._known()) or 'none'})")
+        chain_source = up_source[:up_source.index(common)]   # children whose links lead up to common
+        chain_target = up_target[:up_target.index(common)]
+        links = [(f, self._links[f]) for f in (*chain_source, *chain_target)]
+        when = stamp_ns or self._latest_common(links)
+        at = {f: self._at(f, link, when, tolerance_ns, target, source) for f, link in links}
         to_common_from_source = _chain(chain_source, at)
         to_common_from_target = _chain(chain_target, at)
         return LookedUp(to_common_from_target.inverse() * to_common_from_source, when)

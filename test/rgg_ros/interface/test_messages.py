@@ -122,3 +122,13 @@ def test_odometry_and_pose_read_back():
     goal = PoseStamped()
     goal.pose.position.x = 3.0
     np.testing.assert_allclose(cv.pose_xy(goal), [3.0, 0.0])
+
+
+def test_an_odometry_twist_is_turned_from_the_body_into_the_header_frame():
+    from nav_msgs.msg import Odometry
+
+    odom = Odometry()
+    # heading 90 deg: the body's forward (x) is the header frame's y
+    odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = math.sin(math.pi / 4), math.cos(math.pi / 4)
+    odom.twist.twist.linear.x, odom.twist.twist.linear.y = 0.5, 0.2
+    np.testing.assert_allclose(cv.odometry_state(odom), [0.0, 0.0, -0.2, 0.5], atol=1e-12)

@@ -113,3 +113,17 @@ def test_bad_transforms_are_refused(bad, reason):
 def test_a_leading_slash_names_the_same_frame():
     buffer = robot_tree()
     assert buffer.lookup("/map", "base_link", S).stamp_ns == S
+
+
+def test_waiting_for_a_transform_as_new_as_a_goal():
+    import threading
+
+    buffer = robot_tree()
+    later = threading.Timer(0.05, lambda: buffer.add(link("odom", "base_link", 3, 6.0, 0.0, 0.0)))
+    later.start()
+    found = buffer.wait_latest("odom", "base_link", 3 * S, timeout_s=5.0)
+    assert found.stamp_ns == 3 * S and found.transform.translation[0] == pytest.approx(6.0)
+    stale = buffer.wait_latest("odom", "base_link", 9 * S, timeout_s=0.01)   # none that new: the newest
+    assert stale.stamp_ns == 3 * S
+    with pytest.raises(TransformError, match="does not exist"):
+        TransformBuffer().wait_latest("map", "base_link", 0, timeout_s=0.01)
