@@ -18,6 +18,7 @@ DEFAULT_STEP_TIMEOUT_S = 5.0
 
 
 FOLLOW_TOPICS = ("plan_trajectory", "plan")
+DEFAULT_ODOM_FRAME = "odom"
 # Kuka iiwa block stacking (PyBullet): three plans of 128 control steps per episode
 STACKING_EPISODE_STEPS = 384
 
@@ -32,12 +33,21 @@ class BridgeConfig:
     wait_after_episodes: bool = False   # after the last episode: stay, idle until reset (else exit)
     frame_id: str = "map"
     child_frame_id: str = "base_link"
+    odom_frame: str = ""           # the frame odometry is published in ('': frame_id); TF's middle frame
+    odom_x: float = 0.0            # the odom frame's pose in frame_id, on /tf_static
+    odom_y: float = 0.0
+    odom_yaw: float = 0.0
     follow: str = "plan_trajectory"   # or "plan": a Path, velocities from its timing
     wait_for_plan: bool = True     # pause the simulated clock at each episode start until a plan arrives
     min_subscribers: int = 0       # each episode starts once every topic has this many matched readers
     plan_timeout: float = DEFAULT_PLAN_TIMEOUT_S
     max_steps: int = 0             # locomotion: steps per episode; 0: the time limit (1,000)
     step_timeout: float = DEFAULT_STEP_TIMEOUT_S   # locomotion: a later step's wait for its plan
+
+    @property
+    def tf_odom_frame(self) -> str:
+        """The middle frame of /tf (map -> odom -> base_link): ``odom_frame``, or 'odom'."""
+        return self.odom_frame or DEFAULT_ODOM_FRAME
 
     @property
     def family(self) -> str:
@@ -82,6 +92,12 @@ class BridgeConfig:
             raise ValueError(f"episodes must be >= 0 (0: until stopped), got {self.episodes}")
         if not self.frame_id or not self.child_frame_id:
             raise ValueError("frame_id and child_frame_id must be non-empty")
+        if len({self.frame_id, self.tf_odom_frame, self.child_frame_id}) < 3:
+            raise ValueError(f"frame_id {self.frame_id!r}, odom_frame {self.tf_odom_frame!r} and child_frame_id "
+                             f"{self.child_frame_id!r} must be three different frames")
+        if not all(math.isfinite(v) for v in (self.odom_x, self.odom_y, self.odom_yaw)):
+            raise ValueError(f"odom_x, odom_y, odom_yaw must be finite, got {self.odom_x}, {self.odom_y}, "
+                             f"{self.odom_yaw}")
         if self.follow not in FOLLOW_TOPICS:
             raise ValueError(f"follow must be one of {', '.join(FOLLOW_TOPICS)}, got {self.follow!r}")
         if self.min_subscribers < 0:
@@ -100,7 +116,12 @@ DESCRIPTIONS = {
     "wait_after_episodes": "after the last of episodes: stay up, idle until the reset service runs one more "
                            "(false: the node exits with code 0 once its episodes are done)",
     "frame_id": "frame of odom and goal_pose",
-    "child_frame_id": "child frame of odom",
+    "child_frame_id": "child frame of odom, and the robot's frame on /tf",
+    "odom_frame": "the frame odometry is published in ('': frame_id, as without TF); /tf is always frame_id -> "
+                  "odom_frame (or 'odom') -> child_frame_id",
+    "odom_x": "x of the odom frame in frame_id (/tf_static)",
+    "odom_y": "y of the odom frame in frame_id (/tf_static)",
+    "odom_yaw": "heading (rad) of the odom frame in frame_id (/tf_static)",
     "follow": "plan_trajectory (planned positions and velocities, as Diffuser's controller uses) or plan "
               "(nav_msgs/Path: velocities from the poses' timing)",
     "wait_for_plan": "hold the simulated clock at each episode start until a plan (or an empty one) arrives",

@@ -116,12 +116,13 @@ def header(frame_id: str, stamp_ns: int) -> Header:
     return Header(frame_id=frame_id, stamp=ns_to_stamp(stamp_ns))
 
 
-def odometry_msg(state, stamp_ns: int, frame_id: str, child_frame_id: str) -> Odometry:
-    """(x, y, vx, vy) as Odometry. The ball does not rotate: identity orientation, so the twist's
-    child frame has the map's axes."""
+def odometry_msg(state, stamp_ns: int, frame_id: str, child_frame_id: str, yaw: float = 0.0) -> Odometry:
+    """(x, y, vx, vy) as Odometry: (x, y) in ``frame_id``, the body turned by ``yaw`` there, and
+    (vx, vy) as the twist in ``child_frame_id``'s axes. The ball does not rotate: turned as the
+    map (identity orientation in it), the child frame has the map's axes."""
     msg = Odometry(header=header(frame_id, stamp_ns), child_frame_id=child_frame_id)
     msg.pose.pose.position.x, msg.pose.pose.position.y = float(state[0]), float(state[1])
-    msg.pose.pose.orientation.w = 1.0
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(state[2]), float(state[3])
     return msg
 
@@ -231,6 +232,14 @@ def path_times_ns(path) -> np.ndarray:
 def pose_xy(pose_stamped) -> np.ndarray:
     p = pose_stamped.pose.position
     return np.array([p.x, p.y], dtype=np.float64)
+
+
+def is_unset_pose(pose_stamped) -> bool:
+    """Every field its default (no frame, stamp 0, the origin, no or the identity rotation): what
+    a GetPlan caller sends for "no start"."""
+    h, p, q = pose_stamped.header, pose_stamped.pose.position, pose_stamped.pose.orientation
+    return (h.frame_id == "" and stamp_to_ns(h.stamp) == 0 and p.x == p.y == p.z == 0.0
+            and q.x == q.y == q.z == 0.0 and q.w in (0.0, 1.0))
 
 
 def odometry_state(odom) -> np.ndarray:

@@ -84,6 +84,12 @@ DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosSp
 # offers it: reliable and volatile (rclpy's use_sim_time reads it best-effort, depth 1, and
 # matches); only the newest time matters.
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", QosSpec(1), QosSpec(1, reliable=False))
+# TF as tf2's TransformListener reads it and its broadcasters offer it: /tf reliable, volatile,
+# depth 100; /tf_static reliable and transient_local (a late listener still gets every static
+# transform: its broadcaster sends them all in one latched message).
+TF = Topic("/tf", "tf2_msgs/msg/TFMessage", QosSpec(100))
+TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", QosSpec(1, transient_local=True),
+                  QosSpec(100, transient_local=True))
 # Episode results as JSON in a std_msgs/String: no standard message carries return, normalized
 # score and success, and a custom message would need a compiled interface package.
 EPISODE = Topic("episode", "std_msgs/msg/String", QosSpec(EPISODE_DEPTH, transient_local=True))
@@ -162,7 +168,7 @@ class PlanResultCode:
     NONE = 0
     UNKNOWN = 300
     INVALID_PLANNER = 301     # no usable planner configured, or an action's planner_id names none
-    TF_ERROR = 302            # start or goal in another frame (no TF transform is applied)
+    TF_ERROR = 302            # start or goal in a frame TF cannot bring into the planner's
     START_OUTSIDE_MAP = 303
     GOAL_OUTSIDE_MAP = 304
     START_OCCUPIED = 305      # inside a wall

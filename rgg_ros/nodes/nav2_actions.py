@@ -5,7 +5,8 @@ BT nodes (and nav2_simple_commander's getPath / getPathThroughPoses) call. A goa
 request on the node's planning thread, in a slot of its own per action: a newer goal of the same
 action supersedes one still waiting (that one aborts, UNKNOWN, "superseded"), the plan in progress
 is finished. ``planner_id`` names the method ('' the configured one), ``use_start`` false plans
-from the newest odometry. A cancel request stops the plan at its next denoising step. Results
+from the current pose (the newest odometry, or TF: ``rgg_ros.nodes.frames``). A cancel request
+stops the plan at its next denoising step. Results
 carry the action's own numbering of our result codes (``rgg_ros.interface.nav2_messages``) and
 ``error_msg``; every request also gets its status on ``plan_result`` as the other requests do.
 
@@ -127,7 +128,7 @@ class Nav2PlannerActions:
         except AttributeError:   # deactivated and cleaned up since the check above
             return finish(PlanResultCode.INACTIVE, "the node is not active")
         node.get_logger().info(f"{slot} goal {first.plan_id}: {len(poses)} pose(s), method {session.method}, "
-                               f"start {'given' if goal.use_start else 'the newest odometry'}")
+                               f"start {'given' if goal.use_start else 'the current pose (odometry or TF)'}")
         job = worker.submit(slot, LegsRequest(request.legs, session))
         while not job.wait(CANCEL_POLL_S):
             if goal_handle.is_cancel_requested:
@@ -148,7 +149,7 @@ class Nav2PlannerActions:
 
     def _legs(self, slot: str, poses: list, goal, received: float) -> LegsRequest | None:
         """The goal as one request per pose; the first starts at ``goal.start`` if ``use_start``,
-        else at the newest odometry (the later ones where the previous leg ends)."""
+        else at the current pose (the later ones where the previous leg ends)."""
         node = self._node
         plan_id = node.next_plan_id()
         start = start_frame = None

@@ -49,7 +49,7 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.nodes.lifecycle_guard import transition_refusal
 from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.plan_worker import Job, LatestWinsWorker
-from rgg_ros.nodes import nav2_actions
+from rgg_ros.nodes import nav2_actions, tf_listener
 from rgg_ros.nodes.planner_ids import PlannerIds
 from rgg_ros.nodes.through_poses import LegsRequest, plan_through
 from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
@@ -58,6 +58,7 @@ from rgg_ros.nodes.planner_parameters import (PARAMETERS, PLANNER_SETTINGS, bund
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
 from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile, reader_profile
+from rgg_ros.tf.buffer import TransformBuffer
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
 DEACTIVATED = "deactivated before the plan was made"
@@ -126,6 +127,14 @@ class PlannerNode(LifecycleNode):
                                             qos_profile=QoSProfile(depth=SERVICE_QUEUE_DEPTH),
                                             callback_group=ReentrantCallbackGroup())
         self._planner_ids: PlannerIds | None = None   # planner_id -> session, set at configure
+        # TF is read while the node lives, active or not, as tf2's listener does: static transforms
+        # come once, and a node activated later must still have them.
+        self._tf, self._tf_listener = None, None
+        if (reason := tf_listener.unavailable_reason()) is None:
+            self._tf = TransformBuffer()
+            self._tf_listener = tf_listener.TfListener(self, self._tf, MutuallyExclusiveCallbackGroup())
+        else:
+            self.get_logger().warning(reason)
         self._nav2 = None
         if (reason := nav2_actions.unavailable_reason()) is None:
             self._nav2 = nav2_actions.Nav2PlannerActions(self)
@@ -332,6 +341,9 @@ class PlannerNode(LifecycleNode):
         if self._nav2 is not None:
             self._nav2.destroy()
             self._nav2 = None
+        if self._tf_listener is not None:
+            self._tf_listener.destroy()
+            self._tf_listener = None
         return super().destroy_node()
 
     # ------------------------------------------------------------------ for the action servers
@@ -431,13 +443,15 @@ class PlannerNode(LifecycleNode):
 
     def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
         start_ns = cv.stamp_to_ns(request.start.header.stamp) or self.get_clock().now().nanoseconds
-        # A pose has no velocity: the start state is at rest.
-        start = np.concatenate([cv.pose_xy(request.start), np.zeros(2)])
+        # A pose has no velocity: the start state is at rest. An unset start (every field its
+        # default) asks for the current pose: the newest odometry, or TF.
+        given = not cv.is_unset_pose(request.start)
+        start = np.concatenate([cv.pose_xy(request.start), np.zeros(2)]) if given else None
         plan_request = PlanRequest(
             source=GET_PLAN_SLOT, goal=cv.pose_xy(request.goal), goal_frame=request.goal.header.frame_id,
             goal_stamp_ns=cv.stamp_to_ns(request.goal.header.stamp), received_s=time.perf_counter(),
-            start=start, start_frame=request.start.header.frame_id, start_stamp_ns=start_ns,
-            plan_id=next(self._plan_ids))
+            start=start, start_frame=request.start.header.frame_id if given else "",
+            start_stamp_ns=start_ns if given else 0, plan_id=next(self._plan_ids))
         worker = self._worker
         response.plan = cv.empty_path(self._settings().frame_id, start_ns)
         if worker is None:
@@ -484,11 +498,11 @@ class PlannerNode(LifecycleNode):
         now_ns = self.get_clock().now().nanoseconds
         if isinstance(request, LegsRequest):
             session = request.session
-            outcome = plan_through(request, self._settings(), self._states, now_ns, cv.SIMULATOR_STEP_S)
+            outcome = plan_through(request, self._settings(), self._states, now_ns, cv.SIMULATOR_STEP_S, self._tf)
             request = outcome.request
         else:
             session = self._session
-            outcome = session.solve(request, self._settings(), self._states, now_ns=now_ns)
+            outcome = session.solve(request, self._settings(), self._states, now_ns=now_ns, tf=self._tf)
         stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
         path = None
         if outcome.ok and request.source not in STATE_SOURCES:

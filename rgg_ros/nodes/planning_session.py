@@ -31,6 +31,8 @@ from rgg_ros.tf.buffer import NS_PER_S, TransformBuffer, TransformError
 # How long a goal waits for odometry at least as new as itself: the simulator publishes the
 # episode's first state and its goal together, and DDS may deliver them in either order.
 FRESH_STATE_TIMEOUT_S = 1.0
+# Without any state yet, how often a goal looks for a TF pose while it waits for odometry
+TF_POLL_S = 0.01
 GAP_DECIMALS = 4
 MAX_REASON_CHARS = 4 * MAX_ECHO_CHARS   # a reason quotes a few clipped inputs
 
@@ -196,22 +198,43 @@ class PlanningSession:
         ``start_from_tf``, or when TF is read and no state has come at all)."""
         if request.start is not None:
             return request
-        no_state = states is None or states.latest() is None
-        if not self.closed_loop and (settings.start_from_tf or (tf is not None and no_state)):
-            return self._start_from_tf(request, states, settings, tf)
+        if not self.closed_loop and settings.start_from_tf:
+            return self._start_from_tf(request, states, settings, tf, self.fresh_state_timeout_s)
+        if not self.closed_loop and tf is not None and (states is None or states.latest() is None):
+            return self._first_of_state_or_tf(request, states, settings, tf)
         latest = states.wait_newer(request.goal_stamp_ns, self.fresh_state_timeout_s) if states else None
         if latest is None:
             raise PlanningInputError("no start state: nothing received on 'odom' or 'observation' yet", "NO_START")
-        return replace(request, start=latest.state, start_frame=latest.frame_id, start_stamp_ns=latest.stamp_ns)
+        return _from_state(request, latest)
+
+    def _first_of_state_or_tf(self, request: PlanRequest, states: LatestState | None, settings: RuntimeSettings,
+                              tf: TransformBuffer) -> PlanRequest:
+        """No state yet: the first of a state or a TF pose at least as new as the goal (a robot's
+        first odometry may come just after its goal); at the timeout, an older state, else the
+        TF pose, else a TF_ERROR naming the transform."""
+        deadline = time.monotonic() + self.fresh_state_timeout_s
+        while True:
+            remaining = deadline - time.monotonic()
+            latest = states.wait_newer(request.goal_stamp_ns, max(0.0, min(TF_POLL_S, remaining))) if states else None
+            if latest is not None and (latest.stamp_ns >= request.goal_stamp_ns or remaining <= 0):
+                return _from_state(request, latest)
+            try:
+                found = tf.lookup(settings.frame_id, settings.robot_base_frame)
+            except TransformError:
+                found = None
+            if found is not None and (found.stamp_ns == 0 or found.stamp_ns >= request.goal_stamp_ns):
+                return self._start_from_tf(request, states, settings, tf, 0.0)
+            if remaining <= 0:
+                return self._start_from_tf(request, states, settings, tf, 0.0)
 
     def _start_from_tf(self, request: PlanRequest, states: LatestState | None, settings: RuntimeSettings,
-                       tf: TransformBuffer | None) -> PlanRequest:
-        """The start at the ``frame_id`` -> ``robot_base_frame`` transform, waited for until it is
-        as new as the goal; its velocity the newest odometry's (zero without one)."""
+                       tf: TransformBuffer | None, timeout_s: float) -> PlanRequest:
+        """The start at the ``frame_id`` -> ``robot_base_frame`` transform, waited for (at most
+        ``timeout_s``) until it is as new as the goal; its velocity the newest odometry's (zero
+        without one)."""
         if tf is None:
             raise PlanningInputError("start_from_tf: no TF is read (tf2_msgs is not importable)", "TF_ERROR")
-        xy, stamp = pose_from_tf(tf, settings.frame_id, settings.robot_base_frame, request.goal_stamp_ns,
-                                 self.fresh_state_timeout_s)
+        xy, stamp = pose_from_tf(tf, settings.frame_id, settings.robot_base_frame, request.goal_stamp_ns, timeout_s)
         velocity = _state_velocity(states.latest() if states else None, settings, tf)
         return replace(request, start=np.concatenate([xy, velocity]), start_frame=settings.frame_id,
                        start_stamp_ns=stamp or request.goal_stamp_ns)
@@ -289,6 +312,11 @@ def names_difference(names: tuple[str, ...], expected: tuple[str, ...]) -> str:
 
 def result_values(code: int) -> dict:
     return {PlanKeys.CODE: int(code), PlanKeys.RESULT: RESULT_NAMES.get(int(code), "UNKNOWN")}
+
+
+def _from_state(request: PlanRequest, latest) -> PlanRequest:
+    """The request starting at a received state (in the frame it came in)."""
+    return replace(request, start=latest.state, start_frame=latest.frame_id, start_stamp_ns=latest.stamp_ns)
 
 
 def _state_velocity(latest, settings: RuntimeSettings, tf: TransformBuffer) -> np.ndarray:

@@ -16,6 +16,7 @@ import numpy as np
 from rgg_ros.planner import Plan
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, RuntimeSettings
+from rgg_ros.tf.buffer import TransformBuffer
 
 NS_PER_S = 1_000_000_000
 
@@ -46,9 +47,10 @@ class LegsRequest:
 
 
 def plan_through(request: LegsRequest, settings: RuntimeSettings, states: LatestState | None, now_ns: int,
-                 step_s: float) -> PlanOutcome:
+                 step_s: float, tf: TransformBuffer | None = None) -> PlanOutcome:
     """Plan every leg in turn; the stitched outcome (its request: the first leg's start, the last
-    goal), or the first failing leg's outcome with the leg named in its error."""
+    goal), or the first failing leg's outcome with the leg named in its error. ``tf`` brings
+    poses of other frames into the planner's."""
     session, outcomes = request.session, []
     leg = request.first
     for k, goal_leg in enumerate(request.legs):
@@ -58,7 +60,7 @@ def plan_through(request: LegsRequest, settings: RuntimeSettings, states: Latest
             leg = replace(goal_leg, start=np.asarray(previous.waypoints[-1], dtype=np.float64),
                           start_frame=settings.frame_id, start_stamp_ns=outcomes[-1].stamp_ns + span_ns,
                           start_from_topic=False)
-        outcome = session.solve(leg, settings, states, now_ns=now_ns if k == 0 else None)
+        outcome = session.solve(leg, settings, states, now_ns=now_ns if k == 0 else None, tf=tf)
         if not outcome.ok:
             if len(request.legs) > 1:
                 outcome.error = f"leg {k + 1} of {len(request.legs)} (to pose {k}): {outcome.error}"

@@ -2,7 +2,9 @@
 locomotion ``env`` runs in lockstep with the planner instead: ``sim_bridge.nodes.locomotion_bridge``;
 block stacking, ``kuka-stacking``, plan by plan: ``sim_bridge.nodes.stacking_bridge``).
 
-Publishes ``odom`` every simulator step and ``goal_pose`` at each episode start; follows the
+Publishes ``odom`` every simulator step (and the same pose on ``/tf``: ``map -> odom`` latched on
+``/tf_static``, ``odom -> base_link`` per state, ``sim_bridge.nodes.tf_publisher``; ``odom_frame``
+publishes odometry in ``odom`` instead of ``map``) and ``goal_pose`` at each episode start; follows the
 newest plan with Diffuser's waypoint controller (``plan_trajectory`` by default: the plan with
 the planned velocities the controller uses; the ``plan`` Path with ``follow:=plan``); publishes
 each finished episode's return, normalized score and success on ``episode`` (JSON in
@@ -42,6 +44,8 @@ from sim_bridge.bridge_config import DESCRIPTIONS, BridgeConfig, config_fields
 from sim_bridge.episode_loop import IDLE_POLL_S, EpisodeLoop
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.nodes.clock_publisher import ClockPublisher
+from sim_bridge.nodes import tf_publisher
+from rgg_ros.tf.transform import Transform
 from sim_bridge.plan_follower import (IGNORED, MAX_PLAN_EPISODES, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
                                       episode_start_goal)
 
@@ -81,6 +85,15 @@ class SimBridgeNode(Node):
         self._clock = ClockPublisher(self, self.env.dt)   # every stamp is simulated time
 
         self._odom_pub = self.create_publisher(Odometry, itf.ODOM.name, qos_profile(itf.ODOM))
+        cfg = self.config
+        self._map_to_odom = Transform.planar(cfg.odom_x, cfg.odom_y, cfg.odom_yaw)
+        self._frames = None
+        if (reason := tf_publisher.unavailable_reason()) is None:
+            self._frames = tf_publisher.TfPublisher(self, cfg.frame_id, cfg.tf_odom_frame, cfg.child_frame_id,
+                                                    self._map_to_odom)
+            self._frames.publish_static(self._clock.now_ns)
+        else:
+            self.get_logger().warning(reason)
         self._goal_pub = self.create_publisher(PoseStamped, itf.GOAL_POSE.name, qos_profile(itf.GOAL_POSE))
         self._episode_pub = self.create_publisher(String, itf.EPISODE.name, qos_profile(itf.EPISODE))
         self._diagnostics = self.create_publisher(DiagnosticArray, itf.DIAGNOSTICS.name, qos_profile(itf.DIAGNOSTICS))
@@ -167,8 +180,20 @@ class SimBridgeNode(Node):
     def _publish_state(self, state, step: int) -> int:
         stamp = self._now_ns()
         self.follower.record_state(stamp, step, state)
-        self._odom_pub.publish(odometry_msg(state, stamp, self.config.frame_id, self.config.child_frame_id))
+        if self._frames is not None:   # before the odometry: a planner reading TF has the pose with it
+            self._frames.publish_state(state, stamp)
+        self._odom_pub.publish(self._odometry(state, stamp))
         return stamp
+
+    def _odometry(self, state, stamp_ns: int) -> Odometry:
+        """The state as Odometry: in frame_id, or in odom_frame (the pose moved into odom; the
+        twist, in the body's axes which are the map's, unchanged)."""
+        cfg = self.config
+        if not cfg.odom_frame:
+            return odometry_msg(state, stamp_ns, cfg.frame_id, cfg.child_frame_id)
+        base = tf_publisher.base_in_odom(state[:2], self._map_to_odom)
+        return odometry_msg([*base.translation[:2], *state[2:4]], stamp_ns, cfg.odom_frame, cfg.child_frame_id,
+                            yaw=base.yaw)
 
     def _run_episode(self, index: int) -> EpisodeResult | None:
         """One episode to the time limit; None if it was abandoned (reset or shutdown)."""
@@ -216,7 +241,7 @@ class SimBridgeNode(Node):
         The standing state is published again every poll, as a robot's odometry keeps coming:
         a planner reading odometry best-effort may have lost the first one."""
         deadline = time.monotonic() + self.config.plan_timeout
-        odom = odometry_msg(state, stamp_ns, self.config.frame_id, self.config.child_frame_id)
+        odom = self._odometry(state, stamp_ns)
         while not self.follower.wait_decision(IDLE_POLL_S):
             self._odom_pub.publish(odom)
             if self._stop.is_set() or self._reset.is_set():
