@@ -13,7 +13,7 @@ import numpy as np
 
 from rgg_ros.interface.topics import clip
 from rgg_ros.planner import PlanningInputError
-from rgg_ros.tf.buffer import NS_PER_S, LookedUp, TransformBuffer, TransformError
+from rgg_ros.interface.tf_buffer import NS_PER_S, LookedUp, TransformBuffer, TransformError
 
 
 def in_planning_frame(what: str, values: np.ndarray, frame: str, stamp_ns: int, global_frame: str,

@@ -58,7 +58,7 @@ from rgg_ros.nodes.planner_parameters import (PARAMETERS, PLANNER_SETTINGS, bund
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
 from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile, reader_profile
-from rgg_ros.tf.buffer import TransformBuffer
+from rgg_ros.interface.tf_buffer import TransformBuffer
 
 GET_PLAN_SLOT, GOAL_SLOT = "get_plan", "goal_pose"   # worker slots, service callers first
 DEACTIVATED = "deactivated before the plan was made"

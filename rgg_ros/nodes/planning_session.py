@@ -26,7 +26,7 @@ from rgg_ros.nodes.frames import in_planning_frame, pose_from_tf
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.planner import Plan, Planner, PlanningInputError
 from rgg_ros.rejection import plan_with_rejection
-from rgg_ros.tf.buffer import NS_PER_S, TransformBuffer, TransformError
+from rgg_ros.interface.tf_buffer import NS_PER_S, TransformBuffer, TransformError
 
 # How long a goal waits for odometry at least as new as itself: the simulator publishes the
 # episode's first state and its goal together, and DDS may deliver them in either order.

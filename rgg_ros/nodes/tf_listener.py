@@ -9,8 +9,8 @@ from __future__ import annotations
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.messages import stamp_to_ns
 from rgg_ros.interface.qos import reader_profile
-from rgg_ros.tf.buffer import StampedTransform, TransformBuffer
-from rgg_ros.tf.transform import Transform
+from rgg_ros.interface.tf_buffer import StampedTransform, TransformBuffer
+from rgg_ros.interface.transforms import Transform
 
 
 def unavailable_reason() -> str | None:

@@ -16,7 +16,7 @@ import numpy as np
 from rgg_ros.planner import Plan
 from rgg_ros.nodes.latest_state import LatestState
 from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, RuntimeSettings
-from rgg_ros.tf.buffer import TransformBuffer
+from rgg_ros.interface.tf_buffer import TransformBuffer
 
 NS_PER_S = 1_000_000_000
 
@@ -44,6 +44,10 @@ class LegsRequest:
     @property
     def goal_stamp_ns(self) -> int:
         return self.first.goal_stamp_ns
+
+    @property
+    def start_stamp_ns(self) -> int:
+        return self.first.start_stamp_ns
 
 
 def plan_through(request: LegsRequest, settings: RuntimeSettings, states: LatestState | None, now_ns: int,

@@ -45,7 +45,7 @@ from sim_bridge.episode_loop import IDLE_POLL_S, EpisodeLoop
 from sim_bridge.nodes import conversions as cv
 from sim_bridge.nodes.clock_publisher import ClockPublisher
 from sim_bridge.nodes import tf_publisher
-from rgg_ros.tf.transform import Transform
+from rgg_ros.interface.transforms import Transform
 from sim_bridge.plan_follower import (IGNORED, MAX_PLAN_EPISODES, EpisodeResult, EpisodeScore, InvalidPlan, PlanFollower, PlanLimits,
                                       episode_start_goal)
 

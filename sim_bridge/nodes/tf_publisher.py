@@ -13,7 +13,7 @@ import numpy as np
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.messages import header
 from rgg_ros.interface.qos import qos_profile
-from rgg_ros.tf.transform import Transform
+from rgg_ros.interface.transforms import Transform
 
 
 def base_in_odom(xy, map_to_odom: Transform) -> Transform:

@@ -10,8 +10,8 @@ from rgg_ros.nodes.latest_state import LatestState, StampedState
 from rgg_ros.nodes.planning_session import PlanningSession, PlanRequest, RuntimeSettings
 from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 from rgg_ros.planner_factory import make_planner
-from rgg_ros.tf.buffer import StampedTransform, TransformBuffer
-from rgg_ros.tf.transform import Transform
+from rgg_ros.interface.tf_buffer import StampedTransform, TransformBuffer
+from rgg_ros.interface.transforms import Transform
 
 START_XY, GOAL = np.array([-1.0, -1.0]), np.array([1.0, 1.0])   # open cells of U-Maze
 S = 1_000_000_000

@@ -12,7 +12,7 @@ from rgg_ros.interface import messages as cv
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.interface.topics import PlanKeys, PlanResultCode
-from rgg_ros.tf.transform import Transform
+from rgg_ros.interface.transforms import Transform
 from sim_bridge.nodes.tf_publisher import transform_msg
 
 TF_ONLY_DOMAIN, ODOM_FRAME_DOMAIN = 200, 201

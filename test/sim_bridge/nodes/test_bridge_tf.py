@@ -13,7 +13,7 @@ from rgg_ros.interface.messages import odometry_state, stamp_to_ns
 from rgg_ros.interface.qos import reader_profile
 from rgg_ros.nodes.frames import in_planning_frame
 from rgg_ros.nodes.tf_listener import TfListener
-from rgg_ros.tf.buffer import TransformBuffer
+from rgg_ros.interface.tf_buffer import TransformBuffer
 
 STARTUP_S = 60.0
 STATES = 30

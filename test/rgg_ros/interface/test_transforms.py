@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from rgg_ros.tf.transform import Transform, slerp, yaw_quaternion
+from rgg_ros.interface.transforms import Transform, slerp, yaw_quaternion
 
 
 def test_composition_applies_the_right_transform_first():

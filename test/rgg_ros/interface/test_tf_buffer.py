@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from rgg_ros.tf.buffer import ExtrapolationError, StampedTransform, TransformBuffer, TransformError
-from rgg_ros.tf.transform import Transform
+from rgg_ros.interface.tf_buffer import ExtrapolationError, StampedTransform, TransformBuffer, TransformError
+from rgg_ros.interface.transforms import Transform
 
 S = 1_000_000_000
 

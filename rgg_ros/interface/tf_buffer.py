@@ -15,7 +15,7 @@ import bisect
 import threading
 from dataclasses import dataclass, field
 
-from rgg_ros.tf.transform import Transform
+from rgg_ros.interface.transforms import Transform
 
 NS_PER_S = 1_000_000_000
 DEFAULT_CACHE_TIME_S = 10.0     # tf2's default buffer length
