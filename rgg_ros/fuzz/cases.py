@@ -99,8 +99,10 @@ class CaseMaker:
             options.append(("inside a wall", self._walls[self.rng.integers(len(self._walls))]))
         return options[self.rng.integers(len(options))]
 
-    def bad_frame(self) -> tuple[str, str]:
-        options = [("frame ''", ""), ("frame 'odom'", "odom"), ("frame 'MAP'", "MAP"), ("frame 'map '", "map "),
+    def bad_frame(self, goal: bool = False) -> tuple[str, str]:
+        """A frame TF cannot connect (none is published in the fuzz); an empty frame is bad for a
+        state, while a goal's empty frame means the planner's frame (``ros2 topic pub``'s default)."""
+        options = [*([] if goal else [("frame ''", "")]), ("frame 'odom'", "odom"), ("frame 'MAP'", "MAP"), ("frame 'map '", "map "),
                    (f"frame of {HUGE_TEXT_CHARS} chars", "m" * HUGE_TEXT_CHARS), ("non-ASCII frame", "карта")]
         return options[self.rng.integers(len(options))]
 
@@ -125,7 +127,7 @@ class CaseMaker:
             what, xy = self.bad_xy()
             return self._case("goal_pose", f"goal {what}", True, goal=xy, frame="map", stamp=None)
         if roll < 0.7:
-            what, frame = self.bad_frame()
+            what, frame = self.bad_frame(goal=True)
             return self._case("goal_pose", f"goal in {what}", True, goal=self.valid_xy(), frame=frame, stamp=None)
         if roll < 0.9:
             what, stamp = self.odd_stamp()
@@ -162,7 +164,7 @@ class CaseMaker:
             what, call[end] = self.bad_xy()
             return f"{end} {what}", True, call
         if roll < 0.6:
-            what, call[f"{end}_frame"] = self.bad_frame()
+            what, call[f"{end}_frame"] = self.bad_frame(goal=end == "goal")
             return f"{end} in {what}", True, call
         if roll < 0.85:
             what, call[f"{end}_stamp"] = self.odd_stamp()
