@@ -17,19 +17,12 @@ from pathlib import Path
 
 from rgg_ros.bundle import bundle_hash, shipped_bundles
 from rgg_ros.domains import domain_for
+from rgg_ros.reproduce.paper import PAPER_SCORES as PAPER
 from sim_bridge.policies import POLICIES_DIR
 
 ROBOTS = ("halfcheetah", "hopper", "walker2d")
 KINDS = ("medium-expert", "medium", "medium-replay")
 METHODS = ("diffuser", "rgg", "rgg+")
-# The RGG paper's table (Diffuser, RGG, RGG+): D4RL normalized scores
-PAPER = {
-    "halfcheetah-medium-expert": (79.8, 90.8, 91.2), "halfcheetah-medium": (44.2, 44.0, 44.2),
-    "halfcheetah-medium-replay": (42.2, 41.0, 41.3), "hopper-medium-expert": (107.2, 109.6, 109.9),
-    "hopper-medium": (58.5, 82.5, 84.9), "hopper-medium-replay": (96.8, 95.2, 95.8),
-    "walker2d-medium-expert": (108.4, 107.8, 107.7), "walker2d-medium": (79.7, 81.7, 82.0),
-    "walker2d-medium-replay": (61.2, 78.3, 77.5),
-}
 
 
 # guidance settings a method does not read (its result may record any value for them)

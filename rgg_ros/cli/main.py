@@ -1,6 +1,6 @@
-"""``rgg <subcommand>``: data, reference, train, label, eval, gaps, demo, bench, bag-report. Each
-subcommand lives in its own module and imports its heavy dependencies (torch, MuJoCo) only when it
-runs. ``rgg research <study>`` holds the studies apart from the product; its package is imported
+"""``rgg <subcommand>``: data, reference, train, label, eval, gaps, demo, bench, bag-report,
+reproduce. Each subcommand lives in its own module and imports its heavy dependencies (torch,
+MuJoCo) only when it runs. ``rgg research <study>`` holds the studies apart from the product; its package is imported
 only when that group runs."""
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ SUBCOMMANDS = {
     "bench": "rgg_ros.cli.bench_cmd",
     "demo": "rgg_ros.cli.demo_cmd",
     "bag-report": "rgg_ros.cli.bag_report_cmd",
+    "reproduce": "rgg_ros.cli.reproduce_cmd",
 }
 
 # command groups parsed by their own package (imported only when the group runs): name -> (module, help)
