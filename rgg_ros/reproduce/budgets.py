@@ -98,7 +98,7 @@ SMOKE = Budget(
     data=DataBudget(steps=3_000),
     diffuser=DiffuserBudget(steps=40, dim=8, checkpoint_every=20),
     value=ValueBudget(steps=40, checkpoint_every=20),
-    labels=LabelBudget(plans=24, chunk_size=12, batch_size=12),
+    labels=LabelBudget(plans=60, chunk_size=20, batch_size=20),
     gap=GapBudget(steps=40, batch_size=8, checkpoint_every=20),
     eval=EvalBudget(episodes=2, max_steps=12, n_samples=2),
     note="minutes on a laptop CPU; checks that every stage runs, its scores mean nothing")
