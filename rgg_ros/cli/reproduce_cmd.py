@@ -50,9 +50,12 @@ def run(args) -> int:
     from rgg_ros.reproduce.records import SKIP
     from rgg_ros.reproduce.stages import Execution, Layout, locomotion_stages
 
+    from rgg_ros.device import check_processes, device_from_args
+
     check_family(args.env)
     if args.threads < 1 or args.nproc < 1:
         raise ValueError(f"--threads and --nproc must be >= 1, got {args.threads} and {args.nproc}")
+    check_processes(device_from_args(args), args.nproc)   # refused here, before the first stage writes
     budget = budget_named(args.budget)
     out = Path(args.out or f"runs/reproduce/{args.env}-{budget.name}")
     execution = Execution(threads=args.threads, workers=args.workers, ray_address=args.ray_address,

@@ -17,6 +17,7 @@ COMMANDS = {
     "bench scale": ["bench", "scale"],
     "bench node": ["bench", "node"],
     "bench fuzz": ["bench", "fuzz"],
+    "reproduce": ["reproduce", "hopper-medium", "--out", "o"],
 }
 
 
