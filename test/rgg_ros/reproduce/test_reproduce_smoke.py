@@ -61,6 +61,28 @@ def test_a_second_run_skips_every_stage(smoke, capsys):
     assert "| ours (smoke) |" in printed          # the table is printed again from its file
 
 
+def test_interrupted_labels_resume_by_chunk_and_an_unchanged_result_reruns_nothing_after_them(smoke):
+    from rgg_ros.reproduce.budgets import SMOKE
+    from rgg_ros.reproduce.pipeline import run_stages
+    from rgg_ros.reproduce.records import RESUME, RUNNING, StageRecord, read_record, write_record
+    from rgg_ros.reproduce.stages import Layout, locomotion_stages
+
+    _, out, _ = smoke
+    layout = Layout(out, "hopper-medium")
+    chunks = sorted(layout.labels.glob("chunk_*.npz"))
+    assert len(chunks) == -(-SMOKE.labels.plans // SMOKE.labels.chunk_size) > 1
+    kept = {p.name: p.stat().st_mtime_ns for p in chunks[:-1]}
+    chunks[-1].unlink()                                   # killed before its last chunk was written
+    rec = read_record(layout.records, "labels")
+    write_record(layout.records, StageRecord("labels", rec.key, RUNNING, rec.settings, rec.inputs))
+    outcomes = run_stages(locomotion_stages("hopper-medium", SMOKE, out), layout.records, log=lambda s: None)
+    acted = {o.name: o.action for o in outcomes}
+    assert acted["labels"] == RESUME and chunks[-1].is_file()
+    assert {p.name: p.stat().st_mtime_ns for p in chunks[:-1]} == kept          # finished chunks not redone
+    assert read_record(layout.records, "labels").output_sha256 == rec.output_sha256   # the same labels again
+    assert all(acted[n] == SKIP for n in STAGES if n != "labels")
+
+
 def test_a_changed_evaluation_setting_reruns_the_evaluations_and_the_table_only(smoke):
     from rgg_ros.reproduce.budgets import SMOKE
     from rgg_ros.reproduce.pipeline import run_stages
