@@ -59,7 +59,10 @@ def run_stages(stages: list[Stage], records_dir: Path, log: Callable[[str], None
             log(f"[{stage.name}] {'resuming' if action == RESUME else 'running'}")
             write_record(records_dir, StageRecord(stage.name, key, RUNNING, stage.settings, inputs))
             watch = Stopwatch()
-            command = stage.run(action == RESUME)
+            try:
+                command = stage.run(action == RESUME)
+            except (ValueError, FileNotFoundError) as e:   # the message names the stage it stopped in
+                raise type(e)(f"stage {stage.name}: {e}") from e
             out = stage.output_sha256()
             if out is None:
                 raise ValueError(f"stage {stage.name} finished without its output ({', '.join(map(str, stage.outputs))})")
