@@ -1,10 +1,12 @@
 """One block-stacking episode driven by plans over ROS (numpy and the simulator: no ROS).
 
-The bridge publishes the state, waits for the plan made from it, turns the plan's points (one per
-knot: 7 joint angles and 4 attach values at their ``time_from_start``) into one action per control
-step (``plan_actions``: the joints linear between points, each attach value switching at the
-point that shows it, as the planning domain's execution does; past the last point the last action
-is held) and executes the whole plan, ``PLAN_STEPS`` control steps; then plans again. Three plans
+The bridge publishes the state, waits for the plan made from it (its two parts, matched by
+stamp: the arm's JointTrajectory of 7 joint angles per point and the gripper's of 4 attach values
+per point), turns them into one action per control step (``plan_actions``: the joints linear
+between points at the control steps, as a joint_trajectory_controller interpolates positions;
+each attach value switching at the point that shows it, as the planning domain's execution does;
+past the last point the last action is held) and executes the whole plan, ``PLAN_STEPS`` control
+steps; then plans again. Three plans
 make an episode (384 steps). Score: the reward (tower height; conditional: correct pairs of the
 goal order) over 3, in percent.
 """
@@ -15,7 +17,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from rgg_ros.interface.messages import NS_PER_S
-from rgg_ros.interface.stacking_messages import N_ARM_JOINTS, PLAN_JOINTS, StackingTrajectory
+from rgg_ros.interface.stacking_messages import ARM_JOINTS, ATTACH_JOINTS, N_ARM_JOINTS, StackingTrajectory
 from rgg_ros.tasks.stacking_spec import StackingConfig, stacking_score
 from sim_bridge.plan_follower import InvalidPlan
 
@@ -34,38 +36,45 @@ def control_dt(cfg: StackingConfig = StackingConfig()) -> float:
     return cfg.substeps / 240.0
 
 
-def plan_actions(plan: StackingTrajectory, dt: float, steps: int, lower: np.ndarray,
-                 upper: np.ndarray) -> tuple[np.ndarray, int]:
-    """(steps, 11) actions of control steps 1..steps, and how many joint targets were clipped to
-    the joint limits. InvalidPlan names the problem of a plan that must not be executed: other
-    joints, a point without 11 values, NaN or inf, times that do not increase, no points at all
-    (an empty plan is the planner saying it has none: the caller holds still instead)."""
-    if tuple(plan.joint_names) != PLAN_JOINTS:
-        raise InvalidPlan(f"joint_names {', '.join(map(str, plan.joint_names))[:200]!r}; expected "
-                          f"{', '.join(PLAN_JOINTS)}")
-    if not plan.positions:
-        raise InvalidPlan("the plan has no points")
-    if len(plan.positions) > MAX_PLAN_POINTS:
-        raise InvalidPlan(f"{len(plan.positions)} points, more than {MAX_PLAN_POINTS}")
-    for i, row in enumerate(plan.positions):
-        if len(row) != len(PLAN_JOINTS):
-            raise InvalidPlan(f"point {i} carries {len(row)} positions, expected {len(PLAN_JOINTS)} "
-                              f"(7 joints, 4 attach values)")
-    values = np.asarray(plan.positions, dtype=np.float64)
+def checked_part(part: StackingTrajectory, names: tuple[str, ...], what: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(times_ns (N,), values (N, len(names))) of one part of a plan; InvalidPlan naming its problem."""
+    if tuple(part.joint_names) != names:
+        raise InvalidPlan(f"{what} joint_names {', '.join(map(str, part.joint_names))[:200]!r}; expected "
+                          f"{', '.join(names)}")
+    if not part.positions:
+        raise InvalidPlan(f"the {what} has no points")
+    if len(part.positions) > MAX_PLAN_POINTS:
+        raise InvalidPlan(f"the {what} has {len(part.positions)} points, more than {MAX_PLAN_POINTS}")
+    for i, row in enumerate(part.positions):
+        if len(row) != len(names):
+            raise InvalidPlan(f"{what} point {i} carries {len(row)} positions, expected {len(names)}")
+    values = np.asarray(part.positions, dtype=np.float64)
     if not np.isfinite(values).all():
-        raise InvalidPlan(f"a planned value is NaN or inf (point {int(np.argmax(~np.isfinite(values).all(axis=1)))})")
-    times = np.asarray(plan.times_ns, dtype=np.int64)
+        raise InvalidPlan(f"a planned {what} value is NaN or inf (point "
+                          f"{int(np.argmax(~np.isfinite(values).all(axis=1)))})")
+    times = np.asarray(part.times_ns, dtype=np.int64)
     if times[0] < 0 or np.any(np.diff(times) <= 0):
-        raise InvalidPlan("time_from_start must start at >= 0 and strictly increase")
+        raise InvalidPlan(f"{what} time_from_start must start at >= 0 and strictly increase")
     if times[-1] > 2 * EPISODE_STEPS * dt * NS_PER_S:
-        raise InvalidPlan(f"the plan spans {times[-1] / NS_PER_S:.1f} s, more than two episodes")
+        raise InvalidPlan(f"the {what} spans {times[-1] / NS_PER_S:.1f} s, more than two episodes")
+    return times, values
+
+
+def plan_actions(arm: StackingTrajectory, attach: StackingTrajectory, dt: float, steps: int, lower: np.ndarray,
+                 upper: np.ndarray) -> tuple[np.ndarray, int]:
+    """(steps, 11) actions of control steps 1..steps from a plan's arm trajectory (the 7 joints) and
+    its attach trajectory (``block<i>_attach``), and how many joint targets were clipped to the
+    joint limits. InvalidPlan names the problem of a plan that must not be executed: other joints,
+    a point without a value per joint, NaN or inf, times that do not increase, no points at all
+    (an empty plan is the planner saying it has none: the caller ends the episode instead)."""
+    times, angles = checked_part(arm, ARM_JOINTS, "arm trajectory", dt)
+    attach_times, held = checked_part(attach, ATTACH_JOINTS, "attach trajectory", dt)
     t = np.arange(1, steps + 1) * round(dt * NS_PER_S)
-    joints = np.stack([np.interp(t, times, values[:, j]) for j in range(N_ARM_JOINTS)], axis=-1)
+    joints = np.stack([np.interp(t, times, angles[:, j]) for j in range(N_ARM_JOINTS)], axis=-1)
     # an attach value switches at the point that shows it, never between two (a half-held block)
-    at = np.minimum(np.searchsorted(times, t - TIME_TOLERANCE_NS, side="left"), len(times) - 1)
-    attach = values[at, N_ARM_JOINTS:]
+    at = np.minimum(np.searchsorted(attach_times, t - TIME_TOLERANCE_NS, side="left"), len(attach_times) - 1)
     clipped = int(np.sum((joints < lower - LIMIT_TOLERANCE) | (joints > upper + LIMIT_TOLERANCE)))
-    return np.concatenate([np.clip(joints, lower, upper), attach], axis=-1), clipped
+    return np.concatenate([np.clip(joints, lower, upper), held[at]], axis=-1), clipped
 
 
 def hold_actions(state: np.ndarray, steps: int) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Read a recorded block-stacking bag back: the executed states (joints and block poses), every
 plan with its end-effector path and attribution, the planner's statuses and the episodes.
 
-Plans and states are tied together by stamps: a plan carries the stamp of the state it was
+Plans and states are tied together by stamps: a plan's two parts (the arm's on
+``plan_joint_trajectory``, the gripper's on ``plan_attach``) carry the stamp of the state it was
 planned from; that state's ``joint_states`` and ``block_poses`` carry it too. What every
 lockstep bag holds (statuses, episodes, attributions) is read by ``lockstep_reader``.
 """
@@ -22,7 +23,7 @@ from rgg_ros.interface import topics as itf
 class StackingPlan:
     stamp_ns: int                          # the stamp of the state it was planned from
     times_ns: np.ndarray                   # (K,) time_from_start of each knot
-    positions: np.ndarray                  # (K, 11) planned joint angles, then attach values
+    positions: np.ndarray                  # (K, 11) planned joint angles, then attach values (0 if unrecorded)
     attribution: np.ndarray | None = None  # (K - 1,) where the planner had a gap predictor
     attribution_available: bool = False
     end_effector: np.ndarray | None = None  # (K, 3) the planned end effector (plan topic)
@@ -43,12 +44,17 @@ class StackingBag(LockstepBag):
 
 def read_stacking_bag(path: str | Path) -> StackingBag:
     out = StackingBag()
-    paths, joints, blocks = {}, {}, {}
+    paths, joints, blocks, attach = {}, {}, {}, {}
 
     def read_own(topic, msg) -> None:
         if topic == itf.JOINT_STATES.name:
-            _, q, _, stamp = lm.joint_state_arrays(msg)
-            joints[stamp] = q
+            names, q, _, stamp = lm.joint_state_arrays(msg)
+            index = {n: i for i, n in enumerate(names)}
+            if all(j in index for j in sm.ARM_JOINTS):
+                joints[stamp] = q[[index[j] for j in sm.ARM_JOINTS]]
+        elif topic == itf.PLAN_ATTACH.name and msg.points:
+            t = sm.stacking_trajectory_arrays(msg)
+            attach[t.stamp_ns] = np.asarray(t.positions, dtype=np.float64)
         elif topic == itf.BLOCK_POSES.name:
             pos, quat, stamp = sm.block_poses_arrays(msg)
             blocks[stamp] = (pos, quat)
@@ -61,6 +67,10 @@ def read_stacking_bag(path: str | Path) -> StackingBag:
     read_lockstep_bag(path, out, read_own)
     for plan in out.plans:
         plan.end_effector = paths.get(plan.stamp_ns)
+        held = attach.get(plan.stamp_ns)
+        if held is None or held.shape != (len(plan.positions), sm.N_BLOCKS):
+            held = np.zeros((len(plan.positions), sm.N_BLOCKS))
+        plan.positions = np.concatenate([plan.positions.reshape(len(held), -1)[:, :sm.N_ARM_JOINTS], held], axis=1)
     stamps = sorted(set(joints) & set(blocks))     # states with both halves recorded
     out.state_stamps_ns = np.asarray(stamps, dtype=np.int64)
     out.joints = np.asarray([joints[s] for s in stamps], dtype=np.float64).reshape(len(stamps), -1)

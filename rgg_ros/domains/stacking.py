@@ -57,6 +57,7 @@ class StackingDomain(Domain):
     closed_loop = True
     default_episodes = REFERENCE_EPISODES
     plan_steps = PLAN_STEPS       # control steps per plan (the ROS planner seeds plan k of an episode as rgg eval)
+    plans_per_episode = PLANS_PER_EPISODE   # a task read from joint_states is planned this often
 
     def __init__(self, env: str, checks: StackingCheckConfig = StackingCheckConfig()):
         if env not in ENVS:

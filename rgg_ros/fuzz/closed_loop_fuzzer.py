@@ -86,6 +86,8 @@ class ClosedLoopClient(Node):
         if simulator:
             self.sim_plan_pub = self.create_publisher(JointTrajectory,
                                                       f"{SIM_NAMESPACE}/{itf.PLAN_JOINT_TRAJECTORY.name}", 10)
+            # stacking: the gripper's part of each plan, which the simulator pairs with the arm's by stamp
+            self.sim_attach_pub = self.create_publisher(JointTrajectory, f"{SIM_NAMESPACE}/{itf.PLAN_ATTACH.name}", 10)
             self.create_subscription(Float32MultiArray, f"{SIM_NAMESPACE}/{itf.OBSERVATION.name}", self._on_sim_state,
                                      10)
         self._stamp = 0
@@ -379,6 +381,8 @@ class ClosedLoopFuzzer(Fuzzer):
         c = self.client
         with c._cond:
             c.follow_statuses.pop(key, None)
+        if self.family == STACKING:
+            c.sim_attach_pub.publish(self._attach_part(state, key))
         c.sim_plan_pub.publish(msg)
         with c._cond:
             c._cond.wait_for(lambda: c.follow_statuses.get(key) or (c.sim_awaited and c.sim_awaited[0] != stamp),
@@ -405,13 +409,18 @@ class ClosedLoopFuzzer(Fuzzer):
         with c._cond:
             c._cond.wait_for(lambda: c.sim_awaited is not None and c.sim_awaited[0] != stamp, timeout_s)
 
+    def _attach_part(self, state: np.ndarray, stamp: int) -> JointTrajectory:
+        """A valid gripper part for a stacking plan: every block kept as the state holds it."""
+        knots = np.tile(np.asarray(state, dtype=np.float64), (32, 1))
+        return sm.attach_trajectory(knots, 4, float(self.client.domain.control_dt), "map", stamp)
+
     def _plan(self, defect: str, state: np.ndarray, stamp: int) -> JointTrajectory:
         """A plan for the simulator's state with ``defect`` (fuzz_cases.TRAJECTORY_DEFECTS)."""
         domain = self.client.domain
         dt = float(domain.control_dt)
         if self.family == STACKING:
-            names = list(sm.PLAN_JOINTS)
-            row = list(state[:sm.N_ARM_JOINTS]) + [float(state[c]) for c in sm.ATTACHED_COLUMNS]
+            names = list(sm.ARM_JOINTS)
+            row = list(state[:sm.N_ARM_JOINTS])
             rows = [list(row) for _ in range(32)]
             step_ns = round(4 * dt * cv.NS_PER_S)
             vel = eff = None

@@ -5,9 +5,13 @@
 - block_poses: geometry_msgs/PoseArray, one pose per block (block 0 first), in the world frame.
 - observation: the labelled Float32MultiArray of ``locomotion_messages`` with the 39 state names
   (``joint_1`` .. ``joint_7``, then per block ``block<i>_x, _y, _z, _qx, _qy, _qz, _qw, _attached``).
-- plan_joint_trajectory: trajectory_msgs/JointTrajectory, one point per planned knot at
-  ``knot * stride * control_dt``: the 7 joints' planned angles, then the planned attach value of
-  each block (``block<i>_attach``; above 0.5 the end effector holds that block: the gripper command).
+- plan_joint_trajectory: trajectory_msgs/JointTrajectory of the 7 arm joints only (what a
+  joint_trajectory_controller takes), one point per planned knot at ``knot * stride * control_dt``:
+  the planned angles and velocities (central differences of the angles; 0 at the last point,
+  where the arm comes to rest).
+- plan_attach: trajectory_msgs/JointTrajectory over ``block0_attach`` .. ``block3_attach`` with
+  the same stamp and times: the planned attach value of each block per knot (above 0.5 the end
+  effector holds that block: the gripper command).
 - plan: nav_msgs/Path of the planned end-effector poses (forward kinematics of the planned joints),
   one per knot; plan_markers: a line strip through them, coloured by attribution.
 Readers accept rclpy messages and the ones rosbags deserializes (same field names).
@@ -28,7 +32,6 @@ N_ARM_JOINTS = 7
 N_BLOCKS = 4
 ARM_JOINTS = tuple(f"lbr_iiwa_joint_{j + 1}" for j in range(N_ARM_JOINTS))
 ATTACH_JOINTS = tuple(f"block{b}_attach" for b in range(N_BLOCKS))
-PLAN_JOINTS = ARM_JOINTS + ATTACH_JOINTS
 # Where a planned state (39 values) keeps the joints and each block's attached flag
 BLOCK_FIELDS = 8
 ATTACHED_COLUMNS = tuple(N_ARM_JOINTS + b * BLOCK_FIELDS + 7 for b in range(N_BLOCKS))
@@ -60,22 +63,42 @@ def block_poses_arrays(msg) -> tuple[np.ndarray, np.ndarray, int]:
 
 
 # ------------------------------------------------------------------ plans
-def plan_joint_trajectory(states: np.ndarray, stride: int, dt: float, frame_id: str, stamp_ns: int) -> JointTrajectory:
-    """Point k: knot k's 7 joint angles and 4 attach values, at ``k * stride * dt``."""
-    states = np.asarray(states, dtype=np.float64)
-    values = np.concatenate([states[:, :N_ARM_JOINTS], states[:, list(ATTACHED_COLUMNS)]], axis=1)
-    step_ns = round(stride * dt * NS_PER_S)
+def _knot_points(rows: np.ndarray, step_ns: int, velocities: np.ndarray | None = None) -> list:
     points = []
-    for k, row in enumerate(values.tolist()):
+    for k, row in enumerate(rows.tolist()):
         point = JointTrajectoryPoint(positions=row)
+        if velocities is not None:
+            point.velocities = velocities[k].tolist()
         point.time_from_start.sec, point.time_from_start.nanosec = _duration_fields(k * step_ns)
         points.append(point)
-    return JointTrajectory(header=header(frame_id, stamp_ns), joint_names=list(PLAN_JOINTS), points=points)
+    return points
+
+
+def plan_joint_trajectory(states: np.ndarray, stride: int, dt: float, frame_id: str, stamp_ns: int) -> JointTrajectory:
+    """The arm's part of a plan: point k holds knot k's 7 joint angles and velocities, at ``k * stride * dt``."""
+    states = np.asarray(states, dtype=np.float64)
+    angles = states[:, :N_ARM_JOINTS]
+    step_ns = round(stride * dt * NS_PER_S)
+    velocities = (np.gradient(angles, stride * dt, axis=0) if len(angles) > 1 else np.zeros_like(angles))
+    velocities[-1] = 0.0      # past its last point the arm holds the last target
+    return JointTrajectory(header=header(frame_id, stamp_ns), joint_names=list(ARM_JOINTS),
+                           points=_knot_points(angles, step_ns, velocities))
+
+
+def attach_trajectory(states: np.ndarray, stride: int, dt: float, frame_id: str, stamp_ns: int) -> JointTrajectory:
+    """The gripper's part of a plan: point k holds knot k's planned attach value of each block."""
+    states = np.asarray(states, dtype=np.float64)
+    return JointTrajectory(header=header(frame_id, stamp_ns), joint_names=list(ATTACH_JOINTS),
+                           points=_knot_points(states[:, list(ATTACHED_COLUMNS)], round(stride * dt * NS_PER_S)))
 
 
 def empty_joint_trajectory(frame_id: str, stamp_ns: int) -> JointTrajectory:
     """What a state that cannot be planned gets: no points, stamped with that state."""
-    return JointTrajectory(header=header(frame_id, stamp_ns), joint_names=list(PLAN_JOINTS))
+    return JointTrajectory(header=header(frame_id, stamp_ns), joint_names=list(ARM_JOINTS))
+
+
+def empty_attach_trajectory(frame_id: str, stamp_ns: int) -> JointTrajectory:
+    return JointTrajectory(header=header(frame_id, stamp_ns), joint_names=list(ATTACH_JOINTS))
 
 
 def end_effector_path(positions: np.ndarray, quaternions: np.ndarray, step_s: float, frame_id: str,
@@ -112,7 +135,7 @@ def end_effector_markers(path: Path, values: np.ndarray, available: bool) -> Mar
     return MarkerArray(markers=[marker])
 
 
-# A plan is read back as any JointTrajectory is (its velocities and efforts come back empty):
-# positions are the 7 joint targets, then the 4 attach values, per point.
+# A plan's parts are read back as any JointTrajectory is (the attach part's velocities and
+# efforts come back empty): the arm's 7 joint targets per point, the 4 attach values per point.
 StackingTrajectory = TrajectoryArrays
 stacking_trajectory_arrays = joint_trajectory_arrays

@@ -106,9 +106,17 @@ LOCOMOTION_RECORDED_TOPICS = (JOINT_STATES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_AT
 # published latched beside joint_states and read as joint_states is.
 BLOCK_POSES = Topic("block_poses", "geometry_msgs/msg/PoseArray", QosSpec(ODOM_DEPTH, transient_local=True),
                     STATE_READER)
+# The gripper's part of a stacking plan, beside the arm's on plan_joint_trajectory: a
+# JointTrajectory over block0_attach .. block3_attach with the arm trajectory's stamp and times.
+PLAN_ATTACH = Topic("plan_attach", "trajectory_msgs/msg/JointTrajectory",
+                    QosSpec(LATCHED_DEPTH, transient_local=True), PLAN_READER)
+# A stacking task's goal order (std_msgs/Int32MultiArray, bottom block first, stamped in its
+# layout), published at each task start; latched and read latched, so a planner that starts late
+# still gets the running task's goal.
+STACKING_GOAL = Topic("stacking_goal", "std_msgs/msg/Int32MultiArray", QosSpec(LATCHED_DEPTH, transient_local=True))
 # What `rgg demo --env kuka-stacking` records: every state (384 per episode) and every plan (3).
-STACKING_RECORDED_TOPICS = (OBSERVATION, JOINT_STATES, BLOCK_POSES, PLAN_JOINT_TRAJECTORY, PLAN, PLAN_ATTRIBUTION,
-                            PLAN_MARKERS, DIAGNOSTICS, EPISODE, CLOCK)
+STACKING_RECORDED_TOPICS = (OBSERVATION, JOINT_STATES, BLOCK_POSES, STACKING_GOAL, PLAN_JOINT_TRAJECTORY, PLAN_ATTACH,
+                            PLAN, PLAN_ATTRIBUTION, PLAN_MARKERS, DIAGNOSTICS, EPISODE, CLOCK)
 # One status per control step of a locomotion episode where something went wrong: no plan in
 # time (a zero action was applied), a plan refused, an action clipped.
 STEP_STATUS_NAME = "sim_bridge_node: step"

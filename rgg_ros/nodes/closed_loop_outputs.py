@@ -1,7 +1,7 @@
 """What planner_node publishes for a plan of a goal-less (closed-loop) domain, stamped with the
 state the plan was made from. Locomotion: the planned joints as a JointTrajectory, the planned
-torso as a Path. Block stacking: the planned arm joints and attach values as a JointTrajectory,
-the planned end effector (forward kinematics of the planned joints) as a Path. Names and the
+torso as a Path. Block stacking: the planned arm joints as a JointTrajectory, the planned attach
+values (the gripper's commands) as another over ``block<i>_attach``, the planned end effector (forward kinematics of the planned joints) as a Path. Names and the
 control step come from the planner's domain; ``closed_loop_messages`` picks the family's builder."""
 from __future__ import annotations
 
@@ -79,11 +79,29 @@ class StackingMessages:
         if len(names) < sm.N_ARM_JOINTS + sm.N_BLOCKS * sm.BLOCK_FIELDS:
             raise ValueError(f"{domain.env}: {len(names)} state values, stacking plans need 39")
 
+    def joint_input(self, stamp_tolerance_ns: int = 0):
+        """States from joint_states + block_poses (+ stacking_goal), planned once per executed plan."""
+        from rgg_ros.interface.messages import NS_PER_S
+        from rgg_ros.nodes.stacking_joint_input import JointInputSpec, StackingJointInput
+
+        d = self.domain
+        return StackingJointInput(JointInputSpec(
+            d.env, tuple(d.layout.observations), int(d.plan_steps), int(d.plans_per_episode),
+            round(self.dt * NS_PER_S), self.takes_goal, stamp_tolerance_ns))
+
     def trajectory(self, plan, frame_id: str, stamp_ns: int) -> JointTrajectory:
+        """The arm's joints only: what a joint_trajectory_controller takes."""
         return sm.plan_joint_trajectory(plan.states, plan.stride, self.dt, frame_id, stamp_ns)
 
     def empty_trajectory(self, frame_id: str, stamp_ns: int) -> JointTrajectory:
         return sm.empty_joint_trajectory(frame_id, stamp_ns)
+
+    def attach(self, plan, frame_id: str, stamp_ns: int) -> JointTrajectory:
+        """The gripper commands (the planned attach values), with the arm trajectory's stamp and times."""
+        return sm.attach_trajectory(plan.states, plan.stride, self.dt, frame_id, stamp_ns)
+
+    def empty_attach(self, frame_id: str, stamp_ns: int) -> JointTrajectory:
+        return sm.empty_attach_trajectory(frame_id, stamp_ns)
 
     def path(self, plan, frame_id: str, stamp_ns: int) -> Path:
         """The planned end effector, one pose per knot."""

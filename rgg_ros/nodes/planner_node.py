@@ -24,7 +24,7 @@ import time
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry, Path
 from nav_msgs.srv import GetPlan
@@ -36,7 +36,7 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float32MultiArray
+from std_msgs.msg import Float32MultiArray, Int32MultiArray
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
@@ -114,6 +114,7 @@ class PlannerNode(LifecycleNode):
         self._closed_loop = None   # message builders, set at configure for a goal-less domain
         self._state_input = itf.OBSERVATION.name   # where it reads its states (state_input)
         self._last_state_stamp: int | None = None             # closed loop: each labelled state is planned once
+        self._joint_input = None   # stacking from joint_states: pairs the state's halves, picks plan starts
         self._plan_ids = itertools.count(1)
         self._session: PlanningSession | None = None
         self._worker: LatestWinsWorker | None = None
@@ -216,9 +217,10 @@ class PlannerNode(LifecycleNode):
                 if digest is not None:    # loaded beside the bundle: refused before the node serves a plan
                     check_trusted(what, f"of {values['bundle']}", trusted, digest)
             closed_loop = closed_loop_messages(planner.domain) if planner.domain.closed_loop else None
-            if values["state_input"] == JOINT_STATES_INPUT and not hasattr(closed_loop, "state_from_joint_states"):
+            if values["state_input"] == JOINT_STATES_INPUT and not (
+                    hasattr(closed_loop, "state_from_joint_states") or hasattr(closed_loop, "joint_input")):
                 raise ValueError(f"state_input {JOINT_STATES_INPUT}: {planner.config.env} does not plan from "
-                                 f"joint_states alone; use state_input {itf.OBSERVATION.name}")
+                                 f"joint_states; use state_input {itf.OBSERVATION.name}")
             self._state_input = values["state_input"]
         except Exception as e:  # BundleError is a ValueError: a missing or broken bundle
             # rclpy swallows exceptions raised by transition callbacks: say what went wrong here.
@@ -243,6 +245,10 @@ class PlannerNode(LifecycleNode):
             self._joint_trajectory_pub = self.create_lifecycle_publisher(
                 JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name, qos_profile(itf.PLAN_JOINT_TRAJECTORY))
             self._outputs.append(self._joint_trajectory_pub)
+            if hasattr(closed_loop, "attach"):     # stacking: the gripper's commands beside the arm's
+                self._attach_pub = self.create_lifecycle_publisher(
+                    JointTrajectory, itf.PLAN_ATTACH.name, qos_profile(itf.PLAN_ATTACH))
+                self._outputs.append(self._attach_pub)
         c = planner.config
         message = (f"configured: bundle {values['bundle']} ({c.env}, {c.knots} knots x stride {c.stride}, "
                    f"sha256 {planner.bundle_id[:12]}), method {values['method']} (available: "
@@ -272,9 +278,7 @@ class PlannerNode(LifecycleNode):
                                      callback_group=self._topic_group),
             self.create_subscription(Float32MultiArray, itf.OBSERVATION.name, self._on_observation,
                                      reader_profile(itf.OBSERVATION), callback_group=self._topic_group),
-            *([self.create_subscription(JointState, itf.JOINT_STATES.name, self._on_joint_states,
-                                        reader_profile(itf.JOINT_STATES), callback_group=self._topic_group)]
-              if self._closed_loop is not None and self._state_input == JOINT_STATES_INPUT else []),
+            *self._joint_state_inputs(),
             self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, reader_profile(itf.GOAL_POSE),
                                      callback_group=self._topic_group),
         ]
@@ -282,6 +286,27 @@ class PlannerNode(LifecycleNode):
                                else "active: planning on goal_pose and get_plan")
         self._lifecycle_status("OK", "active")
         return result
+
+    def _joint_state_inputs(self) -> list:
+        """state_input joint_states: a robot driver's joint_states (stacking: with block_poses and
+        stacking_goal, paired by stamp in ``_joint_input``)."""
+        if self._closed_loop is None or self._state_input != JOINT_STATES_INPUT:
+            return []
+        if not hasattr(self._closed_loop, "joint_input"):
+            return [self.create_subscription(JointState, itf.JOINT_STATES.name, self._on_joint_states,
+                                             reader_profile(itf.JOINT_STATES), callback_group=self._topic_group)]
+        self._joint_input = self._closed_loop.joint_input()
+        inputs = self._joint_input
+        return [
+            self.create_subscription(JointState, itf.JOINT_STATES.name,
+                                     lambda m: self._on_paired_state(inputs.on_joint_state(m)),
+                                     reader_profile(itf.JOINT_STATES), callback_group=self._topic_group),
+            self.create_subscription(PoseArray, itf.BLOCK_POSES.name,
+                                     lambda m: self._on_paired_state(inputs.on_block_poses(m)),
+                                     reader_profile(itf.BLOCK_POSES), callback_group=self._topic_group),
+            self.create_subscription(Int32MultiArray, itf.STACKING_GOAL.name, self._on_task_goal,
+                                     reader_profile(itf.STACKING_GOAL), callback_group=self._topic_group),
+        ]
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._release_inputs()
@@ -319,6 +344,7 @@ class PlannerNode(LifecycleNode):
             self._worker = None
         self._states.clear()
         self._last_state_stamp = None
+        self._joint_input = None
 
     def _release_outputs(self) -> None:
         for pub in self._outputs:
@@ -371,6 +397,38 @@ class PlannerNode(LifecycleNode):
     def _on_joint_states(self, msg: JointState) -> None:
         self._on_closed_loop_state(msg, self._closed_loop.state_from_joint_states)
 
+    def _on_task_goal(self, msg: Int32MultiArray) -> None:
+        inputs = self._joint_input
+        if inputs is None:
+            return
+        try:
+            inputs.on_goal(msg)
+        except ValueError as e:
+            self.get_logger().warning(f"{itf.STACKING_GOAL.name} refused: {e}")
+            self._lifecycle_status("WARN", f"{itf.STACKING_GOAL.name} refused: {e}")
+
+    def _on_paired_state(self, state) -> None:
+        """A stacking state assembled from joint_states and block_poses that starts a plan."""
+        if state is None:
+            return    # half a state, or one between plans: nothing to plan
+        if state.refusal is not None:
+            if state.stamp_ns == self._last_state_stamp:
+                return
+            self._last_state_stamp = state.stamp_ns
+            request = PlanRequest(source=self._state_input, goal=None, goal_frame="", goal_stamp_ns=state.stamp_ns,
+                                  received_s=time.perf_counter(), start_stamp_ns=state.stamp_ns,
+                                  plan_id=next(self._plan_ids))
+            self._publish_empty_plan(self._settings().frame_id, state.stamp_ns)
+            self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT, state.refusal)
+            return
+        self._on_closed_loop_state(state.observation, read=lambda observation: observation)
+
+    def _publish_empty_plan(self, frame: str, stamp: int) -> None:
+        """No plan for the state stamped ``stamp``: the simulator (or controller) learns it by the stamp."""
+        if hasattr(self._closed_loop, "empty_attach"):
+            self._attach_pub.publish(self._closed_loop.empty_attach(frame, stamp))
+        self._joint_trajectory_pub.publish(self._closed_loop.empty_trajectory(frame, stamp))
+
     def _on_closed_loop_state(self, msg, read=lm.observation_from_msg) -> None:
         """A goal-less domain: the state is a request of its own. A labelled state (names, stamp)
         is planned once per stamp and its plan carries that stamp; an unlabelled one is stamped now."""
@@ -408,7 +466,7 @@ class PlannerNode(LifecycleNode):
             # a task that needs its goal (the order) is not planned without one
             request = PlanRequest(source=self._state_input, goal=None, goal_frame=frame, goal_stamp_ns=stamp,
                                   received_s=received, start_stamp_ns=stamp, plan_id=next(self._plan_ids))
-            self._joint_trajectory_pub.publish(self._closed_loop.empty_trajectory(frame, stamp))
+            self._publish_empty_plan(frame, stamp)
             self._report_unplanned(request, itf.PlanResultCode.INVALID_INPUT, reason)
             return
         worker.submit(OBSERVATION_SLOT, PlanRequest(
@@ -545,11 +603,13 @@ class PlannerNode(LifecycleNode):
         request, frame, messages = outcome.request, outcome.settings.frame_id, self._closed_loop
         stamp = request.start_stamp_ns
         if not outcome.ok:
-            self._joint_trajectory_pub.publish(messages.empty_trajectory(frame, stamp))
+            self._publish_empty_plan(frame, stamp)
             assessment = session.assess(outcome)
             self.get_logger().error(f"plan {request.plan_id} (observation): {assessment.message}")
             return assessment
         plan = outcome.plan
+        if hasattr(messages, "attach"):   # before the arm's part, which a simulator waits on
+            self._attach_pub.publish(messages.attach(plan, frame, stamp))
         self._joint_trajectory_pub.publish(messages.trajectory(plan, frame, stamp))
         outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)   # what the simulator waited
         path = messages.path(plan, frame, stamp)   # locomotion: the torso; stacking: the end effector

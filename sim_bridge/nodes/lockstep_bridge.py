@@ -136,8 +136,9 @@ class LockstepBridge:
     def _close_simulator(self) -> None:
         raise NotImplementedError
 
-    def _decide(self, plan: lm.TrajectoryArrays) -> Decision:
-        """What the awaited state gets from this plan; InvalidPlan if the plan fails the checks."""
+    def _decide(self, plan: lm.TrajectoryArrays) -> Decision | None:
+        """What the awaited state gets from this plan; InvalidPlan if the plan fails the checks;
+        None while the plan waits for a part that comes on another topic (stacking: its attach values)."""
         raise NotImplementedError
 
     def _run_episode(self, index: int):
@@ -150,6 +151,11 @@ class LockstepBridge:
 
     # ------------------------------------------------------------------ callbacks (executor thread)
     def _on_plan(self, raw: bytes) -> None:
+        self._take_plan_part(raw, itf.PLAN_JOINT_TRAJECTORY.name, self._decide)
+
+    def _take_plan_part(self, raw: bytes, topic: str, decide) -> None:
+        """A serialized JointTrajectory on ``topic``: bounded, matched to the awaited stamp, then
+        ``decide(arrays)`` (a Decision to post, or None while another part is awaited)."""
         stamp = points = -1          # unknown until the message reads
         awaited = self._mailbox.awaited()
         level, outcome = "ERROR", ""
@@ -161,26 +167,33 @@ class LockstepBridge:
                 level, outcome = "WARN", (f"ignored: planned from state {stamp}, the simulator waits on "
                                           f"{awaited if awaited is not None else 'no state'}")
             else:
-                decision = self._decide(lm.joint_trajectory_arrays(deserialize_plan(raw, JointTrajectory)))
-                level, outcome = decision.level, decision.note
-                if not self._mailbox.post(stamp, decision):
-                    level, outcome = "WARN", self.LATE_PLAN_NOTE
+                decision = decide(lm.joint_trajectory_arrays(deserialize_plan(raw, JointTrajectory)))
+                if decision is None:
+                    return
+                level, outcome = self._post(stamp, decision)
         except (InvalidPlan, MalformedMessage) as e:
             outcome = f"refused: {e}"
             if self._record is not None:
                 self._record.refused_plans += 1
         if level != "OK" or self.REPORTS_APPLIED_PLANS:
-            self._report_plan(level, stamp, points, outcome)
+            self._report_plan(level, stamp, points, outcome, topic)
 
-    def _report_plan(self, level: str, stamp: int, points: int, outcome: str) -> None:
-        text = f"{itf.PLAN_JOINT_TRAJECTORY.name} with {points} points: {outcome}"
+    def _post(self, stamp: int, decision: Decision) -> tuple[str, str]:
+        """The decision to the waiting simulator: (level, note) of how the plan is reported."""
+        if not self._mailbox.post(stamp, decision):
+            return "WARN", self.LATE_PLAN_NOTE
+        return decision.level, decision.note
+
+    def _report_plan(self, level: str, stamp: int, points: int, outcome: str,
+                     topic: str = itf.PLAN_JOINT_TRAJECTORY.name) -> None:
+        text = f"{topic} with {points} points: {outcome}"
         if level == "ERROR":   # one logger call per severity: rclpy refuses a call site that changes it
             self.node.get_logger().error(text)
         elif level == "WARN":
             self.node.get_logger().warning(text)
         else:
             self.node.get_logger().info(text)
-        values = {itf.FollowKeys.TOPIC: itf.PLAN_JOINT_TRAJECTORY.name, itf.FollowKeys.PLAN_STAMP: stamp,
+        values = {itf.FollowKeys.TOPIC: topic, itf.FollowKeys.PLAN_STAMP: stamp,
                   itf.FollowKeys.POINTS: points, itf.FollowKeys.OUTCOME: outcome}
         self._diagnostics.publish(diagnostics_msg(itf.FOLLOW_STATUS_NAME, self.config.env, level, text, values,
                                                   self._now_ns()))
@@ -200,8 +213,12 @@ class LockstepBridge:
             decision = self._mailbox.take(min(REPUBLISH_S, left))
             if decision is not None:
                 return decision
-            self._observation_pub.publish(msg)
+            self._republish_state(msg)
         return None
+
+    def _republish_state(self, msg: Float32MultiArray) -> None:
+        """The awaited state again, for a planner that lost it (it plans each stamp once)."""
+        self._observation_pub.publish(msg)
 
     def _wait_for_subscribers(self) -> bool:
         publishers = [pub for pub, _ in self._awaited_readers]
