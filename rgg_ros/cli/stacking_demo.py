@@ -36,8 +36,10 @@ def run_stacking_demo(args, domain) -> int:
                            sampler=c.sampler, n_steps=c.n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
                            closed_loop=True, max_steps=args.max_steps,
                            sim_params={"step_timeout": PLAN_WAIT_S},
-                           # the conditional task is planned with the model of the unconditional one
-                           planner_params={"env": args.env})
+                           # the conditional task is planned with the model of the unconditional one; the
+                           # planner reads the state as a robot stack publishes it (joint_states,
+                           # block_poses, stacking_goal), not the observation fast path
+                           planner_params={"env": args.env, "state_input": "joint_states"})
     return run_demo(cfg, _episode_printer(c.episodes), _summarize, _report_bag)
 
 

@@ -87,7 +87,18 @@ class StackingMessages:
         d = self.domain
         return StackingJointInput(JointInputSpec(
             d.env, tuple(d.layout.observations), int(d.plan_steps), int(d.plans_per_episode),
-            round(self.dt * NS_PER_S), self.takes_goal, stamp_tolerance_ns))
+            round(self.dt * NS_PER_S), self.needs_goal, stamp_tolerance_ns))
+
+    @property
+    def needs_goal(self) -> bool:
+        """Whether the domain plans only with a goal order (the conditional task)."""
+        from rgg_ros.planner import PlanningInputError
+
+        try:
+            self.domain.check_goal(None)
+        except PlanningInputError:
+            return True
+        return False
 
     def trajectory(self, plan, frame_id: str, stamp_ns: int) -> JointTrajectory:
         """The arm's joints only: what a joint_trajectory_controller takes."""

@@ -5,7 +5,8 @@ The two halves of a state are paired by stamp (``StampSynchronizer``: equal stam
 (``PlanSchedule``: the task's first state, then one per executed plan), with that plan's control
 step, so it is seeded as ``rgg eval`` seeds it. A task starts with each ``stacking_goal`` (its
 stamp: the task's first state) and carries that goal order to the planner where the domain takes
-one; without any goal the first state received starts the task. States between plans are not
+one (the conditional task: a state without one is refused by name; the unconditional task
+uses the goal's stamp alone); without any goal the first state received starts the task. States between plans are not
 planned and get no result: they are the arm executing the previous plan.
 """
 from __future__ import annotations
@@ -36,7 +37,7 @@ class JointInputSpec:
     plan_steps: int               # control steps a plan is executed for (128)
     plans_per_task: int           # plans of a task (3: one per block moved)
     control_dt_ns: int
-    takes_goal: bool              # the domain plans with a goal order (the conditional task)
+    needs_goal: bool              # the domain plans only with a goal order (the conditional task)
     stamp_tolerance_ns: int = 0   # how far apart joint_states and block_poses of one state may be
 
 
@@ -78,7 +79,7 @@ class StackingJointInput:
         except ValueError as e:
             return StateToPlan(stamp, refusal=str(e))
         goal = None
-        if self.spec.takes_goal:
+        if self.spec.needs_goal:
             if self._goal is None or not len(self._goal):
                 return StateToPlan(stamp, refusal=(
                     f"{self.spec.env} plans need the goal order (over ROS: on 'stacking_goal', a latched "

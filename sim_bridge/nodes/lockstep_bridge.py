@@ -95,6 +95,8 @@ class LockstepBridge:
     # Whether a plan applied as planned goes on /diagnostics too, not only what went wrong.
     REPORTS_APPLIED_PLANS = False
     LATE_PLAN_NOTE = "ignored: the simulator stopped waiting for it"
+    # The topic a status of an executed plan names (a plan in two parts names both)
+    PLAN_TOPICS = itf.PLAN_JOINT_TRAJECTORY.name
 
     def __init__(self, node, config: BridgeConfig, control_dt: float, state_publishers: tuple = ()):
         """``control_dt``: the simulator's step (s), the unit of its clock; ``state_publishers``:
@@ -171,6 +173,7 @@ class LockstepBridge:
                 if decision is None:
                     return
                 level, outcome = self._post(stamp, decision)
+                topic = self.PLAN_TOPICS
         except (InvalidPlan, MalformedMessage) as e:
             outcome = f"refused: {e}"
             if self._record is not None:

@@ -47,6 +47,7 @@ class StackingBridge(LockstepBridge):
     """The stacking simulator on ``node`` (the node's publishers, subscription, service, thread)."""
 
     REPORTS_APPLIED_PLANS = True    # three plans an episode: each one's fate is worth a status
+    PLAN_TOPICS = f"{itf.PLAN_JOINT_TRAJECTORY.name} + {itf.PLAN_ATTACH.name}"
 
     def __init__(self, node, config: BridgeConfig):
         from sim_bridge.stacking_stepper import StackingStepper   # PyBullet: once the settings are known good

@@ -1,5 +1,6 @@
 """planner_node with a kuka-stacking bundle: every labelled state on ``observation`` is planned; the
-plan comes back as a JointTrajectory of the 7 iiwa joints and 4 attach values per knot, a Path of
+plan comes back as a JointTrajectory of the 7 iiwa joints per knot, the 4 attach values per knot
+on plan_attach with the same stamp and times, a Path of
 the planned end effector (forward kinematics), attribution and a result, to a default-QoS client.
 Bad states (NaN, wrong size, joints outside their limits) get an ERROR result and the node stays up."""
 import numpy as np
@@ -36,6 +37,7 @@ def test_a_state_gets_a_joint_trajectory_end_effector_path_attribution_and_resul
     state = first_state(tiny_stacking_data)
     with planner_in_process(STACKING_PLANNER_DOMAIN, bundle=str(tiny_stacking_bundle)) as (ros, node, client):
         trajectories = topic_inbox(client, JointTrajectory, itf.PLAN_JOINT_TRAJECTORY.name)
+        attach = topic_inbox(client, JointTrajectory, itf.PLAN_ATTACH.name)
         paths = topic_inbox(client, Path, itf.PLAN.name)
         markers = topic_inbox(client, MarkerArray, itf.PLAN_MARKERS.name)
         attributions = topic_inbox(client, Float32MultiArray, itf.PLAN_ATTRIBUTION.name)
@@ -46,20 +48,30 @@ def test_a_state_gets_a_joint_trajectory_end_effector_path_attribution_and_resul
         msg = lm.observation_msg(state, state_names(), stamp, step=0)
         assert publish_until(states, msg, lambda: trajectories.stamped(stamp) and paths.stamped(stamp)
                              and results.stamped(stamp, result_stamp) and markers.messages
-                             and attributions.messages)
+                             and attributions.messages and attach.stamped(stamp))
         (trajectory,) = trajectories.stamped(stamp)
+        (gripper,) = attach.stamped(stamp)
         (path,) = paths.stamped(stamp)
         values = status_values(results.stamped(stamp, result_stamp)[0])
         marker = markers.messages[-1].markers[0]
         attribution = attributions.messages[-1]
-    assert tuple(trajectory.joint_names) == sm.ARM_JOINTS + sm.ATTACH_JOINTS
-    assert tuple(sm.ARM_JOINTS) == tuple(f"lbr_iiwa_joint_{j}" for j in range(1, 8))
+    # the arm's trajectory names the robot's joints only, with positions and velocities
+    assert tuple(trajectory.joint_names) == tuple(f"lbr_iiwa_joint_{j}" for j in range(1, 8))
     points = trajectory.points
-    assert len(points) == KNOTS and all(len(p.positions) == 11 for p in points)
-    assert [stamp_to_ns(p.time_from_start) for p in points] == [k * round(STRIDE * DT * 1e9) for k in range(KNOTS)]
-    np.testing.assert_allclose(points[0].positions[:7], state[:7], atol=1e-5)   # knot 0: the state planned from
+    assert len(points) == KNOTS and all(len(p.positions) == len(p.velocities) == 7 for p in points)
+    times = [stamp_to_ns(p.time_from_start) for p in points]
+    assert times == [k * round(STRIDE * DT * 1e9) for k in range(KNOTS)]
+    np.testing.assert_allclose(points[0].positions, state[:7], atol=1e-5)   # knot 0: the state planned from
+    planned = np.array([p.positions for p in points])
+    np.testing.assert_allclose([p.velocities for p in points[1:-1]],
+                               (planned[2:] - planned[:-2]) / (2 * STRIDE * DT), atol=1e-6)
+    assert points[-1].velocities.tolist() == [0.0] * 7
+    # the gripper's part: one attach value per block and knot, at the same times
+    assert tuple(gripper.joint_names) == tuple(f"block{b}_attach" for b in range(4))
+    assert [stamp_to_ns(p.time_from_start) for p in gripper.points] == times
+    assert all(len(p.positions) == 4 for p in gripper.points)
+    np.testing.assert_allclose(gripper.points[0].positions, state[[14, 22, 30, 38]], atol=1e-5)
     # the path is the end effector at the planned joints, a pose per knot at the knots' times
-    planned = np.array([p.positions[:7] for p in points])
     kin = KukaKinematics()
     try:
         expected, _ = kin.end_effector_poses(planned)
