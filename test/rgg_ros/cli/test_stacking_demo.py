@@ -32,10 +32,14 @@ def test_the_stacking_demo_runs_an_episode_records_states_and_plans_and_draws_th
     assert plans >= 1 and episode["held_plans"] == 0
     assert episode["steps"] == plans * PLAN_STEPS and episode["planner_refused"] == (plans < 3)
     assert bag.msgtypes[itf.BLOCK_POSES.name] == "geometry_msgs/msg/PoseArray"
-    assert bag.counts[itf.JOINT_STATES.name] == bag.counts[itf.BLOCK_POSES.name] == plans * PLAN_STEPS + 1
+    # every state once, and the states a plan was awaited on again while the planner planned them
+    assert bag.counts[itf.JOINT_STATES.name] == bag.counts[itf.BLOCK_POSES.name] >= plans * PLAN_STEPS + 1
     assert len(bag.joints) == plans * PLAN_STEPS + 1
     assert bag.plan_steps() == [0, PLAN_STEPS, 2 * PLAN_STEPS][:plans]
+    # the plans' two parts (arm, gripper) read back together; the episode's goal is recorded
     assert all(p.positions.shape == (KNOTS, 11) and p.end_effector.shape == (KNOTS, 3) for p in bag.plans)
+    assert bag.counts[itf.PLAN_ATTACH.name] == bag.counts[itf.PLAN_JOINT_TRAJECTORY.name]
+    assert bag.counts[itf.STACKING_GOAL.name] == 1
 
     # Over ROS the episode is rgg eval's episode of the same seed: the first plan is the one the
     # evaluation draws there, and the scores agree.
