@@ -7,8 +7,10 @@ transitions, or ``autostart:=true`` walks a node run on its own to active. Topic
 ``/diagnostics``. Service ``get_plan`` (nav_msgs/GetPlan); Nav2's planner actions
 ``compute_path_to_pose`` and ``compute_path_through_poses`` where nav2_msgs is importable
 (``nav2_actions``). A bundle of a goal-less domain
-(locomotion, block stacking: ``planner.domain.closed_loop``) plans from every state received on
-``observation`` instead and publishes ``plan_joint_trajectory`` and on ``plan`` the planned torso
+(locomotion, block stacking: ``planner.domain.closed_loop``) plans from the states received on
+``observation`` instead, or with ``state_input:=joint_states`` on ``joint_states`` (stacking: with
+``block_poses`` and ``stacking_goal``), and publishes ``plan_joint_trajectory`` (the robot's joints;
+stacking: the gripper's commands on ``plan_attach``) and on ``plan`` the planned torso
 (locomotion) or end effector (stacking).
 
 The node only translates: requests go to a PlanningSession on the planning thread (newest goal

@@ -140,8 +140,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      f"faster)", True, _one_of(TV_MODES)),
     PlannerParameter("pick", DEFAULTS.guidance.pick, f"RGG / RGG+: which candidate is kept: {', '.join(PICKS)} "
                      f"(objective: the lowest -J + beta G + lambda TV, the official code's)", True, _one_of(PICKS)),
-    PlannerParameter("state_input", STATE_INPUTS[0], f"where a closed-loop task (locomotion) reads its state: "
-                     f"{' or '.join(STATE_INPUTS)} (sensor_msgs/JointState, joints matched by name)", True,
+    PlannerParameter("state_input", STATE_INPUTS[0], f"where a closed-loop task reads its state: "
+                     f"{' or '.join(STATE_INPUTS)} (sensor_msgs/JointState, joints matched by name; stacking: "
+                     f"with block_poses paired by stamp and stacking_goal)", True,
                      _one_of(STATE_INPUTS)),
     PlannerParameter("inference", DEFAULT_INFERENCE, f"how the networks run: {', '.join(INFERENCE_MODES)} "
                      f"(fast: traced, small-batch convolution kernels; eager: plain modules; auto: fast where "

@@ -4,10 +4,10 @@ The two halves of a state are paired by stamp (``StampSynchronizer``: equal stam
 ``tolerance_ns`` apart); a paired state is planned where it starts one of its task's plans
 (``PlanSchedule``: the task's first state, then one per executed plan), with that plan's control
 step, so it is seeded as ``rgg eval`` seeds it. A task starts with each ``stacking_goal`` (its
-stamp: the task's first state) and carries that goal order to the planner where the domain takes
-one (the conditional task: a state without one is refused by name; the unconditional task
-uses the goal's stamp alone); without any goal the first state received starts the task. States between plans are not
-planned and get no result: they are the arm executing the previous plan.
+stamp: the task's first state); the conditional task plans with its goal order (a state without
+one is refused by name), the unconditional one uses only its stamp. Without any goal the first
+state received starts the task. States between plans are not planned and get no result: they
+are the arm executing the previous plan.
 """
 from __future__ import annotations
 
