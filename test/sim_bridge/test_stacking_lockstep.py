@@ -1,4 +1,5 @@
-"""A stacking plan as received over ROS turns into the planning domain's own per-step actions."""
+"""A stacking plan as received over ROS (the arm's part and the gripper's) turns into the planning
+domain's own per-step actions."""
 import numpy as np
 import pytest
 
@@ -22,8 +23,9 @@ def test_the_actions_are_the_domains_execution_padded_by_holding_the_last():
     from rgg_ros.domains import domain_for
 
     states = planned_states(np.random.default_rng(0))
-    msg = sm.plan_joint_trajectory(states, 4, control_dt(), "map", 5)
-    actions, clipped = plan_actions(sm.stacking_trajectory_arrays(msg), control_dt(), PLAN_STEPS, LOWER, UPPER)
+    arm = sm.stacking_trajectory_arrays(sm.plan_joint_trajectory(states, 4, control_dt(), "map", 5))
+    attach = sm.stacking_trajectory_arrays(sm.attach_trajectory(states, 4, control_dt(), "map", 5))
+    actions, clipped = plan_actions(arm, attach, control_dt(), PLAN_STEPS, LOWER, UPPER)
     expected = domain_for("kuka-stacking").execution(states, 4).actions           # (124, 11)
     padded = expected[np.minimum(np.arange(PLAN_STEPS), len(expected) - 1)]       # as rgg eval pads a plan
     assert actions.shape == (PLAN_STEPS, 11) and clipped == 0
@@ -34,29 +36,34 @@ def test_bad_plans_name_their_problem_and_targets_beyond_the_limits_are_clipped(
     states = planned_states(np.random.default_rng(1))
     dt = control_dt()
 
+    attach = sm.stacking_trajectory_arrays(sm.attach_trajectory(states, 4, dt, "map", 5))
+
     def arrays(**change):
         msg = sm.plan_joint_trajectory(states, 4, dt, "map", 5)
         for key, value in change.items():
             setattr(msg, key, value)
         return sm.stacking_trajectory_arrays(msg)
 
-    with pytest.raises(InvalidPlan, match="joint_names"):
-        plan_actions(arrays(joint_names=list(sm.ARM_JOINTS)), dt, 8, LOWER, UPPER)
+    # the arm's part names the robot's 7 joints only: the old 11 names (attach values mixed in) are refused
+    with pytest.raises(InvalidPlan, match="arm trajectory joint_names"):
+        plan_actions(arrays(joint_names=list(sm.ARM_JOINTS + sm.ATTACH_JOINTS)), attach, dt, 8, LOWER, UPPER)
+    with pytest.raises(InvalidPlan, match="attach trajectory joint_names"):
+        plan_actions(arrays(), arrays(), dt, 8, LOWER, UPPER)
     with pytest.raises(InvalidPlan, match="no points"):
-        plan_actions(arrays(points=[]), dt, 8, LOWER, UPPER)
+        plan_actions(arrays(points=[]), attach, dt, 8, LOWER, UPPER)
     backwards = sm.plan_joint_trajectory(states, 4, dt, "map", 5)
     backwards.points[3].time_from_start.sec = 0
     backwards.points[3].time_from_start.nanosec = 1
     with pytest.raises(InvalidPlan, match="strictly increase"):
-        plan_actions(sm.stacking_trajectory_arrays(backwards), dt, 8, LOWER, UPPER)
+        plan_actions(sm.stacking_trajectory_arrays(backwards), attach, dt, 8, LOWER, UPPER)
     short = sm.plan_joint_trajectory(states, 4, dt, "map", 5)
-    short.points[2].positions = [0.0] * 7
-    with pytest.raises(InvalidPlan, match="point 2 carries 7 positions"):
-        plan_actions(sm.stacking_trajectory_arrays(short), dt, 8, LOWER, UPPER)
+    short.points[2].positions = [0.0] * 6
+    with pytest.raises(InvalidPlan, match="point 2 carries 6 positions"):
+        plan_actions(sm.stacking_trajectory_arrays(short), attach, dt, 8, LOWER, UPPER)
     far = states.copy()
     far[:, 1] = 5.0
     actions, clipped = plan_actions(sm.stacking_trajectory_arrays(sm.plan_joint_trajectory(far, 4, dt, "map", 5)),
-                                    dt, 8, LOWER, UPPER)
+                                    attach, dt, 8, LOWER, UPPER)
     assert clipped == 8 and np.all(actions[:, 1] == 2.9)
 
 
