@@ -33,8 +33,9 @@ planner_node:
     # RGG / RGG+: which candidate is kept: objective, gap_and_value (objective: the lowest -J + beta G
     # + lambda TV, the official code's) [string, configure time]
     # pick: "objective"
-    # where a closed-loop task (locomotion) reads its state: observation or joint_states
-    # (sensor_msgs/JointState, joints matched by name) [string, configure time]
+    # where a closed-loop task reads its state: observation or joint_states (sensor_msgs/JointState,
+    # joints matched by name; stacking: with block_poses paired by stamp and stacking_goal) [string,
+    # configure time]
     state_input: "observation"
     # how the networks run: auto, fast, eager (fast: traced, small-batch convolution kernels; eager:
     # plain modules; auto: fast where the bundle's domain replans every control step) [string,
