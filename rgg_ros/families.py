@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass, fields
 
-from rgg_ros.tasks.families import LOCOMOTION, MAZE2D, STACKING, family_of
+from rgg_ros.tasks.families import LOCOMOTION, MAZE2D, PENDULUM, STACKING, family_of
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,15 @@ FAMILIES: dict[str, FamilyParts] = {
         demo="rgg_ros.cli.stacking_demo:run_stacking_demo",
         plan_bench="rgg_ros.cli.bench_cmd:run_stacking_plan",
         dataset="rgg_ros.cli.data_cmd:run_stacking",
+        fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases"),
+    # the inverted pendulum runs locomotion's closed loop: its demo, control-step bench and bridge
+    PENDULUM: FamilyParts(
+        domain="rgg_ros.domains.pendulum:PendulumDomain",
+        messages="rgg_ros.nodes.closed_loop_outputs:PendulumMessages",
+        recorded_topics="rgg_ros.harness.closed_loop:CLOSED_LOOP_RECORDED_TOPICS",
+        demo="rgg_ros.cli.locomotion_demo:run_locomotion_demo",
+        plan_bench="rgg_ros.cli.bench_cmd:run_control_step",
+        dataset="rgg_ros.cli.data_cmd:run_pendulum",
         fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases"),
 }
 PARTS = tuple(f.name for f in fields(FamilyParts))

@@ -4,9 +4,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from rgg_ros.tasks.families import LOCOMOTION, STACKING, family_of
+from rgg_ros.tasks.families import LOCOMOTION, PENDULUM, STACKING, family_of
 from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, LOCOMOTION_SPECS, robot_of
 from rgg_ros.tasks.maze_maps import MAZE_SPECS
+from rgg_ros.tasks.mujoco_specs import body_of
 from rgg_ros.tasks.stacking_spec import ENVS as STACKING_ENVS
 
 # How long an episode waits for the planner's first plan before it runs holding still: the
@@ -60,14 +61,20 @@ class BridgeConfig:
         return robot_of(self.env) if self.family == LOCOMOTION else None
 
     @property
+    def body(self) -> str | None:
+        """The MuJoCo body stepped in lockstep (a locomotion robot, the inverted pendulum); None for
+        another family."""
+        return body_of(self.env) if self.family in (LOCOMOTION, PENDULUM) else None
+
+    @property
     def stacking(self) -> bool:
         """Kuka block stacking (lockstep, a plan every 128 control steps)."""
         return self.family == STACKING
 
     @property
     def lockstep(self) -> bool:
-        """The simulator waits for a plan of each state it asks about (locomotion, stacking)."""
-        return self.robot is not None or self.stacking
+        """The simulator waits for a plan of each state it asks about (locomotion, the pendulum, stacking)."""
+        return self.body is not None or self.stacking
 
     @property
     def episode_steps(self) -> int:

@@ -11,7 +11,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rgg_ros.tasks.locomotion_spec import normalized_score
 from sim_bridge.envs.locomotion import LocomotionEnv
 from sim_bridge.plan_follower import InvalidPlan
 
@@ -28,10 +27,11 @@ def layout_joint_names(mujoco_names) -> tuple[str, ...]:
     return tuple(ROOT_NAMES.get(n, n[:-len(JOINT_SUFFIX)] if n.endswith(JOINT_SUFFIX) else n) for n in mujoco_names)
 
 
-def observation_names(joints) -> tuple[str, ...]:
-    """gymnasium's observation: every position but the root's x, then every velocity."""
+def observation_names(joints, hidden_positions: int = 1) -> tuple[str, ...]:
+    """gymnasium's observation: every position but the first ``hidden_positions`` (a robot's root x;
+    none of the pendulum's), then every velocity."""
     velocities = tuple(ROOT_VELOCITY_NAMES.get(j, j + VELOCITY_SUFFIX) for j in joints)
-    return tuple(joints[1:]) + velocities
+    return tuple(joints[hidden_positions:]) + velocities
 
 
 def first_action(efforts: list, action_dim: int, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -104,5 +104,5 @@ class LockstepEpisode:
         self.done = bool(step.terminated or step.truncated or r.steps >= self.max_steps)
 
     def result(self) -> EpisodeRecord:
-        self.record.normalized_score = float(normalized_score(self.env.name, self.record.episode_return))
+        self.record.normalized_score = float(self.env.spec.normalized(self.record.episode_return))
         return self.record

@@ -175,6 +175,24 @@ def run_locomotion(args) -> int:
     return 0
 
 
+PENDULUM_STEPS = 30_000   # enough for a small planner of the cart and pole
+
+
+def run_pendulum(args) -> int:
+    """``rgg data invertedpendulum-<level>``: a Minari dataset of the scripted balancing controller,
+    under --minari-dir ($MINARI_DATASETS_PATH, else <out>/minari)."""
+    from sim_bridge.data.minari_export import default_minari_root
+    from sim_bridge.data.pendulum_minari import write_pendulum_minari
+
+    _refuse_flags(args, args.env, {**_POLICY_FLAGS, "--noise": DEFAULT_NOISE, "--chunk-steps": None})
+    root = Path(args.minari_dir) if args.minari_dir else default_minari_root(args.out)
+    dataset_id, data = write_pendulum_minari(args.env.partition("-")[2], args.steps or PENDULUM_STEPS, args.seed, root)
+    print(f"wrote minari:{dataset_id} under {root} ({len(data.arrays['rewards']):,} steps, {data.episodes} episodes, "
+          f"mean return {data.mean_return:.1f}); train with MINARI_DATASETS_PATH={root.resolve()} "
+          f"rgg train diffuser --dataset minari:{dataset_id}")
+    return 0
+
+
 def run_stacking(args) -> int:
     from sim_bridge.data.stacking_datasets import generate_stacking_dataset
 

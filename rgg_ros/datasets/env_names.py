@@ -2,21 +2,26 @@
 
 A Minari dataset names the gymnasium environment it was collected on (``env_spec.id``); a D4RL file
 names it only in its file name (``hopper-medium-v2.hdf5``). Our env names are Maze2D maps
-(``maze2d-large``) and locomotion ``<robot>-<dataset kind>`` (``hopper-medium``).
+(``maze2d-large``), locomotion ``<robot>-<dataset kind>`` (``hopper-medium``) and the inverted
+pendulum ``invertedpendulum-<level>``.
 """
 from __future__ import annotations
 
 import re
 
-from rgg_ros.tasks.families import LOCOMOTION, MAZE2D, family_of
+from rgg_ros.tasks.families import LOCOMOTION, MAZE2D, PENDULUM, family_of
 from rgg_ros.tasks.locomotion_spec import DATASET_KINDS, LOCOMOTION_SPECS, robot_of
+from rgg_ros.tasks.mujoco_specs import body_of
+from rgg_ros.tasks.pendulum_spec import PENDULUM_KINDS, PENDULUM_SPECS
 
 # gymnasium's v5 MuJoCo models are the ones our simulator drives (earlier versions differ in physics)
 LOCOMOTION_GYM_IDS = {spec.gym_id: robot for robot, spec in LOCOMOTION_SPECS.items()}
 # the sparse-reward PointMaze tasks on D4RL's three layouts (Dense and Diverse variants score or look otherwise)
 POINTMAZE_GYM_IDS = {"PointMaze_UMaze-v3": "maze2d-umaze", "PointMaze_Medium-v3": "maze2d-medium",
                      "PointMaze_Large-v3": "maze2d-large"}
-IMPORTABLE_FAMILIES = (MAZE2D, LOCOMOTION)
+# Minari's mujoco/invertedpendulum/<level>-v0 datasets, on gymnasium's v5 model
+PENDULUM_GYM_IDS = {spec.gym_id: body for body, spec in PENDULUM_SPECS.items()}
+IMPORTABLE_FAMILIES = (MAZE2D, LOCOMOTION, PENDULUM)
 
 
 def env_of_gym_id(gym_id: str, level: str | None, given: str | None, where: str) -> str:
@@ -25,6 +30,8 @@ def env_of_gym_id(gym_id: str, level: str | None, given: str | None, where: str)
     must agree. A gymnasium id we do not simulate is refused by name."""
     if gym_id in POINTMAZE_GYM_IDS:
         return agree(POINTMAZE_GYM_IDS[gym_id], given, where)
+    if gym_id in PENDULUM_GYM_IDS:
+        return _leveled(PENDULUM_GYM_IDS[gym_id], gym_id, level, PENDULUM_KINDS, given, where)
     if gym_id in LOCOMOTION_GYM_IDS:
         robot = LOCOMOTION_GYM_IDS[gym_id]
         if level in DATASET_KINDS:
@@ -36,8 +43,19 @@ def env_of_gym_id(gym_id: str, level: str | None, given: str | None, where: str)
         if _robot_or_none(given) != robot:
             raise ValueError(f"{where}: the dataset is for {gym_id} ({robot}), --env {given} is not")
         return given
-    known = ", ".join([*POINTMAZE_GYM_IDS, *LOCOMOTION_GYM_IDS])
+    known = ", ".join([*POINTMAZE_GYM_IDS, *LOCOMOTION_GYM_IDS, *PENDULUM_GYM_IDS])
     raise ValueError(f"{where}: collected on {gym_id!r}, which no env of ours simulates; importable: {known}")
+
+
+def _leveled(body: str, gym_id: str, level: str | None, kinds: tuple[str, ...], given: str | None,
+             where: str) -> str:
+    """``<body>-<level>`` for a dataset of one of ``kinds``; another level needs --env ``<body>-<kind>``."""
+    if level in kinds:
+        return agree(f"{body}-{level}", given, where)
+    if given is None or body_of(given) != body:
+        raise ValueError(f"{where}: a {gym_id} dataset of level {level!r}, which names none of our {body} envs "
+                         f"({', '.join(f'{body}-{k}' for k in kinds)}); pass --env {body}-<level>")
+    return given
 
 
 def env_of_d4rl_name(stem: str, given: str | None, where: str) -> str:
@@ -76,8 +94,8 @@ def npz_schema(env: str) -> dict[str, tuple[str, tuple[int, ...]]]:
     family = family_of(env)
     if family == MAZE2D:
         return SCHEMA
-    if family == LOCOMOTION:
-        return locomotion_schema(robot_of(env))
+    if family in (LOCOMOTION, PENDULUM):
+        return locomotion_schema(body_of(env))
     raise ValueError(f"{env}: datasets of the {family} family are read from our own npz only "
                      f"(importable: {', '.join(IMPORTABLE_FAMILIES)})")
 

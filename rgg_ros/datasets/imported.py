@@ -65,12 +65,12 @@ def conversion_path(header: DatasetHeader, root: str | Path = DEFAULT_IMPORT_DIR
 def sidecar_params(header: DatasetHeader) -> dict:
     """The sidecar's ``params``: the env in the form our readers expect (locomotion: robot and
     kind), the source, its fingerprint and reference returns."""
-    from rgg_ros.tasks.families import LOCOMOTION, family_of
-    from rgg_ros.tasks.locomotion_spec import robot_of
+    from rgg_ros.tasks.families import LOCOMOTION, PENDULUM, family_of
+    from rgg_ros.tasks.mujoco_specs import body_of
 
-    if family_of(header.env) == LOCOMOTION:
-        robot = robot_of(header.env)
-        env = {"env": robot, "kind": header.env[len(robot) + 1:]}
+    if family_of(header.env) in (LOCOMOTION, PENDULUM):
+        body = body_of(header.env)
+        env = {"env": body, "kind": header.env[len(body) + 1:]}
     else:
         env = {"env": header.env}
     return {**env, **header.details,

@@ -50,8 +50,11 @@ class OneStepSimulator:
     """A simulator that can be put in any observed state and stepped once (for the check)."""
 
     def __init__(self, robot: str):
+        """``robot``: a body of ``rgg_ros.tasks.mujoco_specs`` (hopper, invertedpendulum, ...)."""
+        from rgg_ros.tasks.mujoco_specs import mujoco_spec
         from sim_bridge.envs.locomotion import make_gym_env # MuJoCo: only when a check is made
 
+        self._hidden = mujoco_spec(robot).hidden_positions
         self._env = make_gym_env(robot)
         self._env.reset(seed=0)
         self._sim = self._env.unwrapped
@@ -60,11 +63,12 @@ class OneStepSimulator:
         self._high = self._env.action_space.high
 
     def next_observation(self, observation: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """The observation one control step after ``observation`` under ``action``. The observation
-        omits the root's x position; the dynamics do not depend on it, so it is set to 0."""
+        """The observation one control step after ``observation`` under ``action``. A locomotion
+        observation omits the root's x position; the dynamics do not depend on it, so it is set to 0."""
         obs = np.asarray(observation, dtype=np.float64)
-        qpos = np.concatenate([[0.0], obs[: self._nq - 1]])
-        qvel = obs[self._nq - 1:]
+        shown = self._nq - self._hidden
+        qpos = np.concatenate([np.zeros(self._hidden), obs[:shown]])
+        qvel = obs[shown:]
         self._sim.set_state(qpos, qvel)
         # the physics of env.step and the observation it returns, without its reward and
         # termination terms (a third of a check's time, and the check reads neither)

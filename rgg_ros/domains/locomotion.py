@@ -18,13 +18,11 @@ from rgg_ros.domains.base import (INVALID_INPUT, START, Domain, EpisodeTask, Exe
 from rgg_ros.domains.dynamics_check import (DynamicsScale, OneStepSimulator, dynamic_error,
                                             measure_dynamics_scale, plan_dynamic_errors)
 from rgg_ros.domains.receding_horizon import run_receding_horizon
-from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, locomotion_spec, normalized_score, robot_of
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, robot_of
 from rgg_ros.tasks.families import LOCOMOTION as FAMILY
 
 REFERENCE_EPISODES = 15     # seeds 0-14
 
-# |torque| the MuJoCo actuators accept, the same for every joint of the three robots
-ACTION_LIMIT = 1.0
 _LEGS = ("thigh", "leg", "foot")
 _CHEETAH = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
 # gymnasium v5: observation = qpos without the root's x, then qvel; actions are joint torques
@@ -121,10 +119,16 @@ class LocomotionDomain(Domain):
 
     def __init__(self, env: str, dynamics: DynamicsScale | None = None):
         """``dynamics``: the check's scale; measured on the default dataset when first needed."""
+        self._bind(env, robot_of(env), layout_of(robot_of(env)), dynamics)
+
+    def _bind(self, env: str, body: str, layout: StateLayout, dynamics: DynamicsScale | None) -> None:
+        """Bind the domain to ``env``, planning ``body`` (a spec of ``rgg_ros.tasks.mujoco_specs``)."""
+        from rgg_ros.tasks.mujoco_specs import mujoco_spec
+
         self.env = env
-        self.robot = robot_of(env)
-        self.spec = locomotion_spec(self.robot)
-        self.layout = layout_of(self.robot)
+        self.robot = body
+        self.spec = mujoco_spec(body)
+        self.layout = layout
         self._dynamics = dynamics
         self._dynamics_measured = dynamics is not None
         self._check_sim: OneStepSimulator | None = None
@@ -136,6 +140,12 @@ class LocomotionDomain(Domain):
 
     # ------------------------------------------------------------------ inputs and conditioning
     def check_start(self, start) -> np.ndarray:
+        s = self._state_numbers(start)
+        self._check_body(s)
+        return s
+
+    def _state_numbers(self, start) -> np.ndarray:
+        """``start`` as finite numbers, one per observation; PlanningInputError naming what is wrong."""
         try:
             s = np.asarray(start, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError, OverflowError):
@@ -147,6 +157,11 @@ class LocomotionDomain(Domain):
             i = int(np.argmax(~np.isfinite(s)))
             raise PlanningInputError(f"start {self.layout.observations[i]} is {s[i]}: the start contains NaN or inf: "
                                      f"{s.tolist()}", INVALID_INPUT)
+        return s
+
+    def _check_body(self, s: np.ndarray) -> None:
+        """PlanningInputError for a state no body of this robot can be in (torso in the floor, a
+        joint far past its limits)."""
         names = self.layout.observations
         z, floor = s[names.index("root_z")], MIN_ROOT_Z[self.robot]
         if z < floor:
@@ -158,7 +173,6 @@ class LocomotionDomain(Domain):
                 raise PlanningInputError(f"start {joint} = {q:.3f} rad is outside its limits [{lo:.3f}, {hi:.3f}] "
                                          f"(by more than the {JOINT_LIMIT_MARGIN:g} rad soft limits allow)",
                                          INVALID_INPUT)
-        return s
 
     def condition_knots(self, knots: int) -> dict[str, int]:
         return {START: 0}
@@ -272,9 +286,9 @@ class LocomotionDomain(Domain):
         return (None, None) if errors is None else (errors > self.dynamics.threshold, errors)
 
     def action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every actuator's ctrlrange (gymnasium's action_space of Hopper, Walker2d, HalfCheetah v5)."""
+        """Every actuator's ctrlrange (gymnasium's action_space of the v5 model)."""
         ones = np.ones(self.spec.action_dim)
-        return -ACTION_LIMIT * ones, ACTION_LIMIT * ones
+        return -self.spec.action_limit * ones, self.spec.action_limit * ones
 
     def execution(self, states: np.ndarray, stride: int, actions: np.ndarray | None = None) -> Execution:
         if actions is None:
@@ -322,7 +336,7 @@ class LocomotionDomain(Domain):
 
     def normalized_score(self, episode_return: float) -> float:
         if self.score_reference is None:
-            return normalized_score(self.robot, episode_return)   # D4RL's, with its finiteness check
+            return self.spec.normalized(episode_return)   # the spec's (D4RL's), with its finiteness check
         return self.reference_normalized(episode_return)
 
     def table_references(self) -> tuple[float, float, str]:

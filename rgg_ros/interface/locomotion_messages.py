@@ -39,6 +39,8 @@ STEP_LABEL_PREFIX = "step="
 GOAL_LABEL_PREFIX = "goal="       # a task's goal where the state has none (stacking: the goal order)
 VELOCITY_SUFFIX = "_vel"
 TORQUE_SUFFIX = "_torque"
+FORCE_SUFFIX = "_force"           # an action on a slide joint (the inverted pendulum's cart)
+ACTION_SUFFIXES = (TORQUE_SUFFIX, FORCE_SUFFIX)
 ROOT_Z, ROOT_ANGLE, ROOT_VX = "root_z", "root_angle", "root_vx"
 
 
@@ -172,15 +174,22 @@ class JointLayout:
 
     @classmethod
     def of(cls, observations, actions) -> "JointLayout":
-        """From a domain's layout: action ``<joint>_torque`` drives observations ``<joint>`` and
-        ``<joint>_vel``. ValueError naming a joint the observations lack."""
+        """From a domain's layout: action ``<joint>_torque`` (or ``_force``) drives observations
+        ``<joint>`` and ``<joint>_vel``. ValueError naming a joint the observations lack."""
         observations = list(observations)
-        joints = tuple(a[:-len(TORQUE_SUFFIX)] if a.endswith(TORQUE_SUFFIX) else a for a in actions)
+        joints = tuple(_action_joint(a) for a in actions)
         missing = [j for j in joints if j not in observations or j + VELOCITY_SUFFIX not in observations]
         if missing:
             raise ValueError(f"no position or velocity observation for joint(s) {', '.join(missing)}")
         return cls(joints, tuple(observations.index(j) for j in joints),
                    tuple(observations.index(j + VELOCITY_SUFFIX) for j in joints))
+
+
+def _action_joint(action: str) -> str:
+    for suffix in ACTION_SUFFIXES:
+        if action.endswith(suffix):
+            return action[:-len(suffix)]
+    return action
 
 
 def _duration_fields(ns: int) -> tuple[int, int]:

@@ -1,6 +1,6 @@
 """What planner_node publishes for a plan of a goal-less (closed-loop) domain, stamped with the
 state the plan was made from. Locomotion: the planned joints as a JointTrajectory, the planned
-torso as a Path. Block stacking: the planned arm joints and attach values as a JointTrajectory,
+torso as a Path (the inverted pendulum: its cart and pole). Block stacking: the planned arm joints and attach values as a JointTrajectory,
 the planned end effector (forward kinematics of the planned joints) as a Path. Names and the
 control step come from the planner's domain; ``closed_loop_messages`` picks the family's builder."""
 from __future__ import annotations
@@ -11,6 +11,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from rgg_ros.interface import locomotion_messages as lm
+from rgg_ros.interface import pendulum_messages as pm
 from rgg_ros.interface import stacking_messages as sm
 
 def closed_loop_messages(domain):
@@ -34,13 +35,11 @@ class ClosedLoopMessages:
     takes_goal = False     # a locomotion state is the whole task
 
     def __init__(self, domain):
-        from rgg_ros.tasks.locomotion_spec import locomotion_spec
-
         layout = domain.layout
         self.dt = _control_dt(domain)
         self.observations = tuple(layout.observations)
         self.joints = lm.JointLayout.of(layout.observations, layout.actions)
-        self.velocity_clip = locomotion_spec(domain.robot).velocity_clip
+        self.velocity_clip = domain.spec.velocity_clip
 
     def state_from_joint_states(self, msg) -> lm.LabelledObservation:
         """The planned state of a JointState, joints matched by name (ValueError naming what is missing)."""
@@ -60,6 +59,17 @@ class ClosedLoopMessages:
 
     def markers(self, path: Path, values: np.ndarray, available: bool) -> MarkerArray:
         return lm.torso_markers(path, values, available)
+
+
+class PendulumMessages(ClosedLoopMessages):
+    """The inverted pendulum's: the locomotion builders (its JointTrajectory drives the cart), with
+    the planned cart and pole as the Path."""
+
+    def path(self, plan, frame_id: str, stamp_ns: int) -> Path:
+        """The planned cart along x, the pole's angle as a rotation about y."""
+        return pm.cart_path(plan.states, self.observations, self.dt, frame_id, stamp_ns)
+
+    torso = path
 
 
 class StackingMessages:

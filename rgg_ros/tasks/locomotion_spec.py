@@ -32,6 +32,19 @@ class LocomotionSpec:
     # gymnasium v5 clips the observed joint velocities of Hopper and Walker2d to +-10 (not
     # HalfCheetah's): a state built from joint_states must clip them the same way
     velocity_clip: float | None = None
+    # qpos entries the observation leaves out, from the front (gymnasium's
+    # exclude_current_positions_from_observation: the root's x for these three robots)
+    hidden_positions: int = 1
+    action_limit: float = 1.0   # |action| every actuator's ctrlrange accepts
+
+    def normalized(self, episode_return: float | np.ndarray) -> float | np.ndarray:
+        """100 (R - R_random) / (R_expert - R_random) with this spec's reference returns; a return
+        that is not finite is refused."""
+        r = np.asarray(episode_return, dtype=np.float64)
+        if not np.all(np.isfinite(r)):
+            raise ValueError(f"episode_return must be finite, got {episode_return!r}")
+        score = 100.0 * (r - self.random_return) / (self.expert_return - self.random_return)
+        return float(score) if score.ndim == 0 else score
 
 
 LOCOMOTION_SPECS: dict[str, LocomotionSpec] = {
@@ -50,12 +63,7 @@ def locomotion_spec(name: str) -> LocomotionSpec:
 
 def normalized_score(name: str, episode_return: float | np.ndarray) -> float | np.ndarray:
     """D4RL's normalized score: 0 is a random policy, 100 is D4RL's expert."""
-    spec = locomotion_spec(name)
-    r = np.asarray(episode_return, dtype=np.float64)
-    if not np.all(np.isfinite(r)):
-        raise ValueError(f"episode_return must be finite, got {episode_return!r}")
-    score = 100.0 * (r - spec.random_return) / (spec.expert_return - spec.random_return)
-    return float(score) if score.ndim == 0 else score
+    return locomotion_spec(name).normalized(episode_return)
 
 
 def robot_of(env: str) -> str:

@@ -22,6 +22,7 @@ from sim_bridge.data.dataset_io import DatasetError, load_dataset, read_sidecar,
 from sim_bridge.data.locomotion_rollout import RolloutStats, rollout_policy
 from sim_bridge.data.minari_export import episode_bounds
 from rgg_ros.tasks.locomotion_spec import DATASET_KINDS, LOCOMOTION_SPECS, locomotion_spec, normalized_score, robot_of
+from rgg_ros.tasks.mujoco_specs import MUJOCO_SPECS, mujoco_spec
 
 LOCOMOTION_COLLECTOR_VERSION = 1
 REPLAY_NAME = "replay"         # <policies>/<env>-medium/replay.npz (+ .json)
@@ -29,7 +30,8 @@ EXPERT_PART_STREAM = 1         # the medium-expert's second half draws from Seed
 
 
 def locomotion_schema(env: str) -> dict[str, tuple[str, tuple[int, ...]]]:
-    spec = locomotion_spec(env)
+    """The arrays of a dataset of body ``env`` (any of ``rgg_ros.tasks.mujoco_specs``)."""
+    spec = mujoco_spec(env)
     o, a = (spec.observation_dim,), (spec.action_dim,)
     return {"observations": ("float32", o), "actions": ("float32", a), "rewards": ("float32", ()),
             "terminals": ("bool", ()), "timeouts": ("bool", ()), "next_observations": ("float32", o)}
@@ -84,15 +86,16 @@ def save_replay(policies_dir: str | os.PathLike, env: str, arrays: dict[str, np.
 
 
 def load_locomotion_dataset(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
-    """Load and verify a locomotion dataset; the env (hence the shapes) comes from its sidecar."""
+    """Load and verify a dataset of a MuJoCo body (a locomotion robot, the pendulum); the body
+    (hence the shapes) comes from its sidecar."""
     npz = Path(path)
     sidecar = npz.with_suffix(".json")
     if not sidecar.is_file():
         raise DatasetError(f"{npz}: sidecar {sidecar.name} with the content hash is missing")
     env = read_sidecar(sidecar)["params"].get("env")
-    if env not in LOCOMOTION_SPECS:
-        raise DatasetError(f"{sidecar}: sidecar 'params.env' is {env!r}, not a locomotion env "
-                           f"({sorted(LOCOMOTION_SPECS)})")
+    if env not in MUJOCO_SPECS:
+        raise DatasetError(f"{sidecar}: sidecar 'params.env' is {env!r}, not a MuJoCo body "
+                           f"({sorted(MUJOCO_SPECS)})")
     return load_dataset(npz, schema=locomotion_schema(env))
 
 

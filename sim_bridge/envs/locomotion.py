@@ -1,6 +1,6 @@
 """D4RL-style MuJoCo locomotion: gymnasium's Hopper-v5, Walker2d-v5, HalfCheetah-v5, headless, the
 simulation of the envs ``rgg_ros.tasks.locomotion_spec`` lists (sizes, reference returns, the
-normalized score). Hopper and Walker2d terminate when the body falls (gymnasium's healthy checks);
+normalized score), and of every other body ``rgg_ros.tasks.mujoco_specs`` names (InvertedPendulum-v5). Hopper and Walker2d terminate when the body falls (gymnasium's healthy checks);
 a reset with a seed is deterministic, and the same seed plus the same actions give the same
 episode."""
 from __future__ import annotations
@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS, locomotion_spec
+from rgg_ros.tasks.locomotion_spec import EPISODE_STEPS
+from rgg_ros.tasks.mujoco_specs import mujoco_spec
 
 
 def make_gym_env(name: str):
@@ -26,7 +27,7 @@ def make_gym_env(name: str):
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(lambda msg: warnings.warn(f"MuJoCo: {msg}", RuntimeWarning, stacklevel=2))
     try:
-        return gymnasium.make(locomotion_spec(name).gym_id, max_episode_steps=EPISODE_STEPS)
+        return gymnasium.make(mujoco_spec(name).gym_id, max_episode_steps=EPISODE_STEPS)
     finally:
         mujoco.set_mju_user_warning(previous)
 
@@ -43,7 +44,7 @@ class LocomotionEnv:
     """One locomotion simulator: ``reset(seed)`` then ``step(action)`` until terminated or truncated."""
 
     def __init__(self, name: str):
-        self.spec = locomotion_spec(name)
+        self.spec = mujoco_spec(name)
         self.name = name
         self._env = make_gym_env(name)
         space = self._env.action_space
@@ -89,6 +90,12 @@ class LocomotionEnv:
 
         model = self._env.unwrapped.model
         return tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(model.njnt))
+
+    def actuated_joint_names(self) -> tuple[str, ...]:
+        """MuJoCo's names of the joints the actions drive, in action order (the pendulum's one
+        actuator drives its first joint, the robots' the joints after the root's)."""
+        names = self.joint_names()
+        return tuple(names[int(j)] for j in self._env.unwrapped.model.actuator_trnid[:, 0])
 
     def close(self) -> None:
         self._env.close()

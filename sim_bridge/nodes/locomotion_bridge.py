@@ -1,5 +1,5 @@
-"""sim_bridge_node's locomotion side (``env:=hopper-medium``, walker2d-*, halfcheetah-*): a
-MuJoCo body stepped in lockstep with the planner.
+"""sim_bridge_node's locomotion side (``env:=hopper-medium``, walker2d-*, halfcheetah-*, and the
+inverted pendulum, ``invertedpendulum-*``): a MuJoCo body stepped in lockstep with the planner.
 
 At every control step: publish the state (``observation``, labelled and stamped, and
 ``joint_states``, both with that state's stamp), hold the simulated clock until a plan stamped
@@ -50,11 +50,11 @@ class LocomotionBridge(LockstepBridge):
     def __init__(self, node, config: BridgeConfig):
         from sim_bridge.envs.locomotion import LocomotionEnv # MuJoCo: once the settings are known good
 
-        self.env = LocomotionEnv(config.robot)
+        self.env = LocomotionEnv(config.body)
         self.joints = layout_joint_names(self.env.joint_names())
-        self.observation_names = observation_names(self.joints)
+        self.observation_names = observation_names(self.joints, self.env.spec.hidden_positions)
         self.action_dim = self.env.spec.action_dim
-        self.actuated = self.joints[-self.action_dim:]   # the joints a plan names (after the root's three)
+        self.actuated = layout_joint_names(self.env.actuated_joint_names())   # the joints a plan names
         # A plan may be longer than a shortened episode (max_steps), never longer than two time limits.
         self.max_points = MAX_PLAN_EPISODES * EPISODE_STEPS + 1
         self.max_span_ns = round(MAX_PLAN_EPISODES * EPISODE_STEPS * self.env.spec.control_dt * 1e9)

@@ -1,5 +1,6 @@
 """sim_bridge_node: a headless Maze2D simulator on ROS 2 that follows the latest plan (a
-locomotion ``env`` runs in lockstep with the planner instead: ``sim_bridge.nodes.locomotion_bridge``;
+locomotion or inverted-pendulum ``env`` runs in lockstep with the planner instead:
+``sim_bridge.nodes.locomotion_bridge``;
 block stacking, ``kuka-stacking``, plan by plan: ``sim_bridge.nodes.stacking_bridge``).
 
 Publishes ``odom`` every simulator step (and the same pose on ``/tf``: ``map -> odom`` latched on
@@ -67,7 +68,7 @@ class SimBridgeNode(Node):
         self.config = BridgeConfig(**{name: self.get_parameter(name).value for name, _ in config_fields()})
         self.done = threading.Event()   # set once the episodes are done (main then ends the process)
         self.locomotion = None   # the lockstep side (locomotion or stacking), where env names one
-        if self.config.robot is not None:
+        if self.config.body is not None:
             from sim_bridge.nodes.locomotion_bridge import LocomotionBridge
 
             self.locomotion = LocomotionBridge(self, self.config)
