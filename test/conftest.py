@@ -244,3 +244,39 @@ class Inbox:
 def topic_inbox():
     """``topic_inbox(node, msg_type, topic, qos=10)``: an Inbox subscribed on ``node``."""
     return Inbox
+
+
+# ---------------------------------------------------------------------- the inverted pendulum (a family added by docs/new-task.md)
+PENDULUM_ID = "mujoco/invertedpendulum/medium-v0"
+TINY_PENDULUM = ["--dim", "8", "--dim-mults", "1,2", "--horizon", "8", "--n-timesteps", "8", "--steps", "20",
+                 "--batch-size", "8", "--checkpoint-every", "20", "--threads", "1", "--no-progress"]
+
+
+@pytest.fixture(scope="session")
+def pendulum_trained(tmp_path_factory):
+    """``mujoco/invertedpendulum/medium-v0`` written with minari's API under a temporary datasets
+    folder (a few episodes of the scripted controller), and a Diffuser trained on it for a few steps
+    by ``rgg train diffuser --dataset minari:...`` run in a folder of its own (its conversion lands
+    in that folder's data/imported). Returns (work folder, minari root, bundle)."""
+    from rgg_ros.cli.main import main
+    from sim_bridge.data.pendulum_minari import write_pendulum_minari
+
+    work = tmp_path_factory.mktemp("pendulum")
+    root = work / "minari"
+    write_pendulum_minari("medium", 2000, 0, root)
+    bundle = work / "bundles" / "invertedpendulum-medium"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MINARI_DATASETS_PATH", str(root))
+        mp.chdir(work)
+        assert main(["train", "diffuser", "--dataset", f"minari:{PENDULUM_ID}", "--bundle-out", str(bundle),
+                     "--run-dir", str(work / "run"), *TINY_PENDULUM]) == 0
+    return work, root, bundle
+
+
+@pytest.fixture
+def in_pendulum_work(pendulum_trained, monkeypatch):
+    """In the pendulum's work folder with its Minari datasets folder set."""
+    work, root, _ = pendulum_trained
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
+    monkeypatch.chdir(work)
+    return work

@@ -21,9 +21,11 @@ from rgg_ros.tasks.families import PENDULUM as FAMILY
 from rgg_ros.tasks.pendulum_spec import pendulum_of
 
 LAYOUT = StateLayout(observations=("slider", "hinge", "slider_vel", "hinge_vel"), actions=("slider_force",))
-# MuJoCo's joint ranges of the v5 model: the rail (m) and the hinge (rad). A start outside is not a
-# state of this body (the pole lies flat at +-pi/2).
+# MuJoCo's joint ranges of the v5 model: the rail (m) and the hinge (rad; the pole lies flat at
+# +-pi/2). The limits are soft: a cart pushed against the rail's end sits a few mm past it (1.013
+# measured), so a start is refused only beyond JOINT_LIMIT_MARGIN, where no cart gets.
 JOINT_RANGES = {"slider": (-1.0, 1.0), "hinge": (-np.pi / 2, np.pi / 2)}
+JOINT_LIMIT_MARGIN = 0.1
 # A small model: the task is four numbers and a stabilizing push, and a plan of 8 steps (0.32 s)
 # sees the pole's next swing
 MODEL = {"horizon": 8, "dim_mults": (1, 2)}
@@ -40,9 +42,9 @@ class PendulumDomain(LocomotionDomain):
 
     def _check_body(self, s: np.ndarray) -> None:
         for k, (joint, (lo, hi)) in enumerate(JOINT_RANGES.items()):
-            if not lo <= s[k] <= hi:
-                raise PlanningInputError(f"start {joint} = {s[k]:.3f} is outside its range [{lo:.3f}, {hi:.3f}]",
-                                         INVALID_INPUT)
+            if not lo - JOINT_LIMIT_MARGIN <= s[k] <= hi + JOINT_LIMIT_MARGIN:
+                raise PlanningInputError(f"start {joint} = {s[k]:.3f} is outside its range [{lo:.3f}, {hi:.3f}] "
+                                         f"(by more than the soft limits' {JOINT_LIMIT_MARGIN:g})", INVALID_INPUT)
 
     def planner_defaults(self, method: str | None = None, latency_bound: bool | None = None):
         """Plain Diffuser, DDIM over the CPU's steps, one candidate (nothing to rank by)."""
