@@ -63,11 +63,11 @@ def test_another_observation_layout_is_refused_naming_the_sizes(minari_root, tmp
 def test_an_env_we_do_not_simulate_is_refused_by_name(minari_root, tmp_path):
     from minari.data_collector import EpisodeBuffer
 
-    buffer = EpisodeBuffer(id=0, observations=np.zeros((3, 4)), actions=np.zeros((2, 1), np.float32),
+    buffer = EpisodeBuffer(id=0, observations=np.zeros((3, 8)), actions=np.zeros((2, 2), np.float32),
                            rewards=[0.0] * 2, terminations=[False, True], truncations=[False, False])
-    create("mujoco/invertedpendulum/medium-v0", [buffer], "InvertedPendulum-v5", (0.0, 1.0))
-    with pytest.raises(ValueError, match="collected on 'InvertedPendulum-v5', which no env of ours simulates"):
-        resolve_foreign(parse_source("minari:mujoco/invertedpendulum/medium-v0"), root=tmp_path)
+    create("mujoco/swimmer/medium-v0", [buffer], "Swimmer-v5", (0.0, 1.0))
+    with pytest.raises(ValueError, match="collected on 'Swimmer-v5', which no env of ours simulates"):
+        resolve_foreign(parse_source("minari:mujoco/swimmer/medium-v0"), root=tmp_path)
 
 
 def test_an_env_given_must_agree_with_the_datasets(hopper_minari, tmp_path):
