@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from rgg_ros.tasks.mujoco_specs import mujoco_spec
+from rgg_ros.tasks.locomotion_spec import locomotion_spec
 
 FRAME_WIDTH, FRAME_HEIGHT = 240, 240
 TORSO_BODY_ID = 1          # body 0 is the world; each of these models' first body is its torso
@@ -35,7 +35,7 @@ def render_states(robot: str, qpos: np.ndarray, qvel: np.ndarray, width: int = F
 
     from sim_bridge.envs.locomotion import make_gym_env
 
-    env = make_gym_env(mujoco_spec(robot).name)
+    env = make_gym_env(locomotion_spec(robot).name)
     renderer = None
     try:
         model, data = env.unwrapped.model, env.unwrapped.data
