@@ -12,13 +12,14 @@ import os
 
 import numpy as np
 
-from rgg_ros.tasks.locomotion_spec import locomotion_spec
+from rgg_ros.tasks.mujoco_specs import mujoco_spec
 
 FRAME_WIDTH, FRAME_HEIGHT = 240, 240
-TORSO_BODY_ID = 1          # body 0 is the world; each of these models' first body is its torso
+TORSO_BODY_ID = 1          # body 0 is the world; each of these models' first body is its torso (the cart)
 # gymnasium's default views: distance (m) and the height the camera looks at (m)
-CAMERA_DISTANCE = {"hopper": 3.0, "walker2d": 3.0, "halfcheetah": 4.0}
-CAMERA_HEIGHT = {"hopper": 1.15, "walker2d": 1.15, "halfcheetah": 0.5}
+# (the inverted pendulum: the cart on its rail and the 0.6 m pole above it)
+CAMERA_DISTANCE = {"hopper": 3.0, "walker2d": 3.0, "halfcheetah": 4.0, "invertedpendulum": 2.0}
+CAMERA_HEIGHT = {"hopper": 1.15, "walker2d": 1.15, "halfcheetah": 0.5, "invertedpendulum": 0.3}
 CAMERA_ELEVATION = -20.0   # degrees
 CAMERA_AZIMUTH = 90.0      # degrees: looking along +y, the body moving to the right
 
@@ -35,7 +36,7 @@ def render_states(robot: str, qpos: np.ndarray, qvel: np.ndarray, width: int = F
 
     from sim_bridge.envs.locomotion import make_gym_env
 
-    env = make_gym_env(locomotion_spec(robot).name)
+    env = make_gym_env(mujoco_spec(robot).name)
     renderer = None
     try:
         model, data = env.unwrapped.model, env.unwrapped.data
