@@ -23,6 +23,7 @@ class FamilyParts:
     plan_bench: str           # ``run(args, bundle) -> int`` of ``rgg bench plan``
     dataset: str              # ``run(args) -> int`` of ``rgg data <env>``
     fuzz_cases: str           # ``cases(env, count, seed, simulator) -> list[Case]`` of ``rgg bench fuzz``
+    fuzz_kit: str | None      # what the closed-loop fuzzer's cases and plans of the family are; None: not fuzzed so
 
 
 FAMILIES: dict[str, FamilyParts] = {
@@ -33,7 +34,8 @@ FAMILIES: dict[str, FamilyParts] = {
         demo="rgg_ros.cli.maze_demo:run_maze_demo",
         plan_bench="rgg_ros.cli.bench_cmd:run_maze_plan",
         dataset="rgg_ros.cli.data_cmd:run_maze",
-        fuzz_cases="rgg_ros.fuzz.cases:maze_cases"),
+        fuzz_cases="rgg_ros.fuzz.cases:maze_cases",
+        fuzz_kit=None),
     LOCOMOTION: FamilyParts(
         domain="rgg_ros.domains.locomotion:LocomotionDomain",
         messages="rgg_ros.nodes.closed_loop_outputs:ClosedLoopMessages",
@@ -41,7 +43,8 @@ FAMILIES: dict[str, FamilyParts] = {
         demo="rgg_ros.cli.locomotion_demo:run_locomotion_demo",
         plan_bench="rgg_ros.cli.bench_cmd:run_control_step",
         dataset="rgg_ros.cli.data_cmd:run_locomotion",
-        fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases"),
+        fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases",
+        fuzz_kit="rgg_ros.fuzz.closed_loop_kits:LocomotionKit"),
     STACKING: FamilyParts(
         domain="rgg_ros.domains.stacking:StackingDomain",
         messages="rgg_ros.nodes.closed_loop_outputs:StackingMessages",
@@ -49,7 +52,8 @@ FAMILIES: dict[str, FamilyParts] = {
         demo="rgg_ros.cli.stacking_demo:run_stacking_demo",
         plan_bench="rgg_ros.cli.bench_cmd:run_stacking_plan",
         dataset="rgg_ros.cli.data_cmd:run_stacking",
-        fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases"),
+        fuzz_cases="rgg_ros.fuzz.cases:closed_loop_cases",
+        fuzz_kit="rgg_ros.fuzz.closed_loop_kits:StackingKit"),
 }
 PARTS = tuple(f.name for f in fields(FamilyParts))
 

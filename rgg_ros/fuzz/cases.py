@@ -16,8 +16,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rgg_ros.domains import PlanningInputError, domain_for
-from rgg_ros.domains.locomotion import MIN_ROOT_Z
-from rgg_ros.tasks.families import LOCOMOTION, STACKING
 
 HUGE = 1e30
 HUGE_TEXT_CHARS = 100_000          # a frame id of this many characters
@@ -275,27 +273,26 @@ CLOSED_LOOP_WEIGHTS = {"state": 0.24, "label": 0.06, "valid_state": 0.1, "stamp"
 CLOSED_LOOP_SIMULATOR_KINDS = ("joint_trajectory",)
 BURST_STATES = (4, 10)             # states of a burst (inclusive range)
 BURST_GAPS_S = (0.0, 0.0, 0.02, 0.1)   # between a burst's states: back to back, or while one is planned
-OFF_TABLE_M = 5.0                  # a block moved this far off the table
-FLOATING_M = 0.5                   # a free block lifted this far into the air
-BEYOND_LIMIT_RAD = 0.5             # a joint moved this far past its limit (beyond any soft-limit margin)
-HOPPER_BEYOND_LIMIT_RAD = 2.0      # locomotion limits are soft (the data go 0.75 rad past them)
-STATE_NAMES_OF_ANOTHER_TASK = ("root_z", "root_angle", "thigh", "leg", "foot", "root_vx", "root_vz", "root_vangle",
-                               "thigh_vel", "leg_vel", "foot_vel")
-STACKING_NAMES = tuple(f"joint_{j}" for j in range(1, 8)) + tuple(
-    f"block{b}_{f}" for b in range(4) for f in ("x", "y", "z", "qx", "qy", "qz", "qw", "attached"))
-TRAJECTORY_DEFECTS = {   # defect -> what the simulator must do with it: refuse (True) or take / ignore it (False)
-    "NaN position": True, "inf position": True, "huge point count": True, "wrong joint names": True,
-    "a point with too few values": True, "times going backwards": True, "span of years": True,
-    "stamp of a state never published": True, "empty": False, "valid": False, "beyond the limits": False}
-LOCOMOTION_DEFECTS = {"NaN effort": True, "NaN velocity": True, "efforts of the wrong size": True}
+# What differs between the families (their bad states, steps, goals, plan defects): ``closed_loop_kits``.
+
+
+def closed_loop_kit(domain):
+    """The closed-loop fuzzer's kit of ``domain``'s family (``rgg_ros.families``: ``fuzz_kit``):
+    a family without one is refused, never fuzzed as another."""
+    from rgg_ros.families import FAMILIES, family_part
+
+    try:
+        kit = family_part(domain.family, "fuzz_kit")
+    except ValueError:
+        known = [family for family, parts in FAMILIES.items() if parts.fuzz_kit is not None]
+        raise ValueError(f"the closed-loop fuzzer has no cases for the {domain.family} family "
+                         f"(it knows {' and '.join(known)})") from None
+    return kit(domain)
 
 
 def closed_loop_family(domain) -> str:
-    """The family of a closed-loop domain, one of those the closed-loop fuzzer knows the cases of:
-    a family it does not know is refused, never fuzzed as another."""
-    if domain.family not in (LOCOMOTION, STACKING):
-        raise ValueError(f"the closed-loop fuzzer has no cases for the {domain.family} family "
-                         f"(it knows {LOCOMOTION} and {STACKING})")
+    """The family of a closed-loop domain the fuzzer has cases for (ValueError for another)."""
+    closed_loop_kit(domain)
     return domain.family
 
 
@@ -306,7 +303,7 @@ class ClosedLoopCaseMaker(CaseMaker):
     def __init__(self, env: str, seed: int):
         self.domain = domain_for(env)
         self.rng = np.random.default_rng(seed)
-        self.family = closed_loop_family(self.domain)
+        self.kit = closed_loop_kit(self.domain)
         self.conditional = env.endswith("-conditional")
         self.names = tuple(self.domain.layout.observations)
         tasks = self.domain.episode_tasks(seed, VALID_POOL, multi_task=True)
@@ -316,9 +313,6 @@ class ClosedLoopCaseMaker(CaseMaker):
         self._walls = []
         self._index = 0
         self._stamps = 0
-        if self.family == STACKING:
-            kin = self.domain.kinematics
-            self.lower, self.upper = np.asarray(kin.lower, float), np.asarray(kin.upper, float)
 
     # ------------------------------------------------------------------ states
     def valid(self) -> tuple[list[float], list[int] | None]:
@@ -346,42 +340,10 @@ class ClosedLoopCaseMaker(CaseMaker):
                    (f"{self.names[i]} 1e30", lambda v: v.__setitem__(i, HUGE))]
         sized = [(f"{n - 1} values", s[:-1], self.names[:-1]), (f"{n + 1} values", s + [0.0], self.names + ("extra",)),
                  ("no values", [], ()), ("7 values", s[:7], self.names[:7]),
-                 ("names of another task", (s + [0.0] * 11)[:11] if self.family == STACKING else s,
-                  STATE_NAMES_OF_ANOTHER_TASK if self.family == STACKING else STACKING_NAMES[:n]),
+                 ("names of another task", *self.kit.names_of_another_task(s)),
                  ("names in another order", s, tuple(reversed(self.names)))]
         options += [(w, None) for w, _, _ in sized]
-        if self.family == STACKING:
-            j = int(self.rng.integers(len(self.lower)))
-            b, c = (int(v) for v in self.rng.choice(4, size=2, replace=False))
-            base = 7 + 8 * b
-            options += [
-                (f"joint_{j + 1} {BEYOND_LIMIT_RAD} rad above its limit",
-                 lambda v: v.__setitem__(j, float(self.upper[j]) + BEYOND_LIMIT_RAD)),
-                (f"joint_{j + 1} {BEYOND_LIMIT_RAD} rad below its limit",
-                 lambda v: v.__setitem__(j, float(self.lower[j]) - BEYOND_LIMIT_RAD)),
-                (f"block{b} inside block{c}", lambda v: v.__setitem__(slice(base, base + 3), v[7 + 8 * c:7 + 8 * c + 3])),
-                (f"block{b} sunk into the table", lambda v: v.__setitem__(base + 2, -0.05)),
-                (f"block{b} {OFF_TABLE_M:g} m off the table", lambda v: v.__setitem__(base, v[base] + OFF_TABLE_M)),
-                (f"block{b} quaternion all zero", lambda v: v.__setitem__(slice(base + 3, base + 7), [0.0] * 4)),
-                (f"block{b} attached 0.5", lambda v: v.__setitem__(base + 7, 0.5)),
-                (f"block{b} and block{c} held at once", lambda v: (v.__setitem__(base + 7, 1.0),
-                                                                           v.__setitem__(7 + 8 * c + 7, 1.0))),
-                (f"block{b} free {FLOATING_M:g} m up", lambda v: (v.__setitem__(base + 2, v[base + 2] + FLOATING_M),
-                                                                  v.__setitem__(base + 7, 0.0)))]
-        else:
-            joint = str(self.rng.choice([n for n in self.names if n.endswith(("thigh", "leg", "foot"))
-                                         or n in ("bthigh", "fthigh", "bshin", "fshin", "bfoot", "ffoot")]))
-            k = self.names.index(joint)
-            robot = self.domain.robot
-            sign = float(self.rng.choice([-1.0, 1.0]))
-            options += [(f"{joint} {HOPPER_BEYOND_LIMIT_RAD:g} rad past its limit",
-                         lambda v: v.__setitem__(k, (3.0 if sign > 0 else -4.0) + sign * HOPPER_BEYOND_LIMIT_RAD)),
-                        ("root_z -5 (under the floor)", lambda v: v.__setitem__(0, -5.0)),
-                        (f"root_z {MIN_ROOT_Z[robot] - 0.05:.3g} (torso in the floor)",
-                         lambda v: v.__setitem__(0, MIN_ROOT_Z[robot] - 0.05)),
-                        ("root_vx 1e4", lambda v: v.__setitem__(self.names.index("root_vx"), 1e4))]
-            if robot != "halfcheetah":   # its root_z is relative to the start height: zero is standing
-                options.append(("all-zero state (torso in the floor)", lambda v: v.__setitem__(slice(None), [0.0] * len(v))))
+        options += self.kit.bad_value_options(self.rng)
         what, edit = options[int(self.rng.integers(len(options)))]
         if edit is None:
             _, values, names = next(x for x in sized if x[0] == what)
@@ -412,7 +374,7 @@ class ClosedLoopCaseMaker(CaseMaker):
         if self.rng.random() < 0.2 and not self.conditional:
             return self._state("valid_state", "valid unlabelled state", "plan", values, names=None, stamp=None,
                                step=None, goal=None, match="any")
-        step = int(self.rng.choice([0, 128, 256])) if self.family == STACKING else int(self.rng.integers(0, 1000))
+        step = self.kit.valid_step(self.rng)
         return self._state("valid_state", "valid state", "plan", values, step=step)
 
     def stamp(self) -> Case:
@@ -430,10 +392,8 @@ class ClosedLoopCaseMaker(CaseMaker):
     def goal(self) -> Case:
         values, order = self.valid()
         if not self.conditional:
-            if self.family == STACKING:   # a task without goals refuses one
-                return self._state("goal", "goal order [0, 1, 2, 3] to a task without goals", "refuse", values,
-                                   goal=[0, 1, 2, 3])
-            return self._state("goal", "goal label on a task without goals", "either", values, goal=[0, 1, 2, 3])
+            what, expect = self.kit.goal_without_goals
+            return self._state("goal", what, expect, values, goal=[0, 1, 2, 3])
         options = [("no goal order", None), ("duplicates [0, 0, 1, 2]", [0, 0, 1, 2]),
                    ("out of range [0, 1, 2, 4]", [0, 1, 2, 4]), ("negative [-1, 0, 1, 2]", [-1, 0, 1, 2]),
                    ("3 blocks [0, 1, 2]", [0, 1, 2]), ("5 blocks [0, 1, 2, 3, 1]", [0, 1, 2, 3, 1]),
@@ -467,7 +427,7 @@ class ClosedLoopCaseMaker(CaseMaker):
 
     # ------------------------------------------------------------------ simulator
     def trajectory(self) -> Case:
-        defects = dict(TRAJECTORY_DEFECTS, **(LOCOMOTION_DEFECTS if self.family != STACKING else {}))
+        defects = self.kit.trajectory_defects
         names = list(defects)
         defect = names[int(self.rng.integers(len(names)))]
         return self._case("joint_trajectory", f"plan_joint_trajectory: {defect}", defects[defect], defect=defect)

@@ -30,15 +30,13 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rgg_ros.fuzz.maze_fuzzer import (PLAN_TIMEOUT_S, QUICK_TIMEOUT_S, STARTUP_TIMEOUT_S, Fuzzer, FuzzReport, Verdict,
                                   stamp_ns)
-from rgg_ros.fuzz.cases import Case, closed_loop_family, reason_clue
+from rgg_ros.fuzz.cases import Case, closed_loop_kit, reason_clue
 from rgg_ros.harness.ros_waits import call_service, wait_for_subscribers, wait_until_active
 from rgg_ros.interface import locomotion_messages as lm
 from rgg_ros.interface import messages as cv
-from rgg_ros.interface import stacking_messages as sm
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.domains import domain_for
-from rgg_ros.tasks.families import STACKING
 
 SIM_NAMESPACE = "/fuzz_sim"
 SIM_WAIT_S = 600.0             # the simulator waits this long for a plan: the client's cases decide
@@ -189,8 +187,7 @@ class ClosedLoopFuzzer(Fuzzer):
     def __init__(self, client: ClosedLoopClient, planner, simulators, report: FuzzReport):
         super().__init__(client, planner, simulators)
         self.report = report
-        self.family = closed_loop_family(client.domain)
-        self.messages = None
+        self.kit = closed_loop_kit(client.domain)   # what the family's plans look like
         self.last_stamp: int | None = None
         self.planned_stamps: list[int] = []
 
@@ -282,21 +279,10 @@ class ClosedLoopFuzzer(Fuzzer):
             return "planned, but its plan_joint_trajectory is empty"
         first = np.asarray(trajectory.points[0].positions, dtype=np.float64)
         state = np.asarray(values, dtype=np.float32).astype(np.float64)
-        if self.family == STACKING:
-            expected = state[:sm.N_ARM_JOINTS]
-            first = first[:sm.N_ARM_JOINTS]
-        else:
-            expected = state[list(self._messages().joints.position_index)]
+        first, expected = self.kit.plan_start(state, first)
         if first.shape != expected.shape or np.max(np.abs(first - expected)) > START_TOLERANCE:
             return f"the plan starts at {np.round(first, 4).tolist()}, its state at {np.round(expected, 4).tolist()}"
         return None
-
-    def _messages(self):
-        if self.messages is None:
-            from rgg_ros.nodes.closed_loop_outputs import ClosedLoopMessages
-
-            self.messages = ClosedLoopMessages(self.client.domain)
-        return self.messages
 
     def _run_state(self, case: Case) -> Verdict:
         data = dict(case.data)
@@ -381,8 +367,8 @@ class ClosedLoopFuzzer(Fuzzer):
         c = self.client
         with c._cond:
             c.follow_statuses.pop(key, None)
-        if self.family == STACKING:
-            c.sim_attach_pub.publish(self._attach_part(state, key))
+        if (gripper := self.kit.gripper_part(state, key)) is not None:   # before the arm's part, as the planner sends it
+            c.sim_attach_pub.publish(gripper)
         c.sim_plan_pub.publish(msg)
         with c._cond:
             c._cond.wait_for(lambda: c.follow_statuses.get(key) or (c.sim_awaited and c.sim_awaited[0] != stamp),
@@ -409,28 +395,9 @@ class ClosedLoopFuzzer(Fuzzer):
         with c._cond:
             c._cond.wait_for(lambda: c.sim_awaited is not None and c.sim_awaited[0] != stamp, timeout_s)
 
-    def _attach_part(self, state: np.ndarray, stamp: int) -> JointTrajectory:
-        """A valid gripper part for a stacking plan: every block kept as the state holds it."""
-        knots = np.tile(np.asarray(state, dtype=np.float64), (32, 1))
-        return sm.attach_trajectory(knots, 4, float(self.client.domain.control_dt), "map", stamp)
-
     def _plan(self, defect: str, state: np.ndarray, stamp: int) -> JointTrajectory:
         """A plan for the simulator's state with ``defect`` (fuzz_cases.TRAJECTORY_DEFECTS)."""
-        domain = self.client.domain
-        dt = float(domain.control_dt)
-        if self.family == STACKING:
-            names = list(sm.ARM_JOINTS)
-            row = list(state[:sm.N_ARM_JOINTS])
-            rows = [list(row) for _ in range(32)]
-            step_ns = round(4 * dt * cv.NS_PER_S)
-            vel = eff = None
-        else:
-            m = self._messages()
-            names = list(m.joints.joints)
-            rows = [[float(state[i]) for i in m.joints.position_index] for _ in range(4)]
-            vel = [[float(state[i]) for i in m.joints.velocity_index] for _ in range(4)]
-            eff = [[0.0] * len(names) for _ in range(4)]
-            step_ns = round(dt * cv.NS_PER_S)
+        names, rows, vel, eff, step_ns = self.kit.simulator_plan(state)
         n = len(rows)
         times = [k * step_ns for k in range(n)]
         if defect == "NaN position":
@@ -452,11 +419,7 @@ class ClosedLoopFuzzer(Fuzzer):
         elif defect == "span of years":
             times[-1] = (2**31 - 1) * cv.NS_PER_S
         elif defect == "beyond the limits":
-            if self.family == STACKING:
-                for r in rows[1:]:
-                    r[0] = 10.0
-            else:
-                eff = [[10.0] * len(names) for _ in range(n)]
+            rows, eff = self.kit.past_the_limits(rows, eff)
         msg = JointTrajectory(header=cv.header("map", stamp), joint_names=names)
         if defect == "empty":
             return msg

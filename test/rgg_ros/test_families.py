@@ -124,7 +124,8 @@ def test_a_new_family_is_its_own_module_plus_its_rows_and_every_edge_finds_its_p
     monkeypatch.setitem(families.FAMILIES, "toy-arm", families.FamilyParts(
         domain="toy_arm_family:ToyArmDomain", messages="toy_arm_family:ToyArmMessages",
         recorded_topics="rgg_ros.interface.topics:RECORDED_TOPICS", demo="toy_arm_family:missing",
-        plan_bench="toy_arm_family:missing", dataset="toy_arm_family:missing", fuzz_cases="toy_arm_family:toy_arm_cases"))
+        plan_bench="toy_arm_family:missing", dataset="toy_arm_family:missing", fuzz_cases="toy_arm_family:toy_arm_cases",
+        fuzz_kit=None))
 
     domain = domain_for("toy-arm-reach")
     assert type(domain).__name__ == "ToyArmDomain" and domain.env == "toy-arm-reach" and known_env("toy-arm-reach")
