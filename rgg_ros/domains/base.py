@@ -63,6 +63,14 @@ class EpisodeTask:
     goal: np.ndarray | None
 
 
+@dataclass(frozen=True)
+class MovedGoal:
+    """A goal as it is planned, and how far it lies from the goal that was asked for."""
+
+    goal: object          # the goal to plan for (the one asked for when ``moved_m`` is 0)
+    moved_m: float        # meters between the goal asked for and ``goal``
+
+
 # Names of the conditions a domain inpaints (``condition_knots``)
 START, GOAL = "start", "goal"
 
@@ -92,6 +100,12 @@ class Domain(ABC):
         if goal is not None:
             raise PlanningInputError(f"{self.env} plans take no goal (got {goal!r:.80})", INVALID_INPUT)
         return None
+
+    def goal_within_tolerance(self, goal, tolerance: float) -> "MovedGoal":
+        """The goal to plan for when a goal that cannot be planned may move up to ``tolerance``
+        meters (nav_msgs/GetPlan's ``tolerance``). A domain without a notion of free space
+        plans the goal as given (``check_goal`` judges it)."""
+        return MovedGoal(goal, 0.0)
 
     @abstractmethod
     def condition_knots(self, knots: int) -> dict[str, int]:

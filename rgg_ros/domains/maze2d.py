@@ -16,13 +16,16 @@ import numpy as np
 
 from rgg_ros.domains.base import (GOAL, GOAL_OCCUPIED, GOAL_OUTSIDE_MAP, INVALID_INPUT, START,
                                   START_OCCUPIED, START_OUTSIDE_MAP, Domain, EpisodeTask, Execution,
-                                  PlanningInputError, StateLayout)
+                                  MovedGoal, PlanningInputError, StateLayout)
 from rgg_ros.tasks.waypoint_tracking import (controller_actions, diffuser_action,
                                                       interpolate_waypoints, waypoint_at)
 from rgg_ros.tasks.maze_geometry import MazeGeometry
 from rgg_ros.tasks.families import MAZE2D as FAMILY
 
 LAYOUT = StateLayout(observations=("x", "y", "vx", "vy"))
+# A start or goal is occupied when it lies inside a wall box (on a wall's face is free): the
+# margin a goal moved within a tolerance keeps from the walls too.
+WALL_MARGIN = 0.0
 REFERENCE_FILE = Path(__file__).resolve().parents[2] / "sim_bridge" / "envs" / "reference_returns.json"
 
 
@@ -82,6 +85,22 @@ class Maze2DDomain(Domain):
         self._check_position("goal", g[:2], GOAL_OUTSIDE_MAP, GOAL_OCCUPIED)
         return np.concatenate([g[:2], np.zeros(2)])  # Diffuser's goal condition: at rest
 
+    def goal_within_tolerance(self, goal, tolerance: float) -> MovedGoal:
+        """A goal inside a wall or outside the map moves to the nearest free goal (at
+        ``WALL_MARGIN`` from the walls) when that lies within ``tolerance`` meters; farther, it is
+        refused (GOAL_OCCUPIED, or GOAL_OUTSIDE_MAP for a goal outside the map) naming the
+        distance. A free goal is planned as given."""
+        g = self._vector("goal", goal, (2, LAYOUT.observation_dim))
+        try:
+            self._check_position("goal", g[:2], GOAL_OUTSIDE_MAP, GOAL_OCCUPIED)
+            return MovedGoal(goal, 0.0)
+        except PlanningInputError as refused:
+            nearest = self.geometry.nearest_free_point(g[:2], WALL_MARGIN)
+            if nearest.distance <= tolerance:
+                return MovedGoal(np.concatenate([nearest.xy, g[2:]]), nearest.distance)
+            raise PlanningInputError(f"{refused}; the nearest free goal is {nearest.distance:.3g} m away, beyond "
+                                     f"tolerance {tolerance:g}", refused.code) from None
+
     def condition_knots(self, knots: int) -> dict[str, int]:
         return {START: 0, GOAL: knots - 1}
 
@@ -104,7 +123,7 @@ class Maze2DDomain(Domain):
             xmin, xmax, ymin, ymax = self.geometry.bounds
             raise PlanningInputError(f"{what} {xy.tolist()} is outside the map of {self.env} "
                                      f"(x in ({xmin}, {xmax}), y in ({ymin}, {ymax}))", outside_code)
-        if self.geometry.in_wall(xy, radius=0.0):
+        if self.geometry.in_wall(xy, radius=WALL_MARGIN):
             raise PlanningInputError(f"{what} {xy.tolist()} is inside a wall of {self.env} "
                                      f"(cell {tuple(int(v) for v in self.geometry.world_to_cell(xy))})",
                                      occupied_code)

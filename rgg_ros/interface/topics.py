@@ -235,3 +235,8 @@ class PlanKeys:
     ATTEMPTS = "attempts"              # plans drawn (rejection with replanning)
     START_AGE_S = "start_age_s"        # age of the start state when planning began
     START_STAMP = "start_stamp"        # the start state's stamp, ns (a goal-less request is matched by it)
+    REQUESTED_GOAL = "requested_goal"  # the goal as the request sent it, in GOAL_FRAME
+    GOAL_FRAME = "goal_frame"          # the frame the request's goal was sent in
+    RESPONSE_STAMP = "response_stamp"  # get_plan: the answered Path's header stamp, ns (unique for an empty one)
+    GOAL_MOVED_M = "goal_moved_m"      # meters the goal moved to the nearest free goal (tolerance)
+    TOLERANCE = "tolerance"            # the tolerance it moved within

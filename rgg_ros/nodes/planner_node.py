@@ -57,7 +57,8 @@ from rgg_ros.nodes.through_poses import LegsRequest, plan_through
 from rgg_ros.nodes.closed_loop_outputs import closed_loop_messages
 from rgg_ros.nodes.planner_parameters import (PARAMETERS, PLANNER_SETTINGS, bundle_planner_defaults, coerce, flat_values,
                                               planner_config, refusal, runtime_settings)
-from rgg_ros.nodes.planning_session import PlanningSession, PlanOutcome, PlanRequest, result_values
+from rgg_ros.nodes.planning_session import (PlanningSession, PlanOutcome, PlanRequest, ReceiptStamps,
+                                            unplanned_values)
 from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile, reader_profile
 from rgg_ros.interface.tf_buffer import TransformBuffer
@@ -119,6 +120,7 @@ class PlannerNode(LifecycleNode):
         self._last_state_stamp: int | None = None             # closed loop: each labelled state is planned once
         self._joint_input = None   # stacking from joint_states: pairs the state's halves, picks plan starts
         self._plan_ids = itertools.count(1)
+        self._receipt_stamps = ReceiptStamps()   # a GetPlan answer without a plan carries its own
         self._session: PlanningSession | None = None
         self._worker: LatestWinsWorker | None = None
         self._outputs = []      # lifecycle publishers, created at configure
@@ -502,7 +504,8 @@ class PlannerNode(LifecycleNode):
         worker.submit(GOAL_SLOT, request)
 
     def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
-        start_ns = cv.stamp_to_ns(request.start.header.stamp) or self.get_clock().now().nanoseconds
+        received_ns = self._receipt_stamps.next(self.get_clock().now().nanoseconds)
+        start_ns = cv.stamp_to_ns(request.start.header.stamp) or received_ns
         # A pose has no velocity: the start state is at rest. An unset start (every field its
         # default) asks for the current pose: the newest odometry, or TF.
         given = not cv.is_unset_pose(request.start)
@@ -511,9 +514,10 @@ class PlannerNode(LifecycleNode):
             source=GET_PLAN_SLOT, goal=cv.pose_xy(request.goal), goal_frame=request.goal.header.frame_id,
             goal_stamp_ns=cv.stamp_to_ns(request.goal.header.stamp), received_s=time.perf_counter(),
             start=start, start_frame=request.start.header.frame_id if given else "",
-            start_stamp_ns=start_ns if given else 0, plan_id=next(self._plan_ids))
+            start_stamp_ns=start_ns if given else 0, plan_id=next(self._plan_ids), tolerance=request.tolerance,
+            received_stamp_ns=received_ns)
         worker = self._worker
-        response.plan = cv.empty_path(self._settings().frame_id, start_ns)
+        response.plan = cv.empty_path(self._settings().frame_id, received_ns)
         if worker is None:
             self._report_unplanned(plan_request, itf.PlanResultCode.INACTIVE, "the node is not active")
             return response
@@ -563,7 +567,7 @@ class PlannerNode(LifecycleNode):
         else:
             session = self._session
             outcome = session.solve(request, self._settings(), self._states, now_ns=now_ns, tf=self._tf)
-        stamp = outcome.stamp_ns or self.get_clock().now().nanoseconds
+        stamp = outcome.response_stamp_ns or self.get_clock().now().nanoseconds
         path = None
         if outcome.ok and request.source not in STATE_SOURCES:
             path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp)
@@ -646,10 +650,7 @@ class PlannerNode(LifecycleNode):
 
     def _report_unplanned(self, request: PlanRequest, code: int, reason: str) -> None:
         """The result of a request that was never planned (busy, inactive, timed out)."""
-        values = {itf.PlanKeys.SOURCE: request.source, itf.PlanKeys.PLAN_ID: request.plan_id,
-                  itf.PlanKeys.GOAL_STAMP: request.goal_stamp_ns, itf.PlanKeys.REASON: reason, **result_values(code)}
-        if getattr(request, "start_stamp_ns", None):   # a state refused before planning: named as planned ones are
-            values[itf.PlanKeys.START_STAMP] = request.start_stamp_ns
+        values = unplanned_values(request, code, reason)
         self.get_logger().warning(f"{request.source} request {request.plan_id}: {reason}")
         self._publish_status("ERROR", f"no plan: {reason}", values, str(self.get_parameter("bundle").value))
 

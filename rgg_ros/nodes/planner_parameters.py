@@ -169,6 +169,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      "(always with start_from_tf)", False, _non_empty),
     PlannerParameter("transform_tolerance", DEFAULT_TRANSFORM_TOLERANCE_S, "as Nav2's: seconds a TF lookup may "
                      "reach past the newest (or before the oldest) transform", False, _non_negative),
+    PlannerParameter("tolerance", 0.0, "as NavFn's: meters a goal inside a wall or outside the map may move, to "
+                     "the nearest free goal (beyond it: refused, naming the distance); a GetPlan call's own "
+                     "tolerance, when > 0, is used instead for that call", False, _non_negative),
     PlannerParameter("start_from_tf", False, "plan every goal without a start from the robot's TF pose "
                      "(global_frame -> robot_base_frame), as Nav2 does; false: from the newest odometry, and "
                      "from TF only while no odometry has come", False),
@@ -266,7 +269,7 @@ def bundle_planner_defaults(bundle, method: str | None = None, env: str | None =
 def runtime_settings(values: dict) -> RuntimeSettings:
     return RuntimeSettings(frame_id=values["global_frame"].strip() or values["frame_id"],
                            robot_base_frame=values["robot_base_frame"],
-                           transform_tolerance_s=values["transform_tolerance"],
+                           transform_tolerance_s=values["transform_tolerance"], tolerance=values["tolerance"],
                            start_from_tf=values["start_from_tf"], seed=values["seed"], n_samples=values["n_samples"],
                            gap_threshold=values["gap_threshold"], max_replans=values["max_replans"],
                            on_rejection=values["on_rejection"], max_state_age_s=values["max_state_age_s"],

@@ -12,6 +12,7 @@ the planner cannot use ends as an outcome with an error and no plan, never as an
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field, replace
 
@@ -44,6 +45,7 @@ class RuntimeSettings:
     frame_id: str = "map"            # the frame plans are made in (the node's global_frame)
     robot_base_frame: str = "base_link"   # the robot's frame on TF: its pose is the start without odometry
     transform_tolerance_s: float = 0.1    # how far a TF lookup may reach past the transforms' times
+    tolerance: float = 0.0           # meters a goal in a wall or off the map may move to a free one
     start_from_tf: bool = False      # the start is always the TF pose (odometry gives only its velocity)
     seed: int = 0
     n_samples: int = 0           # 0: the method's default
@@ -68,6 +70,8 @@ class PlanRequest:
     start_names: tuple[str, ...] | None = None   # the names a labelled start gives its values
     step: int | None = None           # closed loop: the state's control step (seeded as rgg eval seeds it)
     start_from_topic: bool = False    # the given start is a state received on a topic (its age is checked)
+    tolerance: float = 0.0            # GetPlan's tolerance (meters); 0: the node's ``tolerance``
+    received_stamp_ns: int = 0        # the node's clock at receipt, unique per request (0: not kept)
 
 
 @dataclass
@@ -81,6 +85,17 @@ class PlanOutcome:
     attempts: int = 0                 # plans drawn (more than one: rejection replanned)
     warnings: list[str] = field(default_factory=list)   # served, but the caller should know
     start_age_s: float | None = None  # age of a start state read from a topic
+    received: PlanRequest | None = None   # the request as it came, before TF and tolerance moved its goal
+    goal_moved_m: float = 0.0         # how far the goal was moved to the nearest free goal (tolerance)
+    goal_tolerance: float = 0.0       # the tolerance the goal was judged with
+
+    @property
+    def response_stamp_ns(self) -> int:
+        """The header stamp of the Path a caller gets: its plan's (the start's stamp), or, with no
+        plan, the request's receipt stamp, unique per request (0: the caller's clock decides)."""
+        if self.ok and self.stamp_ns:
+            return self.stamp_ns
+        return self.request.received_stamp_ns
 
     @property
     def ok(self) -> bool:
@@ -124,12 +139,13 @@ class PlanningSession:
               now_ns: int | None = None, tf: TransformBuffer | None = None) -> PlanOutcome:
         """``now_ns``: the clock the start states are stamped with (for their age); ``tf``: the
         transforms that bring starts and goals of other frames into the planner's."""
-        outcome = PlanOutcome(request, settings)
+        outcome = PlanOutcome(request, settings, received=request)
         try:
             if request.goal is not None:   # before waiting for a start state
                 request = replace(request, goal=self._in_frame("goal", request.goal, request.goal_frame,
                                                                request.goal_stamp_ns, settings, tf),
                                   goal_frame=settings.frame_id)
+                request = self._within_tolerance(outcome, request, settings)
                 outcome.request = request
             self._check_names(request.start_names)
             from_topic = request.start is None or request.start_from_topic
@@ -149,6 +165,18 @@ class PlanningSession:
             outcome.error, outcome.code = clip(f"planner failed: {type(e).__name__}: {e}", MAX_REASON_CHARS), PlanResultCode.UNKNOWN
         outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)
         return outcome
+
+    def _within_tolerance(self, outcome: PlanOutcome, request: PlanRequest, settings: RuntimeSettings) -> PlanRequest:
+        """The request with the goal the domain plans for it: the goal given, or, for one inside a
+        wall or off the map, the nearest free goal within the tolerance (the call's, else the
+        node's); PlanningInputError naming the distance beyond it."""
+        tolerance = float(request.tolerance) or settings.tolerance
+        if not math.isfinite(tolerance) or tolerance < 0:
+            raise PlanningInputError(f"tolerance must be a finite number of meters >= 0, got {tolerance}",
+                                     "INVALID_INPUT")
+        moved = self.planner.domain.goal_within_tolerance(request.goal, tolerance)
+        outcome.goal_moved_m, outcome.goal_tolerance = moved.moved_m, tolerance
+        return replace(request, goal=moved.goal) if moved.moved_m else request
 
     def _plan(self, outcome: PlanOutcome, settings: RuntimeSettings) -> Plan:
         request, b = outcome.request, self.gap_threshold(settings)
@@ -244,11 +272,22 @@ class PlanningSession:
         return settings.gap_threshold or self.planner.gap_threshold
 
     def assess(self, outcome: PlanOutcome) -> Assessment:
+        """The outcome's diagnostics level, message and values (a moved goal said in both)."""
+        a = self._assess(outcome)
+        if not outcome.goal_moved_m or not outcome.ok:
+            return a
+        moved = (f"goal moved {outcome.goal_moved_m:.3f} m to the nearest free goal {a.values[PlanKeys.GOAL]} "
+                 f"(tolerance {outcome.goal_tolerance:g})")
+        values = a.values | {PlanKeys.GOAL_MOVED_M: f"{outcome.goal_moved_m:.4f}",
+                             PlanKeys.TOLERANCE: f"{outcome.goal_tolerance:g}"}
+        return Assessment(a.level, f"{a.message}; {moved}", values)
+
+    def _assess(self, outcome: PlanOutcome) -> Assessment:
         settings, request = outcome.settings, outcome.request
         b = self.gap_threshold(settings)
         values = {PlanKeys.METHOD: self.method, PlanKeys.BUNDLE: self.bundle,
-                  PlanKeys.BUNDLE_HASH: self.planner.bundle_id, PlanKeys.SOURCE: request.source,
-                  PlanKeys.PLAN_ID: request.plan_id,
+                  PlanKeys.BUNDLE_HASH: self.planner.bundle_id,
+                  **request_identity(outcome.received or request, outcome.response_stamp_ns),
                   **({PlanKeys.GOAL: _fmt(request.goal)} if request.goal is not None else {}),
                   **({PlanKeys.START_STAMP: request.start_stamp_ns} if request.goal is None or self.closed_loop
                      else {}),
@@ -295,6 +334,22 @@ class PlanningSession:
                                 f"{b:g}", values)
 
 
+class ReceiptStamps:
+    """Receipt stamps, one per request, strictly increasing: two requests received within one
+    tick of the clock (a simulated clock stands still while the simulator waits) get stamps 1 ns
+    apart, so each one's answer can be told apart by its stamp."""
+
+    def __init__(self):
+        self._last = 0
+        self._lock = threading.Lock()
+
+    def next(self, now_ns: int) -> int:
+        """A stamp at ``now_ns``, or 1 ns after the previous one if that is not earlier."""
+        with self._lock:
+            self._last = max(int(now_ns), self._last + 1)
+            return self._last
+
+
 def names_difference(names: tuple[str, ...], expected: tuple[str, ...]) -> str:
     """What differs first between a state's value names and the domain's, in a few words."""
     missing = [n for n in expected if n not in names]
@@ -308,6 +363,29 @@ def names_difference(names: tuple[str, ...], expected: tuple[str, ...]) -> str:
         return head + " (a name repeated)"
     i = next(i for i, (a, b) in enumerate(zip(names, expected)) if a != b)
     return f"the names are in another order (value {i} is {clip(repr(names[i]))}, expected {expected[i]!r})"
+
+
+def request_identity(request, response_stamp_ns: int = 0) -> dict:
+    """What a caller matches a result by: where it came from, its plan id, the goal as it was
+    sent (pose and frame) with its stamp, and the stamp of the Path it was answered with."""
+    first = getattr(request, "first", request)   # a request through poses: its first leg
+    values = {PlanKeys.SOURCE: request.source, PlanKeys.PLAN_ID: request.plan_id,
+              PlanKeys.GOAL_STAMP: request.goal_stamp_ns}
+    if getattr(first, "goal", None) is not None:
+        values[PlanKeys.REQUESTED_GOAL] = _fmt(first.goal)
+        values[PlanKeys.GOAL_FRAME] = clip(first.goal_frame)
+    if response_stamp_ns:
+        values[PlanKeys.RESPONSE_STAMP] = int(response_stamp_ns)
+    return values
+
+
+def unplanned_values(request, code: int, reason: str) -> dict:
+    """The result values of a request that was never planned (busy, inactive, timed out)."""
+    values = {**request_identity(request, getattr(request, "received_stamp_ns", 0)), PlanKeys.REASON: reason,
+              **result_values(code)}
+    if getattr(request, "start_stamp_ns", None):   # a state refused before planning: named as planned ones are
+        values[PlanKeys.START_STAMP] = request.start_stamp_ns
+    return values
 
 
 def result_values(code: int) -> dict:

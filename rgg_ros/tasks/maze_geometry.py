@@ -8,6 +8,7 @@ solid box of the cell's size. The ball is a sphere of radius 0.1.
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -15,6 +16,9 @@ import numpy as np
 from rgg_ros.tasks.maze_maps import MazeSpec, get_maze_spec
 
 BALL_RADIUS = 0.1
+# A point moved out of a wall is put this far beyond the margin, so that rounding of its
+# coordinates cannot put it back inside (1 micrometre: far below any controller's precision).
+FREE_CLEARANCE = 1e-6
 # Four-connected moves between open cells: the expert never cuts a wall corner diagonally.
 _NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
 
@@ -135,6 +139,72 @@ class MazeGeometry:
             hit[s:s + chunk] |= hit_chunk
         return hit.reshape(shape)
 
+    # ----------------------------------------------------------------- free space
+    def is_free(self, xy, margin: float = 0.0) -> bool:
+        """The point lies inside the map and at least ``margin`` from every wall (on the margin is free)."""
+        p = np.asarray(xy, dtype=np.float64).reshape(2)
+        return bool(self.in_map(p)) and not bool(self.in_wall(p, radius=margin))
+
+    def nearest_free_point(self, xy, margin: float = 0.0) -> "NearestFree":
+        """The point of free space (``is_free`` with ``margin``) nearest to ``xy``, and how far it is.
+
+        A free point is its own nearest (distance 0). Otherwise the answer is exact: free space is
+        the union over open cells of the cell's square, shrunk by ``margin`` on each side that
+        borders a wall, less a disk of radius ``margin`` around each corner whose diagonal
+        neighbour alone is a wall; the nearest point of each such piece is one of a few candidates
+        (see ``_cell_candidates``). A moved point lies ``FREE_CLEARANCE`` beyond the margin.
+        """
+        p = np.asarray(xy, dtype=np.float64).reshape(2)
+        m = float(margin)
+        if not 0.0 <= m <= 0.5 * self.cell_size - FREE_CLEARANCE:
+            raise ValueError(f"margin {m} must be in [0, half a cell) (cell size {self.cell_size})")
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"point {p.tolist()} is not finite")
+        if self.is_free(p, m):
+            return NearestFree(p.copy(), 0.0)
+        best, best_d = None, np.inf
+        for row, col in self.open_cells:
+            for q in self._cell_candidates(p, int(row), int(col), m + FREE_CLEARANCE):
+                d = float(np.linalg.norm(q - p))
+                if d < best_d:
+                    best, best_d = q, d
+        if best is None or not self.is_free(best, m):
+            raise ValueError(f"{self.spec.name} has no free point at margin {m}")
+        return NearestFree(best, best_d)
+
+    def _cell_candidates(self, p: np.ndarray, row: int, col: int, m: float) -> list[np.ndarray]:
+        """Points of open cell (row, col)'s free piece among which the one nearest to ``p`` is.
+
+        The piece is a box less corner disks. A distance's minimum over it lies at ``p``'s
+        projection onto the box (when outside every disk), or on its boundary: on a straight edge
+        (the foot of the perpendicular, or an end of the edge: a box corner or where a disk cuts
+        it) or on a disk's arc (the radial projection, or an end of the arc).
+        """
+        half = 0.5 * self.cell_size
+        cx, cy = self.cell_to_world((row, col))
+
+        def wall(dr: int, dc: int) -> bool:   # rows grow downwards: row - 1 is the +y neighbour
+            return bool(self._wall_at(np.array([row + dr]), np.array([col + dc]))[0])
+
+        lo = np.array([cx - half + (m if wall(0, -1) else 0.0), cy - half + (m if wall(1, 0) else 0.0)])
+        hi = np.array([cx + half - (m if wall(0, 1) else 0.0), cy + half - (m if wall(-1, 0) else 0.0)])
+        disks = [(np.array([cx + sx * half, cy + sy * half]), sx, sy)
+                 for sx in (-1, 1) for sy in (-1, 1)
+                 if m > 0 and wall(-sy, sx) and not wall(0, sx) and not wall(-sy, 0)]
+        box_corners = [np.array([x, y]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
+        feet = [np.array([np.clip(p[0], lo[0], hi[0]), y]) for y in (lo[1], hi[1])] + \
+               [np.array([x, np.clip(p[1], lo[1], hi[1])]) for x in (lo[0], hi[0])]
+        candidates = [np.clip(p, lo, hi), *box_corners, *feet]
+        for k, sx, sy in disks:
+            candidates += [k + np.array([-sx * m, 0.0]), k + np.array([0.0, -sy * m])]
+            r = float(np.linalg.norm(p - k))
+            if r > 0:
+                candidates.append(k + m * (p - k) / r)
+        tol = 1e-12   # a candidate built on a boundary may miss it by a rounding
+        return [q for q in candidates
+                if np.all(q >= lo - tol) and np.all(q <= hi + tol)
+                and all(np.linalg.norm(q - k) >= m - tol for k, _, _ in disks)]
+
     # ----------------------------------------------------------------- grid paths
     @cached_property
     def _distance_fields(self) -> dict[tuple[int, int], np.ndarray]:
@@ -185,6 +255,14 @@ class MazeGeometry:
         """Number of moves of the grid shortest path between the cells of two world points."""
         s, g = self.world_to_cell(start_xy), self.world_to_cell(goal_xy)
         return int(self.distance_field(g)[tuple(s)])
+
+
+@dataclass(frozen=True)
+class NearestFree:
+    """The free point nearest to a query point (``MazeGeometry.nearest_free_point``)."""
+
+    xy: np.ndarray      # (x, y) in the world frame
+    distance: float     # from the query point, meters (0: the query point is free)
 
 
 def _signed_box_distance(p: np.ndarray, centre: np.ndarray, half: float) -> np.ndarray:

@@ -61,3 +61,22 @@ def test_strict_return_counts_only_reward_before_the_first_contact():
     roll = run_plan(env, start, goal, interpolate_waypoints(knots, 20))
     assert roll.contact_step > 0
     assert 0 < roll.strict_return <= roll.contact_step < roll.episode_return
+
+
+def test_a_goal_within_tolerance_of_free_space_moves_there_and_one_beyond_is_refused_naming_the_distance():
+    d = domain_for("maze2d-large")
+    free = d.goal_within_tolerance([-1.5, 3.0], 0.2)
+    assert free.moved_m == 0.0 and list(free.goal) == [-1.5, 3.0]
+    moved = d.goal_within_tolerance([-0.9, 3.0], 0.2)          # 0.1 m inside wall cell (1, 5)
+    assert moved.moved_m == pytest.approx(0.1, abs=1e-5)
+    assert moved.goal[0] < -1.0 and moved.goal[1] == 3.0
+    np.testing.assert_allclose(d.check_goal(moved.goal), [moved.goal[0], 3.0, 0.0, 0.0])   # planned as it is
+    with pytest.raises(PlanningInputError, match=r"goal \[-0.5, 3.0\] is inside a wall of maze2d-large "
+                                                 r"\(cell \(1, 5\)\); the nearest free goal is 0.5 m away, "
+                                                 r"beyond tolerance 0.2") as e:
+        d.goal_within_tolerance([-0.5, 3.0], 0.2)
+    assert e.value.code == "GOAL_OCCUPIED"
+    with pytest.raises(PlanningInputError, match="outside the map .* the nearest free goal is 1.5 m away") as e:
+        d.goal_within_tolerance([-1.5, 5.0], 1.0)
+    assert e.value.code == "GOAL_OUTSIDE_MAP"
+    assert d.goal_within_tolerance([-1.5, 5.0], 1.6).moved_m == pytest.approx(1.5, abs=1e-5)
