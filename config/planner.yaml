@@ -8,6 +8,10 @@ planner_node:
     # the task to plan for ('': the bundle's own); a model plans another task of its dataset (kuka-
     # stacking-conditional with the kuka-stacking bundle) [string, configure time]
     env: ""
+    # named planner settings over the bundle's defaults: fast: gap-rank in about a sixth of the time:
+    # 2 restorations of 4 DDIM steps per candidate instead of 10 of 8 ('': none; parameters given
+    # beside it win) [string, configure time]
+    preset: ""
     # planning method: diffuser, rgg, rgg+, gap-rank, batch-gap (the bundle must support it) [string,
     # configure time]
     # method: "gap-rank"
@@ -33,6 +37,11 @@ planner_node:
     # RGG / RGG+: which candidate is kept: objective, gap_and_value (objective: the lowest -J + beta G
     # + lambda TV, the official code's) [string, configure time]
     # pick: "objective"
+    # gap-rank: restorations per candidate its gap is measured with (0: the domain's, Maze2D 10; at
+    # most 64) [integer, configure time]
+    # restorations: 0
+    # gap-rank: DDIM steps of each restoration (0: the domain's, Maze2D 8) [integer, configure time]
+    # restoration_steps: 0
     # where a closed-loop task reads its state: observation or joint_states (sensor_msgs/JointState,
     # joints matched by name; stacking: with block_poses paired by stamp and stacking_goal) [string,
     # configure time]
@@ -66,6 +75,10 @@ planner_node:
     # as Nav2's: seconds a TF lookup may reach past the newest (or before the oldest) transform
     # [double, read for every plan]
     transform_tolerance: 0.1
+    # as NavFn's: meters a goal inside a wall or outside the map may move, to the nearest free goal
+    # (beyond it: refused, naming the distance); a GetPlan call's own tolerance, when > 0, is used
+    # instead for that call [double, read for every plan]
+    tolerance: 0.0
     # plan every goal without a start from the robot's TF pose (global_frame -> robot_base_frame), as
     # Nav2 does; false: from the newest odometry, and from TF only while no odometry has come [bool,
     # read for every plan]

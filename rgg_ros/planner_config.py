@@ -44,6 +44,7 @@ INFERENCE_MODES = ("auto", "fast", "eager")
 DEFAULT_INFERENCE = "auto"
 MAX_SAMPLES = 64                 # the largest candidate batch the references use (locomotion)
 MAX_REPLANS = 16
+MAX_RESTORATIONS = 64            # gap-rank's Monte Carlo restorations per candidate (the paper's locomotion count)
 # DDIM in 8 steps: the same Maze2D-Large score as DDPM over all 64 steps at a tenth of the time
 DEFAULT_DDIM_STEPS = 8
 
@@ -127,15 +128,26 @@ class SelectionConfig:
     gap_threshold: float = 0.0   # b; 0: the gap bundle's calibrated b, else FALLBACK_GAP_THRESHOLD
     max_replans: int = 0         # resample up to this many times while the gap exceeds b
     on_rejection: str = "warn"   # after the last replan: "warn" serves the best plan, "refuse" none
+    restorations: int = 0        # gap-rank: restorations per candidate its gap is measured with; 0: the domain's
+    restoration_steps: int = 0   # gap-rank: DDIM steps of each restoration; 0: the domain's
 
     def __post_init__(self):
         _int_in("n_samples", self.n_samples, 0, MAX_SAMPLES)
+        _int_in("restorations", self.restorations, 0, MAX_RESTORATIONS)
+        _int_in("restoration_steps", self.restoration_steps, 0, 1 << 10)
         _finite_at_least("gap_threshold", self.gap_threshold)
         _int_in("max_replans", self.max_replans, 0, MAX_REPLANS)
         _one_of("on_rejection", self.on_rejection, ON_REJECTION)
 
 
 FALLBACK_GAP_THRESHOLD = 1.0     # b when neither the config nor the gap bundle gives one
+
+
+def gap_rank_config(gap_config, selection: SelectionConfig):
+    """The domain's gap reading (a ``GapConfig``) with the restorations and their steps that
+    ``selection`` sets (0 keeps the domain's)."""
+    return replace(gap_config, n_samples=selection.restorations or gap_config.n_samples,
+                   n_steps=selection.restoration_steps or gap_config.n_steps)
 
 
 @dataclass(frozen=True)
@@ -179,6 +191,36 @@ class PlannerConfig:
         if rest:
             raise ValueError(f"unknown planner settings: {', '.join(sorted(rest))}")
         return out
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named set of planner settings (flat names, as ``with_flat`` takes them) laid over a
+    domain's defaults; settings given beside it win."""
+
+    name: str
+    settings: tuple[tuple[str, object], ...]
+    purpose: str
+
+    def apply(self, config: PlannerConfig) -> PlannerConfig:
+        return config.with_flat(**dict(self.settings))
+
+
+# "fast": gap-rank within Nav2's 1 Hz replanning on one loaded core (docs/methods.md#the-fast-preset:
+# settings chosen on tuning seeds, scored on others).
+PRESETS: dict[str, Preset] = {p.name: p for p in (
+    Preset("fast", (("method", "gap-rank"), ("n_samples", 8), ("restorations", 2), ("restoration_steps", 4)),
+           "gap-rank in about a sixth of the time: 2 restorations of 4 DDIM steps per candidate instead of 10 of 8"),
+)}
+
+
+def preset_config(name: str, config: PlannerConfig) -> PlannerConfig:
+    """``config`` with the preset ``name`` laid over it ('' : unchanged); ValueError naming the presets."""
+    if not name:
+        return config
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; expected one of {', '.join(PRESETS)} (or '' for none)")
+    return PRESETS[name].apply(config)
 
 
 def flat_defaults() -> dict:

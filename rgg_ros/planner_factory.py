@@ -178,7 +178,7 @@ def make_planner(bundle, config: PlannerConfig | None = None, gap_bundle=AUTO_GA
         value, value_id = load_value_function(named, base)
     ctx = MethodContext(diffusion=diffusion, normalizer=normalizer_from_dict(model_config.normalizer),
                         model_config=model_config, domain=domain, guidance=config.guidance, bundle=str(bundle),
-                        gap_predictor=predictor, value_function=value, base=base,
+                        gap_predictor=predictor, value_function=value, base=base, selection=config.selection,
                         load_dataset=(lambda: domain.load_dataset(data or domain.default_dataset()))
                         if DATASET in spec.needs else None)
     selection = spec.build(ctx)
@@ -226,7 +226,7 @@ def planner_from(base, config: PlannerConfig, gap_predictor=None, gap_bundle_id:
     value = value_function if value_function is not None else base.value_function
     ctx = MethodContext(diffusion=base.diffusion, normalizer=base.normalizer, model_config=base.config,
                         domain=base.domain, guidance=config.guidance, bundle=str(base.bundle_id),
-                        gap_predictor=predictor, value_function=value)
+                        gap_predictor=predictor, value_function=value, selection=config.selection)
     selection = method_spec(config.method).build(ctx)
     return Planner(base.config, base.diffusion, base.normalizer, base.domain, config, selection, base.bundle_id,
                    predictor, gap_bundle_id or base.gap_bundle_id, value, base.value_bundle_id,

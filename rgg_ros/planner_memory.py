@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 from rgg_ros.memory_estimate import (HeadShape, MemoryEstimate, MemoryLimitError, UNetShape, Workload, check_memory,
                                      estimate_memory)
 from rgg_ros.methods.registry import GAP_PREDICTOR, VALUE_FUNCTION, candidates_for, method_spec
-from rgg_ros.planner_config import PlannerConfig
+from rgg_ros.planner_config import PlannerConfig, gap_rank_config
 
 
 def unet_shape(model: dict, knots: int | None = None, transition_dim: int | None = None) -> UNetShape:
@@ -42,7 +42,7 @@ def planner_workload(model: dict, config: PlannerConfig, domain, gap_model: dict
     candidates = candidates_for(config.method, config.selection.n_samples)
     restorations, chunk = 0, 512
     if config.method == "gap-rank" and candidates > 1:
-        gap_cfg = domain.ranking_gap_config()
+        gap_cfg = gap_rank_config(domain.ranking_gap_config(), config.selection)
         restorations, chunk = gap_cfg.n_samples, gap_cfg.chunk_size
     guided_by_gap = spec.guided and GAP_PREDICTOR in needs
     work = Workload(candidates=candidates, guide_gap=guided_by_gap and gap is not None,

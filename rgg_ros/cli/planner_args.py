@@ -6,7 +6,7 @@ import argparse
 
 from rgg_ros.methods.registry import method_names
 from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, GRAD_AT, INFERENCE_MODES, ON_REJECTION, PICKS,
-                                    SAMPLERS, TV_KNOTS, TV_MODES, PlannerConfig)
+                                    PRESETS, SAMPLERS, TV_KNOTS, TV_MODES, PlannerConfig, preset_config)
 
 _D = PlannerConfig()
 
@@ -34,7 +34,18 @@ FLAGS = {
     "--max-replans": ("max_replans", int, None, "draw a plan again up to this many times while its gap exceeds b "
                                                 f"(default {_D.selection.max_replans}: off)"),
     "--on-rejection": ("on_rejection", str, ON_REJECTION, "after the last replan: warn (serve the best) or refuse"),
+    "--restorations": ("restorations", int, None, "gap-rank: restorations per candidate (default: the domain's, "
+                                                  "Maze2D 10)"),
+    "--restoration-steps": ("restoration_steps", int, None, "gap-rank: DDIM steps of each restoration (default: the "
+                                                            "domain's, Maze2D 8)"),
 }
+
+
+def add_preset_argument(p: argparse.ArgumentParser) -> None:
+    """``--preset``: named planner settings over the domain's defaults (the node's ``preset``)."""
+    p.add_argument("--preset", choices=tuple(PRESETS), default=None,
+                   help="; ".join(f"{q.name}: {q.purpose}" for q in PRESETS.values()) +
+                        " (flags given beside it win)")
 
 
 def add_memory_argument(p: argparse.ArgumentParser) -> None:
@@ -54,6 +65,7 @@ def add_planner_arguments(p: argparse.ArgumentParser, method_flag: str = "--plan
                         "modules, as the results recorded without an 'inference' key ran) or auto (default: "
                         "fast where the domain replans every control step, eager where it plans once per goal)")
     add_memory_argument(p)
+    add_preset_argument(p)
     for flag, (dest, typ, choices, help_) in FLAGS.items():
         p.add_argument(flag, dest=f"planner_{dest}", type=typ, choices=choices, default=None, help=help_)
 
@@ -65,5 +77,5 @@ def planner_config_from_args(args, method: str | None = None, base: PlannerConfi
              if getattr(args, f"planner_{dest}", None) is not None}
     if given.get("sampler") == "ddpm" and "n_steps" not in given:
         given["n_steps"] = 0       # ddpm walks every step
-    base = base or PlannerConfig()
+    base = preset_config(getattr(args, "preset", None) or "", base or PlannerConfig())
     return base.with_flat(method=method or args.method or base.method, **given)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from rgg_ros.guidance.ranking import (BATCH_GAP_RANKING, GAP_RANKING, BatchGapRanker, GapRanker,
                                       QualityRanker, fit_real_manifold)
 from rgg_ros.methods.selection import CandidateScores, MethodContext, Selection
+from rgg_ros.planner_config import gap_rank_config
 
 
 class RankingSelection(Selection):
@@ -21,6 +22,7 @@ class RankingSelection(Selection):
 def build(name: str, ctx: MethodContext) -> Selection:
     gap_cfg = ctx.domain.ranking_gap_config()
     if name == GAP_RANKING:
+        gap_cfg = gap_rank_config(gap_cfg, ctx.selection)
         knots = ctx.domain.condition_knots(ctx.model_config.knots).values()
         return RankingSelection(GapRanker(ctx.diffusion, gap_cfg, normalizer=ctx.normalizer, condition_knots=knots),
                                 measured=True)

@@ -2,13 +2,13 @@
 of each task's candidates, plus the context a builder reads its resources from."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
 import torch
 
-from rgg_ros.planner_config import GuidanceConfig
+from rgg_ros.planner_config import GuidanceConfig, SelectionConfig
 
 
 @dataclass
@@ -25,6 +25,7 @@ class MethodContext:
     value_function: Any = None        # J_phi, on a value-guided domain
     base: Any = None                  # the LoadedDiffusion (research methods load their own nets against it)
     load_dataset: Callable[[], dict] | None = None
+    selection: SelectionConfig = field(default_factory=SelectionConfig)   # gap-rank's restorations
 
 
 @dataclass

@@ -18,8 +18,9 @@ from typing import Any, Callable
 
 from rgg_ros.device import DEFAULT_DEVICE, DEVICE_NAMES, device_problem
 from rgg_ros.methods.registry import SERVED
-from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, INFERENCE_MODES, MAX_SAMPLES, MAX_REPLANS,
-                                    ON_REJECTION, PICKS, SAMPLERS, TV_MODES, PlannerConfig)
+from rgg_ros.planner_config import (ATTRIBUTIONS, DEFAULT_INFERENCE, INFERENCE_MODES, MAX_RESTORATIONS, MAX_SAMPLES,
+                                    MAX_REPLANS, ON_REJECTION, PICKS, PRESETS, SAMPLERS, TV_MODES, PlannerConfig,
+                                    preset_config)
 from rgg_ros.interface.topics import clip
 from rgg_ros.nodes.planning_session import RuntimeSettings
 
@@ -121,6 +122,9 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      True, _non_empty),
     PlannerParameter("env", "", "the task to plan for ('': the bundle's own); a model plans another task of its "
                      "dataset (kuka-stacking-conditional with the kuka-stacking bundle)", True),
+    PlannerParameter("preset", "", f"named planner settings over the bundle's defaults: "
+                     f"{'; '.join(f'{q.name}: {q.purpose}' for q in PRESETS.values())} ('': none; parameters given "
+                     f"beside it win)", True, _one_of(("", *PRESETS))),
     PlannerParameter("method", DEFAULTS.method, f"planning method: {', '.join(SERVED)} (the bundle must support "
                      f"it)", True, _one_of(SERVED)),
     PlannerParameter("sampler", DEFAULTS.sampler.sampler, f"denoising sampler: {', '.join(SAMPLERS)}", True,
@@ -142,6 +146,11 @@ PARAMETERS: tuple[PlannerParameter, ...] = (
                      f"faster)", True, _one_of(TV_MODES)),
     PlannerParameter("pick", DEFAULTS.guidance.pick, f"RGG / RGG+: which candidate is kept: {', '.join(PICKS)} "
                      f"(objective: the lowest -J + beta G + lambda TV, the official code's)", True, _one_of(PICKS)),
+    PlannerParameter("restorations", DEFAULTS.selection.restorations, f"gap-rank: restorations per candidate its "
+                     f"gap is measured with (0: the domain's, Maze2D 10; at most {MAX_RESTORATIONS})", True,
+                     _int_range(0, MAX_RESTORATIONS)),
+    PlannerParameter("restoration_steps", DEFAULTS.selection.restoration_steps, "gap-rank: DDIM steps of each "
+                     "restoration (0: the domain's, Maze2D 8)", True, _int_range(0, 1 << 10)),
     PlannerParameter("state_input", STATE_INPUTS[0], f"where a closed-loop task reads its state: "
                      f"{' or '.join(STATE_INPUTS)} (sensor_msgs/JointState, joints matched by name; stacking: "
                      f"with block_poses paired by stamp and stacking_goal)", True,
@@ -233,7 +242,8 @@ def refusal(name: str, value, configured: bool, locked: bool = False) -> str | N
 PLANNER_SETTINGS = {"method": "method", "sampler": "sampler", "n_steps": "n_steps", "alpha": "alpha",
                     "n_guide_steps": "n_guide_steps", "beta": "beta",
                     "lambda": "lambda_", "attribution": "attribution", "tv_mode": "tv_mode", "pick": "pick",
-                    "n_samples": "n_samples",
+                    "n_samples": "n_samples", "restorations": "restorations",
+                    "restoration_steps": "restoration_steps",
                     "gap_threshold": "gap_threshold"}
 
 
@@ -250,7 +260,9 @@ def planner_config(values: dict, base: PlannerConfig = DEFAULTS, given: set[str]
     is the bundle's domain's default planner (``Domain.planner_defaults``) and ``given`` the
     parameters someone set (at start-up or since; None: all of them): a parameter never given
     takes the domain's value, so ``bundle:=hopper-medium`` alone serves the value-guided planner
-    locomotion is evaluated with. Maze2D's defaults are the declared ones."""
+    locomotion is evaluated with. Maze2D's defaults are the declared ones. A ``preset`` is laid
+    over ``base`` first."""
+    base = preset_config(values.get("preset", ""), base)
     chosen = {flat: values[name] for name, flat in PLANNER_SETTINGS.items() if given is None or name in given}
     return base.with_flat(**chosen)
 
