@@ -24,7 +24,7 @@ HELP = "benchmarks (plan latency, ...)"
 
 
 def add_arguments(p) -> None:
-    from rgg_ros.cli.planner_args import add_memory_argument
+    from rgg_ros.cli.planner_args import add_memory_argument, add_preset_argument
     from rgg_ros.device import add_device_argument
 
     sub = p.add_subparsers(dest="what", required=True)
@@ -45,6 +45,8 @@ def add_arguments(p) -> None:
     nd.add_argument("--method", help="default: PlannerConfig's (gap-rank)")
     nd.add_argument("--sampler", default="ddim", choices=("ddpm", "ddim"))
     nd.add_argument("--n-steps", type=int, default=8, help="ddim steps (0: all)")
+    nd.add_argument("--n-samples", type=int, default=None, help="candidates per plan (default: the method's)")
+    add_preset_argument(nd)
     nd.add_argument("--repeats", type=int, default=20)
     nd.add_argument("--warmup", type=int, default=3)
     nd.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the benchmark's own)")
@@ -165,8 +167,11 @@ def run_fuzz_cmd(args) -> int:
 
 
 def run_node(args) -> int:
+    """``rgg bench node``: GetPlan and goal_pose latencies of a planner_node; with ``--preset`` or
+    ``--n-samples``, the default planner first (the baseline) and then the one asked for, in the
+    same command, side by side with their ratios."""
     from rgg_ros.device import device_from_args
-    from rgg_ros.harness.node_bench import BENCH_DOMAIN_ID, PERCENTILE, Timings, bench_node
+    from rgg_ros.harness.node_bench import BENCH_DOMAIN_ID, bench_node
     from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 
     bundle = args.bundle or args.env
@@ -178,20 +183,50 @@ def run_node(args) -> int:
         params["device"] = args.device
     if args.max_memory_mb is not None:
         params["max_memory_mb"] = args.max_memory_mb
+    variant = dict(params)
+    if args.preset:
+        variant["preset"] = args.preset
+        if not args.method:
+            del variant["method"]   # the preset's method
+    if args.n_samples is not None:
+        variant["n_samples"] = args.n_samples
+    runs = [("baseline", params), (_variant_name(args), variant)] if variant != params else [("", params)]
     domain = BENCH_DOMAIN_ID if args.domain_id is None else args.domain_id
-    print(f"{args.env}: planner_node (bundle {bundle}, method {method}, sampler {args.sampler}"
-          f"{'-' + str(args.n_steps) if args.n_steps else ''}) in its own process, ROS domain {domain}", flush=True)
-    r = bench_node(args.env, params, args.repeats, args.warmup, domain, args.out)
-    print(f"{'path':22s} {'planner ms':>10s} {'node ms':>8s} {'node/planner':>12s} {'round trip ms':>13s} "
-          f"{'p' + str(PERCENTILE) + ' round trip':>15s}")
-    for name, t in (("get_plan", r.service), ("goal_pose -> plan", r.goal)):
-        own, in_node = Timings.stats(t.planner_ms)[0], Timings.stats(t.node_ms)[0]
-        (m, p) = Timings.stats(t.round_trip_ms)
-        print(f"{name:22s} {own:10.1f} {in_node:8.1f} {in_node / own:12.3f} {m:13.1f} {p:15.1f}")
+    results = []
+    for name, p in runs:
+        print(f"{args.env}{' ' + name if name else ''}: planner_node ({', '.join(f'{k} {v}' for k, v in p.items())}) "
+              f"in its own process, ROS domain {domain}", flush=True)
+        results.append((name, bench_node(args.env, p, args.repeats, args.warmup, domain, args.out)))
+    _print_node_results(results, args)
+    return 0
+
+
+def _variant_name(args) -> str:
+    parts = ([f"preset {args.preset}"] if args.preset else []) + \
+            ([f"n_samples {args.n_samples}"] if args.n_samples is not None else [])
+    return ", ".join(parts)
+
+
+def _print_node_results(results: list, args) -> None:
+    """One row per run and path: the planner's own, the node's and the round trip's median, the
+    round trip's p95; ratios to the first run where there are two."""
+    from rgg_ros.harness.node_bench import PERCENTILE, Timings
+
+    print(f"{'run':24s} {'path':18s} {'planner ms':>10s} {'node ms':>8s} {'node/planner':>12s} "
+          f"{'round trip ms':>13s} {'p' + str(PERCENTILE) + ' round trip':>15s} {'p50 / base':>10s} "
+          f"{'p' + str(PERCENTILE) + ' / base':>10s}")
+    base = {}
+    for run, r in results:
+        for path, t in (("get_plan", r.service), ("goal_pose -> plan", r.goal)):
+            own, in_node = Timings.stats(t.planner_ms)[0], Timings.stats(t.node_ms)[0]
+            m, p = Timings.stats(t.round_trip_ms)
+            base.setdefault(path, (m, p))
+            ratios = f"{m / base[path][0]:10.3f} {p / base[path][1]:10.3f}" if len(results) > 1 else ""
+            print(f"{run or '-':24s} {path:18s} {own:10.1f} {in_node:8.1f} {in_node / own:12.3f} {m:13.1f} "
+                  f"{p:15.1f} {ratios}")
     print(f"(medians of {args.repeats} requests per path after {args.warmup} warm-up; planner: its own time for "
           f"the plan, node: request received to plan published, both from the node's /diagnostics; round "
-          f"trip: as this client sees it, DDS included)")
-    return 0
+          f"trip: as this client sees it, DDS included; ratios: to the first run, measured in the same command)")
 
 
 def run_plan(args) -> int:

@@ -15,7 +15,9 @@ from rgg_ros.interface import topics as itf
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.interface.topics import PlanKeys, PlanResultCode
 
+# Fast DDS computes ports for domain ids up to 232 only; a later test may reuse an earlier one's
 TOLERANCE_DOMAIN, PARAMETER_DOMAIN, IDENTITY_DOMAIN = 230, 231, 232
+PRESET_DOMAIN = TOLERANCE_DOMAIN
 FAST = {"sampler": "ddim", "n_steps": 2}
 START, FREE_GOAL = (-1.0, -1.0), (1.0, 1.0)
 NEAR_WALL_GOAL, DEEP_WALL_GOAL = (0.3, 0.0), (0.0, 0.1)
@@ -111,3 +113,16 @@ def test_two_calls_stamped_zero_are_each_matched_to_their_own_result(planner_in_
         assert no[PlanKeys.REQUESTED_GOAL] == "[0.0000, 0.1000]" and no[PlanKeys.GOAL_FRAME] == "map"
         assert int(no[PlanKeys.GOAL_STAMP]) == int(ok[PlanKeys.GOAL_STAMP]) == 0
         assert int(ok[PlanKeys.PLAN_ID]) != int(no[PlanKeys.PLAN_ID])
+
+
+def test_the_fast_preset_parameter_configures_gap_rank_and_reads_back_what_runs(planner_in_process, tiny_bundle):
+    from rgg_ros.planner_config import PRESETS
+
+    settings = dict(PRESETS["fast"].settings)
+    with planner_in_process(PRESET_DOMAIN, bundle=str(tiny_bundle), preset="fast", **FAST) as (ros, node, client):
+        for name in ("method", "n_samples", "restorations", "restoration_steps"):
+            assert node.get_parameter(name).value == settings[name], name
+        ranker = node._session.planner.selection.ranker   # the gap the plans are ranked by
+        assert (ranker.cfg.n_samples, ranker.cfg.n_steps) == (settings["restorations"], settings["restoration_steps"])
+        plan = get_plan(client, FREE_GOAL)
+        assert plan.poses
