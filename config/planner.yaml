@@ -8,9 +8,9 @@ planner_node:
     # the task to plan for ('': the bundle's own); a model plans another task of its dataset (kuka-
     # stacking-conditional with the kuka-stacking bundle) [string, configure time]
     env: ""
-    # named planner settings over the bundle's defaults: fast: gap-rank in about a sixth of the time:
-    # 2 restorations of 4 DDIM steps per candidate instead of 10 of 8 ('': none; parameters given
-    # beside it win) [string, configure time]
+    # named planner settings over the bundle's defaults: fast: gap-rank in about a quarter of the
+    # time: 2 restorations of 4 DDIM steps per candidate instead of 10 of 8 ('': none; parameters
+    # given beside it win) [string, configure time]
     preset: ""
     # planning method: diffuser, rgg, rgg+, gap-rank, batch-gap (the bundle must support it) [string,
     # configure time]

@@ -210,7 +210,7 @@ class Preset:
 # settings chosen on tuning seeds, scored on others).
 PRESETS: dict[str, Preset] = {p.name: p for p in (
     Preset("fast", (("method", "gap-rank"), ("n_samples", 8), ("restorations", 2), ("restoration_steps", 4)),
-           "gap-rank in about a sixth of the time: 2 restorations of 4 DDIM steps per candidate instead of 10 of 8"),
+           "gap-rank in about a quarter of the time: 2 restorations of 4 DDIM steps per candidate instead of 10 of 8"),
 )}
 
 

@@ -3,7 +3,8 @@
 A request carries a goal and either a start (GetPlan) or none (a goal on ``goal_pose``: the
 start is the newest odometry, waited for until it is at least as new as the goal; without
 odometry, or with ``start_from_tf``, the robot's pose on TF). Starts and goals in another frame
-are transformed into the planner's through TF (``frames``). In a domain
+are transformed into the planner's through TF (``frames``); a goal inside a wall or off the map
+moves to the nearest free goal within the tolerance (the call's, else the node's). In a domain
 without goals (locomotion, closed loop) every received state is a request of its own: a start
 and no goal. Any input
 the planner cannot use ends as an outcome with an error and no plan, never as an exception.
