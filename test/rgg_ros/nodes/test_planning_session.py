@@ -132,3 +132,18 @@ def test_clipped_actions_are_counted_and_said_in_a_warn(diffuser, monkeypatch):
     a = diffuser.assess(clipped)
     assert a.level == "WARN" and a.values[PlanKeys.CLIPPED_ACTIONS] == 3
     assert "3 planned action values outside the action bounds clipped to them (by up to 0.27)" in a.message
+
+
+def test_the_settings_tolerance_moves_a_goal_in_a_wall_for_requests_without_their_own(diffuser):
+    """goal_pose and the Nav2 actions carry no tolerance: the node's parameter (settings) applies.
+    U-Maze's wall cell (2, 2) spans [-0.5, 0.5]^2; (0.3, 0) is 0.2 m from the free face x = 0.5."""
+    in_wall = request(source="goal_pose", goal=np.array([0.3, 0.0]))
+    refused = diffuser.solve(in_wall, RuntimeSettings())
+    assert refused.error.endswith("the nearest free goal is 0.2 m away, beyond tolerance 0")
+    moved = diffuser.solve(in_wall, RuntimeSettings(tolerance=0.25))
+    assert moved.ok and moved.goal_moved_m == pytest.approx(0.2, abs=1e-5)
+    np.testing.assert_allclose(moved.plan.states[-1, :2], [0.5, 0.0], atol=1e-5)
+    a = diffuser.assess(moved)
+    assert a.values[PlanKeys.REQUESTED_GOAL] == "[0.3000, 0.0000]" and a.values[PlanKeys.GOAL] == "[0.5000, 0.0000]"
+    own = diffuser.solve(request(goal=np.array([0.3, 0.0]), tolerance=0.1), RuntimeSettings(tolerance=0.25))
+    assert not own.ok and "beyond tolerance 0.1" in own.error
