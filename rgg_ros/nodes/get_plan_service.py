@@ -38,10 +38,11 @@ class GetPlanService:
 
     def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
         node = self._node
-        start_ns = cv.stamp_to_ns(request.start.header.stamp) or node.get_clock().now().nanoseconds
-        plan_request = get_plan_request(request, start_ns, node.next_plan_id())
+        received_ns = node.receipt_stamp()   # an answer without a plan is stamped with it
+        start_ns = cv.stamp_to_ns(request.start.header.stamp) or received_ns
+        plan_request = get_plan_request(request, start_ns, node.next_plan_id(), received_ns)
         worker = node.worker
-        response.plan = cv.empty_path(self._settings().frame_id, start_ns)
+        response.plan = cv.empty_path(self._settings().frame_id, received_ns)
         if worker is None:
             node.report_unplanned(plan_request, itf.PlanResultCode.INACTIVE, "the node is not active")
             return response

@@ -46,7 +46,7 @@ from rgg_ros.nodes.pose_requests import GET_PLAN_SLOT, GOAL_SLOT
 from rgg_ros.nodes.state_frontend import OBSERVATION_SLOT, StateFrontend
 from rgg_ros.nodes.planner_parameters import (PARAMETERS, PLANNER_SETTINGS, bundle_planner_defaults, coerce, flat_values,
                                               planner_config, refusal, runtime_settings)
-from rgg_ros.nodes.planning_session import PlanningSession, PlanRequest, result_values
+from rgg_ros.nodes.planning_session import PlanningSession, PlanRequest, ReceiptStamps, unplanned_values
 from rgg_ros.interface.spinning import spin_containing_errors
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.interface.tf_buffer import TransformBuffer
@@ -95,6 +95,7 @@ class PlannerNode(LifecycleNode):
 
             torch.set_num_threads(threads)
         self._plan_ids = itertools.count(1)
+        self._receipt_stamps = ReceiptStamps()   # a GetPlan answer without a plan carries its own
         self._session: PlanningSession | None = None
         self._worker: LatestWinsWorker | None = None
         self._frontend = None    # PoseFrontend or StateFrontend, chosen at configure
@@ -313,6 +314,10 @@ class PlannerNode(LifecycleNode):
     def next_plan_id(self) -> int:
         return next(self._plan_ids)
 
+    def receipt_stamp(self) -> int:
+        """The node's clock now, as a stamp no other request received gets."""
+        return self._receipt_stamps.next(self.get_clock().now().nanoseconds)
+
     def pose_requests_refusal(self, what: str) -> str | None:
         """Why the configured bundle takes no pose requests (a closed-loop task), or None."""
         frontend = self._frontend
@@ -329,10 +334,7 @@ class PlannerNode(LifecycleNode):
 
     def report_unplanned(self, request: PlanRequest, code: int, reason: str) -> None:
         """The result of a request that was never planned (busy, inactive, timed out)."""
-        values = {itf.PlanKeys.SOURCE: request.source, itf.PlanKeys.PLAN_ID: request.plan_id,
-                  itf.PlanKeys.GOAL_STAMP: request.goal_stamp_ns, itf.PlanKeys.REASON: reason, **result_values(code)}
-        if getattr(request, "start_stamp_ns", None):   # a state refused before planning: named as planned ones are
-            values[itf.PlanKeys.START_STAMP] = request.start_stamp_ns
+        values = unplanned_values(request, code, reason)
         self.get_logger().warning(f"{request.source} request {request.plan_id}: {reason}")
         self._publish_status("ERROR", f"no plan: {reason}", values, str(self.get_parameter("bundle").value))
 

@@ -81,7 +81,7 @@ class PoseFrontend(Frontend):
         else:
             session = self._session
             outcome = session.solve(request, self._settings(), self._states, now_ns=now_ns, tf=self._tf)
-        stamp = outcome.stamp_ns or self._now_ns()
+        stamp = outcome.response_stamp_ns or self._now_ns()
         path = cv.plan_to_path(outcome.plan, outcome.settings.frame_id, stamp) if outcome.ok else None
         if request.source in ANSWERED_SLOTS:   # before the caller's response
             outcome.request_ms = 1e3 * (time.perf_counter() - request.received_s)

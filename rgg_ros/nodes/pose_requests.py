@@ -19,8 +19,8 @@ def goal_request(msg, plan_id: int) -> PlanRequest:
                        plan_id=plan_id)
 
 
-def get_plan_request(request, start_ns: int, plan_id: int) -> PlanRequest:
-    """A GetPlan request stamped ``start_ns``. A pose has no velocity: the start state is at rest.
+def get_plan_request(request, start_ns: int, plan_id: int, received_ns: int = 0) -> PlanRequest:
+    """A GetPlan request stamped ``start_ns``, received at ``received_ns``, with its tolerance. A pose has no velocity: the start state is at rest.
     An unset start (every field its default) asks for the current pose: the newest odometry, or TF."""
     given = not cv.is_unset_pose(request.start)
     start = np.concatenate([cv.pose_xy(request.start), np.zeros(2)]) if given else None
@@ -28,4 +28,5 @@ def get_plan_request(request, start_ns: int, plan_id: int) -> PlanRequest:
         source=GET_PLAN_SLOT, goal=cv.pose_xy(request.goal), goal_frame=request.goal.header.frame_id,
         goal_stamp_ns=cv.stamp_to_ns(request.goal.header.stamp), received_s=time.perf_counter(),
         start=start, start_frame=request.start.header.frame_id if given else "",
-        start_stamp_ns=start_ns if given else 0, plan_id=plan_id)
+        start_stamp_ns=start_ns if given else 0, plan_id=plan_id, tolerance=request.tolerance,
+        received_stamp_ns=received_ns)
