@@ -10,12 +10,17 @@ the ROS overhead is visible.
 ``rgg bench fuzz``: seeded bad-but-legal inputs against planner_node and sim_bridge_node in their
 own processes (cases, answered, crashes, silent wrong plans, RSS); exits 1 on any failure.
 
+``rgg bench soak``: one planner_node in its own process serves 2,000 consecutive valid plans (Maze2D:
+GetPlan or goal_pose; closed loop: labelled states on ``observation``) with its RSS sampled: plans
+answered, failures, RSS growth after the warm-up against a bound (PASS / FAIL), p50 / p99 latency;
+exits 1 on any failure.
+
 ``rgg bench conv``: fast inference's convolution kernels against PyTorch's default, per shape.
 
 ``rgg bench scale``: labels / hour and eval episodes / hour serially, on 1 and on 2 Ray workers
 in one run, with the speed-up and what start-up and serialization cost (rgg_ros/bench/scale_bench.py).
 
-``--device`` (plan, scale, node, fuzz): where the planners run (default cpu; node and fuzz pass it
+``--device`` (plan, scale, node, fuzz, soak): where the planners run (default cpu; node and fuzz pass it
 to planner_node as its ``device`` parameter). Compare latencies of one device only.
 """
 from __future__ import annotations
@@ -78,10 +83,27 @@ def add_arguments(p) -> None:
     fz.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the fuzz's own)")
     fz.add_argument("--out", default="out/bench-fuzz", help="folder for the nodes' logs and fuzz.json")
     add_device_argument(fz)
+    sk = sub.add_parser("soak", help="consecutive valid plans from one planner_node: failures, RSS growth, latency")
+    sk.add_argument("--env", default="maze2d-large", help="the task served (maze2d-*, hopper-medium, kuka-stacking, ...)")
+    sk.add_argument("--bundle", help="shipped bundle name or bundle folder (default: the shipped model of --env)")
+    sk.add_argument("--method", help="default: PlannerConfig's (gap-rank) for Maze2D, the domain's otherwise")
+    sk.add_argument("--sampler", choices=("ddpm", "ddim"), help="default: ddim for Maze2D, the domain's otherwise")
+    sk.add_argument("--n-steps", type=int, help="ddim steps (0: all; default: 8 for Maze2D, the domain's otherwise)")
+    sk.add_argument("--plans", type=int, default=2000)
+    sk.add_argument("--warmup", type=int, default=100, help="plans before the first RSS sample (no latencies)")
+    sk.add_argument("--rss-every", type=int, default=100, help="plans between RSS samples")
+    sk.add_argument("--request", choices=("get_plan", "goal_pose"), default="get_plan",
+                    help="how Maze2D plans are asked for (closed-loop tasks: labelled states on observation)")
+    sk.add_argument("--seed", type=int, default=0, help="of the start / goal pairs or start states")
+    sk.add_argument("--rss-bound-mb", type=float, default=None, help="allowed RSS growth after the warm-up (default 50)")
+    sk.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the soak's own)")
+    sk.add_argument("--out", default="out/bench-soak", help="folder for the node's log")
+    sk.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_device_argument(sk)
 
 
 def run(args) -> int:
-    return {"node": run_node, "fuzz": run_fuzz_cmd, "scale": run_scale, "conv": run_conv}.get(args.what, run_plan)(args)
+    return {"node": run_node, "fuzz": run_fuzz_cmd, "soak": run_soak_cmd, "scale": run_scale, "conv": run_conv}.get(args.what, run_plan)(args)
 
 
 def run_conv(args) -> int:
@@ -162,6 +184,12 @@ def run_fuzz_cmd(args) -> int:
     report = run_fuzz(cfg, say=lambda text: print(text, flush=True))
     print(format_report(report))
     return 0 if report.ok else 1
+
+
+def run_soak_cmd(args) -> int:
+    from rgg_ros.cli.bench_soak_cmd import run_soak_command
+
+    return run_soak_command(args)
 
 
 def run_node(args) -> int:
