@@ -108,6 +108,13 @@ class TransformBuffer:
         with self._lock:
             self._links.clear()
 
+    def stamps(self, child: str) -> list[int]:
+        """The times the link to ``child`` from its parent holds transforms for, oldest first
+        ([0] for a static link, [] for a frame with no parent)."""
+        with self._lock:
+            link = self._links.get(normalized_frame(child))
+            return [] if link is None else [0] if link.static else list(link.stamps)
+
     def frames(self) -> list[str]:
         """Every frame the buffer knows (parents and children), sorted."""
         with self._lock:

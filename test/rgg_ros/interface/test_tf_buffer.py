@@ -127,3 +127,10 @@ def test_waiting_for_a_transform_as_new_as_a_goal():
     assert stale.stamp_ns == 3 * S
     with pytest.raises(TransformError, match="does not exist"):
         TransformBuffer().wait_latest("map", "base_link", 0, timeout_s=0.01)
+
+
+def test_stamps_lists_the_times_a_link_holds():
+    buffer = robot_tree()
+    assert buffer.stamps("base_link") == [1 * S, 2 * S]
+    assert buffer.stamps("odom") == [0]          # static
+    assert buffer.stamps("map") == []            # the root has no link to a parent

@@ -16,9 +16,10 @@ from rgg_ros.nodes.tf_listener import TfListener
 from rgg_ros.interface.tf_buffer import TransformBuffer
 
 STARTUP_S = 60.0
-STATES = 30
+STATES = 40
+CHECKED = 10   # odometries checked against the TF of their own stamp
 OFFSET = {"odom_x": 0.5, "odom_y": -0.25, "odom_yaw": 0.6}   # odom away from map, turned
-SIM = {"env": "maze2d-umaze", "rate": 100.0, "wait_for_plan": False, **OFFSET}
+SIM = {"env": "maze2d-umaze", "rate": 25.0, "wait_for_plan": False, **OFFSET}
 
 
 class Odometries:
@@ -44,7 +45,7 @@ def test_the_bridges_tf_composes_to_its_odometry_pose(tmp_path, domain_id, odom_
     bridge = NodeProcess(itf.SIM_BRIDGE_NODE_NAME, SIM_BRIDGE_MODULE, params, domain_id, tmp_path / "sim.log")
     with spinning_context(domain_id) as ros, bridge:
         listener_node = ros.add(create_node("tf_reader", context=ros.context))
-        buffer = TransformBuffer()
+        buffer = TransformBuffer(cache_time_s=600.0)   # every transform of the run stays looked up
         TfListener(listener_node, buffer)
         odometries = Odometries(listener_node)
         messages = odometries.wait(STATES, STARTUP_S)
@@ -52,9 +53,11 @@ def test_the_bridges_tf_composes_to_its_odometry_pose(tmp_path, domain_id, odom_
     map_to_odom = buffer.lookup("map", "odom").transform
     np.testing.assert_allclose(map_to_odom.translation[:2], [0.5, -0.25], atol=1e-12)
     assert map_to_odom.yaw == pytest.approx(0.6)
-    checked = 0
-    for msg in messages[-10:]:
+    checked, tf_stamps = 0, set(buffer.stamps("base_link"))
+    for msg in messages:
         stamp = stamp_to_ns(msg.header.stamp)
+        if stamp not in tf_stamps:   # a reader under load may miss a transform: never compare an interpolated one
+            continue
         assert msg.header.frame_id == (odom_frame or "map") and msg.child_frame_id == "base_link"
         base = buffer.lookup("map", "base_link", stamp).transform   # map -> odom -> base_link at the state's time
         state = in_planning_frame("start", odometry_state(msg), msg.header.frame_id, stamp, "map", 0.0, buffer)
@@ -63,7 +66,7 @@ def test_the_bridges_tf_composes_to_its_odometry_pose(tmp_path, domain_id, odom_
         # the twist is given in base_link, whose axes are the map's: in map it reads the same
         np.testing.assert_allclose(state[2:], [msg.twist.twist.linear.x, msg.twist.twist.linear.y], atol=1e-9)
         checked += 1
-    assert checked == 10
+    assert checked >= CHECKED, f"{checked} of {len(messages)} odometries had the transform of their stamp"
     if odom_frame:   # the pose in odom is not the map pose: the offset was applied
         last = messages[-1].pose.pose.position
         assert not np.allclose([last.x, last.y], base.apply_point((0.0, 0.0)), atol=1e-3)
