@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from rgg_ros.interface import messages as cv
+from rgg_ros.interface.optional_interfaces import missing_reason
 from rgg_ros.interface.topics import PlanResultCode, clip
 from rgg_ros.nodes.planning_session import PlanRequest
 from rgg_ros.nodes.through_poses import LegsRequest
@@ -35,13 +36,9 @@ CANCEL_POLL_S = 0.02
 
 def unavailable_reason() -> str | None:
     """Why the actions cannot be served here (None: they can)."""
-    try:
-        from nav2_msgs.action import ComputePathThroughPoses, ComputePathToPose  # noqa: F401
-    except ImportError as e:
-        return (f"nav2_msgs is not importable ({e}): the Nav2 planner actions {COMPUTE_PATH_TO_POSE} and "
-                f"{COMPUTE_PATH_THROUGH_POSES} are not served (a full ROS 2 install has nav2_msgs; in this "
-                f"package's venv, make setup builds it: scripts/build_interfaces.sh)")
-    return None
+    return missing_reason("nav2_msgs.action", ("ComputePathThroughPoses", "ComputePathToPose"),
+                          f"the Nav2 planner actions {COMPUTE_PATH_TO_POSE} and {COMPUTE_PATH_THROUGH_POSES} "
+                          f"are not served")
 
 
 class Nav2PlannerActions:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.messages import stamp_to_ns
+from rgg_ros.interface.optional_interfaces import missing_reason
 from rgg_ros.interface.qos import reader_profile
 from rgg_ros.interface.tf_buffer import StampedTransform, TransformBuffer
 from rgg_ros.interface.transforms import Transform
@@ -15,13 +16,8 @@ from rgg_ros.interface.transforms import Transform
 
 def unavailable_reason() -> str | None:
     """Why TF cannot be read here (None: it can)."""
-    try:
-        from tf2_msgs.msg import TFMessage  # noqa: F401
-    except ImportError as e:
-        return (f"tf2_msgs is not importable ({e}): /tf and /tf_static are not read, so starts and goals must be "
-                f"in the planner's frame (a full ROS 2 install has tf2_msgs; in this package's venv, make setup "
-                f"builds it: scripts/build_interfaces.sh)")
-    return None
+    return missing_reason("tf2_msgs.msg", ("TFMessage",), "/tf and /tf_static are not read, so starts and "
+                          "goals must be in the planner's frame")
 
 
 def stamped_transform(msg) -> StampedTransform:

@@ -12,6 +12,7 @@ import numpy as np
 
 from rgg_ros.interface import topics as itf
 from rgg_ros.interface.messages import header
+from rgg_ros.interface.optional_interfaces import missing_reason
 from rgg_ros.interface.qos import qos_profile
 from rgg_ros.interface.transforms import Transform
 
@@ -34,11 +35,7 @@ def transform_msg(parent: str, child: str, stamp_ns: int, t: Transform):
 
 def unavailable_reason() -> str | None:
     """Why TF cannot be published here (None: it can)."""
-    try:
-        from tf2_msgs.msg import TFMessage  # noqa: F401
-    except ImportError as e:
-        return f"tf2_msgs is not importable ({e}): /tf and /tf_static are not published"
-    return None
+    return missing_reason("tf2_msgs.msg", ("TFMessage",), "/tf and /tf_static are not published")
 
 
 class TfPublisher:
