@@ -98,9 +98,10 @@ class CaseMaker:
         return options[self.rng.integers(len(options))]
 
     def bad_frame(self, goal: bool = False) -> tuple[str, str]:
-        """A frame TF cannot connect (none is published in the fuzz); an empty frame is bad for a
-        state, while a goal's empty frame means the planner's frame (``ros2 topic pub``'s default)."""
-        options = [*([] if goal else [("frame ''", "")]), ("frame 'odom'", "odom"), ("frame 'MAP'", "MAP"), ("frame 'map '", "map "),
+        """A frame TF cannot connect (the simulators publish map -> odom -> base_link, nothing names
+        'world'); an empty frame is bad for a state, while a goal's empty frame means the planner's
+        frame (``ros2 topic pub``'s default)."""
+        options = [*([] if goal else [("frame ''", "")]), ("frame 'world'", "world"), ("frame 'MAP'", "MAP"), ("frame 'map '", "map "),
                    (f"frame of {HUGE_TEXT_CHARS} chars", "m" * HUGE_TEXT_CHARS), ("non-ASCII frame", "карта")]
         return options[self.rng.integers(len(options))]
 
@@ -213,12 +214,23 @@ class CaseMaker:
         defect = defects[self.rng.integers(len(defects))]
         return self._case(kind, f"{kind} {defect}", defect != "empty", defect=defect)
 
+    @staticmethod
+    def _lifecycle_pairs() -> list[tuple[str, int, str]]:
+        """Every (state, transition id, label) a lifecycle case can send before the shutdown."""
+        pairs = [(s, i, "") for s in STATE_ORDER for i in KNOWN_IDS + UNKNOWN_IDS if i != SHUTDOWN[s]]
+        return pairs + [(s, 0, label) for s in STATE_ORDER for label in UNKNOWN_LABELS + tuple(LABELS.values())]
+
+    LIFECYCLE_TAIL = 1 + len(FINALIZED_IDS)   # the shutdown, then the transitions a finalized node refuses
+
+    @classmethod
+    def lifecycle_capacity(cls) -> int:
+        """The most lifecycle cases there are: each pair once, and the tail."""
+        return len(cls._lifecycle_pairs()) + cls.LIFECYCLE_TAIL
+
     def lifecycle(self, count: int) -> list[Case]:
         """``count`` (state, transition) cases, at most each pair once, in STATE_ORDER; then the
         shutdown from active and a few requests to the finalized node."""
-        pairs = [(s, i, "") for s in STATE_ORDER for i in KNOWN_IDS + UNKNOWN_IDS if i != SHUTDOWN[s]]
-        pairs += [(s, 0, label) for s in STATE_ORDER for label in UNKNOWN_LABELS + tuple(LABELS.values())]
-        tail = 1 + len(FINALIZED_IDS)
+        pairs, tail = self._lifecycle_pairs(), self.LIFECYCLE_TAIL
         chosen = sorted(self.rng.choice(len(pairs), size=min(len(pairs), max(0, count - tail)), replace=False))
         picked = sorted((pairs[i] for i in chosen), key=lambda p: STATE_ORDER.index(p[0]))
         cases = []
@@ -245,16 +257,18 @@ def maze_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[
     """``count`` Maze2D cases: the other kinds shuffled, then the lifecycle ones (which end the
     node's life)."""
     maker = CaseMaker(env, seed)
-    drawn, n_lifecycle = draw_kinds(maker.rng, WEIGHTS, SIMULATOR_KINDS, count, simulator)
+    drawn, n_lifecycle = draw_kinds(maker.rng, WEIGHTS, SIMULATOR_KINDS, count, simulator, maker.lifecycle_capacity())
     cases = [maker.plan_message(kind) if kind in SIMULATOR_KINDS else getattr(maker, kind)() for kind in drawn]
     return cases + maker.lifecycle(n_lifecycle)
 
 
-def draw_kinds(rng: np.random.Generator, weights: dict, simulator_kinds, count: int, simulator: bool):
+def draw_kinds(rng: np.random.Generator, weights: dict, simulator_kinds, count: int, simulator: bool,
+               max_lifecycle: int):
     """The kinds of ``count`` cases drawn by ``weights`` (the simulator's only with ``simulator``),
-    and how many lifecycle cases end the run (they end the node's life, so they come last)."""
+    and how many lifecycle cases end the run (they end the node's life, so they come last; at most
+    ``max_lifecycle``, the others drawn in their place so that there are ``count`` in all)."""
     weights = {k: w for k, w in weights.items() if simulator or k not in simulator_kinds}
-    n_lifecycle = round(count * weights["lifecycle"] / sum(weights.values()))
+    n_lifecycle = min(max_lifecycle, round(count * weights["lifecycle"] / sum(weights.values())))
     kinds = [k for k in weights if k != "lifecycle"]
     p = np.array([weights[k] for k in kinds]) / sum(weights[k] for k in kinds)
     return [kinds[k] for k in rng.choice(len(kinds), size=max(0, count - n_lifecycle), p=p)], n_lifecycle
@@ -436,7 +450,8 @@ class ClosedLoopCaseMaker(CaseMaker):
 def closed_loop_cases(env: str, count: int, seed: int, simulator: bool = True) -> list[Case]:
     """``count`` cases of a closed-loop domain: the others shuffled, then the lifecycle ones."""
     maker = ClosedLoopCaseMaker(env, seed)
-    drawn, n_lifecycle = draw_kinds(maker.rng, CLOSED_LOOP_WEIGHTS, CLOSED_LOOP_SIMULATOR_KINDS, count, simulator)
+    drawn, n_lifecycle = draw_kinds(maker.rng, CLOSED_LOOP_WEIGHTS, CLOSED_LOOP_SIMULATOR_KINDS, count, simulator,
+                                    maker.lifecycle_capacity())
     make = {"get_plan": maker.get_plan_case, "goal_pose": maker.goal_pose_case, "joint_trajectory": maker.trajectory}
     cases = [(make[kind] if kind in make else getattr(maker, kind))() for kind in drawn]
     return cases + maker.lifecycle(n_lifecycle)

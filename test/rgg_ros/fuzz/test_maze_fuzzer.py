@@ -23,6 +23,13 @@ def test_cases_are_seeded_and_cover_every_kind_ending_with_the_lifecycle():
     assert {c.kind for c in make_cases("maze2d-umaze", 100, seed=0, simulator=False)}.isdisjoint({"plan", "plan_trajectory"})
 
 
+def test_a_large_fuzz_has_every_case_it_asks_for_though_the_lifecycle_cases_run_out():
+    from rgg_ros.fuzz.cases import CaseMaker
+
+    cases = make_cases("maze2d-umaze", 1000, seed=1)     # a quarter would be lifecycle cases: more than there are
+    assert len(cases) == 1000 and sum(c.kind == "lifecycle" for c in cases) == CaseMaker.lifecycle_capacity() < 250
+
+
 def test_every_refusable_plan_message_is_refused_by_the_simulators_checks():
     limits = PlanLimits.for_episode("map", 300, 0.01)
     for case in make_cases("maze2d-umaze", 400, seed=0):
