@@ -36,6 +36,9 @@ def add_arguments(p) -> None:
                    help=f"default {DEFAULTS.sampler.sampler} (locomotion: the domain's)")
     p.add_argument("--n-steps", type=int, default=None,
                    help=f"ddim steps (0: all; default {DEFAULTS.sampler.n_steps}; locomotion: the domain's)")
+    p.add_argument("--state-input", choices=("observation", "joint_states"), default="observation",
+                   help="locomotion: the planner reads the labelled observation (default: rgg eval's episodes "
+                        "exactly) or the bridge's joint_states, as from a robot driver (stacking: always joint_states)")
     p.add_argument("--domain-id", type=int, default=DEMO_DOMAIN_ID, help="ROS_DOMAIN_ID of the demo's nodes")
     p.add_argument("--out", default="out/demo", help="folder for the bag, the PNG and the node logs")
 

@@ -19,13 +19,16 @@ def run_locomotion_demo(args, domain) -> int:
     from rgg_ros.harness.closed_loop import ClosedLoopConfig
 
     c = lockstep_choice(args, domain, DEFAULT_LOCOMOTION_EPISODES, max_steps=1000, zero_steps="the time limit")
+    state_input = getattr(args, "state_input", "observation")   # callers that build args by hand leave it out
     steps = args.max_steps or "1000 (the time limit)"
     say(f"rgg demo: {args.env}, bundle {c.bundle} (sha256 {bundle_hash(c.bundle)[:12]}), method {c.method} "
         f"(available: {', '.join(c.methods)}), sampler {c.sampler}-{c.n_steps}, {c.episodes} episode(s) "
-        f"of at most {steps} steps, seed {args.seed}; a plan per control step, the first planned action executed")
+        f"of at most {steps} steps, seed {args.seed}; a plan per control step from {state_input}, "
+        f"the first planned action executed")
     cfg = ClosedLoopConfig(env=args.env, bundle=c.bundle, method=c.method, episodes=c.episodes, seed=args.seed,
                            sampler=c.sampler, n_steps=c.n_steps, domain_id=args.domain_id, out_dir=Path(args.out),
-                           closed_loop=True, max_steps=args.max_steps)
+                           closed_loop=True, max_steps=args.max_steps,
+                           planner_params={"state_input": state_input})
     return run_demo(cfg, _episode_printer(c.episodes), _summarize, _report_bag)
 
 

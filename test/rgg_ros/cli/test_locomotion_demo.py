@@ -36,3 +36,16 @@ def test_the_locomotion_demo_runs_an_episode_records_every_state_and_plan_and_dr
     (python_episode,) = json.loads((out / "eval.json").read_text())["per_episode"]
     assert python_episode["steps"] == steps and python_episode["fell"] == episode["fell"]
     assert abs(python_episode["return"] - episode["episode_return"]) < 1e-6
+
+
+def test_the_locomotion_demo_plans_from_the_bridges_joint_states_when_told(tiny_hopper_bundle, in_hopper_data_dir,
+                                                                          capsys):
+    out = in_hopper_data_dir / "demo-joint-states"
+    code = main(["demo", "--env", "hopper-medium", "--bundle", str(tiny_hopper_bundle), "--max-steps", str(STEPS),
+                 "--state-input", "joint_states", "--domain-id", str(LOCOMOTION_DEMO_DOMAIN + 1), "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0 and "a plan per control step from joint_states" in printed, printed
+    (episode,) = read_locomotion_bag(out / "bag").episodes
+    assert episode["plans_applied"] == episode["steps"] >= 1, episode   # every step planned from its joint_states
+    log = (out / f"{itf.PLANNER_NODE_NAME}.log").read_text()
+    assert "planning from every state on joint_states" in log, log[-2000:]
