@@ -33,6 +33,15 @@ def say(text: str) -> None:
     print(text, flush=True)
 
 
+def say_mean_score(episodes: list[dict]) -> None:
+    """The episodes' normalized score as mean +- standard error, where there are several."""
+    from sim_bridge.controllers.rollout import mean_se
+
+    if len(episodes) > 1:
+        m, se = mean_se([e["normalized_score"] for e in episodes])
+        say(f"normalized score over {len(episodes)} episodes: {m:.1f} +- {se:.1f}")
+
+
 def read_back_bag(bag_path: Path | None, read):
     """The demo's bag as ``read`` returns it, or None, said as FAILED, where no bag was written or
     it does not read back: a demo must leave a usable bag."""

@@ -11,7 +11,8 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from rgg_ros.cli.demo_common import DEFAULT_LOCOMOTION_EPISODES, lockstep_choice, report_lockstep_bag, run_demo, say
+from rgg_ros.cli.demo_common import (DEFAULT_LOCOMOTION_EPISODES, lockstep_choice, report_lockstep_bag, run_demo, say,
+                                     say_mean_score)
 
 
 def run_locomotion_demo(args, domain) -> int:
@@ -47,6 +48,7 @@ def _summarize(result) -> None:
     planned = [s for s in result.plan_statuses if s.get(PlanKeys.RESULT) == "NONE"]
     latency = [float(s[PlanKeys.LATENCY_MS]) for s in planned if PlanKeys.LATENCY_MS in s]
     request = [float(s[PlanKeys.REQUEST_LATENCY_MS]) for s in planned if PlanKeys.REQUEST_LATENCY_MS in s]
+    say_mean_score(result.episodes)
     steps = sum(e["steps"] for e in result.episodes)
     if latency:
         say(f"plans: {len(planned)} of {len(result.plan_statuses)} requests planned; planner time per plan median "

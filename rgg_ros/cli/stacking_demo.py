@@ -14,7 +14,7 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from rgg_ros.cli.demo_common import lockstep_choice, report_lockstep_bag, run_demo, say
+from rgg_ros.cli.demo_common import lockstep_choice, report_lockstep_bag, run_demo, say, say_mean_score
 
 DEFAULT_STACKING_EPISODES = 1
 EPISODE_STEPS = 384
@@ -64,6 +64,7 @@ def _summarize(result) -> None:
     if latency:
         say(f"plans: {len(planned)} of {len(result.plan_statuses)} requests planned; planner time per plan median "
             f"{statistics.median(latency):.1f} ms")
+    say_mean_score(result.episodes)
     steps = sum(e["steps"] for e in result.episodes)
     if steps:
         say(f"{steps} control steps in {result.wall_s:.1f} s in all (planner start-up "
