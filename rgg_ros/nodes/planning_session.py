@@ -181,12 +181,9 @@ class PlanningSession:
 
     def _plan(self, outcome: PlanOutcome, settings: RuntimeSettings) -> Plan:
         request, b = outcome.request, self.gap_threshold(settings)
-        # rgg eval's seed of the step: a plan per control step (locomotion), or per plan of an
-        # episode of consecutive plans (stacking: ``plan_steps`` control steps each)
-        seed = settings.seed if request.step is None else step_seed(settings.seed, request.step // self.plan_steps)
         result = plan_with_rejection(
             lambda seed: self.planner.plan(request.start, request.goal, seed=seed, n_samples=self.samples(settings)),
-            seed, b, settings.max_replans)
+            self.plan_seed(request, settings), b, settings.max_replans)
         plan, outcome.attempts = result.plan, result.attempts
         if not plan.is_finite:
             raise PlanningInputError("the planner returned a plan with NaN or inf", "NO_VALID_PATH")
@@ -267,6 +264,18 @@ class PlanningSession:
         velocity = _state_velocity(states.latest() if states else None, settings, tf)
         return replace(request, start=np.concatenate([xy, velocity]), start_frame=settings.frame_id,
                        start_stamp_ns=stamp or request.goal_stamp_ns)
+
+    def plan_seed(self, request: PlanRequest, settings: RuntimeSettings) -> int:
+        """The seed a request is planned with. A state labelled with its step: rgg eval's seed of
+        that step (a plan per control step in locomotion, per plan of ``plan_steps`` control steps
+        in stacking). A closed-loop state without one (``joint_states``, an unlabelled
+        observation): the seed of its stamp, so every control step draws fresh noise, as the
+        evaluation's steps do, and a replayed state draws the same. A goal: ``seed`` itself."""
+        if request.step is not None:
+            return step_seed(settings.seed, request.step // self.plan_steps)
+        if self.closed_loop and request.start_stamp_ns:
+            return step_seed(settings.seed, request.start_stamp_ns)
+        return settings.seed
 
     def gap_threshold(self, settings: RuntimeSettings) -> float:
         """b: the parameter when set (> 0), else the planner's (its gap bundle's calibrated b, else the fallback)."""

@@ -147,3 +147,15 @@ def test_the_settings_tolerance_moves_a_goal_in_a_wall_for_requests_without_thei
     assert a.values[PlanKeys.REQUESTED_GOAL] == "[0.3000, 0.0000]" and a.values[PlanKeys.GOAL] == "[0.5000, 0.0000]"
     own = diffuser.solve(request(goal=np.array([0.3, 0.0]), tolerance=0.1), RuntimeSettings(tolerance=0.25))
     assert not own.ok and "beyond tolerance 0.1" in own.error
+
+
+def test_closed_loop_states_without_a_step_draw_fresh_noise_by_their_stamp(diffuser, tiny_hopper_bundle,
+                                                                           in_hopper_data_dir):
+    hopper = PlanningSession(make_planner(tiny_hopper_bundle, PlannerConfig(method="diffuser")), "tiny")
+    settings = RuntimeSettings(seed=3)
+    state = dict(source="observation", goal=None, start=np.zeros(11))
+    by_step = hopper.plan_seed(request(**state, step=7, start_stamp_ns=10**9), settings)
+    assert by_step == 3 * 1_000_003 + 7                          # rgg eval's seed of step 7
+    a, b = (hopper.plan_seed(request(**state, start_stamp_ns=s), settings) for s in (10**9, 10**9 + 8_000_000))
+    assert a != b and a == hopper.plan_seed(request(**state, start_stamp_ns=10**9), settings)
+    assert diffuser.plan_seed(request(start_stamp_ns=10**9), settings) == 3   # a goal: the node's seed
