@@ -16,7 +16,6 @@ import time
 import numpy as np
 import torch
 
-from rgg_ros.planner_config import PlannerConfig, SamplerConfig
 from rgg_ros.planner_factory import make_planner
 
 CONFIGS = {   # name: (method's sampler, n_steps, value guide on)

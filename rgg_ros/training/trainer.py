@@ -64,14 +64,14 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self):
-        def name(field: str) -> str:
-            return f"{FLAGS[field]} ({field})" if field in FLAGS else field
+        def name(key: str) -> str:
+            return f"{FLAGS[key]} ({key})" if key in FLAGS else key
 
-        for field, minimum in (("steps", 1), ("batch_size", 1), ("checkpoint_every", 1), ("ema_every", 1),
-                               ("ema_start", 0), ("seed", 0)):
-            v = getattr(self, field)
+        for key, minimum in (("steps", 1), ("batch_size", 1), ("checkpoint_every", 1), ("ema_every", 1),
+                             ("ema_start", 0), ("seed", 0)):
+            v = getattr(self, key)
             if not isinstance(v, int) or isinstance(v, bool) or v < minimum:
-                raise ValueError(f"{name(field)} must be an integer >= {minimum}, got {v!r}")
+                raise ValueError(f"{name(key)} must be an integer >= {minimum}, got {v!r}")
         if not (isinstance(self.learning_rate, (int, float)) and math.isfinite(self.learning_rate)
                 and self.learning_rate > 0):
             raise ValueError(f"{name('learning_rate')} must be a finite number > 0, got {self.learning_rate!r}")

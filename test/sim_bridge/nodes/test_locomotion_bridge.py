@@ -73,10 +73,6 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
             else:
                 plans.publish(plan_for(obs, actions[t]))
 
-        def refusals(msgs):
-            return [s for a in msgs for s in a.status
-                    if s.name == itf.FOLLOW_STATUS_NAME and itf.level_name(s.level) == "ERROR"]
-
         def bad_plans_then_a_good_one(obs):
             # One at a time: the bridge keeps the newest plan only (depth 1), as a follower should.
             nan = plan_for(obs, actions[0])
