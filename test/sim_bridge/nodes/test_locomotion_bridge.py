@@ -73,6 +73,10 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
             else:
                 plans.publish(plan_for(obs, actions[t]))
 
+        def refusals(msgs):
+            return [s for a in msgs for s in a.status
+                    if s.name == itf.FOLLOW_STATUS_NAME and itf.level_name(s.level) == "ERROR"]
+
         def bad_plans_then_a_good_one(obs):
             # One at a time: the bridge keeps the newest plan only (depth 1), as a follower should.
             nan = plan_for(obs, actions[0])
@@ -102,9 +106,9 @@ def test_the_bridge_applies_each_plans_first_action_refuses_bad_plans_and_ends_t
     assert record["steps"] == STEPS and record["plans_applied"] == STEPS and record["zero_actions"] == 0
     assert record["refused_plans"] == 3 and record["clipped_actions"] == 1
     follow = [s for a in diags for s in a.status if s.name == itf.FOLLOW_STATUS_NAME]
-    refusals = [s.message for s in follow if itf.level_name(s.level) == "ERROR"]
-    assert any("NaN" in m for m in refusals) and any("2 torques" in m for m in refusals)
-    assert any("refused: malformed message (" in m for m in refusals)
+    refused = [s.message for s in follow if itf.level_name(s.level) == "ERROR"]
+    assert any("NaN" in m for m in refused) and any("2 torques" in m for m in refused)
+    assert any("refused: malformed message (" in m for m in refused)
     assert any("clipped" in s.message for s in follow if itf.level_name(s.level) == "WARN")
 
     # The episode is the simulator's own under the first planned actions (clipped).
