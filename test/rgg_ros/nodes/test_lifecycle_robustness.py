@@ -1,5 +1,6 @@
 """planner_node in its own process survives what a lifecycle client may do to it."""
 import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from lifecycle_msgs.msg import Transition
@@ -19,11 +20,18 @@ FAST = {"sampler": "ddim", "n_steps": 2}
 # A refused transition is answered at once; PROMPT_S leaves room for a loaded machine.
 STARTUP_S, CALL_S, PROMPT_S = 60.0, 30.0, 3.0
 IN_FLIGHT = 20
+REFERENCE_STAMP = 100
 UNKNOWN_TRANSITION = 250
 
 
 def get_plan(stamp=0):
     return GetPlan.Request(start=goal_msg((-1.0, -1.0), stamp, "map"), goal=goal_msg((1.0, 1.0), stamp, "map"))
+
+
+def timed_plan(client, planner):
+    t0 = time.monotonic()
+    assert call_service(client, get_plan(REFERENCE_STAMP), CALL_S).plan.poses, planner.log_tail()
+    return time.monotonic() - t0
 
 
 def change_state(node, transition, timeout_s):
@@ -80,12 +88,11 @@ def test_deactivate_while_calls_are_in_flight_answers_them_all(tiny_bundle, tmp_
     assert planner.returncode == 0, planner.log_tail()
 
 
-def test_deactivate_mid_plan_stops_the_plan_within_a_second_and_answers_every_request_once(tmp_path):
+def test_deactivate_mid_plan_stops_the_plan_promptly_and_answers_every_request_once(tmp_path):
     """A slow plan (64 DDPM candidates over 64 steps: about 2 s on one core) is in progress, a newer
-    goal and a GetPlan call wait behind it; the deactivate returns at once and each of the three
-    stamps gets exactly one result on plan_result (INACTIVE, or BUSY for the superseded goal)."""
-    import time
-
+    goal and a GetPlan call wait behind it; the deactivate returns in under half the time a whole plan
+    takes on this machine now, and each of the three stamps gets exactly one result on plan_result
+    (INACTIVE, or BUSY for the superseded goal)."""
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
 
@@ -96,25 +103,31 @@ def test_deactivate_mid_plan_stops_the_plan_within_a_second_and_answers_every_re
     with spinning_context(CANCEL_DOMAIN) as ros, planner:
         client = ros.add(create_node("lifecycle_client", context=ros.context))
         assert wait_until_active(client, itf.PLANNER_NODE_NAME, STARTUP_S, alive=lambda: planner.running), planner.log_tail()
+        plans = client.create_client(GetPlan, itf.GET_PLAN_SERVICE)
+        assert plans.wait_for_service(timeout_sec=CALL_S)
+        # a whole plan, timed on this machine under its present load: the bound below is relative,
+        # since a loaded machine slows the plan and the deactivate alike (the faster of two: the
+        # first plan also warms the model up)
+        whole_plan_s = min(timed_plan(plans, planner) for _ in range(2))
         results, cond = [], threading.Condition()
 
         def on_result(msg):
             with cond:
-                results.append({kv.key: kv.value for kv in msg.values})
+                result = {kv.key: kv.value for kv in msg.values}
+                if int(result[itf.PlanKeys.GOAL_STAMP]) != REFERENCE_STAMP:
+                    results.append(result)
                 cond.notify_all()
         client.create_subscription(DiagnosticStatus, itf.PLAN_RESULT.name, on_result, QoSProfile(depth=50))
         goals = client.create_publisher(PoseStamped, itf.GOAL_POSE.name, QoSProfile(depth=10))
         odom = client.create_publisher(Odometry, itf.ODOM.name, QoSProfile(depth=10))
-        plans = client.create_client(GetPlan, itf.GET_PLAN_SERVICE)
-        assert plans.wait_for_service(timeout_sec=CALL_S)
         for _ in range(10):                               # discovery, and the robot's pose to start from
             odom.publish(odometry_msg((-1.0, -1.0, 0.0, 0.0), time.time_ns(), "map", "base_link"))
             time.sleep(0.1)
         goals.publish(goal_msg((1.0, 1.0), 101, "map"))   # planning starts on this one
-        time.sleep(0.5)
+        time.sleep(0.3)
         goals.publish(goal_msg((1.0, 1.0), 102, "map"))   # waits behind it
         call = plans.call_async(get_plan(103))            # and so does a GetPlan caller
-        time.sleep(0.3)
+        time.sleep(0.2)                                   # the plan has about 3/4 of its time left
         t0 = time.monotonic()
         assert change_state(client, Transition.TRANSITION_DEACTIVATE, CALL_S).success
         took = time.monotonic() - t0
@@ -132,7 +145,7 @@ def test_deactivate_mid_plan_stops_the_plan_within_a_second_and_answers_every_re
         assert all(len(v) == 1 for v in by_stamp.values()), by_stamp
         assert by_stamp[101][0][itf.PlanKeys.RESULT] == "INACTIVE", (by_stamp[101], planner.log_tail())
         assert by_stamp[103][0][itf.PlanKeys.RESULT] == "INACTIVE", by_stamp
-        assert took < 1.0, f"deactivate took {took:.1f} s\n{planner.log_tail()}"
+        assert took < 0.5 * whole_plan_s, f"deactivate took {took:.1f} s, a whole plan {whole_plan_s:.1f} s\n{planner.log_tail()}"
         assert "did not finish" not in planner.log_tail()
     assert planner.returncode == 0, planner.log_tail()
 
