@@ -168,10 +168,20 @@ def test_through_poses_codes_are_its_own_numbering(nav2_planner):
     assert "leg 2 of 2" in result.error_msg and "wall" in result.error_msg
 
 
+def timed_plan(to_pose):
+    t0 = time.perf_counter()
+    status, result = send(to_pose, to_pose_goal())
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.error_msg
+    return time.perf_counter() - t0
+
+
 def test_cancel_stops_the_plan_in_progress(nav2_planner):
     node, _, to_pose, _ = nav2_planner
     set_samples(node, SLOW_SAMPLES)
     try:
+        # a whole slow plan timed under this machine's present load (the faster of two, the first
+        # warms the larger batch up): the bound below is relative to it
+        whole_plan_s = min(timed_plan(to_pose) for _ in range(2))
         handle = wait(to_pose.send_goal_async(to_pose_goal()))
         assert handle.accepted
         time.sleep(0.3)                       # planning has started
@@ -183,7 +193,7 @@ def test_cancel_stops_the_plan_in_progress(nav2_planner):
         set_samples(node, 0)
     assert answer.status == GoalStatus.STATUS_CANCELED, answer.result.error_msg
     assert "cancel" in answer.result.error_msg and not answer.result.path.poses
-    assert took < 0.8, f"the cancel took {took:.2f} s (the whole plan takes about 1.6 s)"
+    assert took < 0.5 * whole_plan_s, f"the cancel took {took:.2f} s, a whole plan {whole_plan_s:.2f} s"
     status, result = send(to_pose, to_pose_goal())     # and the planner serves the next goal
     assert status == GoalStatus.STATUS_SUCCEEDED, result.error_msg
 
