@@ -104,7 +104,7 @@ def add_nproc_argument(p) -> None:
 
 
 # the product's gap-predictor targets; `rgg research train-gap-predictor` adds the study's
-GAP_TARGETS = ("gap", "task_relative")
+GAP_TARGETS = ("gap", "log_gap", "task_relative")
 
 
 def add_gap_predictor_arguments(g, targets: tuple[str, ...] = GAP_TARGETS) -> None:
@@ -119,7 +119,8 @@ def add_gap_predictor_arguments(g, targets: tuple[str, ...] = GAP_TARGETS) -> No
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--no-balance", action="store_true", help="plain uniform batches (no low/high gap split)")
     g.add_argument("--target", default="gap", choices=targets,
-                   help="regress the gap (paper) or the gap minus its task's mean (needs --candidates-per-task > 1)")
+                   help="regress the gap (paper), log(1 + gap) (log_gap: for heavy-tailed gaps) or the gap "
+                        "minus its task's mean (task_relative: needs --candidates-per-task > 1)")
     g.add_argument("--checkpoint-every", type=int, default=500)
     g.add_argument("--time-budget-min", type=float)
     g.add_argument("--threads", type=int, default=0)

@@ -19,6 +19,12 @@ the gap minus the mean gap of the plan's task: G then learns how plans of one st
 differ, not how hard the pair is (which no sampler step can change). With several candidates per
 task the held-out plans are whole tasks, and the within-task artifact AUROC is reported beside
 the pooled one.
+
+``target="log_gap"`` (a deviation) regresses log(1 + gap): the official locomotion reading's gaps are
+heavy-tailed (a few plans hundreds of times the median), and a squared error on the raw gap spends
+the predictor on that tail; on the log scale G ranks the bulk, and its gradient, d log(1 + gap), is
+the raw one divided by 1 + gap. G then answers in log units, and so does the threshold calibrated
+from it.
 """
 from __future__ import annotations
 
@@ -41,7 +47,7 @@ from rgg_ros.guidance.sample_quality import spearman as rank_correlation
 from rgg_ros.training.trainer import Trainer, TrainConfig, TrainResult
 
 HOLDOUT_FRACTION = 0.05  # labelled plans kept out of training to report the predictor's fit
-TARGETS = ("gap", "task_relative", "crossing")
+TARGETS = ("gap", "log_gap", "task_relative", "crossing")
 LOW_T_DIVISOR = 8  # low_t_fraction's steps: t < T / LOW_T_DIVISOR
 THRESHOLD_QUANTILE = 0.95  # calibrated b: this quantile of G on held-out plans that cross no wall
 
@@ -77,6 +83,8 @@ def train_gap_predictor(planner, labels_dir, train_cfg: TrainConfig, run_dir: st
         labels["gaps"] = task_relative(labels["gaps"], task).astype(np.float32)
     if target == "crossing":
         labels["gaps"] = labels["artifacts"].astype(np.float32)
+    if target == "log_gap":
+        labels["gaps"] = log_gap(labels["gaps"]).astype(np.float32)
     plans = torch.from_numpy(labels["plans"])
     gaps = torch.from_numpy(labels["gaps"])
     n = len(gaps)
@@ -139,6 +147,13 @@ def training_timesteps(batch_size: int, n_timesteps: int, low_t_fraction: float,
     if n_low:
         t[:n_low] = uniform_timesteps(n_low, max(1, n_timesteps // LOW_T_DIVISOR), device, gen)
     return t
+
+
+def log_gap(gaps: np.ndarray) -> np.ndarray:
+    """log(1 + gap): the target of ``target="log_gap"``; a gap is a squared distance, never below 0."""
+    if (gaps < 0).any():
+        raise ValueError(f"log_gap needs gaps >= 0; the labels hold {int((gaps < 0).sum())} below 0")
+    return np.log1p(gaps)
 
 
 def task_relative(gaps: np.ndarray, task: np.ndarray) -> np.ndarray:

@@ -114,3 +114,29 @@ def test_crossing_target_regresses_the_wall_crossing_label(tiny_bundle, tmp_path
     cfg = TrainConfig(steps=4, batch_size=8, checkpoint_every=4, ema_start=1000)
     tgp.train_gap_predictor(planner, tmp_path / "labels", cfg, tmp_path / "run", None, progress=False, target="crossing")
     np.testing.assert_array_equal(seen["labels"]["gaps"], seen["labels"]["artifacts"].astype(np.float32))
+
+
+def test_log_gap_target_regresses_log_one_plus_the_gap_and_the_bundle_says_so(tiny_bundle, tmp_path, monkeypatch):
+    import rgg_ros.training.train_gap_predictor as tgp
+
+    planner = load_planner(tiny_bundle, SamplerConfig("ddim", 2))
+    arrays, _, _ = collect_maze2d("maze2d-umaze", 1500, seed=0, progress=False)
+    label_plans(planner, arrays, "hash", tmp_path / "labels", LabelConfig(plans=40, chunk_size=40, batch_size=40),
+                GapConfig(n_samples=2, n_steps=2), progress=False)
+    seen, real_load = {}, tgp.load_label_sets
+    heavy_tailed = np.geomspace(0.1, 600.0, 40).astype(np.float32)
+
+    def spy(dirs):
+        labels, manifests = real_load(dirs)
+        labels["gaps"][:] = heavy_tailed
+        seen["labels"] = labels
+        return labels, manifests
+
+    monkeypatch.setattr(tgp, "load_label_sets", spy)
+    cfg = TrainConfig(steps=4, batch_size=8, checkpoint_every=4, ema_start=1000)
+    _, bundle, _ = tgp.train_gap_predictor(planner, tmp_path / "labels", cfg, tmp_path / "run", tmp_path / "log-gap",
+                                           progress=False, target="log_gap")
+    np.testing.assert_allclose(seen["labels"]["gaps"], np.log1p(heavy_tailed), rtol=1e-6)
+    assert json.loads((bundle / "config.json").read_text())["training"]["target"] == "log_gap"
+    with pytest.raises(ValueError, match="gaps >= 0"):
+        tgp.log_gap(np.array([0.5, -1e-3]))
