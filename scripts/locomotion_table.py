@@ -13,10 +13,12 @@ dataset was generated here) and, for medium, the medium policy's deterministic s
 """
 import argparse
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 from rgg_ros.bundle import bundle_hash, shipped_bundles
 from rgg_ros.domains import domain_for
+from rgg_ros.planner_config import SelectionConfig
 from rgg_ros.reproduce.paper import PAPER_SCORES as PAPER
 from sim_bridge.policies import POLICIES_DIR
 
@@ -54,10 +56,11 @@ def preference(path: Path, r: dict, shipped: str | None) -> tuple:
     return (r.get("bundle") != shipped if shipped else False, "-host-" in path.stem, len(path.name), path.name)
 
 
-def default_result(results: Path, env: str, method: str, seed: int = 0, previous: bool = False) -> dict | None:
+def default_result(results: Path, env: str, method: str, seed: int = 0, previous: bool = False,
+                   inference: str = "eager") -> dict | None:
     """The result of ``method`` on ``env`` from episode seed ``seed`` drawn with the method's
-    default configuration (``previous``: the defaults before the official code's), chosen among
-    several by ``preference``."""
+    default configuration (``previous``: the defaults before the official code's) and the networks
+    run as ``inference`` says, chosen among several by ``preference``."""
     want = previous_defaults(env, method) if previous else domain_for(env).planner_defaults(method).to_dict()
     shipped = bundle_hash(env) if env in shipped_bundles() else None
     runs = [(p, json.loads(p.read_text())) for p in results.glob(f"{env}-*.json")]
@@ -67,9 +70,11 @@ def default_result(results: Path, env: str, method: str, seed: int = 0, previous
             continue
         if r.get("seed", 0) != seed:
             continue
-        if r.get("inference", "eager") != "eager":   # every dataset has an eager run: like with like
+        if r.get("inference", "eager") != inference:   # like with like across the table
             continue
-        got = {"sampler": r.get("sampler"), "guidance": dict(r.get("guidance") or {}), "selection": r.get("selection")}
+        # a selection setting added after a run was recorded ran at its default
+        selection = {**asdict(SelectionConfig()), **(r.get("selection") or {})}
+        got = {"sampler": r.get("sampler"), "guidance": dict(r.get("guidance") or {}), "selection": selection}
         if previous:
             got["guidance"].pop("pick", None)
         wanted = {**want, "guidance": dict(want["guidance"])}
@@ -122,6 +127,9 @@ def main() -> None:
     p.add_argument("--previous-defaults", action="store_true",
                    help="the runs of the defaults before the official code's (RGG+'s pick without lambda TV, "
                         "DeepLIFT's rescale rule, the saliency TV's exact gradient)")
+    p.add_argument("--inference", choices=("eager", "fast"), default="eager",
+                   help="how the runs' networks ran (eager: the seeds 0-14 table; fast: the default, "
+                        "which the held-out runs of scripts/locomotion_heldout.sh use)")
     args = p.parse_args()
     results, data = Path(args.results), Path(args.data)
     print("| dataset | behaviour | paper Diffuser / RGG / RGG+ | Diffuser | RGG | RGG+ |")
@@ -130,12 +138,12 @@ def main() -> None:
         for kind in KINDS:
             env = f"{robot}-{kind}"
             shipped = bundle_hash(env) if env in shipped_bundles() else None
-            ours = [cell(default_result(results, env, m, args.seed, args.previous_defaults), shipped) for m in METHODS]
+            ours = [cell(default_result(results, env, m, args.seed, args.previous_defaults, args.inference), shipped) for m in METHODS]
             paper = " / ".join(f"{v:.1f}" for v in PAPER[env])
             print(f"| {env} | {behaviour_score(env, data)} | {paper} | " + " | ".join(ours) + " |")
     print(f"\n(15 episodes, seeds {args.seed}-{args.seed + 14}, mean +- SE, "
           f"{'the previous defaults' if args.previous_defaults else 'the default configuration'}, "
-          "the networks run eagerly; falls: episodes ended early; error: "
+          f"the networks run {'eagerly' if args.inference == 'eager' else 'traced (fast inference)'}; falls: episodes ended early; error: "
           "mean dynamic error of the plans; '-': not trained or not evaluated here; 'another model': not the "
           "shipped bundle of the dataset)")
 

@@ -2,7 +2,8 @@
 # Block stacking end to end on a CPU budget: scripted demonstrations, Diffuser, RGG's labels and
 # gap predictor, then Diffuser / RGG / RGG+ evaluated (100 episodes, seeds 0-99).
 # usage: scripts/stacking_pipeline.sh STAGE...   stages: data diffuser gap eval
-# env: DEMOS (2000), DIFFUSER_MIN (40), PLANS (10000), GAP_STEPS (20000), METHODS, ENVS
+# env: DEMOS (2000), DIFFUSER_MIN (40), PLANS (10000), GAP_STEPS (20000), METHODS, ENVS,
+#      SEED (0: episodes SEED..SEED+99; SEED=1000 is the held-out set, written to <env>-<m>-seed1000.json)
 # Every stage resumes or skips what is done: rerun the same line after an interruption.
 set -eu
 cd "$(dirname "$0")/.."
@@ -12,6 +13,7 @@ B=${B:-"runs/bundles/$ENV"}                # the bundles; copy them to rgg_ros/m
 DEMOS=${DEMOS:-2000}; DIFFUSER_MIN=${DIFFUSER_MIN:-40}
 PLANS=${PLANS:-10000}; GAP_STEPS=${GAP_STEPS:-20000}; METHODS=${METHODS:-"diffuser rgg rgg+"}
 ENVS=${ENVS:-"kuka-stacking kuka-stacking-conditional"}
+SEED=${SEED:-0}; suffix=""; [ "$SEED" = 0 ] || suffix="-seed$SEED"
 mkdir -p runs/bundles results/stacking
 for stage in "$@"; do
   case $stage in
@@ -24,7 +26,10 @@ for stage in "$@"; do
     gap) scripts/rgg_pipeline.sh "$B" "$PLANS" "$GAP_STEPS" ;;
     eval)
       for env in $ENVS; do for m in $METHODS; do
-        $R eval --env "$env" --bundle "$B" --planner "$m" --no-progress --out "results/stacking/$env-$m.json"
+        out="results/stacking/$env-$m$suffix.json"
+        [ -f "$out" ] && { echo "$out exists: kept"; continue; }
+        $R eval --env "$env" --bundle "$B" --planner "$m" --seed "$SEED" --episodes 100 --threads 1 \
+          --no-progress --out "$out"
       done; done ;;
     *) echo "unknown stage $stage (data diffuser gap eval)" >&2; exit 2 ;;
   esac
