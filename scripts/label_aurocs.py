@@ -1,12 +1,18 @@
 """Does the restoration gap detect a domain's artifacts, against realism and rarity?
 
     .venv/bin/python scripts/label_aurocs.py runs/labels/kuka-stacking --bundle runs/bundles/kuka-stacking \
-        [--data data/kuka-stacking.npz] [--json out.json]
+        [--data data/kuka-stacking.npz] [--json out.json] \
+        [--gap-bundle NAME=PATH ...] [--measure-reading READING ...]
 
 Reads a labelling folder (``rgg label``: plans drawn from dataset states, each with its restoration
 gap), scores every plan's realism and rarity against the real dataset windows (the paper's k-NN
 manifold), re-runs the domain's artifact checks per kind where the domain has kinds, and prints
 each metric's AUROC (bootstrap 95% interval) for detecting artifact plans, any kind and per kind.
+Where the domain checks dynamics per transition (locomotion), an infeasible *first* transition (the
+one the closed loop executes) is a kind of its own. ``--gap-bundle`` adds a gap predictor's reading
+of each finished plan (G at t = 0) as a metric; ``--measure-reading`` measures the gap again with
+another of the domain's named readings (one that restores without the planner's guide), so two
+readings and their predictors are compared on the same plans.
 """
 from __future__ import annotations
 
@@ -23,6 +29,43 @@ from rgg_ros.planner_factory import make_planner
 from rgg_ros.planner_config import PlannerConfig
 
 
+def predicted_gaps(planner, x: torch.Tensor, named_bundles: list[str]) -> dict[str, np.ndarray]:
+    """Each named gap predictor's reading of the finished plans (t = 0)."""
+    from rgg_ros.guidance.gap_bundle import load_gap_predictor
+
+    out = {}
+    for item in named_bundles:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise SystemExit(f"--gap-bundle takes NAME=PATH, got {item!r}")
+        predictor, _ = load_gap_predictor(path, planner)
+        with torch.no_grad():
+            out[f"G {name}"] = predictor(x, torch.zeros(len(x), dtype=torch.long)).numpy().astype(np.float64)
+    return out
+
+
+def measured_gaps(planner, x: torch.Tensor, readings: list[str], seed: int) -> dict[str, np.ndarray]:
+    """The plans' gaps measured again with each named reading, the plans' own start inpainted."""
+    from rgg_ros.guidance.restoration_gap import restoration_gap
+
+    out = {}
+    a = planner.config.action_dim
+    world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
+    if readings and planner.domain.has_goal:
+        raise SystemExit("--measure-reading conditions on the plans' starts only: for start-conditioned "
+                         "domains (locomotion)")
+    cond = planner.conditions(world[:, 0, a:]) if readings else None
+    for reading in readings:
+        cfg = planner.domain.gap_config(reading)
+        if cfg.restore_guide != "none":
+            raise SystemExit(f"--measure-reading {reading}: this reading restores with the planner's guide; "
+                             "label with it instead (rgg label --gap-reading)")
+        gaps = restoration_gap(planner.diffusion, x, cond, cfg, torch.Generator().manual_seed(seed),
+                               normalizer=planner.normalizer)
+        out[f"gap {reading}"] = gaps.numpy().astype(np.float64)
+    return out
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("labels")
@@ -31,6 +74,11 @@ def main() -> int:
     p.add_argument("--n-real", type=int, default=30_000)
     p.add_argument("--max-plans", type=int, default=None, help="score only the first N labelled plans")
     p.add_argument("--json", help="also write the readings here")
+    p.add_argument("--gap-bundle", action="append", default=[], metavar="NAME=PATH",
+                   help="a gap predictor of --bundle whose prediction at t = 0 is scored as 'G NAME'")
+    p.add_argument("--measure-reading", action="append", default=[], metavar="READING",
+                   help="measure the gap again with this named reading of the domain ('gap READING')")
+    p.add_argument("--seed", type=int, default=0, help="seed of the restorations of --measure-reading")
     args = p.parse_args()
     torch.set_num_threads(1)
     labels, _ = load_labels(args.labels)
@@ -43,7 +91,14 @@ def main() -> int:
     quality, _ = quality_scores(manifold, x, planner.config.action_dim)
     metrics = {"restoration_gap": labels["gaps"][:n].astype(np.float64), "realism": quality["realism"],
                "rarity": quality["rarity"]}
+    metrics.update(predicted_gaps(planner, x, args.gap_bundle))
+    metrics.update(measured_gaps(planner, x, args.measure_reading, args.seed))
     artifacts = {"any": labels["artifacts"][:n].astype(bool)}
+    if hasattr(domain, "transition_errors"):
+        a = planner.config.action_dim
+        world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
+        first = np.array([domain.transition_errors(w[:2, a:], w[:2, :a])[0] for w in world])
+        artifacts["first transition"] = first > domain.dynamics.threshold
     if hasattr(domain, "artifact_kinds"):
         world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
         kinds = [domain.artifact_kinds(w) for w in world]

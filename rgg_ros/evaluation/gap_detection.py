@@ -125,7 +125,7 @@ def fit_real_manifold(planner, arrays: dict, cfg: QualityConfig, progress: bool 
     """k-NN hyperspheres of up to cfg.n_real real windows, shaped like the planner's plans."""
     c = planner.config
     return ranking.fit_real_manifold(arrays, c.knots, c.stride, planner.normalizer, cfg, progress,
-                                     sampler=planner.domain.training_windows(arrays, c))
+                                     sampler=planner.domain.training_windows(arrays, c), action_dim=c.action_dim)
 
 
 def quality_scores(manifold: RealManifold, x: torch.Tensor, action_dim: int = 0):

@@ -28,12 +28,13 @@ BATCH_GAP_RANKING = "batch-gap"
 
 
 def fit_real_manifold(arrays: dict, knots: int, stride: int, normalizer, cfg: QualityConfig = QualityConfig(),
-                      progress: bool = False, sampler=None) -> RealManifold:
+                      progress: bool = False, sampler=None, action_dim: int = 0) -> RealManifold:
     """k-NN hyperspheres of up to cfg.n_real real dataset windows shaped like the plans (cut by
-    ``sampler``, a domain's training windows; default Maze2D's goal segments)."""
+    ``sampler``, a domain's training windows; default Maze2D's goal segments). Windows of a model
+    that plans actions are read on their observations, as the candidates are (``action_dim``)."""
     if sampler is None:
         sampler = WindowSampler(arrays["observations"], arrays["infos/goal"], arrays["timeouts"], knots, stride)
-    real = real_windows(sampler, normalizer, cfg.n_real, cfg.real_seed)
+    real = real_windows(sampler, normalizer, cfg.n_real, cfg.real_seed)[..., action_dim:]
     return RealManifold(window_features(real, cfg.features), cfg, progress)
 
 

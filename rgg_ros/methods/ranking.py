@@ -33,5 +33,5 @@ def build(name: str, ctx: MethodContext) -> Selection:
     c = ctx.model_config
     arrays = ctx.load_dataset()
     manifold = fit_real_manifold(arrays, c.knots, c.stride, ctx.normalizer,
-                                 sampler=ctx.domain.training_windows(arrays, c))
+                                 sampler=ctx.domain.training_windows(arrays, c), action_dim=c.action_dim)
     return RankingSelection(QualityRanker(manifold, name, c.action_dim))

@@ -71,3 +71,17 @@ def test_batch_gap_planner_keeps_the_candidate_closest_to_the_others(tiny_bundle
         np.testing.assert_allclose(plan.states, plan.candidates[int(np.argmin(badness))], atol=1e-5)
     with pytest.raises(ValueError, match="groups of >= 2"):
         planner.selection.ranker.badness(x, 3)
+
+
+def test_realism_ranks_a_locomotion_plan_by_its_observations(tiny_hopper_bundle, tiny_hopper_data):
+    # the real windows hold [action, observation] rows as the model plans them; the manifold and the
+    # candidates are both read on the observations, so a locomotion planner can rank by realism
+    data = tiny_hopper_data / "data" / "hopper-medium.npz"
+    planner = make_planner(tiny_hopper_bundle, PlannerConfig(method="realism", sampler=SamplerConfig("ddim", 2)),
+                           data=data)
+    obs = np.load(data)["observations"][0]
+    plan = planner.plan(obs, seed=1, n_samples=3, keep_candidates=True)
+    norm = torch.from_numpy(planner.normalizer.normalize(plan.candidates.astype(np.float32)))
+    badness = planner.selection.ranker.badness(norm)
+    assert badness.shape == (3,) and np.isfinite(badness).all()
+    assert planner.selection.ranker.manifold.real.shape[1] == plan.candidates.shape[1] * 11
