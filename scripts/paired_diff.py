@@ -2,8 +2,8 @@
 python scripts/paired_diff.py BASE.json OTHER.json [KEY]   (KEY: score (default), score_strict)
 Either side may be several results joined by commas (e.g. seeds 0-14 and 15-29), pooled by seed.
 
-Prints mean(OTHER - BASE) +- its standard error over the shared episodes, and how many SE that
-is: the same seeds make the paired SE much smaller than the two unpaired SEs suggest. It covers the
+Prints each side's mean +- SE over the shared episodes, then mean(OTHER - BASE) +- its standard
+error, and how many SE that is: the same seeds make the paired SE much smaller than the two unpaired SEs suggest. It covers the
 seeds' spread, not a rerun's: in a closed loop the same configuration rerun on another machine
 can differ by more (docs/locomotion-planning.md, walker2d-medium)."""
 import json
@@ -22,15 +22,23 @@ def episodes(paths):
     return by_seed
 
 
+def mean_se(values):
+    """Mean and standard error of the mean (nan below two values)."""
+    n = len(values)
+    mean = sum(values) / n
+    return mean, (math.sqrt(sum((x - mean) ** 2 for x in values) / (n - 1) / n) if n > 1 else float("nan"))
+
+
 def main(base_path, other_path, key="score"):
     base, other = episodes(base_path), episodes(other_path)
     seeds = sorted(set(base) & set(other))
     if not seeds:
         sys.exit(f"no shared episode seeds between {base_path} and {other_path}")
-    d = [other[s][key] - base[s][key] for s in seeds]
-    n = len(d)
-    mean = sum(d) / n
-    se = math.sqrt(sum((x - mean) ** 2 for x in d) / (n - 1) / n) if n > 1 else float("nan")
+    for name, side in ((base_path, base), (other_path, other)):
+        m, s = mean_se([side[seed][key] for seed in seeds])
+        print(f"{key}: {name} = {m:.1f} +- {s:.1f}")
+    mean, se = mean_se([other[s][key] - base[s][key] for s in seeds])
+    n = len(seeds)
     print(f"{key}: {other_path} - {base_path} = {mean:+.1f} +- {se:.1f} over {n} shared episodes "
           f"({mean / se if se > 0 else float('nan'):+.1f} SE)")
 
