@@ -48,13 +48,15 @@ def measured_gaps(planner, x: torch.Tensor, readings: list[str], seed: int) -> d
     """The plans' gaps measured again with each named reading, the plans' own start inpainted."""
     from rgg_ros.guidance.restoration_gap import restoration_gap
 
-    out = {}
-    a = planner.config.action_dim
-    world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
-    if readings and planner.domain.has_goal:
+    if not readings:
+        return {}
+    if planner.domain.has_goal:
         raise SystemExit("--measure-reading conditions on the plans' starts only: for start-conditioned "
                          "domains (locomotion)")
-    cond = planner.conditions(world[:, 0, a:]) if readings else None
+    a = planner.config.action_dim
+    starts = planner.normalizer.unnormalize(x.numpy())[:, 0, a:]
+    cond = planner.conditions(starts)
+    out = {}
     for reading in readings:
         cfg = planner.domain.gap_config(reading)
         if cfg.restore_guide != "none":
@@ -94,13 +96,12 @@ def main() -> int:
     metrics.update(predicted_gaps(planner, x, args.gap_bundle))
     metrics.update(measured_gaps(planner, x, args.measure_reading, args.seed))
     artifacts = {"any": labels["artifacts"][:n].astype(bool)}
+    world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
     if hasattr(domain, "transition_errors"):
         a = planner.config.action_dim
-        world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
         first = np.array([domain.transition_errors(w[:2, a:], w[:2, :a])[0] for w in world])
         artifacts["first transition"] = first > domain.dynamics.threshold
     if hasattr(domain, "artifact_kinds"):
-        world = planner.normalizer.unnormalize(x.numpy()).astype(np.float64)
         kinds = [domain.artifact_kinds(w) for w in world]
         for kind in kinds[0]:
             artifacts[kind] = np.array([k[kind].any() for k in kinds])
