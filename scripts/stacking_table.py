@@ -11,8 +11,9 @@ Diffuser, paired by seed, on the held-out seeds.
 """
 import argparse
 import json
-import math
 from pathlib import Path
+
+from paired_diff import mean_se       # scripts/ is the script's own folder on sys.path
 
 TASKS = {"kuka-stacking": "unconditional", "kuka-stacking-conditional": "conditional"}
 METHODS = ("diffuser", "rgg", "rgg+", "gap-rank")
@@ -38,8 +39,7 @@ def paired(base: dict | None, other: dict | None) -> str:
     d = [e["score"] - a[e["seed"]] for e in other["per_episode"] if e["seed"] in a]
     if len(d) < 2:
         return "-"
-    mean = sum(d) / len(d)
-    se = math.sqrt(sum((x - mean) ** 2 for x in d) / (len(d) - 1) / len(d))
+    mean, se = mean_se(d)
     return f"{mean:+.1f} +- {se:.1f}"
 
 
