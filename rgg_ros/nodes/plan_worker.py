@@ -114,9 +114,10 @@ class LatestWinsWorker:
             return self._running is not None or any(self._pending.values())
 
     def planning(self, slot: str) -> bool:
-        """Whether a job of ``slot`` is being planned now."""
+        """Whether a job of ``slot`` is being planned now (not one answered and still in ``after``)."""
         with self._wake:
-            return self._running is not None and self._running.slot == slot
+            job = self._running
+            return job is not None and not job.done and job.slot == slot
 
     def waiting(self, slot: str) -> bool:
         """Whether a job of ``slot`` waits for the planning thread."""

@@ -90,6 +90,24 @@ def test_the_after_hook_runs_once_the_caller_has_its_result():
     assert order == [("handler", 1), ("after", 2)] and done_when_after_ran == [True]
 
 
+def test_a_job_answered_and_in_its_after_hook_is_no_longer_planning():
+    in_after, release = threading.Event(), threading.Event()
+
+    def after(_job):
+        in_after.set()
+        release.wait(WAIT_S)
+
+    worker = LatestWinsWorker(lambda p: p, ("goal",), after=after)
+    worker.start()
+    try:
+        job = worker.submit("goal", 1)
+        assert in_after.wait(WAIT_S) and job.done
+        assert not worker.planning("goal") and worker.busy   # publishing still holds the thread
+        release.set()
+    finally:
+        assert worker.stop()
+
+
 def test_stop_cancels_pending_jobs_and_refuses_new_ones():
     seen, gate = [], threading.Event()
     worker = blocking_worker(seen, gate)
