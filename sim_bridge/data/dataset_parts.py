@@ -13,9 +13,7 @@ hash is not the sidecar's.
 from __future__ import annotations
 
 import argparse
-import io
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -37,10 +35,8 @@ def episode_ends(arrays: dict[str, np.ndarray]) -> np.ndarray:
     return np.flatnonzero(ends)
 
 
-def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
+def _copy(src: Path, dst: Path) -> None:
+    _atomic_write_bytes(dst, lambda f: f.write(src.read_bytes()))
 
 
 def split(npz: str | Path, out_dir: str | Path, max_bytes: int = int(DEFAULT_MAX_MB * 2**20)) -> list[Path]:
@@ -58,7 +54,7 @@ def split(npz: str | Path, out_dir: str | Path, max_bytes: int = int(DEFAULT_MAX
     if NEXT in arrays:
         ends = episode_ends(arrays)
         _atomic_write_bytes(out / EPISODE_ENDS_NAME,
-                            lambda f: f.write(_npz_bytes({"rows": ends, "values": arrays[NEXT][ends]})))
+                            lambda f: np.savez_compressed(f, rows=ends, values=arrays[NEXT][ends]))
         written.append(out / EPISODE_ENDS_NAME)
     row_bytes = sum(v[:1].nbytes for v in rows.values())
     # compression gains little on float rows, so parts are sized by raw bytes
@@ -67,10 +63,10 @@ def split(npz: str | Path, out_dir: str | Path, max_bytes: int = int(DEFAULT_MAX
     for k, start in enumerate(range(0, n, per_part)):
         name = f"part{k:03d}.npz"
         chunk = {key: v[start:start + per_part] for key, v in rows.items()}
-        _atomic_write_bytes(out / name, lambda f, c=chunk: f.write(_npz_bytes(c)))
+        _atomic_write_bytes(out / name, lambda f, c=chunk: np.savez_compressed(f, **c))
         names.append(name)
         written.append(out / name)
-    shutil.copyfile(npz.with_suffix(".json"), out / SIDECAR_NAME)
+    _copy(npz.with_suffix(".json"), out / SIDECAR_NAME)
     index = {"dataset": npz.name, "rows": int(n), "parts": names, "episode_ends": NEXT in arrays,
              "content_sha256": meta["content_sha256"]}
     _atomic_write_bytes(out / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=2).encode()))
@@ -108,7 +104,7 @@ def join(parts_dir: str | Path, npz: str | Path) -> Path:
                            f"({len(arrays[OBS])} of {index['rows']} rows): a part is missing or edited")
     npz.parent.mkdir(parents=True, exist_ok=True)
     _atomic_write_bytes(npz, lambda f: np.savez(f, **arrays))
-    shutil.copyfile(src / SIDECAR_NAME, npz.with_suffix(".json"))
+    _copy(src / SIDECAR_NAME, npz.with_suffix(".json"))
     return npz
 
 
