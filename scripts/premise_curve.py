@@ -2,6 +2,8 @@
 feasible, does the restoration gap tell them apart, and does RGG then gain?
 
     .venv/bin/python scripts/premise_curve.py results/locomotion/premise/hopper-medium [--json out.json]
+    .venv/bin/python scripts/premise_curve.py results/locomotion/premise/hopper-medium \
+        results/locomotion/premise/walker2d-medium-replay --figure docs/img/premise-curve.png
 
 The folder holds one sub-folder per base model, named by its training steps (``39k``, ``78k``,
 ``156k``), each with what these commands wrote there (any may be missing; its cells print "-"):
@@ -15,7 +17,10 @@ and prints per point: the share of labelled plans the dynamics check passes (and
 and of plans whose first, executed, transition is feasible), the measured gap's
 AUROC for infeasible plans (n/a while every plan or none is infeasible) and its Spearman rank
 correlation with each plan's worst dynamic error, Diffuser's score on the held-out seeds, and
-RGG - Diffuser and RGG+ - RGG paired over the shared seeds.
+RGG - Diffuser and RGG+ - RGG paired over the shared seeds. Given several folders (one per
+dataset) it prints a table for each; ``--figure`` draws them side by side: the executed
+transition's feasibility, Diffuser's score, and RGG's and RGG+'s paired gain over Diffuser, each
+against the base model's training steps.
 """
 from __future__ import annotations
 
@@ -66,6 +71,7 @@ def read_point(folder: Path) -> dict:
                   "infeasible_plan_rate": r.get("infeasible_plan_rate")}
     out["rgg_minus_diffuser"] = paired(runs.get("diffuser"), runs.get("rgg"))
     out["rggplus_minus_rgg"] = paired(runs.get("rgg"), runs.get("rgg+"))
+    out["rggplus_minus_diffuser"] = paired(runs.get("diffuser"), runs.get("rgg+"))
     return out
 
 
@@ -82,12 +88,12 @@ def fmt_diff(d) -> str:
     return "-" if d is None else f"{d[0]:+.1f} +- {d[1]:.1f} ({d[2]})"
 
 
-def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("folder")
-    p.add_argument("--json")
-    args = p.parse_args()
-    points = [read_point(f) for f in sorted(Path(args.folder).iterdir(), key=lambda f: steps_of(f.name)) if f.is_dir()]
+def read_curve(folder: Path) -> list[dict]:
+    """Every point of one dataset's curve, in training order."""
+    return [read_point(f) for f in sorted(folder.iterdir(), key=lambda f: steps_of(f.name)) if f.is_dir()]
+
+
+def print_table(points: list[dict]) -> None:
     print("| base model | feasible plans | infeasible transitions | first transition feasible | "
           "median worst error (data stds) | gap AUROC (infeasible plan) | gap AUROC (infeasible first transition) | "
           "Spearman gap / worst error | Diffuser (seeds) | RGG - Diffuser | RGG+ - RGG |")
@@ -105,8 +111,63 @@ def main() -> int:
               f"{fmt(lab.get('gap_auroc'))} | {fmt(tr.get('gap_auroc_first_transition_infeasible'))} | "
               f"{fmt(lab.get('gap_error_spearman'))} | {diffuser} | {fmt_diff(pt['rgg_minus_diffuser'])} | "
               f"{fmt_diff(pt['rggplus_minus_rgg'])} |")
+
+
+def draw_curves(curves: dict[str, list[dict]], path: Path) -> Path:
+    """The curves side by side, one line per dataset: where a point lacks a reading it is left out."""
+    import matplotlib
+    matplotlib.use("Agg")   # headless: the figure goes to a file
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    for i, (name, points) in enumerate(curves.items()):
+        colour = f"C{i}"   # one colour per dataset in every panel
+        steps = [steps_of(p["point"]) for p in points]
+        feasible = [(s, 100 * p["transitions"]["first_transition_feasible_share"])
+                    for s, p in zip(steps, points) if p.get("transitions")]
+        if feasible:
+            axes[0].plot(*zip(*feasible), "o-", color=colour, label=name)
+        scores = [(s, p["diffuser"]["score"], p["diffuser"]["se"] or 0.0)
+                  for s, p in zip(steps, points) if p.get("diffuser")]
+        if scores:
+            x, y, e = zip(*scores)
+            axes[1].errorbar(x, y, yerr=e, fmt="o-", color=colour, capsize=3, label=name)
+        for key, style, method in (("rgg_minus_diffuser", "o-", "RGG"), ("rggplus_minus_diffuser", "s--", "RGG+")):
+            gains = [(s, p[key][0], p[key][1]) for s, p in zip(steps, points) if p.get(key)]
+            if gains:
+                x, y, e = zip(*gains)
+                axes[2].errorbar(x, y, yerr=e, fmt=style, color=colour, capsize=3, label=f"{method}, {name}")
+    axes[2].axhline(0.0, color="grey", lw=0.8)
+    titles = ("executed (first) transition feasible, % of plans", "Diffuser's score (held-out seeds)",
+              "gain over Diffuser, paired, +- 1 SE")
+    for ax, title in zip(axes, titles):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("base model's training steps (thousands)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("folders", nargs="+", help="one folder per dataset, e.g. results/locomotion/premise/hopper-medium")
+    p.add_argument("--json", help="the points as JSON (with several folders: keyed by folder name)")
+    p.add_argument("--figure", help="draw the curves to this PNG")
+    args = p.parse_args()
+    curves = {Path(f).name: read_curve(Path(f)) for f in args.folders}
+    for name, points in curves.items():
+        if len(curves) > 1:
+            print(f"\n{name}\n")
+        print_table(points)
     if args.json:
-        Path(args.json).write_text(json.dumps(points, indent=1))
+        only = next(iter(curves.values())) if len(curves) == 1 else curves
+        Path(args.json).write_text(json.dumps(only, indent=1))
+    if args.figure:
+        print(f"wrote {draw_curves(curves, Path(args.figure))}")
     return 0
 
 
