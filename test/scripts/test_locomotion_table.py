@@ -1,18 +1,8 @@
 """scripts/locomotion_table.py picks each cell's run by configuration and an explicit rule."""
-import importlib.util
 import json
 from pathlib import Path
 
 from rgg_ros.domains import domain_for
-
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "locomotion_table.py"
-
-
-def _table():
-    spec = importlib.util.spec_from_file_location("locomotion_table", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _write(results: Path, name: str, method: str, score: float, **extra) -> None:
@@ -23,8 +13,8 @@ def _write(results: Path, name: str, method: str, score: float, **extra) -> None
     (results / f"{name}.json").write_text(json.dumps(r))
 
 
-def test_a_run_recorded_before_a_selection_setting_existed_is_found(tmp_path):
-    table = _table()
+def test_a_run_recorded_before_a_selection_setting_existed_is_found(tmp_path, load_script):
+    table = load_script("locomotion_table")
     _write(tmp_path, "hopper-medium-diffuser-seeds100-114", "diffuser", 58.7)
     r = json.loads((tmp_path / "hopper-medium-diffuser-seeds100-114.json").read_text())
     for key in ("restorations", "restoration_steps"):     # settings added later, at their defaults
@@ -34,8 +24,8 @@ def test_a_run_recorded_before_a_selection_setting_existed_is_found(tmp_path):
     assert got is not None and got["score"]["mean"] == 58.7
 
 
-def test_runs_are_matched_on_seed_inference_and_configuration(tmp_path):
-    table = _table()
+def test_runs_are_matched_on_seed_inference_and_configuration(tmp_path, load_script):
+    table = load_script("locomotion_table")
     _write(tmp_path, "hopper-medium-rgg-other", "rgg", 50.0, inference="eager")
     assert table.default_result(tmp_path, "hopper-medium", "rgg", seed=100, inference="fast") is None
     assert table.default_result(tmp_path, "hopper-medium", "rgg", seed=0, inference="eager") is None
@@ -46,8 +36,8 @@ def test_runs_are_matched_on_seed_inference_and_configuration(tmp_path):
     assert table.default_result(tmp_path, "hopper-medium", "rgg", seed=100, inference="fast") is None
 
 
-def test_a_rerun_on_another_host_is_not_preferred_over_the_plain_run(tmp_path):
-    table = _table()
+def test_a_rerun_on_another_host_is_not_preferred_over_the_plain_run(tmp_path, load_script):
+    table = load_script("locomotion_table")
     _write(tmp_path, "hopper-medium-rgg-host-a", "rgg", 46.2)   # sorts first by name
     _write(tmp_path, "hopper-medium-rgg", "rgg", 50.2)
     got = table.default_result(tmp_path, "hopper-medium", "rgg", seed=100, inference="fast")

@@ -1,16 +1,6 @@
 """scripts/premise_curve.py reads a curve's points in training order and draws several datasets."""
-import importlib.util
 import json
 from pathlib import Path
-
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "premise_curve.py"
-
-
-def _curve_module():
-    spec = importlib.util.spec_from_file_location("premise_curve", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _run(folder: Path, method: str, scores: dict[int, float]) -> None:
@@ -20,8 +10,8 @@ def _run(folder: Path, method: str, scores: dict[int, float]) -> None:
                                                        "per_episode": per}))
 
 
-def test_points_are_ordered_by_steps_and_gains_are_paired(tmp_path):
-    curve = _curve_module()
+def test_points_are_ordered_by_steps_and_gains_are_paired(tmp_path, load_script):
+    curve = load_script("premise_curve")
     _run(tmp_path / "hop" / "156k", "diffuser", {100: 70.0, 101: 60.0})
     _run(tmp_path / "hop" / "156k", "rgg+", {100: 75.0, 101: 61.0, 102: 99.0})   # 102 has no partner
     _run(tmp_path / "hop" / "39k", "diffuser", {100: 50.0, 101: 40.0})
@@ -32,8 +22,8 @@ def test_points_are_ordered_by_steps_and_gains_are_paired(tmp_path):
     assert points[0]["rggplus_minus_diffuser"] is None
 
 
-def test_the_figure_draws_datasets_with_missing_readings(tmp_path):
-    curve = _curve_module()
+def test_the_figure_draws_datasets_with_missing_readings(tmp_path, load_script):
+    curve = load_script("premise_curve")
     _run(tmp_path / "a" / "42k", "diffuser", {100: 10.0, 101: 12.0})
     _run(tmp_path / "b" / "39k", "diffuser", {100: 50.0, 101: 40.0})
     _run(tmp_path / "b" / "39k", "rgg", {100: 52.0, 101: 45.0})
